@@ -1,0 +1,31 @@
+# The engine: the pipeline's stages, in folders that are its namespaces. No GIS host is known here.
+configure_file(core/version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/version.cpp @ONLY)
+
+add_library(urbandict_engine STATIC
+  core/progress.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
+  request/json_check.cpp
+  request/request.cpp
+  io/crs.cpp
+  io/fingerprint.cpp
+  io/gdal_errors.cpp
+  io/layer_writer.cpp
+  io/raster_source.cpp
+  io/vector_source.cpp
+  geom/geos.cpp
+  geom/metric_frame.cpp
+  geom/repair.cpp
+  geom/structures.cpp
+  run/run.cpp)
+add_library(urbandict::engine ALIAS urbandict_engine)
+urbandict_embed_schemas(urbandict_engine
+  ${PROJECT_SOURCE_DIR}/schemas/v1/algorithms.json
+  ${PROJECT_SOURCE_DIR}/schemas/v1/request.schema.json
+  ${PROJECT_SOURCE_DIR}/schemas/v1/report.schema.json
+  ${PROJECT_SOURCE_DIR}/schemas/v1/layers.json)
+target_include_directories(urbandict_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(urbandict_engine
+  PUBLIC nlohmann_json::nlohmann_json GEOS::geos_c PROJ::proj GeographicLib::GeographicLib
+  PRIVATE GDAL::GDAL SQLite::SQLite3 OpenSSL::Crypto urbandict_warnings)
+# The engine's tests use GDAL directly too.
+target_link_libraries(urbandict_engine INTERFACE GDAL::GDAL)

@@ -1,0 +1,139 @@
+#include "geom/metric_frame.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include <GeographicLib/PolygonArea.hpp>
+
+#include "core/error.hpp"
+
+namespace urbandict::geom {
+namespace {
+
+GeographicLib::Geodesic ellipsoid_of(PJ_CONTEXT* ctx, PJ* crs) {
+  pj_ptr ellipsoid(proj_get_ellipsoid(ctx, crs));
+  double a = 0, b = 0, inverse_flattening = 0;
+  int computed = 0;
+  if (!ellipsoid || proj_ellipsoid_get_parameters(ctx, ellipsoid.get(), &a, &b, &computed, &inverse_flattening) == 0)
+    return GeographicLib::Geodesic::WGS84();
+  return GeographicLib::Geodesic(a, inverse_flattening > 0 ? 1.0 / inverse_flattening : 0.0);
+}
+
+}  // namespace
+
+proj_context::proj_context() : m_ctx(proj_context_create()) {
+  // Network grids are never fetched: a run must not depend on a connection.
+  proj_context_set_enable_network(m_ctx, 0);
+}
+
+proj_context::~proj_context() { proj_context_destroy(m_ctx); }
+
+metric_frame::metric_frame(const proj_context& ctx, const std::string& crs_wkt, const std::string& what)
+    : m_ctx(ctx.get()), m_crs(proj_create(ctx.get(), crs_wkt.c_str())), m_geodesic(GeographicLib::Geodesic::WGS84()) {
+  if (!m_crs) throw error(status::input_invalid, what + ": PROJ cannot read its CRS");
+  pj_ptr geodetic(proj_crs_get_geodetic_crs(m_ctx, m_crs.get()));
+  if (!geodetic)
+    throw error(status::input_invalid, what + ": its CRS '" + std::string(proj_get_name(m_crs.get())) +
+                                           "' has no geodetic datum, so its coordinates cannot be placed on the Earth or measured in metres");
+  const PJ_TYPE type = proj_get_type(m_crs.get());
+  m_geographic = type == PJ_TYPE_GEOGRAPHIC_2D_CRS || type == PJ_TYPE_GEOGRAPHIC_3D_CRS;
+  m_geodesic = ellipsoid_of(m_ctx, m_crs.get());
+  pj_ptr raw(proj_create_crs_to_crs_from_pj(m_ctx, m_crs.get(), geodetic.get(), nullptr, nullptr));
+  if (raw) m_to_lonlat.reset(proj_normalize_for_visualization(m_ctx, raw.get()));
+  if (!m_to_lonlat) throw error(status::input_invalid, what + ": PROJ cannot convert its CRS to longitude/latitude");
+}
+
+point metric_frame::to_lonlat(double x, double y) const {
+  PJ_COORD c = proj_coord(x, y, 0, 0);
+  PJ_COORD r = proj_trans(m_to_lonlat.get(), PJ_FWD, c);
+  if (!std::isfinite(r.xy.x) || !std::isfinite(r.xy.y) || r.xy.x == HUGE_VAL) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    return {nan, nan};
+  }
+  return {r.xy.x, r.xy.y};
+}
+
+bool metric_frame::rings_lonlat(const geos_context& geos, const GEOSGeometry* g, std::vector<lonlat_ring>& out) const {
+  out.clear();
+  bool ok = true;
+  for_each_ring(geos, g, [&](const GEOSCoordSequence* seq, bool shell) {
+    unsigned int n = 0;
+    GEOSCoordSeq_getSize_r(geos.handle(), seq, &n);
+    lonlat_ring ring;
+    ring.shell = shell;
+    ring.lon.resize(n);
+    ring.lat.resize(n);
+    for (unsigned int i = 0; i < n; ++i) GEOSCoordSeq_getXY_r(geos.handle(), seq, i, &ring.lon[i], &ring.lat[i]);
+    proj_trans_generic(m_to_lonlat.get(), PJ_FWD, ring.lon.data(), sizeof(double), n, ring.lat.data(), sizeof(double), n,
+                       nullptr, 0, 0, nullptr, 0, 0);
+    for (unsigned int i = 0; i < n && ok; ++i) ok = std::isfinite(ring.lon[i]) && std::isfinite(ring.lat[i]) && std::abs(ring.lat[i]) <= 90.0;
+    out.push_back(std::move(ring));
+  });
+  return ok;
+}
+
+std::optional<double> metric_frame::linear_scale(double x, double y) const {
+  if (m_geographic) return std::nullopt;
+  const point ll = to_lonlat(x, y);
+  if (!std::isfinite(ll.x)) return std::nullopt;
+  PJ_COORD lp = proj_coord(proj_torad(ll.x), proj_torad(ll.y), 0, 0);
+  const PJ_FACTORS f = proj_factors(m_crs.get(), lp);
+  if (proj_errno(m_crs.get()) != 0 || !(f.areal_scale > 0)) {
+    proj_errno_reset(m_crs.get());
+    return std::nullopt;
+  }
+  return std::sqrt(f.areal_scale);
+}
+
+bool metric_frame::lonlat_to(const std::string& target_wkt, std::vector<double>& x, std::vector<double>& y) const {
+  pj_ptr target(proj_create(m_ctx, target_wkt.c_str()));
+  pj_ptr geodetic(proj_crs_get_geodetic_crs(m_ctx, m_crs.get()));
+  if (!target || !geodetic) return false;
+  pj_ptr target_geodetic(proj_crs_get_geodetic_crs(m_ctx, target.get()));
+  if (!target_geodetic) return false;  // an engineering CRS: nowhere on the Earth
+  pj_ptr raw(proj_create_crs_to_crs_from_pj(m_ctx, geodetic.get(), target.get(), nullptr, nullptr));
+  if (!raw) return false;
+  pj_ptr transform(proj_normalize_for_visualization(m_ctx, raw.get()));
+  if (!transform) return false;
+  std::vector<double> tx = x, ty = y;
+  proj_trans_generic(transform.get(), PJ_FWD, tx.data(), sizeof(double), tx.size(), ty.data(), sizeof(double), ty.size(),
+                     nullptr, 0, 0, nullptr, 0, 0);
+  x = std::move(tx);
+  y = std::move(ty);
+  return true;
+}
+
+ground_measure measure(const metric_frame& frame, const std::vector<lonlat_ring>& rings) {
+  ground_measure m;
+  for (const auto& ring : rings) {
+    GeographicLib::PolygonArea polygon(frame.geodesic());
+    // The ring is closed: PolygonArea closes it itself, so the repeated last point is left out.
+    const std::size_t n = ring.lon.size() > 1 ? ring.lon.size() - 1 : ring.lon.size();
+    for (std::size_t i = 0; i < n; ++i) polygon.AddPoint(ring.lat[i], ring.lon[i]);
+    double perimeter = 0, area = 0;
+    polygon.Compute(false, true, perimeter, area);
+    m.area_m2 += ring.shell ? std::abs(area) : -std::abs(area);
+    m.perimeter_m += perimeter;
+  }
+  return m;
+}
+
+local_shape to_local(const metric_frame& frame, const std::vector<lonlat_ring>& rings, double lon0, double lat0) {
+  const GeographicLib::AzimuthalEquidistant aeqd(frame.geodesic());
+  local_shape shape;
+  for (const auto& ring : rings) {
+    std::vector<point> pts(ring.lon.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      double azimuth = 0, scale = 0;
+      aeqd.Forward(lat0, lon0, ring.lat[i], ring.lon[i], pts[i].x, pts[i].y, azimuth, scale);
+    }
+    if (ring.shell) {
+      shape.push_back(local_polygon{std::move(pts), {}});
+    } else if (!shape.empty()) {
+      shape.back().holes.push_back(std::move(pts));
+    }
+  }
+  return shape;
+}
+
+}  // namespace urbandict::geom

@@ -1,0 +1,96 @@
+#pragma once
+// True metres for any CRS. Every coordinate goes through PROJ to longitude/latitude on the
+// CRS's own ellipsoid; areas and perimeters are then geodesic (GeographicLib PolygonArea), and
+// shapes are laid out in a local azimuthal-equidistant frame centred on each structure
+// (GeographicLib), where a metre is a ground metre in every direction. This one path serves
+// projected CRSs in any linear unit (US feet included), Web Mercator (whose "metres" are
+// 1/cos(latitude) ground metres) and geographic CRSs alike.
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <GeographicLib/AzimuthalEquidistant.hpp>
+#include <GeographicLib/Geodesic.hpp>
+#include <proj.h>
+
+#include "geom/geos.hpp"
+
+namespace urbandict::geom {
+
+// A PROJ context owned by one run (PROJ objects are not shared between threads).
+class proj_context {
+public:
+  proj_context();
+  ~proj_context();
+  proj_context(const proj_context&) = delete;
+  proj_context& operator=(const proj_context&) = delete;
+  PJ_CONTEXT* get() const noexcept { return m_ctx; }
+
+private:
+  PJ_CONTEXT* m_ctx;
+};
+
+struct pj_deleter {
+  void operator()(PJ* p) const noexcept { if (p != nullptr) proj_destroy(p); }
+};
+using pj_ptr = std::unique_ptr<PJ, pj_deleter>;
+
+struct point {
+  double x = 0;
+  double y = 0;
+};
+
+// One ring in degrees (longitude, latitude), closed.
+struct lonlat_ring {
+  bool shell = true;
+  std::vector<double> lon;
+  std::vector<double> lat;
+};
+
+struct ground_measure {
+  double area_m2 = 0;
+  double perimeter_m = 0;
+};
+
+// A polygon in metres of a local frame: rings closed, shells counter-clockwise not required.
+struct local_polygon {
+  std::vector<point> shell;
+  std::vector<std::vector<point>> holes;
+};
+using local_shape = std::vector<local_polygon>;
+
+class metric_frame {
+public:
+  // crs_wkt is the layer's CRS. Throws urbandict::error(status::input_invalid) naming `what`
+  // when the CRS has no geodetic datum (an engineering CRS) and so no place on the Earth.
+  metric_frame(const proj_context& ctx, const std::string& crs_wkt, const std::string& what);
+
+  bool geographic() const noexcept { return m_geographic; }
+  const GeographicLib::Geodesic& geodesic() const noexcept { return m_geodesic; }
+
+  // Longitude/latitude (degrees) of a point in the layer's CRS; NaN on failure.
+  point to_lonlat(double x, double y) const;
+  // The rings of a polygonal geometry (layer CRS) in longitude/latitude; false if PROJ failed.
+  bool rings_lonlat(const geos_context& geos, const GEOSGeometry* g, std::vector<lonlat_ring>& out) const;
+  // Linear scale of the projection at (x, y) from proj_factors; nothing for geographic CRSs.
+  std::optional<double> linear_scale(double x, double y) const;
+  // Transforms points in place from this frame's longitude/latitude into another CRS (for
+  // sampling a raster in its own CRS). False, with nothing changed, if PROJ cannot relate them.
+  bool lonlat_to(const std::string& target_wkt, std::vector<double>& x, std::vector<double>& y) const;
+
+private:
+  PJ_CONTEXT* m_ctx;
+  pj_ptr m_crs;
+  pj_ptr m_to_lonlat;
+  bool m_geographic = false;
+  GeographicLib::Geodesic m_geodesic;
+};
+
+// Geodesic area (holes subtracted) and perimeter (all rings) on the frame's ellipsoid.
+ground_measure measure(const metric_frame& frame, const std::vector<lonlat_ring>& rings);
+
+// The rings in metres of an azimuthal-equidistant frame centred at (lon0, lat0).
+local_shape to_local(const metric_frame& frame, const std::vector<lonlat_ring>& rings, double lon0, double lat0);
+
+}  // namespace urbandict::geom

@@ -1,0 +1,246 @@
+#include "geom/structures.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <sstream>
+
+#include "core/error.hpp"
+#include "geom/repair.hpp"
+
+namespace urbandict::geom {
+namespace {
+
+// A feature that passed repair and measurement.
+struct usable {
+  std::int64_t fid = 0;
+  geometry_ptr geometry;
+  std::vector<lonlat_ring> rings;
+  ground_measure measure;
+  std::optional<double> height_m;
+};
+
+std::string figure(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+// Repairs, places on the Earth and measures one feature, or records why it cannot be used.
+std::optional<usable> accept(const geos_context& geos, const metric_frame& frame, const io::vector_feature& f,
+                             const std::string& source, const assembly_options& options, assembly& out, std::int64_t& repaired) {
+  auto reject = [&](std::string reason, std::string detail) {
+    out.rejected.push_back(rejected_feature{source, f.fid, std::move(reason), std::move(detail), f.wkb});
+    return std::nullopt;
+  };
+  if (!f.problem.empty()) return reject("transform_failed", f.problem);
+  repair_result r = repair_polygonal(geos, f.wkb.data(), f.wkb.size());
+  if (!r.geometry) return reject(r.reason, r.detail);
+  usable u;
+  u.fid = f.fid;
+  if (!frame.rings_lonlat(geos, r.geometry.get(), u.rings))
+    return reject("transform_failed", "its coordinates are outside the area its CRS can place on the Earth");
+  u.measure = measure(frame, u.rings);
+  if (!(u.measure.area_m2 >= options.min_area_m2))
+    return reject(u.measure.area_m2 > 0 ? "below_min_area" : "zero_area",
+                  "ground area " + figure(u.measure.area_m2) + " m2 is below min_area_m2 = " + figure(options.min_area_m2));
+  if (r.repaired) ++repaired;
+  u.geometry = std::move(r.geometry);
+  if (f.value && std::isfinite(*f.value) && *f.value >= 0) u.height_m = *f.value * options.height_per_unit;
+  return u;
+}
+
+struct union_find {
+  std::vector<std::size_t> parent;
+  explicit union_find(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  std::size_t find(std::size_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  }
+  // The lower index stays the root, so the outcome does not depend on the order of joins.
+  void join(std::size_t a, std::size_t b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  }
+};
+
+double area_of(const geos_context& geos, const GEOSGeometry* g) {
+  double a = 0;
+  GEOSArea_r(geos.handle(), g, &a);
+  return a;
+}
+
+// Local frame, scale factor and measures of a finished structure.
+void place(const geos_context& geos, const metric_frame& frame, structure& s, const std::vector<lonlat_ring>& rings,
+           const ground_measure& m) {
+  geometry_ptr centroid = own(geos, GEOSGetCentroid_r(geos.handle(), s.geometry.get()));
+  double cx = 0, cy = 0;
+  GEOSGeomGetX_r(geos.handle(), centroid.get(), &cx);
+  GEOSGeomGetY_r(geos.handle(), centroid.get(), &cy);
+  s.origin_lonlat = frame.to_lonlat(cx, cy);
+  s.scale_factor = frame.linear_scale(cx, cy);
+  s.area_m2 = m.area_m2;
+  s.perimeter_m = m.perimeter_m;
+  s.shape = to_local(frame, rings, s.origin_lonlat.x, s.origin_lonlat.y);
+}
+
+void add_building(structure& s, const usable& b, const metric_frame& frame) {
+  s.building_fids.push_back(b.fid);
+  s.building_area_m2 += b.measure.area_m2;
+  s.building_shapes.push_back(to_local(frame, b.rings, s.origin_lonlat.x, s.origin_lonlat.y));
+}
+
+void summarise_heights(structure& s, const std::vector<const usable*>& members) {
+  double weighted = 0, weight = 0;
+  for (const usable* b : members) {
+    if (!b->height_m) continue;
+    weighted += *b->height_m * b->measure.area_m2;
+    weight += b->measure.area_m2;
+    s.max_height_m = std::max(s.max_height_m.value_or(0.0), *b->height_m);
+  }
+  if (weight > 0) s.height_m = weighted / weight;
+}
+
+geometry_ptr as_multipolygon(const geos_context& geos, geometry_ptr g) {
+  if (GEOSGeomTypeId_r(geos.handle(), g.get()) == GEOS_MULTIPOLYGON) return g;
+  GEOSGeometry* parts[1] = {g.release()};
+  return own(geos, GEOSGeom_createCollection_r(geos.handle(), GEOS_MULTIPOLYGON, parts, 1));
+}
+
+}  // namespace
+
+assembly assemble(const geos_context& geos, const metric_frame& frame, const io::vector_layer* parcels,
+                  const io::vector_layer* buildings, const assembly_options& options, const progress& progress) {
+  if (parcels == nullptr && buildings == nullptr) throw error(status::bad_request, "neither parcels nor buildings were given");
+  assembly out;
+  const auto h = geos.handle();
+
+  std::vector<usable> building_list;
+  if (buildings != nullptr) {
+    for (const auto& f : buildings->features) {
+      if (auto u = accept(geos, frame, f, "buildings", options, out, out.buildings_repaired)) {
+        (u->height_m ? out.heights_with_value : out.heights_missing) += 1;
+        building_list.push_back(std::move(*u));
+      }
+      progress.check();
+    }
+    out.buildings_accepted = static_cast<std::int64_t>(building_list.size());
+  }
+  progress.report(0.3, "repaired buildings");
+
+  if (parcels == nullptr) {
+    // Each building is its own structure, centred on itself.
+    for (auto& b : building_list) {
+      structure s;
+      s.source = "buildings";
+      s.source_fid = b.fid;
+      s.geometry = as_multipolygon(geos, own(geos, GEOSGeom_clone_r(h, b.geometry.get())));
+      place(geos, frame, s, b.rings, b.measure);
+      add_building(s, b, frame);
+      summarise_heights(s, {&b});
+      out.structures.push_back(std::move(s));
+    }
+  } else {
+    std::vector<usable> parcel_list;
+    for (const auto& f : parcels->features) {
+      if (auto u = accept(geos, frame, f, "parcels", options, out, out.parcels_repaired)) parcel_list.push_back(std::move(*u));
+      progress.check();
+    }
+    out.parcels_accepted = static_cast<std::int64_t>(parcel_list.size());
+    progress.report(0.6, "repaired parcels");
+
+    // Each building goes to the parcel holding most of its area; every parcel holding at
+    // least building_share_min of it is joined into the same structure.
+    GEOSSTRtree* tree = GEOSSTRtree_create_r(h, 10);
+    std::vector<std::size_t> ids(parcel_list.size());
+    std::iota(ids.begin(), ids.end(), 0);
+    for (std::size_t i = 0; i < parcel_list.size(); ++i) GEOSSTRtree_insert_r(h, tree, parcel_list[i].geometry.get(), &ids[i]);
+    union_find joined(parcel_list.size());
+    std::vector<std::optional<std::size_t>> home(building_list.size());
+    for (std::size_t b = 0; b < building_list.size(); ++b) {
+      std::vector<std::size_t> candidates;
+      GEOSSTRtree_query_r(h, tree, building_list[b].geometry.get(),
+                          [](void* item, void* found) { static_cast<std::vector<std::size_t>*>(found)->push_back(*static_cast<std::size_t*>(item)); },
+                          &candidates);
+      std::sort(candidates.begin(), candidates.end());
+      const double building_area = area_of(geos, building_list[b].geometry.get());
+      const GEOSPreparedGeometry* prepared = GEOSPrepare_r(h, building_list[b].geometry.get());
+      double best = 0;
+      std::vector<std::pair<std::size_t, double>> shares;
+      for (std::size_t p : candidates) {
+        if (GEOSPreparedIntersects_r(h, prepared, parcel_list[p].geometry.get()) != 1) continue;
+        geometry_ptr overlap = own(geos, GEOSIntersection_r(h, building_list[b].geometry.get(), parcel_list[p].geometry.get()));
+        const double share = overlap ? area_of(geos, overlap.get()) / building_area : 0.0;
+        if (share <= 0) continue;
+        shares.emplace_back(p, share);
+        if (share > best) {  // strictly greater: ties keep the lower FID
+          best = share;
+          home[b] = p;
+        }
+      }
+      GEOSPreparedGeom_destroy_r(h, prepared);
+      if (!home[b]) {
+        out.rejected.push_back(rejected_feature{"buildings", building_list[b].fid, "building_on_no_parcel",
+                                                "the building overlaps no accepted parcel", to_wkb(geos, building_list[b].geometry.get())});
+        ++out.buildings_on_no_parcel;
+        continue;
+      }
+      for (const auto& [p, share] : shares)
+        if (share >= options.building_share_min) joined.join(*home[b], p);
+      if (b % 1024 == 0) progress.report(0.6 + 0.2 * static_cast<double>(b) / static_cast<double>(building_list.size()), "assigning buildings");
+    }
+    GEOSSTRtree_destroy_r(h, tree);
+
+    // Components in the order of their lowest parcel (the root keeps the lowest index).
+    std::map<std::size_t, std::vector<std::size_t>> components;
+    for (std::size_t p = 0; p < parcel_list.size(); ++p) components[joined.find(p)].push_back(p);
+    std::map<std::size_t, std::vector<std::size_t>> buildings_of;
+    for (std::size_t b = 0; b < building_list.size(); ++b)
+      if (home[b]) buildings_of[joined.find(*home[b])].push_back(b);
+
+    for (auto& [root, members] : components) {
+      structure s;
+      s.source = "parcels";
+      for (std::size_t p : members) s.parcel_fids.push_back(parcel_list[p].fid);
+      std::sort(s.parcel_fids.begin(), s.parcel_fids.end());
+      s.source_fid = s.parcel_fids.front();
+      if (members.size() == 1) {
+        s.geometry = own(geos, GEOSGeom_clone_r(h, parcel_list[root].geometry.get()));
+        place(geos, frame, s, parcel_list[root].rings, parcel_list[root].measure);
+      } else {
+        std::vector<GEOSGeometry*> parts;
+        for (std::size_t p : members) parts.push_back(GEOSGeom_clone_r(h, parcel_list[p].geometry.get()));
+        geometry_ptr collection = own(geos, GEOSGeom_createCollection_r(h, GEOS_GEOMETRYCOLLECTION, parts.data(), static_cast<unsigned>(parts.size())));
+        geometry_ptr merged = own(geos, GEOSUnaryUnion_r(h, collection.get()));
+        if (!merged) throw error(status::internal, "GEOS could not join parcels " + std::to_string(s.source_fid) + "...: " + geos.last_error());
+        s.geometry = as_multipolygon(geos, std::move(merged));
+        std::vector<lonlat_ring> rings;
+        frame.rings_lonlat(geos, s.geometry.get(), rings);
+        place(geos, frame, s, rings, measure(frame, rings));
+      }
+      std::vector<const usable*> on_it;
+      auto& assigned = buildings_of[root];
+      std::sort(assigned.begin(), assigned.end(), [&](std::size_t a, std::size_t b) { return building_list[a].fid < building_list[b].fid; });
+      for (std::size_t b : assigned) {
+        add_building(s, building_list[b], frame);
+        on_it.push_back(&building_list[b]);
+      }
+      summarise_heights(s, on_it);
+      out.structures.push_back(std::move(s));
+      progress.check();
+    }
+  }
+
+  std::stable_sort(out.structures.begin(), out.structures.end(), [](const structure& a, const structure& b) { return a.source_fid < b.source_fid; });
+  for (std::size_t i = 0; i < out.structures.size(); ++i) out.structures[i].id = static_cast<std::int64_t>(i) + 1;
+  std::stable_sort(out.rejected.begin(), out.rejected.end(), [](const rejected_feature& a, const rejected_feature& b) {
+    return a.source != b.source ? a.source > b.source : a.fid < b.fid;  // parcels first, then buildings
+  });
+  progress.report(1.0, "built structures");
+  return out;
+}
+
+}  // namespace urbandict::geom

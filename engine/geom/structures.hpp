@@ -1,0 +1,62 @@
+#pragma once
+// From features to structures: a structure is a parcel with the buildings on it, or several
+// parcels joined by a building that spans them (the paper's section 5), or, with no parcel
+// layer, one building. Features that cannot be used are returned with a reason, never dropped.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/progress.hpp"
+#include "geom/geos.hpp"
+#include "geom/metric_frame.hpp"
+#include "io/vector_source.hpp"
+
+namespace urbandict::geom {
+
+struct rejected_feature {
+  std::string source;              // "parcels" or "buildings"
+  std::int64_t fid = 0;
+  std::string reason;              // a code of rejected.reason in schemas/v1/layers.json
+  std::string detail;
+  std::vector<unsigned char> wkb;  // the geometry as read, when there was one
+};
+
+struct structure {
+  std::int64_t id = 0;             // 1..N in the order of source_fid
+  std::string source;              // "parcels" or "buildings"
+  std::int64_t source_fid = 0;     // lowest FID of the features it is made of
+  std::vector<std::int64_t> parcel_fids;
+  std::vector<std::int64_t> building_fids;
+  geometry_ptr geometry;           // MultiPolygon in the layer's CRS
+  double area_m2 = 0;
+  double perimeter_m = 0;
+  double building_area_m2 = 0;
+  std::optional<double> height_m;      // area-weighted mean over buildings with a height
+  std::optional<double> max_height_m;
+  std::optional<double> scale_factor;  // the projection's linear scale at the centroid
+  point origin_lonlat;             // centre of the local frame: the centroid, in degrees
+  local_shape shape;               // the structure in metres of its local frame
+  std::vector<local_shape> building_shapes;  // its buildings, same frame and order as building_fids
+};
+
+struct assembly_options {
+  double min_area_m2 = 1.0;
+  double building_share_min = 0.1;
+  double height_per_unit = 1.0;    // metres per unit of the buildings' numeric field
+};
+
+struct assembly {
+  std::vector<structure> structures;
+  std::vector<rejected_feature> rejected;
+  std::int64_t parcels_accepted = 0, parcels_repaired = 0;
+  std::int64_t buildings_accepted = 0, buildings_repaired = 0, buildings_on_no_parcel = 0;
+  std::int64_t heights_with_value = 0, heights_missing = 0;
+};
+
+// `frame` is that of the parcels' CRS (the buildings' when there are no parcels); buildings
+// arrive already transformed into it. Either layer may be null, not both.
+assembly assemble(const geos_context& geos, const metric_frame& frame, const io::vector_layer* parcels,
+                  const io::vector_layer* buildings, const assembly_options& options, const progress& progress);
+
+}  // namespace urbandict::geom

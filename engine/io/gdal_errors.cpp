@@ -1,0 +1,28 @@
+#include "io/gdal_errors.hpp"
+
+#include <cpl_error.h>
+
+namespace urbandict::io {
+
+gdal_error_capture::gdal_error_capture() {
+  CPLPushErrorHandlerEx([](CPLErr cls, CPLErrorNum no, const char* msg) { handler(static_cast<int>(cls), no, msg); }, this);
+}
+
+gdal_error_capture::~gdal_error_capture() { CPLPopErrorHandler(); }
+
+void gdal_error_capture::handler(int error_class, int, const char* message) {
+  auto* self = static_cast<gdal_error_capture*>(CPLGetErrorHandlerUserData());
+  if (self == nullptr) return;
+  const std::string text = message != nullptr ? message : "";
+  if (error_class >= CE_Failure) {
+    self->m_last_error = text;
+  } else if (error_class == CE_Warning && self->m_warnings.size() < 100) {
+    self->m_warnings.push_back(text);
+  }
+}
+
+std::string gdal_says(const gdal_error_capture& errors) {
+  return errors.last_error().empty() ? std::string() : " (GDAL: " + errors.last_error() + ")";
+}
+
+}  // namespace urbandict::io

@@ -1,0 +1,31 @@
+#pragma once
+// Keeps GDAL's messages off the host's stderr for the length of a run and collects them, so
+// an error can quote what GDAL said and warnings reach the report. CPL error handlers are
+// per thread, so two runs in two threads keep their messages apart.
+#include <string>
+#include <vector>
+
+namespace urbandict::io {
+
+class gdal_error_capture {
+public:
+  gdal_error_capture();
+  ~gdal_error_capture();
+  gdal_error_capture(const gdal_error_capture&) = delete;
+  gdal_error_capture& operator=(const gdal_error_capture&) = delete;
+
+  // The last error (CE_Failure or worse) GDAL raised since construction or clear(), or "".
+  const std::string& last_error() const noexcept { return m_last_error; }
+  const std::vector<std::string>& warnings() const noexcept { return m_warnings; }
+  void clear() { m_last_error.clear(); }
+
+private:
+  static void handler(int error_class, int number, const char* message);
+  std::string m_last_error;
+  std::vector<std::string> m_warnings;
+};
+
+// " (GDAL: <message>)" when GDAL said something, else "".
+std::string gdal_says(const gdal_error_capture& errors);
+
+}  // namespace urbandict::io

@@ -1,0 +1,50 @@
+#pragma once
+// Writing output layers through OGR. The output appears complete or not at all: everything is
+// written to a temporary file beside the target, which is renamed over it only by commit().
+// Layers and fields are created from schemas/v1/layers.json, the one place that declares them.
+#include <cstdint>
+#include <string>
+#include <variant>
+#include <vector>
+
+class GDALDataset;
+
+namespace urbandict::io {
+
+using field_value = std::variant<std::monostate, std::int64_t, double, std::string>;
+
+struct output_row {
+  std::vector<field_value> fields;       // in the order of the layer's fields in layers.json
+  std::vector<unsigned char> wkb;        // empty: no geometry
+};
+
+class output_dataset {
+public:
+  // Picks the OGR driver by the target's extension, refuses an existing target unless
+  // `overwrite`, and any target that is one of `input_files`. Throws urbandict::error(status::output).
+  output_dataset(const std::string& target, bool overwrite, const std::vector<std::string>& input_files,
+                 const std::string& crs_wkt);
+  ~output_dataset();  // removes the temporary file unless committed
+  output_dataset(const output_dataset&) = delete;
+  output_dataset& operator=(const output_dataset&) = delete;
+
+  // Creates layer `name` of layers.json and writes rows in one transaction; returns the count.
+  std::int64_t write_layer(const std::string& name, const std::vector<output_row>& rows);
+  // Closes the dataset and renames it over the target.
+  void commit();
+
+  const std::string& driver() const noexcept { return m_driver; }
+  const std::string& target() const noexcept { return m_target; }
+
+private:
+  void discard() noexcept;
+  std::string m_target;
+  std::string m_temporary;
+  std::string m_driver;
+  std::string m_crs_wkt;
+  GDALDataset* m_ds = nullptr;
+  bool m_committed = false;
+  std::string m_previous_current_date;
+};
+
+}  // namespace urbandict::io

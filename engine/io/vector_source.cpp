@@ -1,0 +1,148 @@
+#include "io/vector_source.hpp"
+
+#include <memory>
+
+#include <cpl_vsi.h>
+#include <gdal_priv.h>
+#include <ogrsf_frmts.h>
+
+#include "core/error.hpp"
+#include "io/gdal_errors.hpp"
+
+namespace urbandict::io {
+namespace {
+
+struct dataset_closer {
+  void operator()(GDALDataset* ds) const noexcept { GDALClose(ds); }
+};
+
+std::string in_quotes(const std::string& s) { return "'" + s + "'"; }
+
+bool is_polygonal_or_unknown(OGRwkbGeometryType type) {
+  switch (wkbFlatten(type)) {
+    case wkbPolygon: case wkbMultiPolygon: case wkbCurvePolygon: case wkbMultiSurface:
+    case wkbSurface: case wkbPolyhedralSurface: case wkbTIN: case wkbTriangle:
+    case wkbUnknown: case wkbGeometryCollection:
+      return true;
+    default:
+      return false;
+  }
+}
+
+OGRLayer* choose_layer(GDALDataset& ds, const std::string& what, const std::string& wanted) {
+  std::string names;
+  for (int i = 0; i < ds.GetLayerCount(); ++i) names += (i ? ", " : "") + in_quotes(ds.GetLayer(i)->GetName());
+  if (ds.GetLayerCount() == 0) throw error(status::input_invalid, what + " has no vector layers");
+  if (!wanted.empty()) {
+    OGRLayer* layer = ds.GetLayerByName(wanted.c_str());
+    if (layer == nullptr) throw error(status::input_open, what + " has no layer " + in_quotes(wanted) + " (its layers: " + names + ")");
+    return layer;
+  }
+  if (ds.GetLayerCount() > 1)
+    throw error(status::input_invalid, what + " has " + std::to_string(ds.GetLayerCount()) + " layers (" + names +
+                                           "): name the one to read");
+  return ds.GetLayer(0);
+}
+
+int numeric_field_index(OGRLayer& layer, const std::string& what, const std::string& field) {
+  OGRFeatureDefn* defn = layer.GetLayerDefn();
+  const int index = defn->GetFieldIndex(field.c_str());
+  if (index < 0) {
+    std::string names;
+    for (int i = 0; i < defn->GetFieldCount(); ++i) names += (i ? ", " : "") + in_quotes(defn->GetFieldDefn(i)->GetNameRef());
+    throw error(status::input_invalid, what + " has no field " + in_quotes(field) + " (its fields: " + (names.empty() ? "none" : names) + ")");
+  }
+  const OGRFieldType type = defn->GetFieldDefn(index)->GetType();
+  if (type != OFTInteger && type != OFTInteger64 && type != OFTReal)
+    throw error(status::input_invalid, what + ": field " + in_quotes(field) + " is of type " +
+                                           OGRFieldDefn::GetFieldTypeName(type) + ", not a number");
+  return index;
+}
+
+}  // namespace
+
+vector_layer read_vector_layer(const std::string& role, const request::vector_source& source,
+                               const read_options& options, const progress& progress) {
+  gdal_error_capture gdal_errors;
+  const std::string file_what = role + " source " + in_quotes(source.path);
+  VSIStatBufL stat{};
+  if (VSIStatL(source.path.c_str(), &stat) != 0 && source.path.find(':') == std::string::npos)
+    throw error(status::input_open, file_what + " does not exist");
+  std::unique_ptr<GDALDataset, dataset_closer> ds(GDALDataset::Open(
+      source.path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY | GDAL_OF_VERBOSE_ERROR, nullptr, nullptr, nullptr));
+  if (!ds) throw error(status::input_open, file_what + " cannot be opened as a vector data source" + gdal_says(gdal_errors));
+
+  OGRLayer* layer = choose_layer(*ds, file_what, source.layer);
+  vector_layer out;
+  out.role = role;
+  out.path = source.path;
+  out.layer = layer->GetName();
+  out.driver = ds->GetDriver() != nullptr ? ds->GetDriver()->GetDescription() : "";
+  const std::string what = role + " layer " + in_quotes(out.layer) + " of " + in_quotes(source.path);
+  const OGRwkbGeometryType declared = layer->GetGeomType();
+  out.geometry_type = OGRGeometryTypeToName(declared);
+  if (declared == wkbNone) throw error(status::input_invalid, what + " has no geometry column");
+  if (!is_polygonal_or_unknown(declared))
+    throw error(status::input_invalid, what + " holds " + out.geometry_type + " geometries; " + role + " must be polygons");
+
+  OGRSpatialReference srs;
+  if (const OGRSpatialReference* declared_srs = layer->GetSpatialRef(); declared_srs != nullptr) {
+    srs = *declared_srs;
+  } else if (!options.assume_crs.empty()) {
+    if (srs.SetFromUserInput(options.assume_crs.c_str()) != OGRERR_NONE)
+      throw error(status::bad_request, "parameters.assume_crs: " + in_quotes(options.assume_crs) + " is not a CRS PROJ knows" + gdal_says(gdal_errors));
+  } else {
+    throw error(status::input_invalid, what + " declares no CRS: assign one to the file (ogr2ogr -a_srs EPSG:...) or give assume_crs");
+  }
+  srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  out.crs = describe(srs);
+  out.crs.assumed = layer->GetSpatialRef() == nullptr;
+
+  std::unique_ptr<OGRCoordinateTransformation> to_target;
+  if (options.target != nullptr) {
+    OGRSpatialReference target;
+    target.importFromWkt(options.target->wkt.c_str());
+    target.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+    if (!srs.IsSame(&target)) {
+      to_target.reset(OGRCreateCoordinateTransformation(&srs, &target));
+      if (!to_target)
+        throw error(status::input_invalid, what + ": its CRS " + in_quotes(out.crs.name) + " cannot be transformed to " +
+                                               in_quotes(options.target->name) + gdal_says(gdal_errors));
+    }
+  }
+
+  const int field = options.numeric_field.empty() ? -1 : numeric_field_index(*layer, what, options.numeric_field);
+  const GIntBig expected = layer->GetFeatureCount(FALSE);
+  layer->ResetReading();
+  gdal_errors.clear();
+  std::int64_t read = 0;
+  for (std::unique_ptr<OGRFeature> feature(layer->GetNextFeature()); feature; feature.reset(layer->GetNextFeature())) {
+    vector_feature f;
+    f.fid = feature->GetFID();
+    if (field >= 0 && feature->IsFieldSetAndNotNull(field)) f.value = feature->GetFieldAsDouble(field);
+    if (const OGRGeometry* g = feature->GetGeometryRef(); g != nullptr) {
+      std::unique_ptr<OGRGeometry> linear(g->hasCurveGeometry() ? g->getLinearGeometry() : g->clone());
+      if (linear->Is3D() || linear->IsMeasured() || g->hasCurveGeometry()) out.curved_or_3d_flattened = true;
+      linear->flattenTo2D();
+      if (to_target && linear->transform(to_target.get()) != OGRERR_NONE) {
+        f.problem = "cannot transform it to " + options.target->name + gdal_says(gdal_errors);
+      } else {
+        f.wkb.resize(linear->WkbSize());
+        linear->exportToWkb(wkbNDR, f.wkb.data(), wkbVariantIso);
+      }
+    }
+    out.features.push_back(std::move(f));
+    if (++read % 4096 == 0) progress.report(expected > 0 ? static_cast<double>(read) / static_cast<double>(expected) : 0.5, "reading " + role);
+  }
+  // A failure while reading means features were lost: stop rather than drop them silently.
+  if (!gdal_errors.last_error().empty())
+    throw error(status::input_invalid, what + " cannot be read completely (after " + std::to_string(read) + " features)" + gdal_says(gdal_errors));
+
+  char** files = ds->GetFileList();
+  for (char** f = files; f != nullptr && *f != nullptr; ++f) out.files.push_back(fingerprint_file(*f));
+  CSLDestroy(files);
+  progress.report(1.0, "read " + role);
+  return out;
+}
+
+}  // namespace urbandict::io

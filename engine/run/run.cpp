@@ -1,0 +1,246 @@
+#include "run/run.hpp"
+
+#include <algorithm>
+#include <map>
+#include <optional>
+
+#include <GeographicLib/Config.h>
+#include <gdal.h>
+#include <geos_c.h>
+#include <nlohmann/json.hpp>
+#include <proj.h>
+#include <sqlite3.h>
+
+#include "core/error.hpp"
+#include "core/version.hpp"
+#include "geom/geos.hpp"
+#include "geom/metric_frame.hpp"
+#include "geom/structures.hpp"
+#include "io/gdal_errors.hpp"
+#include "io/layer_writer.hpp"
+#include "io/raster_source.hpp"
+#include "io/vector_source.hpp"
+#include "request/request.hpp"
+
+namespace urbandict::run {
+namespace {
+
+using nlohmann::json;
+
+json crs_json(const io::crs_description& c) {
+  return {{"name", c.name},
+          {"authority", c.authority.empty() ? json(nullptr) : json(c.authority)},
+          {"kind", c.kind},
+          {"linear_unit", c.linear_unit.empty() ? json(nullptr) : json(c.linear_unit)},
+          {"unit_to_metre", c.unit_to_metre ? json(*c.unit_to_metre) : json(nullptr)},
+          {"assumed", c.assumed}};
+}
+
+json files_json(const std::vector<io::file_fingerprint>& files) {
+  json list = json::array();
+  for (const auto& f : files) list.push_back({{"path", f.path}, {"bytes", f.bytes}, {"sha256", f.sha256}});
+  return list;
+}
+
+json optional_json(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+
+json stats_json(std::vector<double> values) {
+  if (values.empty()) return json::object();
+  std::sort(values.begin(), values.end());
+  double total = 0;
+  for (double v : values) total += v;
+  const std::size_t n = values.size();
+  const double median = n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+  return {{"min", values.front()}, {"median", median}, {"mean", total / static_cast<double>(n)}, {"max", values.back()}, {"total", total}};
+}
+
+std::string joined(const std::vector<std::int64_t>& ids) {
+  std::string s;
+  for (auto id : ids) s += (s.empty() ? "" : ",") + std::to_string(id);
+  return s;
+}
+
+struct inputs_read {
+  std::optional<io::vector_layer> parcels;
+  std::optional<io::vector_layer> buildings;
+};
+
+json vector_input_json(const io::vector_layer& layer, std::int64_t accepted, std::int64_t repaired,
+                       const std::vector<geom::rejected_feature>& rejected) {
+  const auto count = std::count_if(rejected.begin(), rejected.end(), [&](const geom::rejected_feature& r) { return r.source == layer.role; });
+  return {{"path", layer.path}, {"layer", layer.layer}, {"driver", layer.driver}, {"geometry_type", layer.geometry_type},
+          {"crs", crs_json(layer.crs)}, {"features", layer.features.size()}, {"accepted", accepted}, {"rejected", count},
+          {"repaired", repaired}, {"files", files_json(layer.files)}};
+}
+
+// Raster facts and how many structures it covers (centroid on a valid pixel).
+json raster_json(const std::string& path, const geom::metric_frame& frame, const geom::assembly& built, json& warnings) {
+  io::raster_source raster(path);
+  const io::raster_info& info = raster.info();
+  json overviews = json::array();
+  for (const auto& o : info.overviews) overviews.push_back({{"width", o.width}, {"height", o.height}, {"pixel_size_m", optional_json(o.pixel_size_m)}});
+  json coverage = {{"structures", built.structures.size()}, {"covered", 0}, {"fraction", nullptr}};
+  std::vector<double> x, y;
+  for (const auto& s : built.structures) {
+    x.push_back(s.origin_lonlat.x);
+    y.push_back(s.origin_lonlat.y);
+  }
+  if (!frame.lonlat_to(info.crs.wkt, x, y)) {
+    coverage["note"] = "the raster's CRS '" + info.crs.name + "' cannot be related to the vector CRS, so no structure can be sampled";
+    warnings.push_back(coverage["note"]);
+  } else {
+    const auto values = raster.sample(x, y, 1, 0);
+    const auto covered = std::count_if(values.begin(), values.end(), [](const auto& v) { return v.has_value(); });
+    coverage["covered"] = covered;
+    if (!values.empty()) coverage["fraction"] = static_cast<double>(covered) / static_cast<double>(values.size());
+  }
+  return {{"path", info.path}, {"driver", info.driver}, {"crs", crs_json(info.crs)}, {"width", info.width}, {"height", info.height},
+          {"bands", info.bands}, {"band_types", info.band_types}, {"pixel_size", {info.geotransform[1], info.geotransform[5]}},
+          {"pixel_size_m", optional_json(info.pixel_size_m)}, {"nodata", optional_json(info.nodata)}, {"overviews", overviews},
+          {"files", files_json(info.files)}, {"coverage", coverage}};
+}
+
+std::vector<io::output_row> structure_rows(const geom::geos_context& geos, const geom::assembly& built) {
+  std::vector<io::output_row> rows;
+  rows.reserve(built.structures.size());
+  for (const auto& s : built.structures) {
+    auto opt = [](const std::optional<double>& v) { return v ? io::field_value(*v) : io::field_value(std::monostate{}); };
+    rows.push_back({{s.id, s.source, s.source_fid, joined(s.parcel_fids), joined(s.building_fids),
+                     static_cast<std::int64_t>(s.building_fids.size()), s.area_m2, s.perimeter_m, s.building_area_m2,
+                     opt(s.height_m), opt(s.max_height_m), opt(s.scale_factor)},
+                    geom::to_wkb(geos, s.geometry.get())});
+  }
+  return rows;
+}
+
+std::vector<io::output_row> rejected_rows(const geom::assembly& built) {
+  std::vector<io::output_row> rows;
+  for (const auto& r : built.rejected) rows.push_back({{r.source, r.fid, r.reason, r.detail}, r.wkb});
+  return rows;
+}
+
+std::vector<io::output_row> run_rows(const request::run_request& request, const json& report) {
+  std::vector<io::output_row> rows;
+  auto add = [&](const std::string& key, const std::string& value) { rows.push_back({{key, value}, {}}); };
+  add("request", json({{"algorithm", request.algorithm}, {"parameters", request.parameters}}).dump());
+  for (const auto& [name, version] : report["versions"].items()) add("version." + name, version.get<std::string>());
+  for (const char* role : {"parcels", "buildings", "raster"}) {
+    if (!report["inputs"].contains(role)) continue;
+    const auto& input = report["inputs"][role];
+    add(std::string("input.") + role + ".path", input["path"]);
+    if (input.contains("layer")) add(std::string("input.") + role + ".layer", input["layer"]);
+    add(std::string("input.") + role + ".files", input["files"].dump());
+  }
+  add("count.structures", std::to_string(report["structures"]["count"].get<std::int64_t>()));
+  add("count.rejected", std::to_string(report["rejected"]["count"].get<std::int64_t>()));
+  for (const auto& [reason, n] : report["rejected"]["by_reason"].items()) add("count.rejected." + reason, std::to_string(n.get<std::int64_t>()));
+  return rows;
+}
+
+json versions_json() {
+  return {{"urbandict", version_string()}, {"gdal", GDALVersionInfo("RELEASE_NAME")}, {"proj", proj_info().version},
+          {"geos", GEOSversion()}, {"geographiclib", GEOGRAPHICLIB_VERSION_STRING}, {"sqlite", sqlite3_libversion()}};
+}
+
+}  // namespace
+
+std::string execute(const std::string& request_json, const progress& progress) {
+  const request::run_request request = request::parse(request_json);
+  const auto& in = request.inputs;
+  io::gdal_error_capture gdal_errors;
+  geom::proj_context proj;
+  geom::geos_context geos;
+  json warnings = json::array();
+
+  inputs_read read;
+  const double input_end = in.buildings ? 0.2 : 0.35;
+  if (in.parcels) {
+    io::read_options options;
+    options.assume_crs = in.assume_crs;
+    read.parcels = io::read_vector_layer("parcels", *in.parcels, options, progress.sub(0.0, input_end));
+  }
+  if (in.buildings) {
+    io::read_options options;
+    options.assume_crs = in.assume_crs;
+    options.numeric_field = !in.height_field.empty() ? in.height_field : in.floors_field;
+    options.target = read.parcels ? &read.parcels->crs : nullptr;
+    read.buildings = io::read_vector_layer("buildings", *in.buildings, options, progress.sub(input_end, 0.35));
+  }
+  const io::vector_layer& frame_layer = read.parcels ? *read.parcels : *read.buildings;
+  const std::string frame_what = frame_layer.role + " layer '" + frame_layer.layer + "' of '" + frame_layer.path + "'";
+  const geom::metric_frame frame(proj, (read.parcels ? read.parcels->crs : read.buildings->crs).wkt, frame_what);
+
+  geom::assembly_options assembly_options;
+  assembly_options.min_area_m2 = in.min_area_m2;
+  assembly_options.building_share_min = in.building_share_min;
+  assembly_options.height_per_unit = in.floors_field.empty() ? 1.0 : in.storey_height_m;
+  const geom::assembly built = geom::assemble(geos, frame, read.parcels ? &*read.parcels : nullptr,
+                                              read.buildings ? &*read.buildings : nullptr, assembly_options, progress.sub(0.35, 0.75));
+  if (read.parcels && built.structures.empty())
+    throw error(status::input_invalid, frame_what + ": none of its " + std::to_string(read.parcels->features.size()) +
+                                           " features is a usable polygon (see the rejected reasons with inspect)");
+
+  json report;
+  report["urbandict_version"] = version_string();
+  report["algorithm"] = request.algorithm;
+  report["parameters"] = request.parameters;
+  report["versions"] = versions_json();
+  report["inputs"] = json::object();
+  if (read.parcels) report["inputs"]["parcels"] = vector_input_json(*read.parcels, built.parcels_accepted, built.parcels_repaired, built.rejected);
+  if (read.buildings) {
+    json b = vector_input_json(*read.buildings, built.buildings_accepted, built.buildings_repaired, built.rejected);
+    b["on_no_parcel"] = built.buildings_on_no_parcel;
+    if (!in.height_field.empty() || !in.floors_field.empty())
+      b["height"] = {{"field", !in.height_field.empty() ? in.height_field : in.floors_field},
+                     {"kind", !in.height_field.empty() ? "height" : "floors"},
+                     {"with_value", built.heights_with_value}, {"missing", built.heights_missing}};
+    report["inputs"]["buildings"] = b;
+  }
+  for (const auto* layer : {read.parcels ? &*read.parcels : nullptr, read.buildings ? &*read.buildings : nullptr})
+    if (layer != nullptr && layer->curved_or_3d_flattened)
+      warnings.push_back(layer->role + ": curved, Z or M geometries were linearised and flattened to 2D");
+  if (!in.raster.empty()) report["inputs"]["raster"] = raster_json(in.raster, frame, built, warnings);
+  progress.report(0.8, "inputs summarised");
+
+  std::vector<double> areas;
+  std::int64_t joined_count = 0, with_buildings = 0;
+  for (const auto& s : built.structures) {
+    areas.push_back(s.area_m2);
+    joined_count += s.parcel_fids.size() > 1 ? 1 : 0;
+    with_buildings += s.building_fids.empty() ? 0 : 1;
+  }
+  report["structures"] = {{"count", built.structures.size()}, {"joined", joined_count}, {"with_buildings", with_buildings}, {"area_m2", stats_json(areas)}};
+  json by_reason = json::object();
+  json examples = json::array();
+  for (const auto& r : built.rejected) {
+    by_reason[r.reason] = by_reason.value(r.reason, 0) + 1;
+    if (examples.size() < 20) examples.push_back({{"source", r.source}, {"fid", r.fid}, {"reason", r.reason}, {"detail", r.detail}});
+  }
+  report["rejected"] = {{"count", built.rejected.size()}, {"by_reason", by_reason}, {"examples", examples}};
+
+  if (request.algorithm == "build") {
+    std::vector<std::string> input_files;
+    for (const char* role : {"parcels", "buildings", "raster"})
+      if (report["inputs"].contains(role))
+        for (const auto& f : report["inputs"][role]["files"]) input_files.push_back(f["path"]);
+    io::output_dataset output(request.output, request.overwrite, input_files, frame_layer.crs.wkt);
+    json layers = json::array();
+    layers.push_back({{"name", "structures"}, {"features", output.write_layer("structures", structure_rows(geos, built))}});
+    progress.report(0.9, "wrote structures");
+    layers.push_back({{"name", "rejected"}, {"features", output.write_layer("rejected", rejected_rows(built))}});
+    layers.push_back({{"name", "run"}, {"features", 0}});
+    report["output"] = {{"path", request.output}, {"driver", output.driver()}, {"layers", layers}};
+    report["warnings"] = warnings;
+    const auto rows = run_rows(request, report);
+    report["output"]["layers"][2]["features"] = rows.size();
+    output.write_layer("run", rows);
+    progress.check();
+    output.commit();
+  }
+  report["warnings"] = warnings;
+  for (const auto& w : gdal_errors.warnings()) report["warnings"].push_back("GDAL: " + w);
+  progress.report(1.0, "done");
+  return report.dump(2);
+}
+
+}  // namespace urbandict::run

@@ -1,0 +1,2 @@
+add_subdirectory(capi)
+add_subdirectory(cli)

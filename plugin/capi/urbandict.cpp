@@ -1,0 +1,157 @@
+// The C ABI over the engine. Every entry point goes through guarded(), the one place where
+// C++ exceptions are caught and turned into a status code and the context's error text.
+#include "urbandict.h"
+
+#include <atomic>
+#include <cstdlib>
+#include <cstring>
+#include <mutex>
+#include <new>
+#include <string>
+
+#include <gdal.h>
+
+#include "core/error.hpp"
+#include "core/progress.hpp"
+#include "core/version.hpp"
+#include "request/request.hpp"
+#include "run/run.hpp"
+
+using urbandict::status;
+
+static_assert(UD_OK == static_cast<int>(status::ok));
+static_assert(UD_ERROR == static_cast<int>(status::internal));
+static_assert(UD_MISUSE == static_cast<int>(status::misuse));
+static_assert(UD_NOMEM == static_cast<int>(status::no_memory));
+static_assert(UD_BAD_REQUEST == static_cast<int>(status::bad_request));
+static_assert(UD_INPUT_OPEN == static_cast<int>(status::input_open));
+static_assert(UD_INPUT_INVALID == static_cast<int>(status::input_invalid));
+static_assert(UD_OUTPUT == static_cast<int>(status::output));
+static_assert(UD_INTERRUPTED == static_cast<int>(status::interrupted));
+
+struct ud_context {
+  std::string message;
+  int code = UD_OK;
+  std::atomic<bool> cancel_requested{false};
+};
+
+namespace {
+
+void register_gdal_drivers() {
+  static std::once_flag once;
+  std::call_once(once, [] { GDALAllRegister(); });
+}
+
+void remember(ud_context* ctx, int code, const char* message) {
+  if (ctx == nullptr) return;
+  ctx->code = code;
+  try {
+    ctx->message = message;
+  } catch (...) {
+    ctx->message.clear();
+  }
+}
+
+template <class Fn>
+int guarded(ud_context* ctx, Fn&& fn) noexcept {
+  try {
+    fn();
+    remember(ctx, UD_OK, "");
+    return UD_OK;
+  } catch (const urbandict::error& e) {
+    remember(ctx, static_cast<int>(e.code()), e.what());
+    return static_cast<int>(e.code());
+  } catch (const std::bad_alloc&) {
+    remember(ctx, UD_NOMEM, "out of memory");
+    return UD_NOMEM;
+  } catch (const std::exception& e) {
+    remember(ctx, UD_ERROR, (std::string("internal error: ") + e.what()).c_str());
+    return UD_ERROR;
+  } catch (...) {
+    remember(ctx, UD_ERROR, "internal error: unknown exception");
+    return UD_ERROR;
+  }
+}
+
+char* copy_out(const std::string& text) {
+  char* out = static_cast<char*>(std::malloc(text.size() + 1));
+  if (out == nullptr) throw std::bad_alloc();
+  std::memcpy(out, text.c_str(), text.size() + 1);
+  return out;
+}
+
+}  // namespace
+
+extern "C" {
+
+const char* ud_version(void) { return UD_VERSION; }
+int ud_version_number(void) { return urbandict::version_number(); }
+int ud_abi_version(void) { return UD_ABI_VERSION; }
+
+int ud_context_new(ud_context** out) {
+  if (out == nullptr) return UD_MISUSE;
+  *out = nullptr;
+  return guarded(nullptr, [&] {
+    register_gdal_drivers();
+    *out = new ud_context();
+  });
+}
+
+void ud_context_free(ud_context* ctx) { delete ctx; }
+
+const char* ud_errmsg(const ud_context* ctx) {
+  if (ctx == nullptr) return "the urbandict context is NULL";
+  return ctx->message.c_str();
+}
+
+int ud_errcode(const ud_context* ctx) { return ctx == nullptr ? UD_MISUSE : ctx->code; }
+
+const char* ud_errstr(int status_code) {
+  switch (status_code) {
+    case UD_OK: return "ok";
+    case UD_ERROR: return "internal error";
+    case UD_MISUSE: return "misuse of the interface";
+    case UD_NOMEM: return "out of memory";
+    case UD_BAD_REQUEST: return "bad request";
+    case UD_INPUT_OPEN: return "input cannot be opened";
+    case UD_INPUT_INVALID: return "input cannot be used";
+    case UD_OUTPUT: return "output cannot be written";
+    case UD_INTERRUPTED: return "user interrupt";
+    default: return "unknown status";
+  }
+}
+
+void ud_free(void* p) { std::free(p); }
+
+int ud_algorithms_json(ud_context* ctx, char** out_json) {
+  if (out_json == nullptr) {
+    remember(ctx, UD_MISUSE, "ud_algorithms_json: out_json is NULL");
+    return UD_MISUSE;
+  }
+  *out_json = nullptr;
+  return guarded(ctx, [&] { *out_json = copy_out(urbandict::request::algorithms_description().dump(2)); });
+}
+
+int ud_run(ud_context* ctx, const char* request_json, ud_progress_fn progress_fn, void* user_data, char** out_report_json) {
+  if (out_report_json != nullptr) *out_report_json = nullptr;
+  if (ctx == nullptr) return UD_MISUSE;
+  if (request_json == nullptr) {
+    remember(ctx, UD_MISUSE, "ud_run: request_json is NULL");
+    return UD_MISUSE;
+  }
+  ctx->cancel_requested.store(false);
+  return guarded(ctx, [&] {
+    register_gdal_drivers();
+    const urbandict::progress progress(progress_fn, user_data, &ctx->cancel_requested);
+    std::string report = urbandict::run::execute(request_json, progress);
+    if (out_report_json != nullptr) *out_report_json = copy_out(report);
+  });
+}
+
+int ud_cancel(ud_context* ctx) {
+  if (ctx == nullptr) return UD_MISUSE;
+  ctx->cancel_requested.store(true);
+  return UD_OK;
+}
+
+}  // extern "C"

@@ -1,0 +1,158 @@
+/*
+** urbandict.h — the C interface of urbandict.
+**
+** urbandict discovers a small dictionary of real city structures (parcels with their
+** buildings) from which every parcel can be re-instantiated by a rotation and a translation
+** within an error given in metres, and writes the result as ordinary GIS layers.
+**
+** This header is the whole contract between the engine and its hosts (the `urbandict`
+** command-line tool, the Python binding, the QGIS Processing provider, your program).
+** It is C99, and no C++ type or exception crosses it.
+**
+** STABILITY. The C interface is kept stable: a function, once released, keeps its name,
+** its signature and its meaning. A changed signature gets a new name with a `_v2` suffix;
+** the old one stays. UD_ABI_VERSION counts these interface revisions and is kept apart from
+** the release version (UD_VERSION), which also moves for changes that do not touch this file.
+**
+** CONVENTIONS.
+**  - Every function that can fail returns an int status code (UD_OK on success).
+**  - Handles are opaque and come back through out-parameters.
+**  - Strings in and out are UTF-8 and NUL-terminated.
+**  - Memory returned to the caller is freed with ud_free(); the function's doc block says so.
+**  - Error text lives in the context: ud_errmsg() gives the message of the last failed call
+**    on that context.
+**  - THREADS: a context is used by one thread at a time, except ud_cancel(), which any thread
+**    may call. Different contexts are independent and may run in parallel threads.
+**  - Requests are JSON documents validated against schemas/v1/request.schema.json and the
+**    algorithm descriptions returned by ud_algorithms_json(); reports are JSON documents
+**    described by schemas/v1/report.schema.json.
+*/
+#ifndef URBANDICT_H
+#define URBANDICT_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#if defined(_WIN32)
+#  if defined(URBANDICT_BUILDING)
+#    define UD_API __declspec(dllexport)
+#  else
+#    define UD_API __declspec(dllimport)
+#  endif
+#else
+#  define UD_API __attribute__((visibility("default")))
+#endif
+
+/*
+** VERSIONS. UD_VERSION_NUMBER is major*1000000 + minor*1000 + patch of the release this
+** header belongs to; ud_version_number() returns that of the library actually loaded, so a
+** host can check that the two agree (as sqlite3_libversion_number() pairs with
+** SQLITE_VERSION_NUMBER).
+*/
+#define UD_VERSION        "0.1.0"
+#define UD_VERSION_MAJOR  0
+#define UD_VERSION_MINOR  1
+#define UD_VERSION_PATCH  0
+#define UD_VERSION_NUMBER (UD_VERSION_MAJOR * 1000000 + UD_VERSION_MINOR * 1000 + UD_VERSION_PATCH)
+#define UD_ABI_VERSION    1
+
+/* Release version of the loaded library, as text ("0.1.0"). Static storage: do not free. */
+UD_API const char *ud_version(void);
+/* Release version of the loaded library as UD_VERSION_NUMBER encodes it. */
+UD_API int ud_version_number(void);
+/* Interface revision of the loaded library (UD_ABI_VERSION it was built with). */
+UD_API int ud_abi_version(void);
+
+/*
+** STATUS CODES, grouped in ranges as proj.h does: 1–9 the call itself, 10–19 the request,
+** 20–29 the inputs, 30–39 the output, 40–49 the run's course.
+*/
+#define UD_OK              0  /* success */
+#define UD_ERROR           1  /* an internal error; the message says what */
+#define UD_MISUSE          2  /* a NULL handle or out-parameter where one is required */
+#define UD_NOMEM           3  /* out of memory */
+#define UD_BAD_REQUEST    10  /* the request is not valid JSON or breaks its schema */
+#define UD_INPUT_OPEN     20  /* an input file or layer cannot be opened */
+#define UD_INPUT_INVALID  21  /* an input opened but cannot be used (wrong geometry type, no CRS, missing field...) */
+#define UD_OUTPUT         30  /* the output cannot be written (exists, is an input, no permission, disk full...) */
+#define UD_INTERRUPTED    40  /* the progress callback or ud_cancel() stopped the run; no output was left */
+
+/*
+** Progress callback, in GDAL's shape (GDALProgressFunc): `complete` runs from 0 to 1,
+** `message` is a short UTF-8 text or NULL, `user_data` is what the caller passed. Return
+** non-zero to continue and 0 to cancel: the run stops at its next check, removes anything it
+** was writing and returns UD_INTERRUPTED. It is called on the thread that called ud_run().
+*/
+typedef int (*ud_progress_fn)(double complete, const char *message, void *user_data);
+
+/* An opaque context: error state, cancellation flag and the per-run library contexts. */
+typedef struct ud_context ud_context;
+
+/*
+** Creates a context and stores it in *out. Returns UD_OK, UD_MISUSE if out is NULL, or
+** UD_NOMEM (then *out is NULL). Free it with ud_context_free().
+*/
+UD_API int ud_context_new(ud_context **out);
+
+/* Frees a context and everything it owns. ud_context_free(NULL) is a harmless no-op. */
+UD_API void ud_context_free(ud_context *ctx);
+
+/*
+** The message of the last failed call on ctx, in UTF-8, or "" after a success. The text
+** belongs to the context and stays valid until the next call on it: do not free it.
+** ud_errmsg(NULL) returns a static message saying the context is NULL.
+*/
+UD_API const char *ud_errmsg(const ud_context *ctx);
+
+/* The status code of the last call on ctx (UD_OK after a success); UD_MISUSE for NULL. */
+UD_API int ud_errcode(const ud_context *ctx);
+
+/* A static English description of a status code ("user interrupt" for UD_INTERRUPTED). */
+UD_API const char *ud_errstr(int status);
+
+/*
+** Frees memory that a ud_ function returned to the caller (reports, algorithm JSON).
+** ud_free(NULL) is a harmless no-op.
+*/
+UD_API void ud_free(void *p);
+
+/*
+** The algorithms this library runs, as a JSON document (schemas/v1/algorithms.json,
+** expanded): for each algorithm its id, description, parameters (id, description, type,
+** default, range or choices, whether required) and outputs. Hosts build their forms and
+** options from it. On UD_OK *out_json is a NUL-terminated string the caller frees with
+** ud_free(). ctx may be NULL (then no error text is kept).
+*/
+UD_API int ud_algorithms_json(ud_context *ctx, char **out_json);
+
+/*
+** Runs one algorithm. `request_json` is a JSON object
+**     {"algorithm": "build", "parameters": {"parcels": "city.gpkg", "eps": 1.0, ...}}
+** validated before anything is opened; a bad field is named in the error text.
+** `progress` may be NULL; `user_data` is passed to it unchanged.
+**
+** On UD_OK, *out_report_json (if out_report_json is not NULL) receives the JSON report,
+** which the caller frees with ud_free(). On failure *out_report_json is NULL, the status is
+** returned and ud_errmsg(ctx) explains it. Inputs are opened read-only and never modified;
+** an output is written to a temporary file beside its target and renamed only when
+** complete, so it appears complete or not at all.
+**
+** One call at a time per context; ud_cancel() may be called from another thread.
+*/
+UD_API int ud_run(ud_context *ctx, const char *request_json, ud_progress_fn progress,
+                  void *user_data, char **out_report_json);
+
+/*
+** Asks the run in progress on ctx to stop at its next check (it then returns
+** UD_INTERRUPTED and leaves no output). Safe to call from any thread, and when no run is in
+** progress (the flag is cleared when the next ud_run() starts). Returns UD_OK, or UD_MISUSE
+** for NULL.
+*/
+UD_API int ud_cancel(ud_context *ctx);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* URBANDICT_H */

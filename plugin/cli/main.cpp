@@ -1,0 +1,248 @@
+// urbandict: the command-line tool. A thin client of the C ABI (urbandict.h): its subcommands
+// and options are built from ud_algorithms_json(), so a parameter declared in
+// schemas/v1/algorithms.json appears here, with its help, without being written again.
+//
+// Exit status: 0 success, 1 the run failed, 2 a bad command line or request.
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "urbandict.h"
+
+namespace {
+
+using nlohmann::json;
+
+constexpr int exit_failed = 1;
+constexpr int exit_usage = 2;
+
+struct context_closer {
+  void operator()(ud_context* ctx) const noexcept { ud_context_free(ctx); }
+};
+
+// GDAL's terminal progress: 0...10...20...30...40...50...60...70...80...90...100 - done.
+int print_progress(double complete, const char*, void* user_data) {
+  int& printed = *static_cast<int*>(user_data);
+  const int reached = static_cast<int>(std::floor(complete * 40.0 + 1e-9));
+  for (; printed < reached && printed < 40; ++printed) {
+    const int step = printed + 1;
+    if (step % 4 == 0) std::fprintf(stderr, "%d", step / 4 * 10);
+    else std::fputc('.', stderr);
+  }
+  if (complete >= 1.0 && printed == 40) {
+    std::fputs(" - done.\n", stderr);
+    ++printed;
+  }
+  std::fflush(stderr);
+  return 1;
+}
+
+std::string figure(double v, int precision = 1) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(precision);
+  s << v;
+  return s.str();
+}
+
+std::string describe_crs(const json& crs) {
+  std::string text = crs.value("name", "?");
+  if (crs.contains("authority") && crs["authority"].is_string()) text += " (" + crs["authority"].get<std::string>() + ")";
+  text += ", " + crs.value("kind", "?");
+  if (crs.contains("linear_unit") && crs["linear_unit"].is_string()) text += ", unit " + crs["linear_unit"].get<std::string>();
+  if (crs.value("assumed", false)) text += ", assumed (the source declares none)";
+  return text;
+}
+
+void print_vector_input(const char* label, const json& in) {
+  std::printf("%-11s%s, layer '%s' (%s)\n", label, in["path"].get<std::string>().c_str(), in["layer"].get<std::string>().c_str(),
+              in["driver"].get<std::string>().c_str());
+  std::printf("%-11sCRS %s\n", "", describe_crs(in["crs"]).c_str());
+  std::printf("%-11s%lld features: %lld accepted (%lld repaired), %lld rejected\n", "", in["features"].get<long long>(),
+              in["accepted"].get<long long>(), in.value("repaired", 0LL), in["rejected"].get<long long>());
+  if (in.contains("height"))
+    std::printf("%-11s%s field '%s': %lld with a value, %lld missing\n", "", in["height"]["kind"].get<std::string>().c_str(),
+                in["height"]["field"].get<std::string>().c_str(), in["height"]["with_value"].get<long long>(),
+                in["height"]["missing"].get<long long>());
+  if (in.contains("on_no_parcel") && in["on_no_parcel"].get<long long>() > 0)
+    std::printf("%-11s%lld buildings lie on no parcel (listed in rejected)\n", "", in["on_no_parcel"].get<long long>());
+}
+
+void print_summary(const json& report) {
+  const json& inputs = report["inputs"];
+  if (inputs.contains("parcels")) print_vector_input("parcels", inputs["parcels"]);
+  if (inputs.contains("buildings")) print_vector_input("buildings", inputs["buildings"]);
+  if (inputs.contains("raster")) {
+    const json& r = inputs["raster"];
+    std::printf("%-11s%s (%s), %d x %d px, %d band(s)\n", "raster", r["path"].get<std::string>().c_str(),
+                r["driver"].get<std::string>().c_str(), r["width"].get<int>(), r["height"].get<int>(), r["bands"].get<int>());
+    std::printf("%-11sCRS %s\n", "", describe_crs(r["crs"]).c_str());
+    if (r["pixel_size_m"].is_number()) std::printf("%-11spixel %s m on the ground", "", figure(r["pixel_size_m"].get<double>(), 2).c_str());
+    std::printf(", %zu overview(s)", r["overviews"].size());
+    for (const auto& o : r["overviews"]) std::printf(" %dx%d", o["width"].get<int>(), o["height"].get<int>());
+    std::printf("\n");
+    const json& c = r["coverage"];
+    if (c["fraction"].is_number())
+      std::printf("%-11scovers %lld of %lld structures (%s %%)\n", "", c["covered"].get<long long>(), c["structures"].get<long long>(),
+                  figure(100.0 * c["fraction"].get<double>()).c_str());
+    else
+      std::printf("%-11scoverage unknown: %s\n", "", c.value("note", "no structures").c_str());
+  }
+  const json& s = report["structures"];
+  std::printf("%-11s%lld: %lld joined from several parcels, %lld with buildings\n", "structures", s["count"].get<long long>(),
+              s.value("joined", 0LL), s.value("with_buildings", 0LL));
+  if (s.contains("area_m2") && s["area_m2"].contains("min")) {
+    const json& a = s["area_m2"];
+    std::printf("%-11sground area m2: min %s, median %s, mean %s, max %s, total %s\n", "", figure(a["min"]).c_str(),
+                figure(a["median"]).c_str(), figure(a["mean"]).c_str(), figure(a["max"]).c_str(), figure(a["total"]).c_str());
+  }
+  const json& rej = report["rejected"];
+  std::printf("%-11s%lld", "rejected", rej["count"].get<long long>());
+  std::string sep = ": ";
+  for (const auto& [reason, n] : rej["by_reason"].items()) {
+    std::printf("%s%s %lld", sep.c_str(), reason.c_str(), n.get<long long>());
+    sep = ", ";
+  }
+  std::printf("\n");
+  for (const auto& e : rej.value("examples", json::array()))
+    std::printf("%-11s%s fid %lld: %s - %s\n", "", e["source"].get<std::string>().c_str(), e["fid"].get<long long>(),
+                e["reason"].get<std::string>().c_str(), e["detail"].get<std::string>().c_str());
+  for (const auto& w : report.value("warnings", json::array())) std::printf("%-11s%s\n", "warning", w.get<std::string>().c_str());
+  if (report.contains("output")) {
+    const json& o = report["output"];
+    std::printf("%-11s%s (%s):", "output", o["path"].get<std::string>().c_str(), o["driver"].get<std::string>().c_str());
+    for (const auto& l : o["layers"]) std::printf(" %s %lld", l["name"].get<std::string>().c_str(), l["features"].get<long long>());
+    std::printf("\n");
+  }
+}
+
+// One subcommand's parameters as given on the command line, kept as text until they are
+// turned into the JSON types their schema declares.
+struct given_parameters {
+  std::map<std::string, std::string> text;
+  std::map<std::string, bool> flags;
+};
+
+std::string option_help(const json& p) {
+  std::string help = p["description"];
+  if (p.contains("default")) help += " [default: " + p["default"].dump() + "]";
+  std::string range;
+  if (p.contains("minimum")) range += ">= " + p["minimum"].dump();
+  if (p.contains("exclusiveMinimum")) range += "> " + p["exclusiveMinimum"].dump();
+  if (p.contains("maximum")) range += std::string(range.empty() ? "" : ", ") + "<= " + p["maximum"].dump();
+  if (!range.empty()) help += " [range: " + range + "]";
+  return help;
+}
+
+// The JSON value of a parameter given as text, typed by its schema; bad text is a usage error.
+json typed_value(const json& p, const std::string& text) {
+  const std::string type = p["type"];
+  const std::string option = p["cli"];
+  if (type == "number" || type == "integer") {
+    char* end = nullptr;
+    const double v = std::strtod(text.c_str(), &end);
+    if (text.empty() || end == nullptr || *end != '\0' || !std::isfinite(v))
+      throw CLI::ValidationError(option, "'" + text + "' is not a number");
+    if (type == "integer") {
+      if (v != std::floor(v)) throw CLI::ValidationError(option, "'" + text + "' is not an integer");
+      return static_cast<long long>(v);
+    }
+    return v;
+  }
+  return text;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ud_context* raw = nullptr;
+  if (ud_context_new(&raw) != UD_OK) {
+    std::fprintf(stderr, "urbandict: error: cannot create a context\n");
+    return exit_failed;
+  }
+  std::unique_ptr<ud_context, context_closer> ctx(raw);
+  char* algorithms_text = nullptr;
+  if (ud_algorithms_json(ctx.get(), &algorithms_text) != UD_OK) {
+    std::fprintf(stderr, "urbandict: error: %s\n", ud_errmsg(ctx.get()));
+    return exit_failed;
+  }
+  const json algorithms = json::parse(algorithms_text);
+  ud_free(algorithms_text);
+
+  CLI::App app{"urbandict: discover a small dictionary of real city structures (parcels with their buildings) "
+               "from which every parcel is re-instantiated by rotation and translation within an error in metres."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("urbandict ") + ud_version());
+  bool as_json = false;
+  bool quiet = false;
+  std::map<std::string, given_parameters> given;
+  std::map<std::string, CLI::App*> subcommands;
+  for (const auto& algorithm : algorithms["algorithms"]) {
+    const std::string id = algorithm["id"];
+    CLI::App* sub = app.add_subcommand(id, algorithm["description"].get<std::string>());
+    subcommands[id] = sub;
+    given_parameters& values = given[id];
+    for (const auto& p : algorithm["parameters"]) {
+      const std::string pid = p["id"];
+      std::string names = p["cli"].get<std::string>();
+      if (p.contains("cli_short")) names = p["cli_short"].get<std::string>() + "," + names;
+      if (p["type"] == "boolean") {
+        sub->add_flag(names, values.flags[pid], option_help(p));
+      } else {
+        CLI::Option* option = sub->add_option(names, values.text[pid], option_help(p));
+        if (p["type"] == "number" || p["type"] == "integer") option->type_name("NUMBER");
+        if (p.value("required", false)) option->required();
+      }
+    }
+    sub->add_flag("--json", as_json, "Print the JSON report (schemas/v1/report.schema.json) instead of a summary");
+    sub->add_flag("-q,--quiet", quiet, "Do not print progress");
+  }
+
+  std::string chosen;
+  json parameters = json::object();
+  try {
+    app.parse(argc, argv);
+    for (const auto& [id, sub] : subcommands)
+      if (sub->parsed()) chosen = id;
+    for (const auto& algorithm : algorithms["algorithms"]) {
+      if (algorithm["id"] != chosen) continue;
+      for (const auto& p : algorithm["parameters"]) {
+        const std::string pid = p["id"];
+        if (p["type"] == "boolean") {
+          if (given[chosen].flags[pid]) parameters[pid] = true;
+        } else if (subcommands[chosen]->count(p["cli"].get<std::string>()) > 0) {
+          parameters[pid] = typed_value(p, given[chosen].text[pid]);
+        }
+      }
+    }
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : exit_usage;
+  }
+
+  const std::string request = json({{"algorithm", chosen}, {"parameters", parameters}}).dump();
+  int printed = 0;
+  char* report_text = nullptr;
+  const int rc = ud_run(ctx.get(), request.c_str(), quiet ? nullptr : &print_progress, &printed, &report_text);
+  if (!quiet && printed > 0 && printed <= 40) std::fputc('\n', stderr);
+  if (rc != UD_OK) {
+    std::fprintf(stderr, "urbandict %s: error: %s\n", chosen.c_str(), ud_errmsg(ctx.get()));
+    return rc == UD_BAD_REQUEST ? exit_usage : exit_failed;
+  }
+  const json report = json::parse(report_text);
+  ud_free(report_text);
+  if (as_json) {
+    std::cout << report.dump(2) << "\n";
+  } else {
+    print_summary(report);
+  }
+  return 0;
+}

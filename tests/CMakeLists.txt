@@ -1,0 +1,36 @@
+# Unit tests beside the module they test (tests/unit/<module>/), end-to-end tests of the CLI on
+# real files (tests/e2e/). Test data: tests/data (see its README) and sample_gpkg.
+set(URBANDICT_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
+set(URBANDICT_SAMPLE_DATA ${PROJECT_SOURCE_DIR}/sample_gpkg)
+
+# The header compiles as C99 and links against the library: a C host can use it as it is.
+add_executable(capi_c99_test unit/capi/c99_compile_test.c)
+set_target_properties(capi_c99_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_link_libraries(capi_c99_test PRIVATE urbandict::urbandict urbandict_warnings)
+add_test(NAME capi.c99_header COMMAND capi_c99_test)
+
+add_executable(urbandict_unit_tests
+  unit/request/request_test.cpp
+  unit/io/vector_source_test.cpp
+  unit/io/raster_source_test.cpp
+  unit/geom/repair_test.cpp
+  unit/geom/metric_frame_test.cpp
+  unit/geom/structures_test.cpp
+  unit/capi/capi_test.cpp
+  support/engine_support.cpp
+  support/test_support.cpp)
+target_include_directories(urbandict_unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(urbandict_unit_tests PRIVATE
+  URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")
+target_link_libraries(urbandict_unit_tests PRIVATE urbandict::engine urbandict::urbandict GTest::gtest GTest::gtest_main urbandict_warnings)
+gtest_discover_tests(urbandict_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+add_executable(urbandict_e2e_tests e2e/cli_test.cpp support/test_support.cpp)
+target_include_directories(urbandict_e2e_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(urbandict_e2e_tests PRIVATE
+  URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}"
+  URBANDICT_CLI="$<TARGET_FILE:urbandict_cli>" URBANDICT_LIBRARY="$<TARGET_FILE:urbandict>"
+  URBANDICT_SCHEMAS="${PROJECT_SOURCE_DIR}/schemas/v1")
+target_link_libraries(urbandict_e2e_tests PRIVATE urbandict::engine GTest::gtest GTest::gtest_main urbandict_warnings)
+add_dependencies(urbandict_e2e_tests urbandict_cli)
+gtest_discover_tests(urbandict_e2e_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -1,0 +1,215 @@
+// The urbandict command line as an analyst meets it, on the real sample data: summaries, real
+// GeoPackages out, exit codes, clear errors, untouched inputs, deterministic output.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+#include <ogrsf_frmts.h>
+
+#include "support/test_support.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using urbandict::test::run_command;
+using urbandict::test::sample_data;
+using urbandict::test::shell_quote;
+using urbandict::test::test_data;
+
+std::string cli(const std::string& args) { return shell_quote(URBANDICT_CLI) + " " + args; }
+
+std::string bubenec_inputs() {
+  const std::string g = shell_quote(sample_data("bubenec.gpkg"));
+  return "--parcels " + g + " --parcels-layer plots --buildings " + g + " --buildings-layer buildings";
+}
+
+class Cli : public ::testing::Test {
+protected:
+  void SetUp() override {
+    dir = urbandict::test::scratch_dir("cli");
+    inputs_before = urbandict::test::digest_tree(URBANDICT_SAMPLE_DATA);
+    data_before = urbandict::test::digest_tree(URBANDICT_TEST_DATA);
+  }
+  void TearDown() override {
+    EXPECT_EQ(inputs_before, urbandict::test::digest_tree(URBANDICT_SAMPLE_DATA)) << "sample_gpkg changed";
+    EXPECT_EQ(data_before, urbandict::test::digest_tree(URBANDICT_TEST_DATA)) << "tests/data changed";
+    fs::remove_all(dir);
+  }
+  std::string dir;
+  std::vector<std::pair<std::string, std::string>> inputs_before, data_before;
+};
+
+TEST_F(Cli, InspectPrintsASummary) {
+  const auto r = run_command(cli("inspect " + bubenec_inputs() + " --quiet"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("EPSG:3857"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("407 features: 406 accepted"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("below_min_area 1"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("structures 406"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, InspectRasterInAnotherCrs) {
+  const auto r = run_command(cli("inspect --buildings " + shell_quote(sample_data("alexandria.gpkg")) +
+                                 " --height-field HEIGHT --raster " + shell_quote(sample_data("alexandria_hag.tif")) + " --json -q"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto report = nlohmann::json::parse(r.out);
+  const auto& raster = report["inputs"]["raster"];
+  EXPECT_EQ(raster["crs"]["authority"], "EPSG:26918");
+  EXPECT_EQ(report["inputs"]["buildings"]["crs"]["authority"], "EPSG:4326");
+  EXPECT_EQ(raster["coverage"]["structures"], 84);
+  EXPECT_GE(raster["coverage"]["covered"].get<int>(), 80);
+  EXPECT_EQ(raster["overviews"].size(), 2u);
+  // Atlanta's image does not overlap Alexandria: nothing covered.
+  const auto away = run_command(cli("inspect --buildings " + shell_quote(sample_data("alexandria.gpkg")) + " --raster " +
+                                    shell_quote(sample_data("atlanta.tif")) + " --json -q"));
+  ASSERT_EQ(away.exit_code, 0) << away.err;
+  EXPECT_EQ(nlohmann::json::parse(away.out)["inputs"]["raster"]["coverage"]["covered"], 0);
+}
+
+TEST_F(Cli, BuildWritesRealLayersInGroundMetres) {
+  const std::string out = dir + "/bubenec.gpkg";
+  const auto r = run_command(cli("build " + bubenec_inputs() + " --eps 1 -o " + shell_quote(out) + " -q"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("output"), std::string::npos);
+  GDALAllRegister();
+  GDALDataset* ds = GDALDataset::Open(out.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  ASSERT_NE(ds, nullptr);
+  OGRLayer* structures = ds->GetLayerByName("structures");
+  OGRLayer* rejected = ds->GetLayerByName("rejected");
+  OGRLayer* run = ds->GetLayerByName("run");
+  ASSERT_TRUE(structures && rejected && run);
+  EXPECT_EQ(structures->GetFeatureCount(), 406);
+  EXPECT_EQ(rejected->GetFeatureCount(), 1);
+  EXPECT_EQ(run->GetGeomType(), wkbNone);
+  EXPECT_STREQ(structures->GetSpatialRef()->GetAuthorityCode(nullptr), "3857");
+  // Fields as declared in schemas/v1/layers.json, in that order.
+  std::ifstream schema_file(std::string(URBANDICT_SCHEMAS) + "/layers.json");
+  const auto schema = nlohmann::json::parse(schema_file);
+  const auto& fields = schema["layers"]["structures"]["fields"];
+  ASSERT_EQ(structures->GetLayerDefn()->GetFieldCount(), static_cast<int>(fields.size()));
+  for (std::size_t i = 0; i < fields.size(); ++i)
+    EXPECT_EQ(structures->GetLayerDefn()->GetFieldDefn(static_cast<int>(i))->GetNameRef(), fields[i]["name"].get<std::string>());
+  double ground = 0, projected = 0;
+  for (auto& f : *structures) {
+    ground += f->GetFieldAsDouble("area_m2");
+    projected += f->GetGeometryRef()->toMultiPolygon()->get_Area();
+  }
+  EXPECT_NEAR(projected / ground, 2.43, 0.02) << "area_m2 must be ground m2, not Web-Mercator m2";
+  bool has_request = false, has_fingerprint = false;
+  for (auto& f : *run) {
+    const std::string key = f->GetFieldAsString("key");
+    has_request = has_request || key == "request";
+    has_fingerprint = has_fingerprint || (key == "input.parcels.files" && std::string(f->GetFieldAsString("value")).find("sha256") != std::string::npos);
+  }
+  EXPECT_TRUE(has_request);
+  EXPECT_TRUE(has_fingerprint);
+  GDALClose(ds);
+}
+
+TEST_F(Cli, SameInputSameBytes) {
+  const std::string a = dir + "/a.gpkg", b = dir + "/b.gpkg";
+  ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(a))).exit_code, 0);
+  ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(b))).exit_code, 0);
+  EXPECT_EQ(urbandict::test::digest(a), urbandict::test::digest(b));
+}
+
+TEST_F(Cli, OutputRulesAndFormats) {
+  const std::string out = dir + "/o.gpkg";
+  ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(out))).exit_code, 0);
+  const auto again = run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(out)));
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_NE(again.err.find("exists; give overwrite"), std::string::npos) << again.err;
+  EXPECT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q --overwrite -o " + shell_quote(out))).exit_code, 0);
+  // Never over an input, even when asked to overwrite.
+  const auto over_input = run_command(cli("build " + bubenec_inputs() + " --eps 1 -q --overwrite -o " + shell_quote(sample_data("bubenec.gpkg"))));
+  EXPECT_EQ(over_input.exit_code, 1);
+  EXPECT_NE(over_input.err.find("is one of the inputs"), std::string::npos) << over_input.err;
+  const auto one_layer = run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(dir + "/o.geojson")));
+  EXPECT_EQ(one_layer.exit_code, 1);
+  EXPECT_NE(one_layer.err.find("use .gpkg"), std::string::npos) << one_layer.err;
+  const auto no_dir = run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(dir + "/missing/o.gpkg")));
+  EXPECT_EQ(no_dir.exit_code, 1);
+  EXPECT_NE(no_dir.err.find("does not exist"), std::string::npos) << no_dir.err;
+  const std::string spatialite = dir + "/o.sqlite";
+  ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(spatialite))).exit_code, 0);
+  GDALAllRegister();
+  GDALDataset* ds = GDALDataset::Open(spatialite.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  ASSERT_NE(ds, nullptr);
+  EXPECT_STREQ(ds->GetDriver()->GetDescription(), "SQLite");
+  EXPECT_EQ(ds->GetLayerByName("structures")->GetFeatureCount(), 406);
+  GDALClose(ds);
+  // Nothing but the outputs in the directory: no temporary files.
+  std::size_t files = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir)) ++files;
+  EXPECT_EQ(files, 2u);
+}
+
+TEST_F(Cli, BadCommandLinesExitTwo) {
+  const std::string out = shell_quote(dir + "/x.gpkg");
+  const struct { std::string args, says; } cases[] = {
+      {"build " + bubenec_inputs() + " -o " + out, "--eps is required"},
+      {"build " + bubenec_inputs() + " --eps abc -o " + out, "'abc' is not a number"},
+      {"build " + bubenec_inputs() + " --eps -1 -o " + out, "parameters.eps: must be greater than 0"},
+      {"build " + bubenec_inputs() + " --eps 1 --min-area -5 -o " + out, "parameters.min_area_m2: must be at least 0"},
+      {"inspect --parcels a.gpkg --colour red", "colour"},
+      {"inspect --buildings b.gpkg --height-field h --floors-field f", "only one of height_field, floors_field"},
+      {"inspect", "at least one of parcels, buildings"},
+      {"", "A subcommand is required"},
+  };
+  for (const auto& c : cases) {
+    const auto r = run_command(cli(c.args));
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.err;
+    EXPECT_NE((r.err + r.out).find(c.says), std::string::npos) << c.args << "\n" << r.err;
+  }
+  EXPECT_FALSE(fs::exists(dir + "/x.gpkg"));
+}
+
+TEST_F(Cli, BadInputsExitOneNamingTheProblem) {
+  const struct { std::string args, says; } cases[] = {
+      {"--parcels " + shell_quote(test_data("nowhere.gpkg")), "does not exist"},
+      {"--parcels " + shell_quote(sample_data("bubenec.gpkg")) + " --parcels-layer roads", "has no layer 'roads'"},
+      {"--parcels " + shell_quote(test_data("bad/plots_nocrs.shp")), "declares no CRS"},
+      {"--parcels " + shell_quote(test_data("bad/plot_points.gpkg")), "holds Point geometries"},
+      {"--parcels " + shell_quote(test_data("bad/corrupt.gpkg")), "cannot be opened"},
+      {"--parcels " + shell_quote(test_data("bad/not_a_dataset.gpkg")), "cannot be opened"},
+      {"--buildings " + shell_quote(sample_data("alexandria.gpkg")) + " --height-field height", "has no field 'height'"},
+      {"--buildings " + shell_quote(sample_data("alexandria.gpkg")) + " --raster " + shell_quote(test_data("bad/corrupt.gpkg")), "cannot be opened as a raster"},
+  };
+  for (const auto& c : cases) {
+    const auto r = run_command(cli("inspect -q " + c.args));
+    EXPECT_EQ(r.exit_code, 1) << c.args << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.says), std::string::npos) << c.args << "\n" << r.err;
+  }
+  // With a CRS assumed, the same file is fine.
+  EXPECT_EQ(run_command(cli("inspect -q --parcels " + shell_quote(test_data("bad/plots_nocrs.shp")) + " --assume-crs EPSG:3857")).exit_code, 0);
+}
+
+TEST_F(Cli, JsonReportMatchesItsSchema) {
+  const std::string report = dir + "/report.json";
+  const auto r = run_command(cli("build " + bubenec_inputs() + " --eps 1 -q --json -o " + shell_quote(dir + "/r.gpkg")) + " > " + shell_quote(report));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // An independent validator (Debian's python3-jsonschema) checks the report.
+  const std::string check = "/usr/bin/python3 -c \"import json,sys,jsonschema; jsonschema.validate(json.load(open(sys.argv[1])), json.load(open(sys.argv[2])))\" " +
+                            shell_quote(report) + " " + shell_quote(std::string(URBANDICT_SCHEMAS) + "/report.schema.json");
+  const auto v = run_command(check);
+  EXPECT_EQ(v.exit_code, 0) << v.err;
+}
+
+TEST_F(Cli, LibraryExportsOnlyTheCApi) {
+  const auto r = run_command("nm -D --defined-only " + shell_quote(URBANDICT_LIBRARY) + " | awk '{print $3}' | grep -v '^ud_' | grep -v '^$'");
+  EXPECT_EQ(r.out, "") << "symbols other than ud_* are exported";
+  const auto all = run_command("nm -D --defined-only " + shell_quote(URBANDICT_LIBRARY));
+  EXPECT_NE(all.out.find("ud_run"), std::string::npos);
+}
+
+TEST_F(Cli, HelpComesFromTheSchema) {
+  const auto r = run_command(cli("build --help"));
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find("--storey-height"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Height of one storey in metres"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("[default: 3.0]"), std::string::npos) << r.out;
+}
+
+}  // namespace

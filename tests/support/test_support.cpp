@@ -1,0 +1,69 @@
+#include "support/test_support.hpp"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "io/fingerprint.hpp"
+
+namespace urbandict::test {
+namespace fs = std::filesystem;
+
+std::string test_data(const std::string& name) { return std::string(URBANDICT_TEST_DATA) + "/" + name; }
+std::string sample_data(const std::string& name) { return std::string(URBANDICT_SAMPLE_DATA) + "/" + name; }
+
+std::string scratch_dir(const std::string& hint) {
+  std::string pattern = (fs::temp_directory_path() / ("urbandict-test-" + hint + "-XXXXXX")).string();
+  char* made = ::mkdtemp(pattern.data());
+  return made != nullptr ? std::string(made) : std::string();
+}
+
+std::string digest(const std::string& path) { return io::fingerprint_file(path).sha256; }
+
+std::vector<std::pair<std::string, std::string>> digest_tree(const std::string& dir) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& entry : fs::recursive_directory_iterator(dir))
+    if (entry.is_regular_file()) out.emplace_back(entry.path().string(), digest(entry.path().string()));
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+static std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string shell_quote(const std::string& arg) {
+  std::string q = "'";
+  for (char c : arg) {
+    if (c == '\'') q += "'\\''";
+    else q += c;
+  }
+  return q + "'";
+}
+
+command_result run_command(const std::string& command_line) {
+  const std::string dir = scratch_dir("cmd");
+  const std::string out = dir + "/out", err = dir + "/err";
+  const int status = std::system((command_line + " >" + shell_quote(out) + " 2>" + shell_quote(err)).c_str());
+  command_result r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(out);
+  r.err = slurp(err);
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+  return r;
+}
+
+}  // namespace urbandict::test
+
+#include <gdal.h>
+// Engine-level tests call the stages directly, without the C ABI that registers the drivers.
+static const bool drivers_registered = (GDALAllRegister(), true);

@@ -1,0 +1,30 @@
+#pragma once
+// Helpers shared by the tests: paths of the real data, scratch directories, file digests, and
+// running the CLI as a user would.
+#include <string>
+#include <vector>
+
+namespace urbandict::test {
+
+std::string test_data(const std::string& name);    // tests/data/<name>
+std::string sample_data(const std::string& name);  // sample_gpkg/<name>
+
+// A fresh empty directory under the build's temporary area, removed at exit of the process.
+std::string scratch_dir(const std::string& hint);
+
+// SHA-256 of a file's bytes.
+std::string digest(const std::string& path);
+// Digest of every regular file under a directory (path -> digest), to prove inputs unchanged.
+std::vector<std::pair<std::string, std::string>> digest_tree(const std::string& dir);
+
+struct command_result {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+// Runs a command line through /bin/sh, capturing stdout and stderr.
+command_result run_command(const std::string& command_line);
+// Quotes an argument for /bin/sh.
+std::string shell_quote(const std::string& arg);
+
+}  // namespace urbandict::test

@@ -1,0 +1,27 @@
+/* Compiled as C99: the header must be plain C, and a C host must be able to call it. */
+#include "urbandict.h"
+
+#include <stdio.h>
+#include <string.h>
+
+int main(void) {
+  ud_context *ctx = NULL;
+  char *json = NULL;
+  int rc;
+  if (ud_version_number() != UD_VERSION_NUMBER || strcmp(ud_version(), UD_VERSION) != 0) {
+    fprintf(stderr, "header %s and library %s disagree\n", UD_VERSION, ud_version());
+    return 1;
+  }
+  if (ud_abi_version() != UD_ABI_VERSION) return 1;
+  if (ud_context_new(&ctx) != UD_OK || ctx == NULL) return 1;
+  rc = ud_algorithms_json(ctx, &json);
+  if (rc != UD_OK || json == NULL || strstr(json, "\"build\"") == NULL) return 1;
+  ud_free(json);
+  rc = ud_run(ctx, "{\"algorithm\": \"nonsense\", \"parameters\": {}}", NULL, NULL, &json);
+  if (rc != UD_BAD_REQUEST || json != NULL || strlen(ud_errmsg(ctx)) == 0) return 1;
+  ud_context_free(ctx);
+  ud_context_free(NULL);
+  ud_free(NULL);
+  printf("C99 client ok: urbandict %s, ABI %d\n", ud_version(), ud_abi_version());
+  return 0;
+}
