@@ -234,12 +234,15 @@ std::string execute(const std::string& request_json, const progress& progress) {
     const auto rows = run_rows(request, report);
     report["output"]["layers"][2]["features"] = rows.size();
     output.write_layer("run", rows);
-    progress.check();
+    // The last progress call comes before the rename: a cancel there still leaves nothing,
+    // and once the output is published no callback can ask to take it back.
+    progress.report(1.0, "done");
     output.commit();
+  } else {
+    progress.report(1.0, "done");
   }
   report["warnings"] = warnings;
   for (const auto& w : gdal_errors.warnings()) report["warnings"].push_back("GDAL: " + w);
-  progress.report(1.0, "done");
   return report.dump(2);
 }
 

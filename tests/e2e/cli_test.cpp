@@ -109,10 +109,13 @@ TEST_F(Cli, BuildWritesRealLayersInGroundMetres) {
 }
 
 TEST_F(Cli, SameInputSameBytes) {
-  const std::string a = dir + "/a.gpkg", b = dir + "/b.gpkg";
+  // Same parameters, output path included (it is recorded in the run table).
+  const std::string a = dir + "/a.gpkg";
   ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(a))).exit_code, 0);
-  ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(b))).exit_code, 0);
-  EXPECT_EQ(urbandict::test::digest(a), urbandict::test::digest(b));
+  const std::string first = urbandict::test::digest(a);
+  fs::remove(a);
+  ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(a))).exit_code, 0);
+  EXPECT_EQ(urbandict::test::digest(a), first);
 }
 
 TEST_F(Cli, OutputRulesAndFormats) {
@@ -174,7 +177,7 @@ TEST_F(Cli, BadInputsExitOneNamingTheProblem) {
       {"--parcels " + shell_quote(test_data("bad/plot_points.gpkg")), "holds Point geometries"},
       {"--parcels " + shell_quote(test_data("bad/corrupt.gpkg")), "cannot be opened"},
       {"--parcels " + shell_quote(test_data("bad/not_a_dataset.gpkg")), "cannot be opened"},
-      {"--buildings " + shell_quote(sample_data("alexandria.gpkg")) + " --height-field height", "has no field 'height'"},
+      {"--buildings " + shell_quote(sample_data("alexandria.gpkg")) + " --height-field storeys", "has no field 'storeys'"},
       {"--buildings " + shell_quote(sample_data("alexandria.gpkg")) + " --raster " + shell_quote(test_data("bad/corrupt.gpkg")), "cannot be opened as a raster"},
   };
   for (const auto& c : cases) {
@@ -188,8 +191,9 @@ TEST_F(Cli, BadInputsExitOneNamingTheProblem) {
 
 TEST_F(Cli, JsonReportMatchesItsSchema) {
   const std::string report = dir + "/report.json";
-  const auto r = run_command(cli("build " + bubenec_inputs() + " --eps 1 -q --json -o " + shell_quote(dir + "/r.gpkg")) + " > " + shell_quote(report));
+  const auto r = run_command(cli("build " + bubenec_inputs() + " --eps 1 -q --json -o " + shell_quote(dir + "/r.gpkg")));
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ofstream(report) << r.out;
   // An independent validator (Debian's python3-jsonschema) checks the report.
   const std::string check = "/usr/bin/python3 -c \"import json,sys,jsonschema; jsonschema.validate(json.load(open(sys.argv[1])), json.load(open(sys.argv[2])))\" " +
                             shell_quote(report) + " " + shell_quote(std::string(URBANDICT_SCHEMAS) + "/report.schema.json");

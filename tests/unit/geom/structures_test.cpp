@@ -3,7 +3,10 @@
 // structures, and buildings on no parcel reported.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <set>
+
+#include <ogrsf_frmts.h>
 
 #include "support/engine_support.hpp"
 #include "support/test_support.hpp"
@@ -35,27 +38,60 @@ TEST(Structures, BubenecBuildingsSitOnTheirParcels) {
   }
 }
 
+// A building over two abutting real Bubenec plots (their union, shrunk by 1 m so it stays
+// inside them) of comparable size, written to a scratch GeoPackage. Returns the two plot FIDs.
+std::pair<std::int64_t, std::int64_t> write_spanning_building(const std::string& path) {
+  GDALDataset* plots_ds = GDALDataset::Open(sample_data("bubenec.gpkg").c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  OGRLayer* plots = plots_ds->GetLayerByName("plots");
+  std::vector<std::pair<std::int64_t, std::unique_ptr<OGRGeometry>>> all;
+  for (auto& f : *plots) all.emplace_back(f->GetFID(), f->GetGeometryRef()->clone());
+  std::pair<std::int64_t, std::int64_t> pair{-1, -1};
+  std::unique_ptr<OGRGeometry> building;
+  for (std::size_t i = 0; i < all.size() && !building; ++i)
+    for (std::size_t j = i + 1; j < all.size() && !building; ++j) {
+      // Two plots of comparable size, so each holds well over building_share_min of the building.
+      const double ai = all[i].second->toPolygon()->get_Area(), aj = all[j].second->toPolygon()->get_Area();
+      if (std::min(ai, aj) < 0.3 * std::max(ai, aj) || !all[i].second->Touches(all[j].second.get())) continue;
+      std::unique_ptr<OGRGeometry> shared(all[i].second->Intersection(all[j].second.get()));
+      if (!shared || OGR_G_Length(OGRGeometry::ToHandle(shared.get())) < 20) continue;
+      std::unique_ptr<OGRGeometry> both(all[i].second->Union(all[j].second.get()));
+      building.reset(both->Buffer(-1.0));
+      pair = {all[i].first, all[j].first};
+    }
+  GDALDriver* gpkg = GetGDALDriverManager()->GetDriverByName("GPKG");
+  GDALDataset* out = gpkg->Create(path.c_str(), 0, 0, 0, GDT_Unknown, nullptr);
+  OGRLayer* layer = out->CreateLayer("buildings", plots->GetSpatialRef(), wkbPolygon, nullptr);
+  OGRFeature f(layer->GetLayerDefn());
+  f.SetGeometry(building.get());
+  EXPECT_EQ(layer->CreateFeature(&f), OGRERR_NONE);
+  GDALClose(out);
+  GDALClose(plots_ds);
+  return pair;
+}
+
 TEST(Structures, BuildingsSpanningParcelsJoinThem) {
-  // Tenerife's dissolved buildings often cover several cadastral parcels.
-  geom::assembly_options strict, loose;
+  const std::string dir = test::scratch_dir("span");
+  const auto [first, second] = write_spanning_building(dir + "/span.gpkg");
+  ASSERT_GE(first, 0) << "no two abutting plots found";
+  geom::assembly_options strict, usual;
   strict.building_share_min = 1.0;  // only the home parcel: nothing joins
-  loose.building_share_min = 0.05;
   test::built_structures a, b;
-  test::build_structures(a, {sample_data("tenerife.gpkg"), "parcels"}, {sample_data("tenerife.gpkg"), "buildings", "floors"}, strict);
-  test::build_structures(b, {sample_data("tenerife.gpkg"), "parcels"}, {sample_data("tenerife.gpkg"), "buildings", "floors"}, loose);
+  test::build_structures(a, {sample_data("bubenec.gpkg"), "plots"}, {dir + "/span.gpkg", "buildings"}, strict);
+  test::build_structures(b, {sample_data("bubenec.gpkg"), "plots"}, {dir + "/span.gpkg", "buildings"}, usual);
+  for (const auto& s : a.result.structures) EXPECT_EQ(s.parcel_fids.size(), 1u);
+  EXPECT_EQ(b.result.structures.size() + 1, a.result.structures.size());
   std::size_t joined = 0;
   for (const auto& s : b.result.structures) {
     if (s.parcel_fids.size() < 2) continue;
     ++joined;
-    EXPECT_TRUE(std::is_sorted(s.parcel_fids.begin(), s.parcel_fids.end()));
-    EXPECT_EQ(s.source_fid, s.parcel_fids.front());
-    EXPECT_FALSE(s.building_fids.empty());
+    EXPECT_EQ(s.parcel_fids, (std::vector<std::int64_t>{std::min(first, second), std::max(first, second)}));
+    EXPECT_EQ(s.source_fid, std::min(first, second));
+    EXPECT_EQ(s.building_fids.size(), 1u);
+    EXPECT_EQ(GEOSGeomTypeId_r(b.geos.handle(), s.geometry.get()), GEOS_MULTIPOLYGON);
   }
-  for (const auto& s : a.result.structures) EXPECT_EQ(s.parcel_fids.size(), 1u);
-  EXPECT_GT(joined, 0u);
-  std::size_t parcels_in_b = 0;
-  for (const auto& s : b.result.structures) parcels_in_b += s.parcel_fids.size();
-  EXPECT_EQ(parcels_in_b, a.result.structures.size());  // joining loses no parcel
+  EXPECT_EQ(joined, 1u);
+  EXPECT_EQ(b.result.buildings_accepted, 1);
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Structures, FloorsTimesStoreyHeight) {
@@ -78,8 +114,9 @@ TEST(Structures, HeightFieldInMetres) {
   test::built_structures b;
   test::build_structures(b, {}, {sample_data("alexandria.gpkg"), "buildings", "HEIGHT"});
   ASSERT_EQ(b.result.structures.size(), 84u);
+  EXPECT_EQ(b.result.heights_missing, 2);  // two buildings have no HEIGHT
   for (const auto& s : b.result.structures) {
-    ASSERT_TRUE(s.height_m);
+    if (!s.height_m) continue;
     EXPECT_GE(*s.height_m, 3.8);
     EXPECT_LE(*s.height_m, 17.6);
     EXPECT_EQ(s.source, "buildings");

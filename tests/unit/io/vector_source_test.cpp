@@ -83,7 +83,7 @@ TEST(VectorSource, ReadsHeightsAndTransformsIntoTheTarget) {
   const auto geographic = read(sample_data("alexandria.gpkg"), "buildings", options);
   std::size_t with_height = 0;
   for (const auto& f : geographic.features) with_height += f.value ? 1 : 0;
-  EXPECT_EQ(with_height, 84u);
+  EXPECT_EQ(with_height, 82u);  // two of the 84 buildings have no HEIGHT
   const auto utm = read(test_data("alexandria_buildings_26918.gpkg"), "buildings");
   options.target = &utm.crs;
   const auto moved = read(sample_data("alexandria.gpkg"), "buildings", options);
@@ -113,9 +113,9 @@ TEST(VectorSource, ClearErrors) {
   const auto prose = error_reading(test_data("bad/not_a_dataset.gpkg"), "", status::input_open);
   EXPECT_NE(prose.find("cannot be opened"), std::string::npos) << prose;
   io::read_options options;
-  options.numeric_field = "height";
+  options.numeric_field = "storeys";  // OGR matches field names without regard to case: HEIGHT = height
   const auto field = error_reading(sample_data("alexandria.gpkg"), "buildings", status::input_invalid, options);
-  EXPECT_NE(field.find("has no field 'height' (its fields: 'HEIGHT', 'SQMETERS')"), std::string::npos) << field;
+  EXPECT_NE(field.find("has no field 'storeys' (its fields: 'HEIGHT', 'SQMETERS')"), std::string::npos) << field;
   options.numeric_field = "building";
   const auto text_field = error_reading(sample_data("atlanta.gpkg"), "buildings", status::input_invalid, options);
   EXPECT_NE(text_field.find("field 'building' is of type String, not a number"), std::string::npos) << text_field;
