@@ -34,3 +34,13 @@ target_compile_definitions(urbandict_e2e_tests PRIVATE
 target_link_libraries(urbandict_e2e_tests PRIVATE urbandict::engine GTest::gtest GTest::gtest_main urbandict_warnings)
 add_dependencies(urbandict_e2e_tests urbandict_cli)
 gtest_discover_tests(urbandict_e2e_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# Google Benchmark kernels (not run by CTest: timings are not tests).
+if(URBANDICT_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(urbandict_bench bench/structures_bench.cpp support/engine_support.cpp support/test_support.cpp)
+  target_include_directories(urbandict_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(urbandict_bench PRIVATE
+    URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")
+  target_link_libraries(urbandict_bench PRIVATE urbandict::engine benchmark::benchmark urbandict_warnings)
+endif()

@@ -38,6 +38,12 @@ metric_frame::metric_frame(const proj_context& ctx, const std::string& crs_wkt, 
   const PJ_TYPE type = proj_get_type(m_crs.get());
   m_geographic = type == PJ_TYPE_GEOGRAPHIC_2D_CRS || type == PJ_TYPE_GEOGRAPHIC_3D_CRS;
   m_geodesic = ellipsoid_of(m_ctx, m_crs.get());
+  if (!m_geographic) {
+    pj_ptr cs(proj_crs_get_coordinate_system(m_ctx, m_crs.get()));
+    double factor = 0;
+    if (cs && proj_cs_get_axis_info(m_ctx, cs.get(), 0, nullptr, nullptr, nullptr, &factor, nullptr, nullptr, nullptr) && factor > 0)
+      m_unit_to_metre = factor;
+  }
   pj_ptr raw(proj_create_crs_to_crs_from_pj(m_ctx, m_crs.get(), geodetic.get(), nullptr, nullptr));
   if (raw) m_to_lonlat.reset(proj_normalize_for_visualization(m_ctx, raw.get()));
   if (!m_to_lonlat) throw error(status::input_invalid, what + ": PROJ cannot convert its CRS to longitude/latitude");
@@ -70,19 +76,6 @@ bool metric_frame::rings_lonlat(const geos_context& geos, const GEOSGeometry* g,
     out.push_back(std::move(ring));
   });
   return ok;
-}
-
-std::optional<double> metric_frame::linear_scale(double x, double y) const {
-  if (m_geographic) return std::nullopt;
-  const point ll = to_lonlat(x, y);
-  if (!std::isfinite(ll.x)) return std::nullopt;
-  PJ_COORD lp = proj_coord(proj_torad(ll.x), proj_torad(ll.y), 0, 0);
-  const PJ_FACTORS f = proj_factors(m_crs.get(), lp);
-  if (proj_errno(m_crs.get()) != 0 || !(f.areal_scale > 0)) {
-    proj_errno_reset(m_crs.get());
-    return std::nullopt;
-  }
-  return std::sqrt(f.areal_scale);
 }
 
 bool metric_frame::lonlat_to(const std::string& target_wkt, std::vector<double>& x, std::vector<double>& y) const {

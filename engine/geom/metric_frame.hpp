@@ -73,8 +73,8 @@ public:
   point to_lonlat(double x, double y) const;
   // The rings of a polygonal geometry (layer CRS) in longitude/latitude; false if PROJ failed.
   bool rings_lonlat(const geos_context& geos, const GEOSGeometry* g, std::vector<lonlat_ring>& out) const;
-  // Linear scale of the projection at (x, y) from proj_factors; nothing for geographic CRSs.
-  std::optional<double> linear_scale(double x, double y) const;
+  // Metres per unit of a projected CRS's axes (0.3048006 for US survey feet); 1 if geographic.
+  double unit_to_metre() const noexcept { return m_unit_to_metre; }
   // Transforms points in place from this frame's longitude/latitude into another CRS (for
   // sampling a raster in its own CRS). False, with nothing changed, if PROJ cannot relate them.
   bool lonlat_to(const std::string& target_wkt, std::vector<double>& x, std::vector<double>& y) const;
@@ -83,6 +83,7 @@ private:
   PJ_CONTEXT* m_ctx;
   pj_ptr m_crs;
   pj_ptr m_to_lonlat;
+  double m_unit_to_metre = 1.0;
   bool m_geographic = false;
   GeographicLib::Geodesic m_geodesic;
 };

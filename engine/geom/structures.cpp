@@ -81,7 +81,14 @@ void place(const geos_context& geos, const metric_frame& frame, structure& s, co
   GEOSGeomGetX_r(geos.handle(), centroid.get(), &cx);
   GEOSGeomGetY_r(geos.handle(), centroid.get(), &cy);
   s.origin_lonlat = frame.to_lonlat(cx, cy);
-  s.scale_factor = frame.linear_scale(cx, cy);
+  // The projection's linear scale over the structure, measured rather than modelled: projected
+  // area (in metres of the CRS's unit) against geodesic area. PROJ's proj_factors gives the
+  // same at a point but, given a CRS, rebuilds its operation from proj.db on every call
+  // (about 17 ms each here), which a city of parcels cannot afford.
+  if (!frame.geographic() && m.area_m2 > 0) {
+    const double projected_m2 = area_of(geos, s.geometry.get()) * frame.unit_to_metre() * frame.unit_to_metre();
+    s.scale_factor = std::sqrt(projected_m2 / m.area_m2);
+  }
   s.area_m2 = m.area_m2;
   s.perimeter_m = m.perimeter_m;
   s.shape = to_local(frame, rings, s.origin_lonlat.x, s.origin_lonlat.y);

@@ -87,15 +87,19 @@ output_dataset::output_dataset(const std::string& target, bool overwrite, const 
   fs::remove(m_temporary, ec);
   // GeoPackage records "now" in gpkg_contents; a fixed date keeps the same run's output the
   // same bytes (GDAL reads OGR_CURRENT_DATE for it). Thread-local, so other threads keep theirs.
-  if (const char* previous = CPLGetThreadLocalConfigOption("OGR_CURRENT_DATE", nullptr)) m_previous_current_date = previous;
-  CPLSetThreadLocalConfigOption("OGR_CURRENT_DATE", "2000-01-01T00:00:00.000Z");
   gdal_error_capture gdal_errors;
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName(format.driver);
   if (driver == nullptr) throw error(status::output, std::string("GDAL has no ") + format.driver + " driver");
   CPLStringList options;
   for (const auto& o : format.creation_options) options.AddString(o.c_str());
+  if (const char* previous = CPLGetThreadLocalConfigOption("OGR_CURRENT_DATE", nullptr)) m_previous_current_date = previous;
+  CPLSetThreadLocalConfigOption("OGR_CURRENT_DATE", "2000-01-01T00:00:00.000Z");
   m_ds = driver->Create(m_temporary.c_str(), 0, 0, 0, GDT_Unknown, options.List());
-  if (m_ds == nullptr) throw error(status::output, "cannot create output '" + target + "'" + gdal_says(gdal_errors));
+  if (m_ds == nullptr) {
+    CPLSetThreadLocalConfigOption("OGR_CURRENT_DATE", m_previous_current_date.empty() ? nullptr : m_previous_current_date.c_str());
+    discard();
+    throw error(status::output, "cannot create output '" + target + "'" + gdal_says(gdal_errors));
+  }
 }
 
 output_dataset::~output_dataset() {

@@ -29,8 +29,13 @@ struct context_closer {
 };
 
 // GDAL's terminal progress: 0...10...20...30...40...50...60...70...80...90...100 - done.
+// `printed` counts the 40 ticks written so far; -1 before the leading "0".
 int print_progress(double complete, const char*, void* user_data) {
   int& printed = *static_cast<int*>(user_data);
+  if (printed < 0) {
+    std::fputc('0', stderr);
+    printed = 0;
+  }
   const int reached = static_cast<int>(std::floor(complete * 40.0 + 1e-9));
   for (; printed < reached && printed < 40; ++printed) {
     const int step = printed + 1;
@@ -229,10 +234,10 @@ int main(int argc, char** argv) {
   }
 
   const std::string request = json({{"algorithm", chosen}, {"parameters", parameters}}).dump();
-  int printed = 0;
+  int printed = -1;
   char* report_text = nullptr;
   const int rc = ud_run(ctx.get(), request.c_str(), quiet ? nullptr : &print_progress, &printed, &report_text);
-  if (!quiet && printed > 0 && printed <= 40) std::fputc('\n', stderr);
+  if (!quiet && printed >= 0 && printed <= 40) std::fputc('\n', stderr);
   if (rc != UD_OK) {
     std::fprintf(stderr, "urbandict %s: error: %s\n", chosen.c_str(), ud_errmsg(ctx.get()));
     return rc == UD_BAD_REQUEST ? exit_usage : exit_failed;

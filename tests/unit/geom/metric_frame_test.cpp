@@ -52,13 +52,14 @@ TEST(MetricFrame, WebMercatorParcelsMeasureGroundSquareMetres) {
     if (it == reference.end()) continue;
     worst = std::max(worst, std::abs(s.area_m2 - it->second) / it->second);
     ++compared;
-    // Web-Mercator "metres" at 50.1 N are 1/cos(lat) = 1.56 ground metres: the projected area is
-    // 2.43 times the ground area, and the scale factor says so.
-    double projected = 0;
-    GEOSArea_r(b.geos.handle(), s.geometry.get(), &projected);
+    // Web Mercator applies spherical formulas to ellipsoidal latitudes, so it is not conformal:
+    // along a parallel k = w / cos(lat), along a meridian h = w^3 / ((1 - e2) cos(lat)), with
+    // w = sqrt(1 - e2 sin2(lat)). The linear scale of areas, sqrt(h k), is about 1.558 here,
+    // and the measured scale factor must agree with that closed form.
+    const double lat = s.origin_lonlat.y * M_PI / 180.0, e2 = 0.00669437999014;
+    const double w2 = 1 - e2 * std::sin(lat) * std::sin(lat);
     ASSERT_TRUE(s.scale_factor);
-    EXPECT_NEAR(*s.scale_factor, 1.0 / std::cos(s.origin_lonlat.y * M_PI / 180.0), 1e-3);
-    EXPECT_NEAR(projected / s.area_m2, *s.scale_factor * *s.scale_factor, 0.01 * projected / s.area_m2);
+    EXPECT_NEAR(*s.scale_factor, w2 / (std::sqrt(1 - e2) * std::cos(lat)), 1e-3) << s.source_fid;
   }
   EXPECT_GT(compared, 400u);
   EXPECT_LT(worst, 0.001) << "worst relative area difference";  // the issue asks 0.5 %; we hold 0.1 %
@@ -79,10 +80,12 @@ TEST(MetricFrame, SameBuildingsSameMetresInGeographicUtmAndUsFeet) {
     EXPECT_NEAR(utm.result.structures[i].area_m2, a, 0.001 * a) << i;
     EXPECT_NEAR(feet.result.structures[i].area_m2, a, 0.001 * a) << i;
     EXPECT_NEAR(utm.result.structures[i].perimeter_m, geographic.result.structures[i].perimeter_m, 0.001 * geographic.result.structures[i].perimeter_m);
-    // US-feet coordinates: the projected area is (1/0.3048006)^2 = 10.76 times larger.
+    // US-feet coordinates: the projected area is (1/0.3048006)^2 = 10.76 times larger, and the
+    // scale factor, units aside, is the state plane's own (within 1e-4 of 1 near its centre).
     double projected = 0;
     GEOSArea_r(feet.geos.handle(), feet.result.structures[i].geometry.get(), &projected);
     EXPECT_NEAR(projected / a, 10.7639, 0.02);
+    EXPECT_NEAR(*feet.result.structures[i].scale_factor, *utm.result.structures[i].scale_factor, 1e-3);
   }
 }
 
