@@ -30,6 +30,7 @@ include(sqlite)
 include(openssl)
 include(nlohmann_json)
 include(cli11)
+include(kissfft)
 include(embed_schemas)
 
 include(GNUInstallDirs)

@@ -16,6 +16,8 @@ add_library(urbandict_engine STATIC
   geom/metric_frame.cpp
   geom/repair.cpp
   geom/structures.cpp
+  similarity/signature.cpp
+  similarity/align.cpp
   run/run.cpp)
 add_library(urbandict::engine ALIAS urbandict_engine)
 urbandict_embed_schemas(urbandict_engine
@@ -26,6 +28,6 @@ urbandict_embed_schemas(urbandict_engine
 target_include_directories(urbandict_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(urbandict_engine
   PUBLIC nlohmann_json::nlohmann_json GEOS::geos_c PROJ::proj GeographicLib::GeographicLib
-  PRIVATE GDAL::GDAL SQLite::SQLite3 OpenSSL::Crypto urbandict_warnings)
+  PRIVATE GDAL::GDAL SQLite::SQLite3 OpenSSL::Crypto kissfft::kissfft urbandict_warnings)
 # The engine's tests use GDAL directly too.
 target_link_libraries(urbandict_engine INTERFACE GDAL::GDAL)

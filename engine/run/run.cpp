@@ -219,6 +219,8 @@ std::string execute(const std::string& request_json, const progress& progress) {
   report["rejected"] = {{"count", built.rejected.size()}, {"by_reason", by_reason}, {"examples", examples}};
 
   if (request.algorithm == "build") {
+    // Said plainly so nobody mistakes the structures for a dictionary.
+    warnings.push_back("this version builds and writes the structures only; the dictionary layers come with a later version (eps is recorded in the run table)");
     std::vector<std::string> input_files;
     for (const char* role : {"parcels", "buildings", "raster"})
       if (report["inputs"].contains(role))

@@ -1,0 +1,55 @@
+#pragma once
+// Aligned dissimilarity of two structures: the minimum over rotations (and, when asked, the
+// mirror image) of a weighted combination of the RMS (or maximum) radial difference of the
+// parcel and building channels, in metres or relative to the structures' mean radius, plus
+// the height difference. All K rotations at once come from one circular cross-correlation by
+// FFT (KISS FFT) of the signatures' low frequencies; the best is then refined to a continuous
+// angle through the full spectra of the N dense rays, since a 64-step search leaves up to 2.8
+// degrees of error that costs real parcels their match.
+#include <complex>
+#include <optional>
+#include <vector>
+
+#include "similarity/signature.hpp"
+
+namespace urbandict::similarity {
+
+enum class error_norm { rms, max };
+enum class error_units { metres, relative };
+
+struct compare_options {
+  double parcel_weight = 1.0;
+  double building_weight = 1.0;
+  double height_weight = 0.0;   // metres of dissimilarity per metre of height difference
+  bool mirror = false;
+  error_norm norm = error_norm::rms;
+  error_units units = error_units::metres;
+};
+
+// A signature with its spectra, computed once per structure and reused for every comparison.
+struct prepared {
+  const signature* sig = nullptr;
+  std::vector<std::complex<double>> parcel_spectrum;    // N/2 + 1 bins (real FFT of the N rays)
+  std::vector<std::complex<double>> building_spectrum;
+  double parcel_energy = 0;    // sum of squares
+  double building_energy = 0;
+};
+
+prepared prepare(const signature& sig);
+
+struct comparison {
+  double distance = 0;          // the combined dissimilarity (metres, or relative)
+  double rotation_deg = 0;      // rotate A counter-clockwise by this to align it with B
+  bool mirrored = false;        // A is mirrored (y -> -y) before rotating
+  double parcel_term = 0;       // per-channel radial error at the chosen alignment
+  double building_term = 0;
+  double height_term = 0;
+};
+
+comparison compare(const prepared& a, const prepared& b, const compare_options& options);
+
+// A rotation- (and mirror-) invariant lower bound of compare(a, b).distance for the RMS norm:
+// by Parseval the distance between magnitude spectra never exceeds the aligned distance.
+double spectral_lower_bound(const prepared& a, const prepared& b, const compare_options& options);
+
+}  // namespace urbandict::similarity

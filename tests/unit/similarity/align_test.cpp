@@ -1,0 +1,181 @@
+// The aligned dissimilarity on real parcels: a Tenerife parcel (UTM, so a rotation of its
+// coordinates is a rigid motion on the ground) against itself rotated about an arbitrary point
+// and translated, at angles on and between the K steps, mirrored, and scaled.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include <ogrsf_frmts.h>
+
+#include "similarity/align.hpp"
+#include "similarity/signature.hpp"
+#include "support/engine_support.hpp"
+#include "support/test_support.hpp"
+
+namespace urbandict {
+namespace {
+
+struct copy_spec {
+  double angle_deg = 0;
+  bool mirror = false;
+  double scale = 1.0;
+};
+
+// Rotates (and mirrors, scales) g about (px, py) and moves it by (dx, dy).
+void move(OGRGeometry* g, const copy_spec& c, double px, double py, double dx, double dy) {
+  const double a = c.angle_deg * M_PI / 180.0, ca = std::cos(a), sa = std::sin(a);
+  OGRPolygon* polygon = g->toPolygon();
+  for (int r = 0; r < polygon->getNumInteriorRings() + 1; ++r) {
+    OGRLinearRing* ring = r == 0 ? polygon->getExteriorRing() : polygon->getInteriorRing(r - 1);
+    for (int i = 0; i < ring->getNumPoints(); ++i) {
+      double x = (ring->getX(i) - px) * c.scale, y = (ring->getY(i) - py) * c.scale;
+      if (c.mirror) y = -y;
+      ring->setPoint(i, px + ca * x - sa * y + dx, py + sa * x + ca * y + dy);
+    }
+  }
+  // A mirror image turns ring orientation over; GEOS does not mind, OGR neither.
+}
+
+// Writes the nth Tenerife parcel and its copies; returns the file path.
+std::string write_copies(const std::string& dir, std::int64_t nth, const std::vector<copy_spec>& copies) {
+  GDALDataset* src = GDALDataset::Open(test::sample_data("tenerife.gpkg").c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  OGRLayer* parcels = src->GetLayerByName("parcels");
+  std::unique_ptr<OGRFeature> f;
+  for (std::int64_t i = 0; i <= nth; ++i) f.reset(parcels->GetNextFeature());
+  EXPECT_TRUE(f) << "no parcel number " << nth;
+  std::unique_ptr<OGRGeometry> original(OGRGeometryFactory::forceToPolygon(f->GetGeometryRef()->clone()));
+  const std::string path = dir + "/copies_" + std::to_string(nth) + ".gpkg";
+  GDALDataset* out = GetGDALDriverManager()->GetDriverByName("GPKG")->Create(path.c_str(), 0, 0, 0, GDT_Unknown, nullptr);
+  OGRLayer* layer = out->CreateLayer("parcels", parcels->GetSpatialRef(), wkbPolygon, nullptr);
+  OGREnvelope e;
+  original->getEnvelope(&e);
+  for (std::size_t i = 0; i < copies.size() + 1; ++i) {
+    std::unique_ptr<OGRGeometry> g(original->clone());
+    // Rotate about a point off the parcel, and move the copy away.
+    if (i > 0) move(g.get(), copies[i - 1], e.MinX - 37.0, e.MaxY + 11.0, 500.0 * static_cast<double>(i), -250.0);
+    OGRFeature copy(layer->GetLayerDefn());
+    copy.SetGeometry(g.get());
+    EXPECT_EQ(layer->CreateFeature(&copy), OGRERR_NONE);
+  }
+  GDALClose(out);
+  GDALClose(src);
+  return path;
+}
+
+struct signatures_of_copies {
+  test::built_structures built;
+  std::vector<similarity::signature> sigs;
+  std::vector<similarity::prepared> prepared;
+};
+
+void sign(signatures_of_copies& s, const std::string& path, int k) {
+  test::build_structures(s.built, {path, "parcels"}, {});
+  for (const auto& st : s.built.result.structures) s.sigs.push_back(similarity::boundary_signature(st, k));
+  for (const auto& sig : s.sigs) s.prepared.push_back(similarity::prepare(sig));
+}
+
+double angle_error(double a, double b) {
+  const double d = std::fmod(std::abs(a - b), 360.0);
+  return std::min(d, 360.0 - d);
+}
+
+class AlignRealParcels : public ::testing::TestWithParam<std::int64_t> {};
+
+TEST_P(AlignRealParcels, RotatedCopiesAlignAtTheirAngle) {
+  const std::string dir = test::scratch_dir("align");
+  const std::vector<double> angles = {0.0, 1.3, 2.8125, 5.625, 17.0, 45.7, 90.0, 133.3, 200.1, 271.4, 359.2};
+  std::vector<copy_spec> copies;
+  for (double a : angles) copies.push_back({a, false, 1.0});
+  signatures_of_copies s;
+  sign(s, write_copies(dir, GetParam(), copies), 64);
+  ASSERT_EQ(s.sigs.size(), angles.size() + 1);
+  const double radius = s.sigs[0].mean_radius;
+  similarity::compare_options options;
+  for (std::size_t i = 0; i < angles.size(); ++i) {
+    const auto c = similarity::compare(s.prepared[0], s.prepared[i + 1], options);
+    EXPECT_LE(c.distance, 0.01 * radius) << "angle " << angles[i] << " radius " << radius;
+    EXPECT_LT(angle_error(c.rotation_deg, angles[i]), 0.5) << "angle " << angles[i] << " found " << c.rotation_deg;
+    EXPECT_FALSE(c.mirrored);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST_P(AlignRealParcels, MirrorImagesMatchWithMirroring) {
+  const std::string dir = test::scratch_dir("mirror");
+  signatures_of_copies s;
+  sign(s, write_copies(dir, GetParam(), {{33.3, true, 1.0}}), 64);
+  const double radius = s.sigs[0].mean_radius;
+  similarity::compare_options plain, mirroring;
+  mirroring.mirror = true;
+  const auto without = similarity::compare(s.prepared[0], s.prepared[1], plain);
+  const auto with = similarity::compare(s.prepared[0], s.prepared[1], mirroring);
+  EXPECT_LE(with.distance, 0.01 * radius);
+  EXPECT_LE(with.distance, without.distance);
+  if (with.distance < without.distance) {
+    EXPECT_TRUE(with.mirrored);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Align, MirrorImagesOfAsymmetricLotsMatchOnlyWithMirroring) {
+  // Rectangles are their own mirror images; most real lots are not.
+  const std::string dir = test::scratch_dir("mirrors");
+  std::size_t asymmetric = 0, tried = 0;
+  for (std::int64_t nth : {0, 17, 40, 77, 100, 150, 185}) {
+    signatures_of_copies s;
+    sign(s, write_copies(dir, nth, {{33.3, true, 1.0}}), 64);
+    similarity::compare_options plain;
+    const auto without = similarity::compare(s.prepared[0], s.prepared[1], plain);
+    asymmetric += without.distance > 0.02 * s.sigs[0].mean_radius ? 1 : 0;
+    ++tried;
+  }
+  EXPECT_GE(asymmetric, 4u) << "of " << tried;
+  std::filesystem::remove_all(dir);
+}
+
+TEST_P(AlignRealParcels, ScalingByTenPercentCostsTenPercentOfTheRadius) {
+  const std::string dir = test::scratch_dir("scale");
+  signatures_of_copies s;
+  sign(s, write_copies(dir, GetParam(), {{21.0, false, 1.1}}), 64);
+  const double radius = s.sigs[0].mean_radius;
+  similarity::compare_options options;
+  const auto c = similarity::compare(s.prepared[0], s.prepared[1], options);
+  // r -> 1.1 r: the RMS radial difference is 0.1 x the RMS radius, a little above 0.1 x the mean.
+  EXPECT_GT(c.distance, 0.095 * radius);
+  EXPECT_LT(c.distance, 0.13 * radius);
+  std::filesystem::remove_all(dir);
+}
+
+// The nth parcel of the layer: small, large, L-shaped and irregular lots among them.
+INSTANTIATE_TEST_SUITE_P(Tenerife, AlignRealParcels, ::testing::Values(0, 17, 40, 77, 100, 150, 185));
+
+TEST(Align, SymmetricNonNegativeAndBoundedBelowOnTheSampleLayers) {
+  for (const auto& [path, layer] : std::vector<std::pair<std::string, std::string>>{
+           {test::sample_data("tenerife.gpkg"), "parcels"}, {test::sample_data("bubenec.gpkg"), "plots"}}) {
+    signatures_of_copies s;
+    test::build_structures(s.built, {path, layer}, {});
+    for (const auto& st : s.built.result.structures) s.sigs.push_back(similarity::boundary_signature(st, 64));
+    for (const auto& sig : s.sigs) s.prepared.push_back(similarity::prepare(sig));
+    similarity::compare_options options;
+    options.mirror = true;
+    std::size_t pairs = 0;
+    for (std::size_t i = 0; i < s.prepared.size(); ++i)
+      for (std::size_t j = i + 1; j < s.prepared.size(); ++j) {
+        const auto ab = similarity::compare(s.prepared[i], s.prepared[j], options);
+        const auto ba = similarity::compare(s.prepared[j], s.prepared[i], options);
+        ASSERT_GE(ab.distance, 0.0);
+        ASSERT_EQ(ab.distance, ba.distance) << i << " " << j;
+        ASSERT_EQ(ab.mirrored, ba.mirrored);
+        if (!ab.mirrored) {
+          ASSERT_NEAR(std::fmod(ab.rotation_deg + ba.rotation_deg, 360.0), 0.0, 1e-9);
+        }
+        ASSERT_LE(similarity::spectral_lower_bound(s.prepared[i], s.prepared[j], options), ab.distance + 1e-9) << i << " " << j;
+        ++pairs;
+      }
+    EXPECT_GT(pairs, 17000u) << path;  // every pair: 186 Tenerife parcels, 406 Bubenec plots
+  }
+}
+
+}  // namespace
+}  // namespace urbandict
