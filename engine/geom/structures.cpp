@@ -15,6 +15,7 @@ namespace {
 // A feature that passed repair and measurement.
 struct usable {
   std::int64_t fid = 0;
+  const io::vector_feature* source = nullptr;  // as read, for the rejected layer
   geometry_ptr geometry;
   std::vector<lonlat_ring> rings;
   ground_measure measure;
@@ -40,6 +41,7 @@ std::optional<usable> accept(const geos_context& geos, const metric_frame& frame
   if (!r.geometry) return reject(r.reason, r.detail);
   usable u;
   u.fid = f.fid;
+  u.source = &f;
   if (!frame.rings_lonlat(geos, r.geometry.get(), u.rings))
     return reject("transform_failed", "its coordinates are outside the area its CRS can place on the Earth");
   u.measure = measure(frame, u.rings);
@@ -136,7 +138,7 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
     }
     out.buildings_accepted = static_cast<std::int64_t>(building_list.size());
   }
-  progress.report(0.3, "repaired buildings");
+  if (buildings != nullptr) progress.report(0.3, "repaired buildings");
 
   if (parcels == nullptr) {
     // Each building is its own structure, centred on itself.
@@ -191,7 +193,7 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
       GEOSPreparedGeom_destroy_r(h, prepared);
       if (!home[b]) {
         out.rejected.push_back(rejected_feature{"buildings", building_list[b].fid, "building_on_no_parcel",
-                                                "the building overlaps no accepted parcel", to_wkb(geos, building_list[b].geometry.get())});
+                                                "the building overlaps no accepted parcel", building_list[b].source->wkb});
         ++out.buildings_on_no_parcel;
         continue;
       }
@@ -200,6 +202,7 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
       if (b % 1024 == 0) progress.report(0.6 + 0.2 * static_cast<double>(b) / static_cast<double>(building_list.size()), "assigning buildings");
     }
     GEOSSTRtree_destroy_r(h, tree);
+    out.buildings_accepted -= out.buildings_on_no_parcel;  // accepted = on a structure
 
     // Components in the order of their lowest parcel (the root keeps the lowest index).
     std::map<std::size_t, std::vector<std::size_t>> components;

@@ -50,7 +50,8 @@ struct assembly {
   std::vector<structure> structures;
   std::vector<rejected_feature> rejected;
   std::int64_t parcels_accepted = 0, parcels_repaired = 0;
-  std::int64_t buildings_accepted = 0, buildings_repaired = 0, buildings_on_no_parcel = 0;
+  std::int64_t buildings_accepted = 0;  // on a structure (repaired ones included)
+  std::int64_t buildings_repaired = 0, buildings_on_no_parcel = 0;
   std::int64_t heights_with_value = 0, heights_missing = 0;
 };
 

@@ -2,6 +2,9 @@
 
 #include <ogr_spatialref.h>
 
+#include "core/error.hpp"
+#include "io/gdal_errors.hpp"
+
 namespace urbandict::io {
 
 crs_description describe(const OGRSpatialReference& srs) {
@@ -25,6 +28,13 @@ crs_description describe(const OGRSpatialReference& srs) {
   if (srs.exportToWkt(&wkt, options) == OGRERR_NONE && wkt != nullptr) d.wkt = wkt;
   CPLFree(wkt);
   return d;
+}
+
+void check_crs_definition(const std::string& definition, const std::string& what) {
+  gdal_error_capture gdal_errors;
+  OGRSpatialReference srs;
+  if (srs.SetFromUserInput(definition.c_str()) != OGRERR_NONE)
+    throw error(status::bad_request, what + ": '" + definition + "' is not a CRS PROJ knows" + gdal_says(gdal_errors));
 }
 
 }  // namespace urbandict::io

@@ -19,4 +19,8 @@ struct crs_description {
 
 crs_description describe(const OGRSpatialReference& srs);
 
+// Throws urbandict::error(status::bad_request) naming `what` if PROJ does not know `definition`
+// (e.g. EPSG:25833, a WKT or a PROJ string).
+void check_crs_definition(const std::string& definition, const std::string& what);
+
 }  // namespace urbandict::io

@@ -49,7 +49,8 @@ format_choice format_for(const fs::path& target) {
   std::string ext = target.extension().string();
   for (auto& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   if (ext == ".gpkg") return {"GPKG", {}};
-  if (ext == ".sqlite" || ext == ".db") return {"SQLite", {"SPATIALITE=YES"}};
+  // INIT_WITH_EPSG=NO: only the CRS used goes into spatial_ref_sys (6.7 MB less per file).
+  if (ext == ".sqlite") return {"SQLite", {"SPATIALITE=YES", "INIT_WITH_EPSG=NO"}};
   throw error(status::output, "output '" + target.string() + "': the extension '" + ext +
                                   "' does not name a format that holds several layers; use .gpkg (GeoPackage) or .sqlite (SpatiaLite), "
                                   "then ogr2ogr a layer to the format you need");
@@ -66,12 +67,9 @@ void sync_file(const std::string& path) {
 
 }  // namespace
 
-output_dataset::output_dataset(const std::string& target, bool overwrite, const std::vector<std::string>& input_files,
-                               const std::string& crs_wkt)
-    : m_target(target), m_crs_wkt(crs_wkt) {
+void check_output_target(const std::string& target, bool overwrite, const std::vector<std::string>& input_files) {
   const fs::path path(target);
-  const format_choice format = format_for(path);
-  m_driver = format.driver;
+  format_for(path);
   std::error_code ec;
   const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
   if (!fs::is_directory(parent, ec)) throw error(status::output, "output '" + target + "': the directory '" + parent.string() + "' does not exist");
@@ -80,8 +78,20 @@ output_dataset::output_dataset(const std::string& target, bool overwrite, const 
       throw error(status::output, "output '" + target + "' is one of the inputs; urbandict never writes over its inputs");
   }
   if (fs::is_directory(path, ec)) throw error(status::output, "output '" + target + "' is a directory");
-  if (fs::exists(path, ec) && !overwrite) throw error(status::output, "output '" + target + "' exists; give overwrite to replace it");
+  if (fs::exists(path, ec) && !overwrite)
+    throw error(status::output, "output '" + target + "' exists; give overwrite (--overwrite) to replace it");
   if (::access(parent.c_str(), W_OK) != 0) throw error(status::output, "output '" + target + "': no permission to write in '" + parent.string() + "'");
+}
+
+output_dataset::output_dataset(const std::string& target, bool overwrite, const std::vector<std::string>& input_files,
+                               const std::string& crs_wkt)
+    : m_target(target), m_crs_wkt(crs_wkt) {
+  check_output_target(target, overwrite, input_files);
+  const fs::path path(target);
+  const format_choice format = format_for(path);
+  m_driver = format.driver;
+  std::error_code ec;
+  const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
 
   m_temporary = (parent / ("." + path.filename().string() + ".partial-" + std::to_string(::getpid()) + path.extension().string())).string();
   fs::remove(m_temporary, ec);

@@ -18,6 +18,11 @@ struct output_row {
   std::vector<unsigned char> wkb;        // empty: no geometry
 };
 
+// The checks output_dataset makes before it writes anything (format, directory, an existing
+// file, an input), to be run before a long computation so a bad target fails at once.
+// Throws urbandict::error(status::output).
+void check_output_target(const std::string& target, bool overwrite, const std::vector<std::string>& input_files);
+
 class output_dataset {
 public:
   // Picks the OGR driver by the target's extension, refuses an existing target unless

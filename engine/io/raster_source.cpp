@@ -31,7 +31,17 @@ std::optional<double> ground_distance(const OGRSpatialReference& srs, double x0,
 
 }  // namespace
 
+namespace {
+
+// GDAL's PAM would write a .aux.xml beside the raster if anything computed statistics on it;
+// an input must stay exactly as it was, so PAM is off for this thread while the raster is open.
+void pam_off() { CPLSetThreadLocalConfigOption("GDAL_PAM_ENABLED", "NO"); }
+void pam_restore() { CPLSetThreadLocalConfigOption("GDAL_PAM_ENABLED", nullptr); }
+
+}  // namespace
+
 raster_source::raster_source(const std::string& path) {
+  pam_off();
   gdal_error_capture gdal_errors;
   const std::string what = "raster " + std::string("'") + path + "'";
   VSIStatBufL stat{};
@@ -81,7 +91,9 @@ raster_source::raster_source(const std::string& path) {
 }
 
 raster_source::~raster_source() {
+  pam_off();
   if (m_ds != nullptr) GDALClose(m_ds);
+  pam_restore();
 }
 
 int raster_source::level_for_step(double step_m) const {

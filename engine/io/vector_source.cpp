@@ -29,7 +29,7 @@ bool is_polygonal_or_unknown(OGRwkbGeometryType type) {
   }
 }
 
-OGRLayer* choose_layer(GDALDataset& ds, const std::string& what, const std::string& wanted) {
+OGRLayer* choose_layer(GDALDataset& ds, const std::string& role, const std::string& what, const std::string& wanted) {
   std::string names;
   for (int i = 0; i < ds.GetLayerCount(); ++i) names += (i ? ", " : "") + in_quotes(ds.GetLayer(i)->GetName());
   if (ds.GetLayerCount() == 0) throw error(status::input_invalid, what + " has no vector layers");
@@ -40,7 +40,7 @@ OGRLayer* choose_layer(GDALDataset& ds, const std::string& what, const std::stri
   }
   if (ds.GetLayerCount() > 1)
     throw error(status::input_invalid, what + " has " + std::to_string(ds.GetLayerCount()) + " layers (" + names +
-                                           "): name the one to read");
+                                           "): name the one to read (parameter " + role + "_layer, --" + role + "-layer)");
   return ds.GetLayer(0);
 }
 
@@ -72,7 +72,7 @@ vector_layer read_vector_layer(const std::string& role, const request::vector_so
       source.path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY | GDAL_OF_VERBOSE_ERROR, nullptr, nullptr, nullptr));
   if (!ds) throw error(status::input_open, file_what + " cannot be opened as a vector data source" + gdal_says(gdal_errors));
 
-  OGRLayer* layer = choose_layer(*ds, file_what, source.layer);
+  OGRLayer* layer = choose_layer(*ds, role, file_what, source.layer);
   vector_layer out;
   out.role = role;
   out.path = source.path;
@@ -92,7 +92,7 @@ vector_layer read_vector_layer(const std::string& role, const request::vector_so
     if (srs.SetFromUserInput(options.assume_crs.c_str()) != OGRERR_NONE)
       throw error(status::bad_request, "parameters.assume_crs: " + in_quotes(options.assume_crs) + " is not a CRS PROJ knows" + gdal_says(gdal_errors));
   } else {
-    throw error(status::input_invalid, what + " declares no CRS: assign one to the file (ogr2ogr -a_srs EPSG:...) or give assume_crs");
+    throw error(status::input_invalid, what + " declares no CRS: assign one to the file (ogr2ogr -a_srs EPSG:...) or give assume_crs (--assume-crs EPSG:...)");
   }
   srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
   out.crs = describe(srs);

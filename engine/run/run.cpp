@@ -152,6 +152,17 @@ std::string execute(const std::string& request_json, const progress& progress) {
   geom::geos_context geos;
   json warnings = json::array();
 
+  if (request.algorithm == "build") {
+    // Fail at once on a target that cannot be written, not after the whole computation; the
+    // files of each source are checked again when the output is created.
+    std::vector<std::string> given;
+    for (const auto& source : {in.parcels, in.buildings})
+      if (source) given.push_back(source->path);
+    if (!in.raster.empty()) given.push_back(in.raster);
+    io::check_output_target(request.output, request.overwrite, given);
+  }
+  if (!in.assume_crs.empty()) io::check_crs_definition(in.assume_crs, "parameters.assume_crs");
+
   inputs_read read;
   const double input_end = in.buildings ? 0.2 : 0.35;
   if (in.parcels) {
@@ -199,7 +210,12 @@ std::string execute(const std::string& request_json, const progress& progress) {
   for (const auto* layer : {read.parcels ? &*read.parcels : nullptr, read.buildings ? &*read.buildings : nullptr})
     if (layer != nullptr && layer->curved_or_3d_flattened)
       warnings.push_back(layer->role + ": curved, Z or M geometries were linearised and flattened to 2D");
-  if (!in.raster.empty()) report["inputs"]["raster"] = raster_json(in.raster, frame, built, warnings);
+  if (!in.raster.empty()) {
+    report["inputs"]["raster"] = raster_json(in.raster, frame, built, warnings);
+    const auto& coverage = report["inputs"]["raster"]["coverage"];
+    if (coverage["fraction"].is_number() && coverage["covered"].get<std::int64_t>() == 0)
+      warnings.push_back("the raster covers none of the structures (no centroid falls on a valid pixel)");
+  }
   progress.report(0.8, "inputs summarised");
 
   std::vector<double> areas;

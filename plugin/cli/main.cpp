@@ -3,7 +3,9 @@
 // schemas/v1/algorithms.json appears here, with its help, without being written again.
 //
 // Exit status: 0 success, 1 the run failed, 2 a bad command line or request.
+#include <atomic>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <iostream>
 #include <map>
@@ -23,6 +25,14 @@ using nlohmann::json;
 
 constexpr int exit_failed = 1;
 constexpr int exit_usage = 2;
+
+// Ctrl-C and SIGTERM ask the run to stop, so it removes its temporary output and returns;
+// ud_cancel only stores an atomic flag, which a signal handler may do.
+std::atomic<ud_context*> running_context{nullptr};
+
+extern "C" void on_interrupt(int) {
+  if (ud_context* ctx = running_context.load()) ud_cancel(ctx);
+}
 
 struct context_closer {
   void operator()(ud_context* ctx) const noexcept { ud_context_free(ctx); }
@@ -236,7 +246,11 @@ int main(int argc, char** argv) {
   const std::string request = json({{"algorithm", chosen}, {"parameters", parameters}}).dump();
   int printed = -1;
   char* report_text = nullptr;
+  running_context.store(ctx.get());
+  std::signal(SIGINT, on_interrupt);
+  std::signal(SIGTERM, on_interrupt);
   const int rc = ud_run(ctx.get(), request.c_str(), quiet ? nullptr : &print_progress, &printed, &report_text);
+  running_context.store(nullptr);
   if (!quiet && printed >= 0 && printed <= 40) std::fputc('\n', stderr);
   if (rc != UD_OK) {
     std::fprintf(stderr, "urbandict %s: error: %s\n", chosen.c_str(), ud_errmsg(ctx.get()));

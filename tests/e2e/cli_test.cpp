@@ -65,7 +65,9 @@ TEST_F(Cli, InspectRasterInAnotherCrs) {
   const auto away = run_command(cli("inspect --buildings " + shell_quote(sample_data("alexandria.gpkg")) + " --raster " +
                                     shell_quote(sample_data("atlanta.tif")) + " --json -q"));
   ASSERT_EQ(away.exit_code, 0) << away.err;
-  EXPECT_EQ(nlohmann::json::parse(away.out)["inputs"]["raster"]["coverage"]["covered"], 0);
+  const auto away_report = nlohmann::json::parse(away.out);
+  EXPECT_EQ(away_report["inputs"]["raster"]["coverage"]["covered"], 0);
+  EXPECT_NE(away_report["warnings"].dump().find("the raster covers none of the structures"), std::string::npos) << away_report["warnings"];
 }
 
 TEST_F(Cli, BuildWritesRealLayersInGroundMetres) {
@@ -187,6 +189,29 @@ TEST_F(Cli, BadInputsExitOneNamingTheProblem) {
   }
   // With a CRS assumed, the same file is fine.
   EXPECT_EQ(run_command(cli("inspect -q --parcels " + shell_quote(test_data("bad/plots_nocrs.shp")) + " --assume-crs EPSG:3857")).exit_code, 0);
+}
+
+TEST_F(Cli, TargetAndCrsAreCheckedBeforeAnyWork) {
+  const std::string out = dir + "/taken.gpkg";
+  std::ofstream(out) << "occupied";
+  // The output is refused before the (missing) input is even looked at.
+  const auto taken = run_command(cli("build -q --parcels " + shell_quote(test_data("nowhere.gpkg")) + " --eps 1 -o " + shell_quote(out)));
+  EXPECT_EQ(taken.exit_code, 1);
+  EXPECT_NE(taken.err.find("exists; give overwrite (--overwrite)"), std::string::npos) << taken.err;
+  const auto bad_crs = run_command(cli("inspect -q " + bubenec_inputs() + " --assume-crs EPSG:99999"));
+  EXPECT_EQ(bad_crs.exit_code, 2) << bad_crs.err;
+  EXPECT_NE(bad_crs.err.find("parameters.assume_crs: 'EPSG:99999' is not a CRS"), std::string::npos) << bad_crs.err;
+}
+
+TEST_F(Cli, BuildingsOnNoParcelAreCountedAsRejectedNotAccepted) {
+  const auto r = run_command(cli("inspect -q --json --parcels " + shell_quote(sample_data("bubenec.gpkg")) + " --parcels-layer plots --buildings " +
+                                 shell_quote(test_data("bad/buildings_outside.gpkg")) + " --buildings-layer buildings"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto b = nlohmann::json::parse(r.out)["inputs"]["buildings"];
+  EXPECT_EQ(b["features"], 6);
+  EXPECT_EQ(b["accepted"], 3);
+  EXPECT_EQ(b["rejected"], 3);
+  EXPECT_EQ(b["on_no_parcel"], 3);
 }
 
 TEST_F(Cli, JsonReportMatchesItsSchema) {
