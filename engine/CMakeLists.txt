@@ -18,7 +18,8 @@ add_library(urbandict_engine STATIC
   geom/structures.cpp
   similarity/signature.cpp
   similarity/align.cpp
-  run/run.cpp)
+  run/run.cpp
+  run/similarity_run.cpp)
 add_library(urbandict::engine ALIAS urbandict_engine)
 urbandict_embed_schemas(urbandict_engine
   ${PROJECT_SOURCE_DIR}/schemas/v1/algorithms.json

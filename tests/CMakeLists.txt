@@ -17,6 +17,7 @@ add_executable(urbandict_unit_tests
   unit/geom/metric_frame_test.cpp
   unit/geom/structures_test.cpp
   unit/similarity/align_test.cpp
+  unit/similarity/signature_test.cpp
   unit/capi/capi_test.cpp
   support/engine_support.cpp
   support/test_support.cpp)

@@ -1,5 +1,6 @@
 #include "request/json_check.hpp"
 
+#include <cmath>
 #include <sstream>
 
 #include "core/error.hpp"
@@ -71,6 +72,8 @@ std::optional<std::string> first_violation(const nlohmann::json& value, const nl
       return path + ": must be greater than " + it->dump() + ", not " + shown(value);
     if (auto it = schema.find("exclusiveMaximum"); it != schema.end() && x >= it->get<double>())
       return path + ": must be less than " + it->dump() + ", not " + shown(value);
+    if (auto it = schema.find("multipleOf"); it != schema.end() && std::fmod(x, it->get<double>()) != 0)
+      return path + ": must be a multiple of " + it->dump() + ", not " + shown(value);
   }
   if (value.is_string()) {
     const auto length = value.get_ref<const std::string&>().size();

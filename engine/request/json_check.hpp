@@ -1,6 +1,6 @@
 #pragma once
 // A checker for the JSON Schema keywords our schemas use (Debian packages no C++ JSON Schema
-// validator): type, enum, minimum, maximum, exclusiveMinimum, exclusiveMaximum, minLength,
+// validator): type, enum, minimum, maximum, exclusiveMinimum, exclusiveMaximum, multipleOf, minLength,
 // maxLength, properties, required, additionalProperties: false. It reports the first
 // violation with the path of the bad field, which is what a user needs to mend a request.
 #include <optional>

@@ -21,6 +21,7 @@
 #include "io/raster_source.hpp"
 #include "io/vector_source.hpp"
 #include "request/request.hpp"
+#include "run/similarity_run.hpp"
 
 namespace urbandict::run {
 namespace {
@@ -233,6 +234,11 @@ std::string execute(const std::string& request_json, const progress& progress) {
     if (examples.size() < 20) examples.push_back({{"source", r.source}, {"fid", r.fid}, {"reason", r.reason}, {"detail", r.detail}});
   }
   report["rejected"] = {{"count", built.rejected.size()}, {"by_reason", by_reason}, {"examples", examples}};
+
+  if (request.algorithm == "compare") {
+    report["comparison"] = compare_section(request.parameters, built);
+    progress.report(0.95, "compared");
+  }
 
   if (request.algorithm == "build") {
     // Said plainly so nobody mistakes the structures for a dictionary.

@@ -131,6 +131,18 @@ void print_summary(const json& report) {
     std::printf("%-11s%s fid %lld: %s - %s\n", "", e["source"].get<std::string>().c_str(), e["fid"].get<long long>(),
                 e["reason"].get<std::string>().c_str(), e["detail"].get<std::string>().c_str());
   for (const auto& w : report.value("warnings", json::array())) std::printf("%-11s%s\n", "warning", w.get<std::string>().c_str());
+  if (report.contains("comparison")) {
+    const json& c = report["comparison"];
+    const std::string unit = c["units"] == "relative" ? " (relative to the mean radius)" : " m";
+    std::printf("%-11sstructure %lld (fid %lld) -> structure %lld (fid %lld)\n", "compare", c["a"]["structure_id"].get<long long>(),
+                c["a"]["source_fid"].get<long long>(), c["b"]["structure_id"].get<long long>(), c["b"]["source_fid"].get<long long>());
+    std::printf("%-11sdistance %s%s (%s), rotation %s deg counter-clockwise%s\n", "", figure(c["distance"].get<double>(), 3).c_str(),
+                unit.c_str(), c["norm"].get<std::string>().c_str(), figure(c["rotation_deg"].get<double>(), 2).c_str(),
+                c["mirrored"].get<bool>() ? ", mirrored" : "");
+    std::printf("%-11sparcel %s, building %s, height %s, image %s\n", "terms", figure(c["parcel_term"].get<double>(), 3).c_str(),
+                figure(c["building_term"].get<double>(), 3).c_str(), figure(c["height_term"].get<double>(), 3).c_str(),
+                c["image_term"].is_number() ? figure(c["image_term"].get<double>(), 3).c_str() : "-");
+  }
   if (report.contains("output")) {
     const json& o = report["output"];
     std::printf("%-11s%s (%s):", "output", o["path"].get<std::string>().c_str(), o["driver"].get<std::string>().c_str());
@@ -154,6 +166,11 @@ std::string option_help(const json& p) {
   if (p.contains("exclusiveMinimum")) range += "> " + p["exclusiveMinimum"].dump();
   if (p.contains("maximum")) range += std::string(range.empty() ? "" : ", ") + "<= " + p["maximum"].dump();
   if (!range.empty()) help += " [range: " + range + "]";
+  if (p.contains("enum")) {
+    std::string choices;
+    for (const auto& c : p["enum"]) choices += (choices.empty() ? "" : ", ") + c.get<std::string>();
+    help += " [choices: " + choices + "]";
+  }
   return help;
 }
 

@@ -214,6 +214,27 @@ TEST_F(Cli, BuildingsOnNoParcelAreCountedAsRejectedNotAccepted) {
   EXPECT_EQ(b["on_no_parcel"], 3);
 }
 
+TEST_F(Cli, CompareTwoStructures) {
+  const std::string tenerife = "--parcels " + shell_quote(sample_data("tenerife.gpkg")) + " --parcels-layer parcels";
+  const auto self = run_command(cli("compare -q --json " + tenerife + " --fid-a 1 --fid-b 1"));
+  ASSERT_EQ(self.exit_code, 0) << self.err;
+  const auto same = nlohmann::json::parse(self.out)["comparison"];
+  EXPECT_LT(same["distance"].get<double>(), 1e-3);
+  const auto text = run_command(cli("compare -q " + tenerife + " --fid-a 1 --fid-b 2 --mirror --error-units relative"));
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_NE(text.out.find("relative to the mean radius"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("rotation"), std::string::npos) << text.out;
+  const auto missing = run_command(cli("compare -q " + tenerife + " --fid-a 1 --fid-b 99999"));
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("parameters.fid_b: no parcels feature has FID 99999"), std::string::npos) << missing.err;
+  const auto rejected = run_command(cli("compare -q --parcels " + shell_quote(sample_data("bubenec.gpkg")) + " --parcels-layer plots --fid-a 1 --fid-b 169"));
+  EXPECT_EQ(rejected.exit_code, 1);
+  EXPECT_NE(rejected.err.find("was rejected (below_min_area"), std::string::npos) << rejected.err;
+  const auto odd = run_command(cli("compare -q " + tenerife + " --fid-a 1 --fid-b 2 --angles 63"));
+  EXPECT_EQ(odd.exit_code, 2);
+  EXPECT_NE(odd.err.find("must be a multiple of 2"), std::string::npos) << odd.err;
+}
+
 TEST_F(Cli, JsonReportMatchesItsSchema) {
   const std::string report = dir + "/report.json";
   const auto r = run_command(cli("build " + bubenec_inputs() + " --eps 1 -q --json -o " + shell_quote(dir + "/r.gpkg")));
@@ -224,6 +245,11 @@ TEST_F(Cli, JsonReportMatchesItsSchema) {
                             shell_quote(report) + " " + shell_quote(std::string(URBANDICT_SCHEMAS) + "/report.schema.json");
   const auto v = run_command(check);
   EXPECT_EQ(v.exit_code, 0) << v.err;
+  const auto c = run_command(cli("compare -q --json --parcels " + shell_quote(sample_data("tenerife.gpkg")) + " --parcels-layer parcels --fid-a 1 --fid-b 2"));
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  std::ofstream(report) << c.out;
+  const auto vc = run_command(check);
+  EXPECT_EQ(vc.exit_code, 0) << vc.err;
 }
 
 TEST_F(Cli, LibraryExportsOnlyTheCApi) {

@@ -49,6 +49,19 @@ TEST(Request, EnvelopeAndCombinations) {
   EXPECT_NE(error_of(R"({"algorithm":"inspect","parameters":{"parcels":"a","height_field":"h"}})").find("parameters.height_field: needs parameters.buildings"), std::string::npos);
 }
 
+TEST(Request, SimilarityParameters) {
+  EXPECT_NE(error_of(R"({"algorithm":"compare","parameters":{"parcels":"a","fid_a":1,"fid_b":2,"angles":63}})").find("parameters.angles: must be a multiple of 2"), std::string::npos);
+  EXPECT_NE(error_of(R"({"algorithm":"compare","parameters":{"parcels":"a","fid_a":1,"fid_b":2,"angles":100000}})").find("parameters.angles: must be at most 1024"), std::string::npos);
+  EXPECT_NE(error_of(R"({"algorithm":"compare","parameters":{"parcels":"a","fid_a":1,"fid_b":2,"error_norm":"mean"}})").find("parameters.error_norm: must be one of"), std::string::npos);
+  EXPECT_NE(error_of(R"({"algorithm":"compare","parameters":{"parcels":"a","fid_a":1.5,"fid_b":2}})").find("parameters.fid_a: must be an integer"), std::string::npos);
+  EXPECT_NE(error_of(R"({"algorithm":"neighbours","parameters":{"parcels":"a"}})").find("parameters.fid: is required"), std::string::npos);
+  const auto r = request::parse(R"({"algorithm":"neighbours","parameters":{"parcels":"a","fid":7}})");
+  EXPECT_EQ(r.parameters["k"], 32);
+  EXPECT_EQ(r.parameters["angles"], 64);
+  EXPECT_EQ(r.parameters["error_units"], "metres");
+  EXPECT_EQ(r.parameters["mirror"], false);
+}
+
 TEST(Request, RefusesMalformedAndHugeInput) {
   EXPECT_NE(error_of("{not json").find("not valid JSON"), std::string::npos);
   EXPECT_NE(error_of(std::string(10000, '[') + std::string(10000, ']')).find("nests deeper than 64"), std::string::npos);
@@ -58,7 +71,7 @@ TEST(Request, RefusesMalformedAndHugeInput) {
 
 TEST(Request, AlgorithmsDescriptionIsExpandedFromTheSchema) {
   const auto d = request::algorithms_description();
-  ASSERT_EQ(d["algorithms"].size(), 2u);
+  ASSERT_EQ(d["algorithms"].size(), 4u);  // inspect, build, compare, neighbours
   bool saw_eps = false;
   for (const auto& a : d["algorithms"])
     for (const auto& p : a["parameters"]) {

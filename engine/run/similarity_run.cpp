@@ -1,0 +1,63 @@
+#include "run/similarity_run.hpp"
+
+#include <algorithm>
+
+#include "core/error.hpp"
+#include "similarity/signature.hpp"
+
+namespace urbandict::run {
+
+using nlohmann::json;
+
+similarity::compare_options compare_options_from(const json& p) {
+  similarity::compare_options o;
+  o.parcel_weight = p.value("parcel_weight", o.parcel_weight);
+  o.building_weight = p.value("building_weight", o.building_weight);
+  o.height_weight = p.value("height_weight", o.height_weight);
+  o.mirror = p.value("mirror", o.mirror);
+  o.norm = p.value("error_norm", std::string("rms")) == "max" ? similarity::error_norm::max : similarity::error_norm::rms;
+  o.units = p.value("error_units", std::string("metres")) == "relative" ? similarity::error_units::relative : similarity::error_units::metres;
+  return o;
+}
+
+const geom::structure& structure_by_fid(const geom::assembly& built, std::int64_t fid, const std::string& parameter) {
+  for (const auto& s : built.structures) {
+    const auto& fids = s.source == "parcels" ? s.parcel_fids : s.building_fids;
+    if (std::binary_search(fids.begin(), fids.end(), fid)) return s;
+  }
+  const std::string source = !built.structures.empty() ? built.structures.front().source : "parcels";
+  for (const auto& r : built.rejected)
+    if (r.source == source && r.fid == fid)
+      throw error(status::input_invalid, "parameters." + parameter + ": " + source + " feature " + std::to_string(fid) +
+                                             " was rejected (" + r.reason + ": " + r.detail + ")");
+  throw error(status::input_invalid, "parameters." + parameter + ": no " + source + " feature has FID " + std::to_string(fid));
+}
+
+namespace {
+
+json structure_json(const geom::structure& s, const similarity::signature& sig) {
+  return {{"structure_id", s.id}, {"source_fid", s.source_fid}, {"parcel_fids", s.parcel_fids}, {"building_fids", s.building_fids},
+          {"area_m2", s.area_m2}, {"mean_radius_m", sig.mean_radius},
+          {"height_m", s.height_m ? json(*s.height_m) : json(nullptr)}};
+}
+
+}  // namespace
+
+json compare_section(const json& p, const geom::assembly& built) {
+  const auto& a = structure_by_fid(built, p["fid_a"].get<std::int64_t>(), "fid_a");
+  const auto& b = structure_by_fid(built, p["fid_b"].get<std::int64_t>(), "fid_b");
+  const int angles = p["angles"], oversample = p["oversample"];
+  const auto sig_a = similarity::boundary_signature(a, angles, oversample);
+  const auto sig_b = similarity::boundary_signature(b, angles, oversample);
+  const auto options = compare_options_from(p);
+  const auto c = similarity::compare(similarity::prepare(sig_a), similarity::prepare(sig_b), options);
+  return {{"a", structure_json(a, sig_a)}, {"b", structure_json(b, sig_b)},
+          {"distance", c.distance}, {"rotation_deg", c.rotation_deg}, {"mirrored", c.mirrored},
+          {"parcel_term", c.parcel_term}, {"building_term", c.building_term}, {"height_term", c.height_term},
+          {"image_term", nullptr},
+          {"lower_bound", similarity::spectral_lower_bound(similarity::prepare(sig_a), similarity::prepare(sig_b), options)},
+          {"units", options.units == similarity::error_units::relative ? "relative" : "metres"},
+          {"norm", options.norm == similarity::error_norm::max ? "max" : "rms"}};
+}
+
+}  // namespace urbandict::run
