@@ -18,6 +18,8 @@ add_library(urbandict_engine STATIC
   geom/structures.cpp
   similarity/signature.cpp
   similarity/align.cpp
+  similarity/batch.cpp
+  similarity/image_signature.cpp
   run/run.cpp
   run/similarity_run.cpp)
 add_library(urbandict::engine ALIAS urbandict_engine)
@@ -32,3 +34,8 @@ target_link_libraries(urbandict_engine
   PRIVATE GDAL::GDAL SQLite::SQLite3 OpenSSL::Crypto kissfft::kissfft urbandict_warnings)
 # The engine's tests use GDAL directly too.
 target_link_libraries(urbandict_engine INTERFACE GDAL::GDAL)
+
+# The batched rotation search is the hot kernel: let GCC vectorise it fully (-O3) and fuse its
+# multiply-adds (ISO C++ mode turns contraction off by default). Its target_clones pick AVX-512,
+# AVX2 or plain x86-64 at load time; results are the same run to run on one machine.
+set_source_files_properties(similarity/batch.cpp PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=fast")

@@ -18,6 +18,8 @@ add_executable(urbandict_unit_tests
   unit/geom/structures_test.cpp
   unit/similarity/align_test.cpp
   unit/similarity/signature_test.cpp
+  unit/similarity/batch_test.cpp
+  unit/similarity/image_signature_test.cpp
   unit/capi/capi_test.cpp
   support/engine_support.cpp
   support/test_support.cpp)
@@ -40,7 +42,7 @@ gtest_discover_tests(urbandict_e2e_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT
 # Google Benchmark kernels (not run by CTest: timings are not tests).
 if(URBANDICT_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
-  add_executable(urbandict_bench bench/structures_bench.cpp support/engine_support.cpp support/test_support.cpp)
+  add_executable(urbandict_bench bench/structures_bench.cpp bench/compare_bench.cpp support/engine_support.cpp support/test_support.cpp)
   target_include_directories(urbandict_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(urbandict_bench PRIVATE
     URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")

@@ -236,7 +236,9 @@ std::string execute(const std::string& request_json, const progress& progress) {
   report["rejected"] = {{"count", built.rejected.size()}, {"by_reason", by_reason}, {"examples", examples}};
 
   if (request.algorithm == "compare") {
-    report["comparison"] = compare_section(request.parameters, built);
+    std::optional<image_source> images;
+    if (!in.raster.empty() && request.parameters["image_weight"].get<double>() > 0) images.emplace(in.raster, proj, frame, frame_layer.crs.wkt);
+    report["comparison"] = compare_section(request.parameters, built, images ? &*images : nullptr);
     progress.report(0.95, "compared");
   }
 

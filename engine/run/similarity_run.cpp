@@ -14,6 +14,7 @@ similarity::compare_options compare_options_from(const json& p) {
   o.parcel_weight = p.value("parcel_weight", o.parcel_weight);
   o.building_weight = p.value("building_weight", o.building_weight);
   o.height_weight = p.value("height_weight", o.height_weight);
+  o.image_weight = p.value("image_weight", o.image_weight);
   o.mirror = p.value("mirror", o.mirror);
   o.norm = p.value("error_norm", std::string("rms")) == "max" ? similarity::error_norm::max : similarity::error_norm::rms;
   o.units = p.value("error_units", std::string("metres")) == "relative" ? similarity::error_units::relative : similarity::error_units::metres;
@@ -43,21 +44,38 @@ json structure_json(const geom::structure& s, const similarity::signature& sig) 
 
 }  // namespace
 
-json compare_section(const json& p, const geom::assembly& built) {
+image_source::image_source(const std::string& path, const geom::proj_context& proj, const geom::metric_frame& frame,
+                           const std::string& layer_crs_wkt)
+    : raster(path), sampler(proj, frame, layer_crs_wkt, raster, 0) {}
+
+json compare_section(const json& p, const geom::assembly& built, const image_source* images) {
   const auto& a = structure_by_fid(built, p["fid_a"].get<std::int64_t>(), "fid_a");
   const auto& b = structure_by_fid(built, p["fid_b"].get<std::int64_t>(), "fid_b");
-  const int angles = p["angles"], oversample = p["oversample"];
+  const int angles = p["angles"], oversample = p["oversample"], rings = p["rings"];
   const auto sig_a = similarity::boundary_signature(a, angles, oversample);
   const auto sig_b = similarity::boundary_signature(b, angles, oversample);
-  const auto options = compare_options_from(p);
-  const auto c = similarity::compare(similarity::prepare(sig_a), similarity::prepare(sig_b), options);
-  return {{"a", structure_json(a, sig_a)}, {"b", structure_json(b, sig_b)},
-          {"distance", c.distance}, {"rotation_deg", c.rotation_deg}, {"mirrored", c.mirrored},
-          {"parcel_term", c.parcel_term}, {"building_term", c.building_term}, {"height_term", c.height_term},
-          {"image_term", nullptr},
-          {"lower_bound", similarity::spectral_lower_bound(similarity::prepare(sig_a), similarity::prepare(sig_b), options)},
-          {"units", options.units == similarity::error_units::relative ? "relative" : "metres"},
-          {"norm", options.norm == similarity::error_norm::max ? "max" : "rms"}};
+  auto options = compare_options_from(p);
+  auto prepared_a = similarity::prepare(sig_a), prepared_b = similarity::prepare(sig_b);
+  std::optional<similarity::image_signature> image_a, image_b;
+  if (images != nullptr && options.image_weight > 0) {
+    image_a = images->sampler.sample(a, sig_a, angles, rings);
+    image_b = images->sampler.sample(b, sig_b, angles, rings);
+    prepared_a.image = &*image_a;
+    prepared_b.image = &*image_b;
+  }
+  const auto c = similarity::compare(prepared_a, prepared_b, options);
+  json section = {{"a", structure_json(a, sig_a)}, {"b", structure_json(b, sig_b)},
+                  {"distance", c.distance}, {"rotation_deg", c.rotation_deg}, {"mirrored", c.mirrored},
+                  {"parcel_term", c.parcel_term}, {"building_term", c.building_term}, {"height_term", c.height_term},
+                  {"image_term", c.image_term ? json(*c.image_term) : json(nullptr)},
+                  {"lower_bound", similarity::spectral_lower_bound(prepared_a, prepared_b, options)},
+                  {"units", options.units == similarity::error_units::relative ? "relative" : "metres"},
+                  {"norm", options.norm == similarity::error_norm::max ? "max" : "rms"}};
+  if (image_a) {
+    section["a"]["image_coverage"] = image_a->coverage;
+    section["b"]["image_coverage"] = image_b->coverage;
+  }
+  return section;
 }
 
 }  // namespace urbandict::run

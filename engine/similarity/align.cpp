@@ -8,6 +8,8 @@
 
 #include <kissfft/kiss_fftr.h>
 
+#include "similarity/image_signature.hpp"
+
 namespace urbandict::similarity {
 namespace {
 
@@ -197,7 +199,25 @@ comparison compare_ordered(const prepared& a, const prepared& b, const compare_o
     // (|f| <= K/2), the correlation of the signatures' band-limited parts.
     for (std::size_t f = 0; f < low.size(); ++f) low[f] = {static_cast<float>(p.combined[f].real()), static_cast<float>(p.combined[f].imag())};
     kiss_fftri(plan(k, true), low.data(), correlation.data());
-    const auto peak = static_cast<int>(std::max_element(correlation.begin(), correlation.end()) - correlation.begin());
+    auto peak = static_cast<int>(std::max_element(correlation.begin(), correlation.end()) - correlation.begin());
+    const bool with_image = o.image_weight > 0 && a.image != nullptr && b.image != nullptr;
+    std::vector<std::optional<double>> image_at;
+    if (with_image) {
+      // The image term joins the search: at each of the K rotations, the geometric distance
+      // the correlation gives plus the weighted image term; the geometry then refines the angle.
+      const double energy = o.parcel_weight * (a.parcel_energy + b.parcel_energy) + o.building_weight * (a.building_energy + b.building_energy);
+      double best_total = INFINITY;
+      image_at.resize(static_cast<std::size_t>(k));
+      for (int shift = 0; shift < k; ++shift) {
+        image_at[static_cast<std::size_t>(shift)] = image_dissimilarity(*a.image, *b.image, shift, mirrored);
+        const double squared = std::max(0.0, (energy - 2.0 * correlation[static_cast<std::size_t>(shift)] / n) / n);
+        const double total = std::sqrt(squared) * scale_of(a, b, o) + o.image_weight * image_at[static_cast<std::size_t>(shift)].value_or(0.0);
+        if (total < best_total) {
+          best_total = total;
+          peak = shift;
+        }
+      }
+    }
     // Refine around the peak to a continuous angle, in double, with every frequency.
     const double step = 2 * M_PI / k;
     // Start from the parabola through the peak and its neighbours.
@@ -206,14 +226,18 @@ comparison compare_ordered(const prepared& a, const prepared& b, const compare_o
     const double right = correlation[static_cast<std::size_t>((peak + 1) % k)];
     const double curvature = left - 2 * centre + right;
     const double offset = curvature < 0 ? std::clamp(0.5 * (left - right) / curvature, -0.5, 0.5) : 0.0;
-    const double alpha = refine_peak(p.combined, n, (peak + offset) * step, (peak - 1.0) * step, (peak + 1.0) * step);
+    double alpha = refine_peak(p.combined, n, (peak + offset) * step, (peak - 1.0) * step, (peak + 1.0) * step);
+    // Never worse than the search's own best rotation (batch.hpp's upper bound relies on it).
+    if (correlation_at(p.combined, n, peak * step) > correlation_at(p.combined, n, alpha)) alpha = peak * step;
     const double parcel_sq = std::max(0.0, (a.parcel_energy + b.parcel_energy - 2 * correlation_at(p.parcel, n, alpha)) / n);
     const double building_sq = std::max(0.0, (a.building_energy + b.building_energy - 2 * correlation_at(p.building, n, alpha)) / n);
     double geometric = std::sqrt(o.parcel_weight * parcel_sq + o.building_weight * building_sq);
     if (o.norm == error_norm::max) geometric = max_deviation(a, b, o, mirrored, alpha);
     const double scale = scale_of(a, b, o);
     const double height = o.height_weight * height_difference(*a.sig, *b.sig);
-    const double distance = geometric * scale + height;
+    std::optional<double> image;
+    if (with_image) image = image_at[static_cast<std::size_t>(((static_cast<long long>(std::lround(alpha / step)) % k) + k) % k)];
+    const double distance = geometric * scale + height + o.image_weight * image.value_or(0.0);
     if (distance < best.distance) {
       best.distance = distance;
       best.mirrored = mirrored;
@@ -223,6 +247,7 @@ comparison compare_ordered(const prepared& a, const prepared& b, const compare_o
       best.parcel_term = std::sqrt(parcel_sq) * scale;
       best.building_term = std::sqrt(building_sq) * scale;
       best.height_term = height;
+      best.image_term = image;
     }
   }
   return best;

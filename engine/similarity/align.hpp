@@ -14,6 +14,8 @@
 
 namespace urbandict::similarity {
 
+struct image_signature;
+
 enum class error_norm { rms, max };
 enum class error_units { metres, relative };
 
@@ -21,6 +23,7 @@ struct compare_options {
   double parcel_weight = 1.0;
   double building_weight = 1.0;
   double height_weight = 0.0;   // metres of dissimilarity per metre of height difference
+  double image_weight = 0.0;    // metres of dissimilarity per unit of image term (1 - correlation)
   bool mirror = false;
   error_norm norm = error_norm::rms;
   error_units units = error_units::metres;
@@ -29,6 +32,7 @@ struct compare_options {
 // A signature with its spectra, computed once per structure and reused for every comparison.
 struct prepared {
   const signature* sig = nullptr;
+  const image_signature* image = nullptr;  // the polar image patch (K angles), when there is a raster
   std::vector<std::complex<double>> parcel_spectrum;    // N/2 + 1 bins (real FFT of the N rays)
   std::vector<std::complex<double>> building_spectrum;
   double parcel_energy = 0;    // sum of squares
@@ -44,12 +48,14 @@ struct comparison {
   double parcel_term = 0;       // per-channel radial error at the chosen alignment
   double building_term = 0;
   double height_term = 0;
+  std::optional<double> image_term;  // 1 - normalised correlation at the chosen rotation, when both have a patch
 };
 
 comparison compare(const prepared& a, const prepared& b, const compare_options& options);
 
 // A rotation- (and mirror-) invariant lower bound of compare(a, b).distance for the RMS norm:
-// by Parseval the distance between magnitude spectra never exceeds the aligned distance.
+// by Parseval the distance between magnitude spectra never exceeds the aligned distance (the
+// image term, never negative, is left out of the bound).
 double spectral_lower_bound(const prepared& a, const prepared& b, const compare_options& options);
 
 }  // namespace urbandict::similarity

@@ -230,6 +230,17 @@ TEST_F(Cli, CompareTwoStructures) {
   const auto rejected = run_command(cli("compare -q --parcels " + shell_quote(sample_data("bubenec.gpkg")) + " --parcels-layer plots --fid-a 1 --fid-b 169"));
   EXPECT_EQ(rejected.exit_code, 1);
   EXPECT_NE(rejected.err.find("was rejected (below_min_area"), std::string::npos) << rejected.err;
+  // With the Atlanta image the image term joins: zero for a footprint against itself.
+  const std::string atlanta = "--buildings " + shell_quote(sample_data("atlanta.gpkg")) + " --raster " + shell_quote(sample_data("atlanta.tif"));
+  const auto imaged = run_command(cli("compare -q --json " + atlanta + " --fid-a 3 --fid-b 3"));
+  ASSERT_EQ(imaged.exit_code, 0) << imaged.err;
+  const auto image_self = nlohmann::json::parse(imaged.out)["comparison"];
+  ASSERT_TRUE(image_self["image_term"].is_number()) << image_self;
+  EXPECT_LT(image_self["image_term"].get<double>(), 1e-3);
+  EXPECT_GT(image_self["a"]["image_coverage"].get<double>(), 0.5);
+  const auto no_image = run_command(cli("compare -q --json " + atlanta + " --fid-a 3 --fid-b 4 --image-weight 0"));
+  ASSERT_EQ(no_image.exit_code, 0) << no_image.err;
+  EXPECT_TRUE(nlohmann::json::parse(no_image.out)["comparison"]["image_term"].is_null());
   const auto odd = run_command(cli("compare -q " + tenerife + " --fid-a 1 --fid-b 2 --angles 63"));
   EXPECT_EQ(odd.exit_code, 2);
   EXPECT_NE(odd.err.find("must be a multiple of 2"), std::string::npos) << odd.err;

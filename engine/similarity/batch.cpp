@@ -1,0 +1,146 @@
+#include "similarity/batch.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace urbandict::similarity {
+namespace {
+
+constexpr std::size_t block = 64;  // candidates per pass: the accumulators stay in registers/L1
+
+// The weighted energy of the N rays that the coarse search cannot see: every bin above K/2,
+// and the second copy of bin K/2 (an interior bin of the N-point spectrum, which the K-point
+// inverse transform counts once). It bounds the correlation the refinement can still add.
+double unseen_energy(const prepared& p, std::size_t bins, const compare_options& o) {
+  const int n = p.sig->samples;
+  double seen = 0;
+  for (std::size_t f = 0; f < bins; ++f) {
+    const double power = o.parcel_weight * std::norm(p.parcel_spectrum[f]) + o.building_weight * std::norm(p.building_spectrum[f]);
+    seen += (f == 0 ? 1.0 : 2.0) * power;
+    if (f == bins - 1) seen -= power;  // one copy of bin K/2 is seen
+  }
+  const double total = o.parcel_weight * p.parcel_energy + o.building_weight * p.building_energy;
+  return std::max(0.0, total - seen / n);
+}
+
+}  // namespace
+
+spectrum_batch make_batch(const std::vector<prepared>& all, const compare_options& o) {
+  spectrum_batch b;
+  if (all.empty()) return b;
+  b.angles = all.front().sig->angles;
+  b.samples = all.front().sig->samples;
+  b.size = all.size();
+  b.stride = (all.size() + 15) / 16 * 16;
+  const std::size_t bins = static_cast<std::size_t>(b.angles / 2 + 1);
+  for (auto* v : {&b.parcel_re, &b.parcel_im, &b.building_re, &b.building_im}) v->assign(bins * b.stride, 0.0f);
+  b.energy.assign(b.stride, 0.0f);
+  b.high_energy.assign(b.stride, 0.0f);
+  b.mean_radius.assign(b.stride, 0.0f);
+  for (std::size_t m = 0; m < all.size(); ++m) {
+    const prepared& p = all[m];
+    for (std::size_t f = 0; f < bins; ++f) {
+      b.parcel_re[f * b.stride + m] = static_cast<float>(p.parcel_spectrum[f].real());
+      b.parcel_im[f * b.stride + m] = static_cast<float>(p.parcel_spectrum[f].imag());
+      b.building_re[f * b.stride + m] = static_cast<float>(p.building_spectrum[f].real());
+      b.building_im[f * b.stride + m] = static_cast<float>(p.building_spectrum[f].imag());
+    }
+    b.energy[m] = static_cast<float>(o.parcel_weight * p.parcel_energy + o.building_weight * p.building_energy);
+    b.high_energy[m] = static_cast<float>(unseen_energy(p, bins, o));
+    b.mean_radius[m] = static_cast<float>(p.sig->mean_radius);
+  }
+  // Twiddles of the K-point inverse transform, cos and sin of 2 pi f s / K; the half spectrum
+  // counts twice but for bins 0 and K/2.
+  const auto k = static_cast<std::size_t>(b.angles);
+  b.cos_fs.resize(bins * k);
+  b.sin_fs.resize(bins * k);
+  for (std::size_t f = 0; f < bins; ++f)
+    for (std::size_t s = 0; s < k; ++s) {
+      const double phase = 2 * M_PI * static_cast<double>(f * s) / static_cast<double>(k);
+      const double weight = (f == 0 || f == bins - 1) ? 1.0 : 2.0;
+      b.cos_fs[f * k + s] = static_cast<float>(weight * std::cos(phase));
+      b.sin_fs[f * k + s] = static_cast<float>(weight * std::sin(phase));
+    }
+  return b;
+}
+
+// The kernel: for AVX-512, AVX2 and plain x86-64, chosen when the library loads.
+__attribute__((target_clones("avx512f", "avx2", "default")))
+void coarse_compare(const prepared& query, const spectrum_batch& b, std::size_t first, std::size_t last,
+                    const compare_options& o, coarse_result* out) {
+  const int k = b.angles, n = b.samples;
+  const std::size_t bins = static_cast<std::size_t>(k / 2 + 1);
+  const float* cos_fs = b.cos_fs.data();
+  const float* sin_fs = b.sin_fs.data();
+  std::vector<float> qpr(bins), qpi(bins), qbr(bins), qbi(bins);
+  for (std::size_t f = 0; f < bins; ++f) {
+    qpr[f] = static_cast<float>(o.parcel_weight * query.parcel_spectrum[f].real());
+    qpi[f] = static_cast<float>(o.parcel_weight * query.parcel_spectrum[f].imag());
+    qbr[f] = static_cast<float>(o.building_weight * query.building_spectrum[f].real());
+    qbi[f] = static_cast<float>(o.building_weight * query.building_spectrum[f].imag());
+  }
+  const float query_energy = static_cast<float>(o.parcel_weight * query.parcel_energy + o.building_weight * query.building_energy);
+  const float query_high = static_cast<float>(unseen_energy(query, bins, o));
+
+  alignas(64) float pr[33 * block], pi[33 * block];
+  std::vector<float> pr_big, pi_big;
+  float* prp = pr;
+  float* pip = pi;
+  if (bins > 33) {
+    pr_big.resize(bins * block);
+    pi_big.resize(bins * block);
+    prp = pr_big.data();
+    pip = pi_big.data();
+  }
+  alignas(64) float acc[block], best[block];
+  alignas(64) int best_shift[block];
+  for (std::size_t start = first; start < last; start += block) {
+    const std::size_t count = std::min(block, last - start);
+    // Product spectrum conj(Q) C, both channels summed, for this block of candidates.
+    for (std::size_t f = 0; f < bins; ++f) {
+      const float* cpr = &b.parcel_re[f * b.stride + start];
+      const float* cpi = &b.parcel_im[f * b.stride + start];
+      const float* cbr = &b.building_re[f * b.stride + start];
+      const float* cbi = &b.building_im[f * b.stride + start];
+      float* r = prp + f * block;
+      float* i = pip + f * block;
+      for (std::size_t m = 0; m < count; ++m) {
+        r[m] = qpr[f] * cpr[m] + qpi[f] * cpi[m] + qbr[f] * cbr[m] + qbi[f] * cbi[m];
+        i[m] = qpr[f] * cpi[m] - qpi[f] * cpr[m] + qbr[f] * cbi[m] - qbi[f] * cbr[m];
+      }
+    }
+    for (std::size_t m = 0; m < block; ++m) best[m] = -INFINITY;
+    for (int s = 0; s < k; ++s) {
+      for (std::size_t m = 0; m < block; ++m) acc[m] = 0.0f;
+      for (std::size_t f = 0; f < bins; ++f) {
+        const float c = cos_fs[f * static_cast<std::size_t>(k) + static_cast<std::size_t>(s)];
+        const float sn = sin_fs[f * static_cast<std::size_t>(k) + static_cast<std::size_t>(s)];
+        const float* r = prp + f * block;
+        const float* i = pip + f * block;
+        for (std::size_t m = 0; m < block; ++m) acc[m] += c * r[m] - sn * i[m];
+      }
+      for (std::size_t m = 0; m < block; ++m)
+        if (acc[m] > best[m]) {
+          best[m] = acc[m];
+          best_shift[m] = s;
+        }
+    }
+    for (std::size_t m = 0; m < count; ++m) {
+      const std::size_t c = start + m;
+      const float fn = static_cast<float>(n);
+      // With every ray's energy but only the low frequencies' correlation: the exact squared
+      // distance at this rotation plus 2 X_high / N, and |X_high| <= sqrt(Eh_q Eh_c)
+      // (Cauchy-Schwarz); a relative margin covers the single-precision arithmetic.
+      const float full = std::max(0.0f, (query_energy + b.energy[c] - 2.0f * best[m] / fn) / fn);
+      const float slack = 2.0f * std::sqrt(query_high * b.high_energy[c]) / fn;
+      const float margin = 1e-5f * (query_energy + b.energy[c]) / fn;
+      // The band-limited distance: the signatures' low frequencies only, as K samples see them.
+      const float low = std::max(0.0f, full - (query_high + b.high_energy[c]) / fn);
+      out[c - first].distance = std::sqrt(low);
+      out[c - first].upper_bound = std::sqrt(full + slack + margin);
+      out[c - first].shift = best_shift[m];
+    }
+  }
+}
+
+}  // namespace urbandict::similarity

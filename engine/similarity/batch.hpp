@@ -1,0 +1,43 @@
+#pragma once
+// One structure against a batch of candidates, K rotations each, in float lanes: the spectra
+// of the candidates are laid out structure-of-arrays (bin-major, candidate-minor), so the
+// correlation at each of the K rotations is a run of fused multiply-adds across candidates
+// that the compiler vectorises. This is the rotation search of compare() without its
+// refinement: it returns, for every candidate, the best of the K rotations (the coarse
+// distance) and an upper bound of the exact aligned distance, which lets the callers accept
+// pairs within a threshold, or seed a k-nearest search, without refining every pair.
+#include <cstdint>
+#include <vector>
+
+#include "similarity/align.hpp"
+
+namespace urbandict::similarity {
+
+// The low-frequency spectra (bins 0..K/2) of many prepared signatures, candidate-minor.
+struct spectrum_batch {
+  int angles = 0;                  // K
+  int samples = 0;                 // N
+  std::size_t size = 0;            // candidates
+  std::size_t stride = 0;          // size rounded up to a multiple of 16
+  std::vector<float> parcel_re, parcel_im, building_re, building_im;  // (K/2+1) x stride
+  std::vector<float> energy;       // weighted sum of squares of all N rays, per candidate
+  std::vector<float> high_energy;  // energy above bin K/2, per candidate (for the upper bound)
+  std::vector<float> mean_radius;
+  std::vector<float> cos_fs, sin_fs;  // twiddles of the K-point inverse transform, (K/2+1) x K, doubled inside
+};
+
+// Lays out `all` (in that order) for the weights of `options`.
+spectrum_batch make_batch(const std::vector<prepared>& all, const compare_options& options);
+
+struct coarse_result {
+  float distance = 0;     // the best band-limited distance (frequencies up to K/2) over the K rotations
+  float upper_bound = 0;  // compare().distance (RMS norm, no height, metres) never exceeds it
+  int shift = 0;          // the best of the K rotations
+};
+
+// `query` against candidates [first, last) of `batch`, no mirror, RMS norm, metres, geometry
+// only. `out` receives last - first results.
+void coarse_compare(const prepared& query, const spectrum_batch& batch, std::size_t first, std::size_t last,
+                    const compare_options& options, coarse_result* out);
+
+}  // namespace urbandict::similarity
