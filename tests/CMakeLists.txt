@@ -46,5 +46,5 @@ if(URBANDICT_BUILD_BENCHMARKS)
   target_include_directories(urbandict_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(urbandict_bench PRIVATE
     URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")
-  target_link_libraries(urbandict_bench PRIVATE urbandict::engine benchmark::benchmark urbandict_warnings)
+  target_link_libraries(urbandict_bench PRIVATE urbandict::engine benchmark::benchmark kissfft::kissfft urbandict_warnings)
 endif()

@@ -110,20 +110,34 @@ void coarse_compare(const prepared& query, const spectrum_batch& b, std::size_t 
       }
     }
     for (std::size_t m = 0; m < block; ++m) best[m] = -INFINITY;
-    for (int s = 0; s < k; ++s) {
-      for (std::size_t m = 0; m < block; ++m) acc[m] = 0.0f;
+    // Rotations s and K - s share their terms: cos(2 pi f (K - s) / K) = cos(2 pi f s / K)
+    // and the sine changes sign, so X(s) = C - S and X(K - s) = C + S with C and S summed once.
+    auto keep = [&](const float* x, int shift) {
+      for (std::size_t m = 0; m < block; ++m)
+        if (x[m] > best[m]) {
+          best[m] = x[m];
+          best_shift[m] = shift;
+        }
+    };
+    alignas(64) float cos_part[block], sin_part[block], pair[block];
+    for (int s = 0; s <= k / 2; ++s) {
+      for (std::size_t m = 0; m < block; ++m) cos_part[m] = sin_part[m] = 0.0f;
       for (std::size_t f = 0; f < bins; ++f) {
         const float c = cos_fs[f * static_cast<std::size_t>(k) + static_cast<std::size_t>(s)];
         const float sn = sin_fs[f * static_cast<std::size_t>(k) + static_cast<std::size_t>(s)];
         const float* r = prp + f * block;
         const float* i = pip + f * block;
-        for (std::size_t m = 0; m < block; ++m) acc[m] += c * r[m] - sn * i[m];
-      }
-      for (std::size_t m = 0; m < block; ++m)
-        if (acc[m] > best[m]) {
-          best[m] = acc[m];
-          best_shift[m] = s;
+        for (std::size_t m = 0; m < block; ++m) {
+          cos_part[m] += c * r[m];
+          sin_part[m] += sn * i[m];
         }
+      }
+      for (std::size_t m = 0; m < block; ++m) acc[m] = cos_part[m] - sin_part[m];
+      keep(acc, s);
+      if (s != 0 && s != k / 2) {
+        for (std::size_t m = 0; m < block; ++m) pair[m] = cos_part[m] + sin_part[m];
+        keep(pair, k - s);
+      }
     }
     for (std::size_t m = 0; m < count; ++m) {
       const std::size_t c = start + m;

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include <gdal.h>
+#include <kissfft/kiss_fftr.h>
 
 #include "similarity/batch.hpp"
 #include "support/engine_support.hpp"
@@ -48,6 +49,36 @@ void BM_CompareRefined(benchmark::State& state) {
 }
 BENCHMARK(BM_CompareRefined)->Unit(benchmark::kMicrosecond);
 
+// The plain loop, for reference: one pair at a time, the two channels' product spectra summed,
+// one inverse real K-point FFT (KISS FFT), the peak and its parabolic refinement.
+void BM_ComparePlainSearch(benchmark::State& state) {
+  const auto& s = signatures();
+  const int k = 64;
+  const std::size_t bins = k / 2 + 1;
+  kiss_fftr_cfg inverse = kiss_fftr_alloc(k, 1, nullptr, nullptr);
+  std::vector<kiss_fft_cpx> product(bins);
+  std::vector<float> correlation(k);
+  std::size_t q = 0;
+  for (auto _ : state) {
+    const auto& a = s.all[q];
+    for (std::size_t c = 0; c < s.all.size(); ++c) {
+      const auto& b = s.all[c];
+      for (std::size_t f = 0; f < bins; ++f) {
+        const auto p = std::conj(a.parcel_spectrum[f]) * b.parcel_spectrum[f] + std::conj(a.building_spectrum[f]) * b.building_spectrum[f];
+        product[f] = {static_cast<float>(p.real()), static_cast<float>(p.imag())};
+      }
+      kiss_fftri(inverse, product.data(), correlation.data());
+      const auto peak = static_cast<std::size_t>(std::max_element(correlation.begin(), correlation.end()) - correlation.begin());
+      const float l = correlation[(peak + k - 1) % k], m = correlation[peak], r = correlation[(peak + 1) % k];
+      benchmark::DoNotOptimize(static_cast<float>(peak) + 0.5f * (l - r) / (l - 2 * m + r));
+    }
+    q = (q + 1) % s.all.size();
+  }
+  kiss_fftr_free(inverse);
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(s.all.size()));
+}
+BENCHMARK(BM_ComparePlainSearch)->Unit(benchmark::kMicrosecond);
+
 void BM_CompareBatchedSearch(benchmark::State& state) {
   const auto& s = signatures();
   similarity::compare_options o;
@@ -59,13 +90,13 @@ void BM_CompareBatchedSearch(benchmark::State& state) {
     std::vector<std::thread> pool;
     for (std::size_t t = 0; t < threads; ++t)
       pool.emplace_back([&, t] {
-        for (std::size_t r = 0; r < 8; ++r)
-          similarity::coarse_compare(s.all[(q + t * 8 + r) % s.all.size()], s.batch, 0, s.all.size(), o, out[t].data());
+        for (std::size_t r = 0; r < 32; ++r)
+          similarity::coarse_compare(s.all[(q + t * 32 + r) % s.all.size()], s.batch, 0, s.all.size(), o, out[t].data());
       });
     for (auto& th : pool) th.join();
-    q = (q + threads * 8) % s.all.size();
+    q = (q + threads * 32) % s.all.size();
   }
-  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(threads * 8 * s.all.size()));
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(threads * 32 * s.all.size()));
 }
 BENCHMARK(BM_CompareBatchedSearch)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
