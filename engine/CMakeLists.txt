@@ -20,6 +20,7 @@ add_library(urbandict_engine STATIC
   similarity/align.cpp
   similarity/batch.cpp
   similarity/image_signature.cpp
+  similarity/neighbours.cpp
   run/run.cpp
   run/similarity_run.cpp)
 add_library(urbandict::engine ALIAS urbandict_engine)

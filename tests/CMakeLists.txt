@@ -20,6 +20,7 @@ add_executable(urbandict_unit_tests
   unit/similarity/signature_test.cpp
   unit/similarity/batch_test.cpp
   unit/similarity/image_signature_test.cpp
+  unit/similarity/neighbours_test.cpp
   unit/capi/capi_test.cpp
   support/engine_support.cpp
   support/test_support.cpp)
@@ -47,4 +48,10 @@ if(URBANDICT_BUILD_BENCHMARKS)
   target_compile_definitions(urbandict_bench PRIVATE
     URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")
   target_link_libraries(urbandict_bench PRIVATE urbandict::engine benchmark::benchmark kissfft::kissfft urbandict_warnings)
+  # Its own executable: the k-nearest benchmark generates and caches large tiled layers in /tmp.
+  add_executable(urbandict_neighbours_bench bench/neighbours_bench.cpp support/engine_support.cpp support/test_support.cpp)
+  target_include_directories(urbandict_neighbours_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(urbandict_neighbours_bench PRIVATE
+    URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")
+  target_link_libraries(urbandict_neighbours_bench PRIVATE urbandict::engine benchmark::benchmark urbandict_warnings)
 endif()

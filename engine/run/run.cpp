@@ -235,11 +235,14 @@ std::string execute(const std::string& request_json, const progress& progress) {
   }
   report["rejected"] = {{"count", built.rejected.size()}, {"by_reason", by_reason}, {"examples", examples}};
 
-  if (request.algorithm == "compare") {
+  if (request.algorithm == "compare" || request.algorithm == "neighbours") {
     std::optional<image_source> images;
     if (!in.raster.empty() && request.parameters["image_weight"].get<double>() > 0) images.emplace(in.raster, proj, frame, frame_layer.crs.wkt);
-    report["comparison"] = compare_section(request.parameters, built, images ? &*images : nullptr);
-    progress.report(0.95, "compared");
+    if (request.algorithm == "compare") {
+      report["comparison"] = compare_section(request.parameters, built, images ? &*images : nullptr);
+    } else {
+      report["neighbours"] = neighbours_section(request.parameters, built, images ? &*images : nullptr, progress.sub(0.8, 0.99));
+    }
   }
 
   if (request.algorithm == "build") {

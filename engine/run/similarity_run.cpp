@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "core/error.hpp"
+#include "similarity/neighbours.hpp"
 #include "similarity/signature.hpp"
 
 namespace urbandict::run {
@@ -76,6 +77,50 @@ json compare_section(const json& p, const geom::assembly& built, const image_sou
     section["b"]["image_coverage"] = image_b->coverage;
   }
   return section;
+}
+
+json neighbours_section(const json& p, const geom::assembly& built, const image_source* images, const progress& progress) {
+  const auto& query = structure_by_fid(built, p["fid"].get<std::int64_t>(), "fid");
+  const int angles = p["angles"], oversample = p["oversample"], rings = p["rings"];
+  similarity::knn_options knn;
+  knn.compare = compare_options_from(p);
+  knn.k = p["k"];
+  knn.how = p["candidates"] == "size_window" ? similarity::knn_options::method::size_window : similarity::knn_options::method::exact;
+  knn.window = p["window"];
+  std::vector<similarity::signature> sigs;
+  sigs.reserve(built.structures.size());
+  std::size_t query_index = 0;
+  for (std::size_t i = 0; i < built.structures.size(); ++i) {
+    if (&built.structures[i] == &query) query_index = i;
+    sigs.push_back(similarity::boundary_signature(built.structures[i], angles, oversample));
+    if (i % 1024 == 0) progress.report(0.5 * static_cast<double>(i) / static_cast<double>(built.structures.size()), "signatures");
+  }
+  std::vector<similarity::image_signature> patches;
+  if (images != nullptr && knn.compare.image_weight > 0) {
+    patches.reserve(sigs.size());
+    for (std::size_t i = 0; i < sigs.size(); ++i) {
+      patches.push_back(images->sampler.sample(built.structures[i], sigs[i], angles, rings));
+      if (i % 256 == 0) progress.report(0.5 + 0.3 * static_cast<double>(i) / static_cast<double>(sigs.size()), "image signatures");
+    }
+  }
+  std::vector<similarity::prepared> all;
+  all.reserve(sigs.size());
+  for (std::size_t i = 0; i < sigs.size(); ++i) {
+    all.push_back(similarity::prepare(sigs[i]));
+    if (!patches.empty()) all.back().image = &patches[i];
+  }
+  progress.report(0.85, "neighbours");
+  similarity::knn_statistics statistics;
+  const auto found = similarity::nearest_of(query_index, all, knn, &statistics);
+  json list = json::array();
+  for (const auto& n : found) {
+    const auto& s = built.structures[n.index];
+    list.push_back({{"structure_id", s.id}, {"source_fid", s.source_fid}, {"parcel_fids", s.parcel_fids},
+                    {"distance", n.distance}, {"rotation_deg", n.rotation_deg}, {"mirrored", n.mirrored}});
+  }
+  return {{"query", structure_json(query, sigs[query_index])}, {"k", knn.k}, {"candidates", p["candidates"]},
+          {"compares", statistics.compares}, {"structures", all.size()},
+          {"units", knn.compare.units == similarity::error_units::relative ? "relative" : "metres"}, {"neighbours", list}};
 }
 
 }  // namespace urbandict::run

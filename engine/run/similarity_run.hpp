@@ -27,6 +27,10 @@ struct image_source {
   image_source(const std::string& path, const geom::proj_context& proj, const geom::metric_frame& frame, const std::string& layer_crs_wkt);
 };
 
+// The report's "neighbours" section for neighbours; `images` may be null (no image term).
+nlohmann::json neighbours_section(const nlohmann::json& parameters, const geom::assembly& built, const image_source* images,
+                                  const progress& progress);
+
 // The report's "comparison" section for compare; `images` may be null (no image term).
 nlohmann::json compare_section(const nlohmann::json& parameters, const geom::assembly& built, const image_source* images);
 

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
-#include <mutex>
 #include <stdexcept>
 
 #include <kissfft/kiss_fftr.h>
@@ -15,12 +14,11 @@ namespace {
 
 using cpx = std::complex<double>;
 
-// KISS FFT plans, one per size and direction, made once and shared: a plan is read-only
-// while it transforms, so threads may share it.
+// KISS FFT plans, one per size and direction and per thread: kiss_fftr and kiss_fftri keep
+// their scratch buffers inside the plan, so a plan shared by two threads would let two
+// comparisons overwrite each other's work.
 kiss_fftr_cfg plan(int n, bool inverse) {
-  static std::mutex guard;
-  static std::vector<std::pair<std::pair<int, bool>, std::unique_ptr<void, void (*)(void*)>>> plans;
-  std::lock_guard<std::mutex> lock(guard);
+  thread_local std::vector<std::pair<std::pair<int, bool>, std::unique_ptr<void, void (*)(void*)>>> plans;
   for (const auto& [key, cfg] : plans)
     if (key.first == n && key.second == inverse) return static_cast<kiss_fftr_cfg>(cfg.get());
   kiss_fftr_cfg cfg = kiss_fftr_alloc(n, inverse ? 1 : 0, nullptr, nullptr);

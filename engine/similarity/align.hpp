@@ -16,6 +16,8 @@ namespace urbandict::similarity {
 
 struct image_signature;
 
+// max: the largest weighted radial deviation at the rotation that is best for the RMS norm
+// (not the minimum over rotations of the largest deviation).
 enum class error_norm { rms, max };
 enum class error_units { metres, relative };
 

@@ -143,6 +143,17 @@ void print_summary(const json& report) {
                 figure(c["building_term"].get<double>(), 3).c_str(), figure(c["height_term"].get<double>(), 3).c_str(),
                 c["image_term"].is_number() ? figure(c["image_term"].get<double>(), 3).c_str() : "-");
   }
+  if (report.contains("neighbours")) {
+    const json& n = report["neighbours"];
+    const std::string unit = n["units"] == "relative" ? "" : " m";
+    std::printf("%-11s%zu nearest of structure %lld (fid %lld) among %lld, %s, %lld exact comparisons\n", "neighbours",
+                n["neighbours"].size(), n["query"]["structure_id"].get<long long>(), n["query"]["source_fid"].get<long long>(),
+                n["structures"].get<long long>(), n["candidates"].get<std::string>().c_str(), n["compares"].get<long long>());
+    for (const auto& e : n["neighbours"])
+      std::printf("%-11sstructure %lld (fid %lld): %s%s, rotation %s deg%s\n", "", e["structure_id"].get<long long>(),
+                  e["source_fid"].get<long long>(), figure(e["distance"].get<double>(), 3).c_str(), unit.c_str(),
+                  figure(e["rotation_deg"].get<double>(), 2).c_str(), e["mirrored"].get<bool>() ? ", mirrored" : "");
+  }
   if (report.contains("output")) {
     const json& o = report["output"];
     std::printf("%-11s%s (%s):", "output", o["path"].get<std::string>().c_str(), o["driver"].get<std::string>().c_str());

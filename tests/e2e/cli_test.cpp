@@ -246,6 +246,29 @@ TEST_F(Cli, CompareTwoStructures) {
   EXPECT_NE(odd.err.find("must be a multiple of 2"), std::string::npos) << odd.err;
 }
 
+TEST_F(Cli, NeighboursOfOneStructure) {
+  const std::string plots = "--parcels " + shell_quote(sample_data("bubenec.gpkg")) + " --parcels-layer plots";
+  const auto r = run_command(cli("neighbours -q --json " + plots + " --fid 10 --k 5"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto n = nlohmann::json::parse(r.out)["neighbours"];
+  ASSERT_EQ(n["neighbours"].size(), 5u);
+  EXPECT_LT(n["compares"].get<int>(), 405) << "the lower bound must prune some of the 405 candidates";
+  double previous = 0;
+  for (const auto& e : n["neighbours"]) {
+    EXPECT_NE(e["source_fid"], 10);
+    EXPECT_GE(e["distance"].get<double>(), previous);
+    previous = e["distance"].get<double>();
+  }
+  // The nearest one's distance is what compare says for that pair.
+  const auto first = n["neighbours"][0]["source_fid"].get<long long>();
+  const auto c = run_command(cli("compare -q --json " + plots + " --fid-a 10 --fid-b " + std::to_string(first)));
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  EXPECT_DOUBLE_EQ(nlohmann::json::parse(c.out)["comparison"]["distance"].get<double>(), n["neighbours"][0]["distance"].get<double>());
+  const auto text = run_command(cli("neighbours -q " + plots + " --fid 10 --k 3 --candidates size_window --window 20"));
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_NE(text.out.find("3 nearest of structure 10"), std::string::npos) << text.out;
+}
+
 TEST_F(Cli, JsonReportMatchesItsSchema) {
   const std::string report = dir + "/report.json";
   const auto r = run_command(cli("build " + bubenec_inputs() + " --eps 1 -q --json -o " + shell_quote(dir + "/r.gpkg")));
@@ -261,6 +284,11 @@ TEST_F(Cli, JsonReportMatchesItsSchema) {
   std::ofstream(report) << c.out;
   const auto vc = run_command(check);
   EXPECT_EQ(vc.exit_code, 0) << vc.err;
+  const auto nb = run_command(cli("neighbours -q --json --parcels " + shell_quote(sample_data("tenerife.gpkg")) + " --parcels-layer parcels --fid 1 --k 4 --mirror"));
+  ASSERT_EQ(nb.exit_code, 0) << nb.err;
+  std::ofstream(report) << nb.out;
+  const auto vn = run_command(check);
+  EXPECT_EQ(vn.exit_code, 0) << vn.err;
 }
 
 TEST_F(Cli, LibraryExportsOnlyTheCApi) {

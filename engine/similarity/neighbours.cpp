@@ -1,0 +1,529 @@
+#include "similarity/neighbours.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <exception>
+#include <limits>
+#include <mutex>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+namespace urbandict::similarity {
+namespace {
+
+// Why the bounds below hold, and what they give away for rounding.
+//
+// compare() works on the (single-precision FFT) spectra A, B of the N rays; for the RMS norm
+// its squared geometric distance at a rotation is sum_f w_f |A_f - e^{i f a} B_f|^2 / N^2
+// (w_f = 1 at bins 0 and N/2, else 2), summed over the channels with their weights, and since
+// |x - y| >= ||x| - |y|| each bin is at least w_f (|A_f| - |B_f|)^2 / N^2 whatever the rotation
+// or mirror: the Euclidean distance P of the feature vectors (over any set of bins) is a lower
+// bound. The k-d tree holds the first `prefix_bins` bins; the rest of the half spectrum is kept
+// beside it (as float) to refine a candidate's bound before its exact compare().
+//
+// Rounding: compare() evaluates the squared distance as (E_a + E_b - 2 corr) / N, which loses
+// some 1e-15 (at worst 1e-13) of the energies to cancellation, so a distance near zero may come
+// out up to about 3e-7 of the RMS radius below the true one. Every bound is lowered by
+// numeric_slack x (the sum of the two RMS radii), 1e-6; for the max norm, which works on the
+// rays themselves and not on their float FFT, by 2e-5. (Over the 160 000 nearest pairs of the
+// 20 000 rotated copies in the tests, compare() never came out below the unlowered bound.)
+//
+// Max norm: compare() takes the largest per-ray deviation at the RMS-optimal rotation, with
+// one side's rays interpolated linearly. The largest deviation is at least the RMS one, and
+// linear interpolation at a fraction t is a filter of gain g_f = |(1 - t) + t e^{i 2 pi f / N}|
+// >= cos(pi f / N) on bin f, so |A_f| - g_f |B_f| >= (|A_f| - |B_f|) - (1 - cos(pi f / N)) |B_f|:
+// the bound loses the larger of the two structures' features weighted by 1 - cos(pi f / N)
+// (a fraction of a percent of the radius, since the energy is in the low bins).
+//
+// Relative units: the pair's scale 2 / (r_a + r_b) is exact once the candidate is known; to
+// bound a whole k-d tree cell, r_b <= r_a + P / sqrt(parcel_weight) since bin 0 of the parcel
+// channel is the mean radius (times sqrt(parcel_weight)), with 0.1 % for the FFT's rounding.
+//
+// Height: compare() adds height_weight x |h_a - h_b| (a missing height counts as 0); the
+// features carry height_weight x h as one more coordinate, so a cell at Euclidean distance e
+// holds candidates with P^2 + h^2 >= e^2, and the minimum over that arc of bound(P) + h is at
+// one of its ends (the bound is zero, then concave in P), which is what bounds::cell takes.
+constexpr double numeric_slack = 1e-6;
+constexpr double max_norm_slack = 2e-5;
+constexpr double radius_slack = 1.001;
+
+// compare() is reentrant (align.cpp keeps its KISS FFT plans per thread), so queries run on
+// several threads; the switch stays so a change there can be undone here in one place.
+constexpr bool compare_is_thread_safe = true;
+constexpr std::size_t leaf_size = 8;
+constexpr std::size_t check_every = 128;  // compare() calls between two progress checks
+
+bool closer(const neighbour& a, const neighbour& b) {
+  return a.distance < b.distance || (a.distance == b.distance && a.index < b.index);
+}
+
+// Keeps the best k of the offered neighbours, sorted by (distance, index).
+void offer(std::vector<neighbour>& best, std::size_t k, const neighbour& n) {
+  if (best.size() == k && !closer(n, best.back())) return;
+  best.insert(std::upper_bound(best.begin(), best.end(), n, closer), n);
+  if (best.size() > k) best.pop_back();
+}
+
+double kth_distance(const std::vector<neighbour>& best, std::size_t k) {
+  return best.size() == k ? best.back().distance : std::numeric_limits<double>::infinity();
+}
+
+neighbour as_neighbour(std::size_t index, const comparison& c) { return {index, c.distance, c.rotation_deg, c.mirrored}; }
+
+// As align.cpp computes them, so that bounds and distances share the same numbers.
+double height_term(const signature& a, const signature& b, const compare_options& o) {
+  if (!a.height_m && !b.height_m) return 0.0;
+  return o.height_weight * std::abs(a.height_m.value_or(0.0) - b.height_m.value_or(0.0));
+}
+
+double pair_scale(const signature& a, const signature& b, const compare_options& o) {
+  if (o.units == error_units::metres) return 1.0;
+  const double mean = 0.5 * (a.mean_radius + b.mean_radius);
+  return mean > 0 ? 1.0 / mean : 1.0;
+}
+
+void check_inputs(const std::vector<prepared>& all) {
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (all[i].sig == nullptr) throw std::invalid_argument("structure " + std::to_string(i) + " has no signature");
+    if (all[i].sig->samples != all.front().sig->samples || all[i].sig->angles != all.front().sig->angles)
+      throw std::invalid_argument("signatures of different K or oversampling cannot be compared");
+    if (all[i].parcel_spectrum.size() != all.front().parcel_spectrum.size() ||
+        all[i].building_spectrum.size() != all[i].parcel_spectrum.size())
+      throw std::invalid_argument("structure " + std::to_string(i) + " is not prepared");
+  }
+}
+
+// The feature vectors and the bounds built on them.
+class bounds {
+public:
+  bounds(const std::vector<prepared>& all, const knn_options& options) : m_all(all), m_o(options.compare) {
+    const compare_options& o = m_o;
+    m_usable = o.parcel_weight >= 0 && o.building_weight >= 0 && o.height_weight >= 0 && std::isfinite(o.parcel_weight) &&
+               std::isfinite(o.building_weight) && std::isfinite(o.height_weight);
+    if (all.empty()) return;
+    const int n = all.front().sig->samples;
+    const std::size_t half = all.front().parcel_spectrum.size();
+    const std::size_t bins = std::clamp<std::size_t>(static_cast<std::size_t>(std::max(options.prefix_bins, 1)), 1, half);
+    const bool max_norm = o.norm == error_norm::max;
+    m_slack = max_norm ? max_norm_slack : numeric_slack;
+    m_spectral = 2 * bins;
+    m_tail = 2 * (half - bins);
+    for (const auto& p : all) m_height = m_height || (o.height_weight > 0 && p.sig->height_m.has_value());
+    m_dims = m_spectral + (m_height ? 1 : 0);
+    const auto interpolation_loss = [&](std::size_t f) { return max_norm ? 1.0 - std::cos(M_PI * static_cast<double>(f) / n) : 0.0; };
+    m_eta = interpolation_loss(bins - 1);
+    m_sqrt_wp = std::sqrt(std::max(0.0, o.parcel_weight));
+    const double wp = std::max(0.0, o.parcel_weight), wb = std::max(0.0, o.building_weight);
+    m_values.resize(all.size() * m_dims);
+    m_tails.resize(all.size() * m_tail);
+    m_loss_prefix.resize(all.size());
+    m_loss_full.resize(all.size());
+    m_rms.resize(all.size());
+    for (std::size_t i = 0; i < all.size(); ++i) {
+      double* row = &m_values[i * m_dims];
+      float* tail = &m_tails[i * m_tail];
+      double loss = 0;
+      for (std::size_t f = 0; f < half; ++f) {
+        const bool edge = f == 0 || (n % 2 == 0 && f == static_cast<std::size_t>(n / 2));
+        const double w = edge ? 1.0 : 2.0;
+        const double parcel = std::sqrt(w * wp) * std::abs(all[i].parcel_spectrum[f]) / n;
+        const double building = std::sqrt(w * wb) * std::abs(all[i].building_spectrum[f]) / n;
+        if (f < bins) {
+          row[2 * f] = parcel;
+          row[2 * f + 1] = building;
+        } else {
+          tail[2 * (f - bins)] = static_cast<float>(parcel);
+          tail[2 * (f - bins) + 1] = static_cast<float>(building);
+        }
+        const double eta = interpolation_loss(f);
+        loss += eta * eta * (parcel * parcel + building * building);
+        if (f + 1 == bins) m_loss_prefix[i] = std::sqrt(loss);
+      }
+      m_loss_full[i] = std::sqrt(loss);
+      if (m_height) {
+        row[m_spectral] = o.height_weight * all[i].sig->height_m.value_or(0.0);
+        m_max_height_feature = std::max(m_max_height_feature, std::abs(row[m_spectral]));
+      }
+      m_rms[i] = std::sqrt(std::max(0.0, (wp * all[i].parcel_energy + wb * all[i].building_energy) / n));
+      m_max_rms = std::max(m_max_rms, m_rms[i]);
+    }
+  }
+
+  std::size_t dims() const { return m_dims; }
+  std::size_t size() const { return m_all.size(); }
+  const double* row(std::size_t i) const { return &m_values[i * m_dims]; }
+  bool refinable() const { return m_usable && m_tail > 0; }
+
+  // A lower bound of compare(all[q], all[c]).distance from the k-d tree's coordinates.
+  double pair(std::size_t q, std::size_t c) const {
+    return from(q, c, prefix_sum(q, c), std::max(m_loss_prefix[q], m_loss_prefix[c]));
+  }
+
+  // The same with every bin of the spectrum: tighter, and dearer.
+  double refined(std::size_t q, std::size_t c) const {
+    const float* a = &m_tails[q * m_tail];
+    const float* b = &m_tails[c * m_tail];
+    double tail = 0;
+    for (std::size_t d = 0; d < m_tail; ++d) {
+      const double x = static_cast<double>(a[d]) - static_cast<double>(b[d]);
+      tail += x * x;
+    }
+    return from(q, c, prefix_sum(q, c) + tail, std::max(m_loss_full[q], m_loss_full[c]));
+  }
+
+  // A lower bound of compare(all[q], all[c]).distance for every c whose tree coordinates are
+  // at least sqrt(e2) from q's.
+  double cell(std::size_t q, double e2) const {
+    if (!m_usable) return 0.0;
+    const double e = std::sqrt(e2);
+    // The candidate's loss is at most q's plus eta x P; its RMS radius at most the largest.
+    const double a = 1 - m_slack - m_eta;
+    const double b = m_loss_prefix[q] + m_slack * (m_rms[q] + m_max_rms);
+    if (!(a > 0)) return 0.0;
+    const double geometric = std::max(0.0, a * e - b) * cell_scale(q, e);
+    if (!m_height) return geometric;
+    // The arc's other end: all of the distance in height, none in shape.
+    const double p0 = b / a;
+    const double in_height = std::sqrt(std::max(0.0, e2 - p0 * p0));
+    // Heights enter the features as height_weight x h, the term as height_weight x |dh|.
+    return std::max(0.0, std::min(geometric, in_height) - 1e-12 * (1 + m_max_height_feature));
+  }
+
+private:
+  double prefix_sum(std::size_t q, std::size_t c) const {
+    const double* a = row(q);
+    const double* b = row(c);
+    double sum = 0;
+    for (std::size_t d = 0; d < m_spectral; ++d) sum += (a[d] - b[d]) * (a[d] - b[d]);
+    return sum;
+  }
+
+  double from(std::size_t q, std::size_t c, double sum, double loss) const {
+    if (!m_usable) return 0.0;
+    const double geometric = (1 - m_slack) * std::sqrt(sum) - loss - m_slack * (m_rms[q] + m_rms[c]);
+    const signature& sa = *m_all[q].sig;
+    const signature& sb = *m_all[c].sig;
+    return std::max(0.0, geometric) * pair_scale(sa, sb, m_o) + height_term(sa, sb, m_o);
+  }
+
+  double cell_scale(std::size_t q, double p) const {
+    if (m_o.units == error_units::metres) return 1.0;
+    const double r = m_all[q].sig->mean_radius;
+    if (!(r > 0) || !(m_sqrt_wp > 0)) return 0.0;
+    return 2.0 / (radius_slack * (2 * r + p / m_sqrt_wp));
+  }
+
+  const std::vector<prepared>& m_all;
+  compare_options m_o;
+  bool m_usable = true;
+  bool m_height = false;
+  std::size_t m_spectral = 0, m_dims = 0, m_tail = 0;
+  double m_slack = numeric_slack, m_eta = 0, m_sqrt_wp = 0;
+  double m_max_rms = 0, m_max_height_feature = 0;
+  std::vector<double> m_values;              // n x dims: the tree's coordinates
+  std::vector<float> m_tails;                // n x m_tail: the other bins
+  std::vector<double> m_loss_prefix, m_loss_full;  // max norm: the interpolation's loss on the prefix, on all bins
+  std::vector<double> m_rms;                 // sqrt((w_p E_p + w_b E_b) / N)
+};
+
+// A k-d tree of the feature vectors: cells split at the median of their widest coordinate.
+class kd_tree {
+public:
+  explicit kd_tree(const bounds& f) : m_f(f), m_dims(f.dims()) {
+    m_order.resize(f.size());
+    std::iota(m_order.begin(), m_order.end(), std::uint32_t{0});
+    if (!m_order.empty()) build(0, m_order.size());
+  }
+
+  struct node {
+    std::uint32_t begin = 0, end = 0;
+    std::int32_t left = -1, right = -1;
+  };
+
+  const std::vector<node>& nodes() const { return m_nodes; }
+  std::uint32_t point(std::size_t i) const { return m_order[i]; }
+
+  // Squared Euclidean distance from a feature vector to a cell's box.
+  double box_distance2(std::size_t n, const double* q) const {
+    const double* lo = &m_lo[n * m_dims];
+    const double* hi = &m_hi[n * m_dims];
+    double sum = 0;
+    for (std::size_t d = 0; d < m_dims; ++d) {
+      const double out = q[d] < lo[d] ? lo[d] - q[d] : (q[d] > hi[d] ? q[d] - hi[d] : 0.0);
+      sum += out * out;
+    }
+    return sum;
+  }
+
+private:
+  std::int32_t build(std::size_t begin, std::size_t end) {
+    const auto id = static_cast<std::int32_t>(m_nodes.size());
+    m_nodes.push_back({static_cast<std::uint32_t>(begin), static_cast<std::uint32_t>(end), -1, -1});
+    m_lo.resize(m_nodes.size() * m_dims, std::numeric_limits<double>::infinity());
+    m_hi.resize(m_nodes.size() * m_dims, -std::numeric_limits<double>::infinity());
+    double* lo = &m_lo[static_cast<std::size_t>(id) * m_dims];
+    double* hi = &m_hi[static_cast<std::size_t>(id) * m_dims];
+    for (std::size_t i = begin; i < end; ++i) {
+      const double* r = m_f.row(m_order[i]);
+      for (std::size_t d = 0; d < m_dims; ++d) {
+        lo[d] = std::min(lo[d], r[d]);
+        hi[d] = std::max(hi[d], r[d]);
+      }
+    }
+    if (end - begin <= leaf_size) return id;
+    std::size_t widest = 0;
+    for (std::size_t d = 1; d < m_dims; ++d)
+      if (hi[d] - lo[d] > hi[widest] - lo[widest]) widest = d;
+    if (!(hi[widest] > lo[widest])) return id;  // all equal: a leaf, however many
+    const std::size_t middle = begin + (end - begin) / 2;
+    std::nth_element(m_order.begin() + static_cast<std::ptrdiff_t>(begin), m_order.begin() + static_cast<std::ptrdiff_t>(middle),
+                     m_order.begin() + static_cast<std::ptrdiff_t>(end), [&](std::uint32_t x, std::uint32_t y) {
+                       const double vx = m_f.row(x)[widest], vy = m_f.row(y)[widest];
+                       return vx < vy || (vx == vy && x < y);
+                     });
+    const std::int32_t left = build(begin, middle);
+    const std::int32_t right = build(middle, end);
+    m_nodes[static_cast<std::size_t>(id)].left = left;
+    m_nodes[static_cast<std::size_t>(id)].right = right;
+    return id;
+  }
+
+  const bounds& m_f;
+  std::size_t m_dims;
+  std::vector<std::uint32_t> m_order;
+  std::vector<node> m_nodes;
+  std::vector<double> m_lo, m_hi;
+};
+
+struct entry {
+  double key;
+  std::uint32_t id;
+  bool is_point;
+};
+
+// Min-heap order on the key; ties in a fixed order so the search is the same on every run.
+bool later(const entry& a, const entry& b) {
+  if (a.key != b.key) return a.key > b.key;
+  if (a.is_point != b.is_point) return !a.is_point;
+  return a.id > b.id;
+}
+
+struct counters {
+  std::size_t compares = 0;
+  std::size_t queries = 0;
+  std::vector<entry> heap;         // the search's workspace, one per thread
+  std::mutex* serial = nullptr;    // held around compare() when it is not thread-safe
+};
+
+// compare(), counted, with a progress check now and then.
+comparison exact(const prepared& a, const prepared& b, const compare_options& o, counters& c, const progress& p) {
+  if (++c.compares % check_every == 0) p.check();
+  if (c.serial == nullptr) return compare(a, b, o);
+  std::lock_guard<std::mutex> lock(*c.serial);
+  return compare(a, b, o);
+}
+
+// Best-first search of the k-d tree: cells and candidates in increasing lower bound, exact
+// distances while the next bound is not above the current k-th best.
+class exact_search {
+public:
+  exact_search(const std::vector<prepared>& all, const knn_options& options)
+      : m_all(all), m_o(options), m_bounds(all, options), m_tree(m_bounds) {}
+
+  void query(std::size_t q, std::size_t k, std::vector<neighbour>& best, counters& c, const progress& p) const {
+    std::vector<entry>& heap = c.heap;
+    best.clear();
+    heap.clear();
+    if (k == 0 || m_tree.nodes().empty()) return;
+    const double* fq = m_bounds.row(q);
+    heap.push_back({m_bounds.cell(q, m_tree.box_distance2(0, fq)), 0, false});
+    while (!heap.empty()) {
+      std::pop_heap(heap.begin(), heap.end(), later);
+      const entry top = heap.back();
+      heap.pop_back();
+      const double kth = kth_distance(best, k);
+      if (top.key > kth) break;
+      if (top.is_point) {
+        if (m_bounds.refinable() && best.size() == k && m_bounds.refined(q, top.id) > kth) continue;
+        offer(best, k, as_neighbour(top.id, exact(m_all[q], m_all[top.id], m_o.compare, c, p)));
+        continue;
+      }
+      const kd_tree::node& n = m_tree.nodes()[top.id];
+      if (n.left < 0) {
+        for (std::uint32_t i = n.begin; i < n.end; ++i) {
+          const std::uint32_t j = m_tree.point(i);
+          if (j == q) continue;
+          const double b = m_bounds.pair(q, j);
+          if (b > kth) continue;
+          heap.push_back({b, j, true});
+          std::push_heap(heap.begin(), heap.end(), later);
+        }
+        continue;
+      }
+      for (const std::int32_t child : {n.left, n.right}) {
+        const double b = m_bounds.cell(q, m_tree.box_distance2(static_cast<std::size_t>(child), fq));
+        if (b > kth) continue;
+        heap.push_back({b, static_cast<std::uint32_t>(child), false});
+        std::push_heap(heap.begin(), heap.end(), later);
+      }
+    }
+    ++c.queries;
+  }
+
+private:
+  const std::vector<prepared>& m_all;
+  const knn_options& m_o;
+  bounds m_bounds;
+  kd_tree m_tree;
+};
+
+// Structures in order of mean radius (ties by index), and where each stands in it.
+struct radius_order {
+  std::vector<std::size_t> order, position;
+  explicit radius_order(const std::vector<prepared>& all) : order(all.size()), position(all.size()) {
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      const double ra = all[a].sig->mean_radius, rb = all[b].sig->mean_radius;
+      return ra < rb || (ra == rb && a < b);
+    });
+    for (std::size_t i = 0; i < order.size(); ++i) position[order[i]] = i;
+  }
+};
+
+void window_query(std::size_t q, std::size_t k, const std::vector<prepared>& all, const knn_options& options,
+                  const radius_order& r, std::vector<neighbour>& best, counters& c, const progress& p) {
+  best.clear();
+  const std::size_t n = all.size();
+  if (k == 0 || n < 2) return;
+  // 2 x window candidates (at least k), centred on the query where the ends allow.
+  const std::size_t m = std::min(n - 1, std::max(2 * static_cast<std::size_t>(std::max(options.window, 0)), k));
+  const std::size_t at = r.position[q];
+  const std::size_t lo = std::min(at - std::min(at, m / 2), n - 1 - m);
+  for (std::size_t i = lo; i <= lo + m; ++i) {
+    const std::size_t j = r.order[i];
+    if (j == q) continue;
+    offer(best, k, as_neighbour(j, exact(all[q], all[j], options.compare, c, p)));
+  }
+  ++c.queries;
+}
+
+// Runs fn(query, counters&) for every query on `threads` threads (this one included), in
+// chunks taken in turn; reports progress from this thread. Each query's result depends on
+// nothing but its own inputs, so the threads change nothing but the time.
+template <class Fn>
+counters for_each_query(std::size_t queries, int threads, const progress& p, Fn&& fn) {
+  const unsigned hardware = compare_is_thread_safe ? std::max(1u, std::thread::hardware_concurrency()) : 1u;
+  std::size_t count = threads > 0 ? static_cast<std::size_t>(threads) : hardware;
+  const std::size_t chunk = std::clamp<std::size_t>(queries / (64 * std::max<std::size_t>(count, 1)), 1, 64);
+  count = std::max<std::size_t>(1, std::min(count, (queries + chunk - 1) / chunk));
+  std::atomic<std::size_t> next{0}, done{0};
+  std::atomic<bool> stop{false};
+  std::mutex guard, serial;
+  std::exception_ptr failure;
+  counters total;
+  auto work = [&](bool reporting) {
+    counters mine;
+    if (!compare_is_thread_safe && count > 1) mine.serial = &serial;
+    try {
+      while (!stop.load(std::memory_order_relaxed)) {
+        const std::size_t begin = next.fetch_add(chunk);
+        if (begin >= queries) break;
+        const std::size_t end = std::min(queries, begin + chunk);
+        for (std::size_t q = begin; q < end; ++q) {
+          p.check();
+          fn(q, mine);
+        }
+        const std::size_t finished = done.fetch_add(end - begin) + (end - begin);
+        if (reporting) p.report(static_cast<double>(finished) / static_cast<double>(queries), "neighbours");
+      }
+    } catch (...) {
+      stop = true;
+      std::lock_guard<std::mutex> lock(guard);
+      if (!failure) failure = std::current_exception();
+    }
+    std::lock_guard<std::mutex> lock(guard);
+    total.compares += mine.compares;
+    total.queries += mine.queries;
+  };
+  std::vector<std::thread> workers;
+  try {
+    for (std::size_t t = 1; t < count; ++t) workers.emplace_back(work, false);
+  } catch (...) {
+    // Could not start a thread: run on those that did start.
+  }
+  work(true);
+  for (auto& w : workers) w.join();
+  if (failure) std::rethrow_exception(failure);
+  return total;
+}
+
+void publish(knn_statistics* statistics, const counters& c) {
+  if (statistics != nullptr) *statistics = {c.compares, c.queries};
+}
+
+}  // namespace
+
+std::vector<std::vector<neighbour>> nearest_neighbours(const std::vector<prepared>& all, const knn_options& options,
+                                                       const progress& p, knn_statistics* statistics) {
+  check_inputs(all);
+  std::vector<std::vector<neighbour>> out(all.size());
+  const std::size_t k = all.empty() ? 0 : std::min(static_cast<std::size_t>(std::max(options.k, 0)), all.size() - 1);
+  p.report(0.0, "neighbours");
+  counters c;
+  if (options.how == knn_options::method::size_window) {
+    const radius_order r(all);
+    c = for_each_query(all.size(), options.threads, p, [&](std::size_t q, counters& mine) {
+      window_query(q, k, all, options, r, out[q], mine, p);
+    });
+  } else {
+    const exact_search search(all, options);
+    c = for_each_query(all.size(), options.threads, p, [&](std::size_t q, counters& mine) {
+      search.query(q, k, out[q], mine, p);
+      out[q].shrink_to_fit();
+    });
+  }
+  p.report(1.0, "neighbours");
+  publish(statistics, c);
+  return out;
+}
+
+std::vector<neighbour> nearest_of(std::size_t query, const std::vector<prepared>& all, const knn_options& options,
+                                  knn_statistics* statistics) {
+  if (query >= all.size()) throw std::out_of_range("no structure number " + std::to_string(query));
+  check_inputs(all);
+  const std::size_t k = std::min(static_cast<std::size_t>(std::max(options.k, 0)), all.size() - 1);
+  std::vector<neighbour> best;
+  counters c;
+  const progress none;
+  if (k == 0) {
+    publish(statistics, c);
+    return best;
+  }
+  if (options.how == knn_options::method::size_window) {
+    window_query(query, k, all, options, radius_order(all), best, c, none);
+    publish(statistics, c);
+    return best;
+  }
+  // One query: no tree, the candidates in increasing lower bound.
+  const bounds b(all, options);
+  std::vector<std::pair<double, std::size_t>> candidates;
+  candidates.reserve(all.size());
+  for (std::size_t j = 0; j < all.size(); ++j)
+    if (j != query) candidates.emplace_back(b.pair(query, j), j);
+  std::sort(candidates.begin(), candidates.end());
+  for (const auto& [bound, j] : candidates) {
+    const double kth = kth_distance(best, k);
+    if (bound > kth) break;
+    if (b.refinable() && best.size() == k && b.refined(query, j) > kth) continue;
+    offer(best, k, as_neighbour(j, exact(all[query], all[j], options.compare, c, none)));
+  }
+  c.queries = 1;
+  publish(statistics, c);
+  return best;
+}
+
+}  // namespace urbandict::similarity

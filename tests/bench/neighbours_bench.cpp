@@ -1,0 +1,187 @@
+// k nearest structures on layers made of real shapes: the 186 Tenerife parcels copied as a
+// block, each copy rotated by a random angle and moved to its own cell of a grid far apart
+// (UTM 28N), 10 000 and 100 000 structures; the layers are written once and kept in /tmp.
+// Reports the time of an exact kNN (k = 32) and the exact compare() calls per query, and the
+// brute-force rate of compare() on one core for reference. Run:
+//   build/tests/urbandict_neighbours_bench --benchmark_counters_tabular=true
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gdal.h>
+#include <ogrsf_frmts.h>
+
+#include "similarity/align.hpp"
+#include "similarity/neighbours.hpp"
+#include "similarity/signature.hpp"
+#include "support/engine_support.hpp"
+#include "support/test_support.hpp"
+
+namespace {
+
+using namespace urbandict;
+
+void move(OGRGeometry* g, double angle, double cx, double cy, double dx, double dy) {
+  const double ca = std::cos(angle), sa = std::sin(angle);
+  const auto ring = [&](OGRSimpleCurve* r) {
+    for (int i = 0; i < r->getNumPoints(); ++i) {
+      const double x = r->getX(i) - cx, y = r->getY(i) - cy;
+      r->setPoint(i, cx + ca * x - sa * y + dx, cy + sa * x + ca * y + dy);
+    }
+  };
+  const auto polygon = [&](OGRPolygon* p) {
+    ring(p->getExteriorRing());
+    for (int i = 0; i < p->getNumInteriorRings(); ++i) ring(p->getInteriorRing(i));
+  };
+  if (wkbFlatten(g->getGeometryType()) == wkbPolygon) polygon(g->toPolygon());
+  else
+    for (auto* part : *g->toMultiPolygon()) polygon(part);
+}
+
+// The first `count` parcels of the tiled layer (whole copies of the block, the last one cut).
+std::string tiled_layer(std::size_t count) {
+  const std::string path = (std::filesystem::temp_directory_path() / ("urbandict-bench-tenerife-" + std::to_string(count) + ".gpkg")).string();
+  if (std::filesystem::exists(path)) return path;
+  GDALAllRegister();
+  GDALDataset* src = GDALDataset::Open(test::sample_data("tenerife.gpkg").c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  if (src == nullptr) throw std::runtime_error("cannot open the Tenerife sample");
+  OGRLayer* parcels = src->GetLayerByName("parcels");
+  std::vector<std::unique_ptr<OGRGeometry>> originals;
+  OGREnvelope block;
+  for (auto& f : *parcels) {
+    originals.emplace_back(f->GetGeometryRef()->clone());
+    OGREnvelope e;
+    originals.back()->getEnvelope(&e);
+    block.Merge(e);
+  }
+  const double cx = 0.5 * (block.MinX + block.MaxX), cy = 0.5 * (block.MinY + block.MaxY);
+  const double cell = std::hypot(block.MaxX - block.MinX, block.MaxY - block.MinY) + 1000.0;
+  const std::size_t copies = (count + originals.size() - 1) / originals.size();
+  const auto columns = static_cast<std::size_t>(std::ceil(std::sqrt(static_cast<double>(copies))));
+  // Written under another name and renamed when complete, so a killed run leaves no half layer.
+  const std::string partial = path + ".partial.gpkg";
+  std::filesystem::remove(partial);
+  GDALDataset* out = GetGDALDriverManager()->GetDriverByName("GPKG")->Create(partial.c_str(), 0, 0, 0, GDT_Unknown, nullptr);
+  OGRLayer* layer = out->CreateLayer("parcels", parcels->GetSpatialRef(), wkbMultiPolygon, nullptr);
+  if (layer->StartTransaction() != OGRERR_NONE) throw std::runtime_error("cannot write " + partial);
+  std::mt19937 random(20240611u);
+  std::uniform_real_distribution<double> turn(0.0, 2 * M_PI);
+  std::size_t written = 0;
+  for (std::size_t c = 0; c < copies; ++c) {
+    const double angle = turn(random);
+    const double dx = cell * static_cast<double>(c % columns), dy = -cell * static_cast<double>(c / columns);
+    for (std::size_t i = 0; i < originals.size() && written < count; ++i, ++written) {
+      std::unique_ptr<OGRGeometry> g(originals[i]->clone());
+      move(g.get(), angle, cx, cy, dx, dy);
+      OGRFeature f(layer->GetLayerDefn());
+      f.SetGeometry(g.get());
+      if (layer->CreateFeature(&f) != OGRERR_NONE) throw std::runtime_error("cannot write " + partial);
+    }
+  }
+  if (layer->CommitTransaction() != OGRERR_NONE) throw std::runtime_error("cannot write " + partial);
+  GDALClose(out);
+  GDALClose(src);
+  std::filesystem::rename(partial, path);
+  return path;
+}
+
+struct signed_layer {
+  std::vector<similarity::signature> sigs;
+  std::vector<similarity::prepared> prepared;
+};
+
+// Structures, signatures (K 64 x 8) and spectra, made once per size; the structures themselves
+// are dropped once signed.
+const signed_layer& layer_of(std::size_t count) {
+  static std::map<std::size_t, std::unique_ptr<signed_layer>> cache;
+  auto& slot = cache[count];
+  if (!slot) {
+    slot = std::make_unique<signed_layer>();
+    test::built_structures built;
+    test::build_structures(built, {tiled_layer(count), "parcels"}, {});
+    slot->sigs.reserve(built.result.structures.size());
+    for (const auto& s : built.result.structures) slot->sigs.push_back(similarity::boundary_signature(s, 64));
+    slot->prepared.reserve(slot->sigs.size());
+    for (const auto& sig : slot->sigs) slot->prepared.push_back(similarity::prepare(sig));
+  }
+  return *slot;
+}
+
+// Args: structures, threads (0: the default, one per core once compare() is thread-safe).
+void BM_ExactKnn(benchmark::State& state) {
+  const signed_layer& layer = layer_of(static_cast<std::size_t>(state.range(0)));
+  similarity::knn_options options;
+  options.k = 32;
+  options.threads = static_cast<int>(state.range(1));
+  similarity::knn_statistics stats;
+  for (auto _ : state) benchmark::DoNotOptimize(similarity::nearest_neighbours(layer.prepared, options, progress(), &stats));
+  const auto n = static_cast<double>(layer.prepared.size());
+  state.counters["structures"] = n;
+  state.counters["compares_per_query"] = static_cast<double>(stats.compares) / n;
+  state.counters["pruned_percent"] = 100.0 * (1.0 - static_cast<double>(stats.compares) / (n * (n - 1)));
+  state.counters["queries_per_s"] = benchmark::Counter(n * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_ExactKnn)
+    ->Args({10000, 1})
+    ->Args({10000, 0})
+    ->Args({100000, 0})
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+
+// The approximate size window (64 on each side), for comparison.
+void BM_SizeWindowKnn(benchmark::State& state) {
+  const signed_layer& layer = layer_of(static_cast<std::size_t>(state.range(0)));
+  similarity::knn_options options;
+  options.k = 32;
+  options.how = similarity::knn_options::method::size_window;
+  similarity::knn_statistics stats;
+  for (auto _ : state) benchmark::DoNotOptimize(similarity::nearest_neighbours(layer.prepared, options, progress(), &stats));
+  const auto n = static_cast<double>(layer.prepared.size());
+  state.counters["compares_per_query"] = static_cast<double>(stats.compares) / n;
+}
+BENCHMARK(BM_SizeWindowKnn)->Arg(10000)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+
+// Brute force for reference: compare() of every pair of the real Tenerife parcels, one core.
+void BM_CompareBruteForce(benchmark::State& state) {
+  const signed_layer& layer = layer_of(186);
+  similarity::compare_options options;
+  options.mirror = state.range(0) != 0;
+  const auto& all = layer.prepared;
+  std::int64_t compares = 0;
+  for (auto _ : state) {
+    for (std::size_t i = 0; i < all.size(); ++i)
+      for (std::size_t j = 0; j < all.size(); ++j)
+        if (i != j) benchmark::DoNotOptimize(similarity::compare(all[i], all[j], options));
+    compares += static_cast<std::int64_t>(all.size() * (all.size() - 1));
+  }
+  state.SetItemsProcessed(compares);
+  state.SetLabel(options.mirror ? "mirror" : "no mirror");
+}
+BENCHMARK(BM_CompareBruteForce)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// The spectral lower bound as align.cpp computes it (magnitudes recomputed on every call).
+void BM_SpectralLowerBound(benchmark::State& state) {
+  const signed_layer& layer = layer_of(186);
+  similarity::compare_options options;
+  const auto& all = layer.prepared;
+  std::int64_t bounds = 0;
+  for (auto _ : state) {
+    for (std::size_t i = 0; i < all.size(); ++i)
+      for (std::size_t j = 0; j < all.size(); ++j)
+        if (i != j) benchmark::DoNotOptimize(similarity::spectral_lower_bound(all[i], all[j], options));
+    bounds += static_cast<std::int64_t>(all.size() * (all.size() - 1));
+  }
+  state.SetItemsProcessed(bounds);
+}
+BENCHMARK(BM_SpectralLowerBound)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
