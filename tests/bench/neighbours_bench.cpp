@@ -28,20 +28,7 @@ namespace {
 using namespace urbandict;
 
 void move(OGRGeometry* g, double angle, double cx, double cy, double dx, double dy) {
-  const double ca = std::cos(angle), sa = std::sin(angle);
-  const auto ring = [&](OGRSimpleCurve* r) {
-    for (int i = 0; i < r->getNumPoints(); ++i) {
-      const double x = r->getX(i) - cx, y = r->getY(i) - cy;
-      r->setPoint(i, cx + ca * x - sa * y + dx, cy + sa * x + ca * y + dy);
-    }
-  };
-  const auto polygon = [&](OGRPolygon* p) {
-    ring(p->getExteriorRing());
-    for (int i = 0; i < p->getNumInteriorRings(); ++i) ring(p->getInteriorRing(i));
-  };
-  if (wkbFlatten(g->getGeometryType()) == wkbPolygon) polygon(g->toPolygon());
-  else
-    for (auto* part : *g->toMultiPolygon()) polygon(part);
+  test::move_rings(g, angle, cx, cy, dx, dy);
 }
 
 // The first `count` parcels of the tiled layer (whole copies of the block, the last one cut).

@@ -4,10 +4,13 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+
+#include <ogr_geometry.h>
 
 #include "io/fingerprint.hpp"
 
@@ -60,6 +63,25 @@ command_result run_command(const std::string& command_line) {
   std::error_code ec;
   fs::remove_all(dir, ec);
   return r;
+}
+
+void move_rings(OGRGeometry* g, double angle, double cx, double cy, double dx, double dy, bool mirror, double scale) {
+  const double ca = std::cos(angle), sa = std::sin(angle);
+  const auto ring = [&](OGRSimpleCurve* r) {
+    for (int i = 0; i < r->getNumPoints(); ++i) {
+      const double x = (r->getX(i) - cx) * scale, y = (r->getY(i) - cy) * scale * (mirror ? -1.0 : 1.0);
+      r->setPoint(i, cx + ca * x - sa * y + dx, cy + sa * x + ca * y + dy);
+    }
+  };
+  const auto polygon = [&](OGRPolygon* p) {
+    ring(p->getExteriorRing());
+    for (int i = 0; i < p->getNumInteriorRings(); ++i) ring(p->getInteriorRing(i));
+  };
+  if (wkbFlatten(g->getGeometryType()) == wkbPolygon) {
+    polygon(g->toPolygon());
+  } else {
+    for (auto* part : *g->toMultiPolygon()) polygon(part);
+  }
 }
 
 }  // namespace urbandict::test

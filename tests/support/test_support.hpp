@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+class OGRGeometry;
+
 namespace urbandict::test {
 
 std::string test_data(const std::string& name);    // tests/data/<name>
@@ -26,5 +28,10 @@ struct command_result {
 command_result run_command(const std::string& command_line);
 // Quotes an argument for /bin/sh.
 std::string shell_quote(const std::string& arg);
+
+// Moves the rings of a (multi)polygon rigidly, as the tests' rotated copies of real parcels
+// need: about (cx, cy) it is first scaled and, if `mirror`, reflected (y -> -y), then rotated
+// counter-clockwise by `angle` radians, then translated by (dx, dy).
+void move_rings(OGRGeometry* g, double angle, double cx, double cy, double dx, double dy, bool mirror = false, double scale = 1.0);
 
 }  // namespace urbandict::test

@@ -24,17 +24,7 @@ struct copy_spec {
 
 // Rotates (and mirrors, scales) g about (px, py) and moves it by (dx, dy).
 void move(OGRGeometry* g, const copy_spec& c, double px, double py, double dx, double dy) {
-  const double a = c.angle_deg * M_PI / 180.0, ca = std::cos(a), sa = std::sin(a);
-  OGRPolygon* polygon = g->toPolygon();
-  for (int r = 0; r < polygon->getNumInteriorRings() + 1; ++r) {
-    OGRLinearRing* ring = r == 0 ? polygon->getExteriorRing() : polygon->getInteriorRing(r - 1);
-    for (int i = 0; i < ring->getNumPoints(); ++i) {
-      double x = (ring->getX(i) - px) * c.scale, y = (ring->getY(i) - py) * c.scale;
-      if (c.mirror) y = -y;
-      ring->setPoint(i, px + ca * x - sa * y + dx, py + sa * x + ca * y + dy);
-    }
-  }
-  // A mirror image turns ring orientation over; GEOS does not mind, OGR neither.
+  test::move_rings(g, c.angle_deg * M_PI / 180.0, px, py, dx, dy, c.mirror, c.scale);
 }
 
 // Writes the nth Tenerife parcel and its copies; returns the file path.

@@ -333,22 +333,8 @@ TEST(Neighbours, SizeWindowIsNeverBetterThanExact) {
   for (std::size_t q = 0; q < n; q += 50) expect_same(similarity::nearest_of(q, s.prepared, options), wide[q], 32, "window nearest_of");
 }
 
-// Rotates the rings of g by `angle` radians about (cx, cy), then moves them by (dx, dy).
 void move(OGRGeometry* g, double angle, double cx, double cy, double dx, double dy) {
-  const double ca = std::cos(angle), sa = std::sin(angle);
-  const auto ring = [&](OGRSimpleCurve* r) {
-    for (int i = 0; i < r->getNumPoints(); ++i) {
-      const double x = r->getX(i) - cx, y = r->getY(i) - cy;
-      r->setPoint(i, cx + ca * x - sa * y + dx, cy + sa * x + ca * y + dy);
-    }
-  };
-  const auto polygon = [&](OGRPolygon* p) {
-    ring(p->getExteriorRing());
-    for (int i = 0; i < p->getNumInteriorRings(); ++i) ring(p->getInteriorRing(i));
-  };
-  if (wkbFlatten(g->getGeometryType()) == wkbPolygon) polygon(g->toPolygon());
-  else
-    for (auto* part : *g->toMultiPolygon()) polygon(part);
+  test::move_rings(g, angle, cx, cy, dx, dy);
 }
 
 // `copies` copies of the whole Tenerife parcel block, each rotated by a random angle about the
