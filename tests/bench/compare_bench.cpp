@@ -9,7 +9,9 @@
 #include <gdal.h>
 #include <kissfft/kiss_fftr.h>
 
+#include "io/raster_source.hpp"
 #include "similarity/batch.hpp"
+#include "similarity/image_signature.hpp"
 #include "support/engine_support.hpp"
 #include "support/test_support.hpp"
 
@@ -99,6 +101,59 @@ void BM_CompareBatchedSearch(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(threads * 32 * s.all.size()));
 }
 BENCHMARK(BM_CompareBatchedSearch)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond)->UseRealTime();
+
+// compare() with the image term at R = 16 on the Atlanta footprints and image: the image term
+// joins the search at each of the K rotations.
+struct atlanta_signatures {
+  test::built_structures built;
+  std::unique_ptr<io::raster_source> raster;
+  std::vector<similarity::signature> sigs;
+  std::vector<similarity::image_signature> patches;
+  std::vector<similarity::prepared> all;
+};
+
+const atlanta_signatures& atlanta() {
+  static const atlanta_signatures* s = [] {
+    GDALAllRegister();
+    auto* out = new atlanta_signatures();
+    test::build_structures(out->built, {}, {test::sample_data("atlanta.gpkg"), "buildings"});
+    out->raster = std::make_unique<io::raster_source>(test::sample_data("atlanta.tif"));
+    const similarity::image_sampler sampler(out->built.proj, *out->built.frame, out->built.buildings->crs.wkt, *out->raster, 0);
+    for (const auto& st : out->built.result.structures) out->sigs.push_back(similarity::boundary_signature(st, 64));
+    for (std::size_t i = 0; i < out->sigs.size(); ++i) out->patches.push_back(sampler.sample(out->built.result.structures[i], out->sigs[i], 64, 16));
+    for (std::size_t i = 0; i < out->sigs.size(); ++i) {
+      out->all.push_back(similarity::prepare(out->sigs[i]));
+      out->all.back().image = &out->patches[i];
+    }
+    return out;
+  }();
+  return *s;
+}
+
+void BM_CompareWithImage(benchmark::State& state) {
+  const auto& s = atlanta();
+  similarity::compare_options o;
+  o.image_weight = 1.0;
+  std::size_t q = 0;
+  for (auto _ : state) {
+    for (std::size_t c = 0; c < s.all.size(); ++c) benchmark::DoNotOptimize(similarity::compare(s.all[q], s.all[c], o));
+    q = (q + 1) % s.all.size();
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(s.all.size()));
+}
+BENCHMARK(BM_CompareWithImage)->Unit(benchmark::kMicrosecond);
+
+void BM_ImageSignaturePerStructure(benchmark::State& state) {
+  const auto& s = atlanta();
+  const similarity::image_sampler sampler(s.built.proj, *s.built.frame, s.built.buildings->crs.wkt, *s.raster, 0);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(sampler.sample(s.built.result.structures[i], s.sigs[i], 64, 16));
+    i = (i + 1) % s.sigs.size();
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_ImageSignaturePerStructure)->Unit(benchmark::kMicrosecond);
 
 void BM_SignaturePerStructure(benchmark::State& state) {
   const auto& s = signatures();
