@@ -176,6 +176,8 @@ prepared prepare(const signature& sig) {
   p.sig = &sig;
   p.parcel_spectrum = spectrum(sig.parcel_radius);
   p.building_spectrum = spectrum(sig.building_radius);
+  for (const auto& v : p.parcel_spectrum) p.parcel_magnitude.push_back(std::abs(v));
+  for (const auto& v : p.building_spectrum) p.building_magnitude.push_back(std::abs(v));
   p.parcel_energy = parseval_energy(p.parcel_spectrum, sig.samples);
   p.building_energy = parseval_energy(p.building_spectrum, sig.samples);
   return p;
@@ -269,8 +271,8 @@ double spectral_lower_bound(const prepared& a, const prepared& b, const compare_
   double sum = 0;
   for (std::size_t f = 0; f < a.parcel_spectrum.size(); ++f) {
     const bool edge = f == 0 || (n % 2 == 0 && static_cast<int>(f) == n / 2);
-    const double dp = std::abs(a.parcel_spectrum[f]) - std::abs(b.parcel_spectrum[f]);
-    const double db = std::abs(a.building_spectrum[f]) - std::abs(b.building_spectrum[f]);
+    const double dp = a.parcel_magnitude[f] - b.parcel_magnitude[f];
+    const double db = a.building_magnitude[f] - b.building_magnitude[f];
     sum += (edge ? 1.0 : 2.0) * (o.parcel_weight * dp * dp + o.building_weight * db * db);
   }
   const double rms = std::sqrt(sum) / n;

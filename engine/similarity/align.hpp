@@ -37,6 +37,8 @@ struct prepared {
   const image_signature* image = nullptr;  // the polar image patch (K angles), when there is a raster
   std::vector<std::complex<double>> parcel_spectrum;    // N/2 + 1 bins (real FFT of the N rays)
   std::vector<std::complex<double>> building_spectrum;
+  std::vector<double> parcel_magnitude;    // |spectrum| per bin, for the rotation-invariant bound
+  std::vector<double> building_magnitude;
   double parcel_energy = 0;    // sum of squares
   double building_energy = 0;
 };
