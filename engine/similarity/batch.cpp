@@ -102,9 +102,17 @@ void coarse_compare(const prepared& query, const spectrum_batch& b, std::size_t 
   }
   alignas(64) float acc[block], best[block];
   alignas(64) int best_shift[block];
+  alignas(64) bool best_mirrored[block] = {};
+  alignas(64) float unmirrored_best[block];
   for (std::size_t start = first; start < last; start += block) {
     const std::size_t count = std::min(block, last - start);
-    // Product spectrum conj(Q) C, both channels summed, for this block of candidates.
+    for (std::size_t m = 0; m < block; ++m) best[m] = -INFINITY;
+    // Pass 0 is Q as it is, pass 1 (with mirror) Q mirrored, whose spectrum is conj(Q).
+    for (int pass = 0; pass < (o.mirror ? 2 : 1); ++pass) {
+    const float sign = pass == 0 ? 1.0f : -1.0f;
+    // What the mirror pass improves on is the mirror's; the hot loop itself stays as it was.
+    if (pass == 1) std::copy(best, best + block, unmirrored_best);
+    // Product spectrum conj(Q) C (Q C for the mirror), both channels summed, for this block.
     for (std::size_t f = 0; f < bins; ++f) {
       const float* cpr = &b.parcel_re[f * b.stride + start];
       const float* cpi = &b.parcel_im[f * b.stride + start];
@@ -112,12 +120,12 @@ void coarse_compare(const prepared& query, const spectrum_batch& b, std::size_t 
       const float* cbi = &b.building_im[f * b.stride + start];
       float* r = prp + f * block;
       float* i = pip + f * block;
+      const float pi_f = sign * qpi[f], bi_f = sign * qbi[f];
       for (std::size_t m = 0; m < count; ++m) {
-        r[m] = qpr[f] * cpr[m] + qpi[f] * cpi[m] + qbr[f] * cbr[m] + qbi[f] * cbi[m];
-        i[m] = qpr[f] * cpi[m] - qpi[f] * cpr[m] + qbr[f] * cbi[m] - qbi[f] * cbr[m];
+        r[m] = qpr[f] * cpr[m] + pi_f * cpi[m] + qbr[f] * cbr[m] + bi_f * cbi[m];
+        i[m] = qpr[f] * cpi[m] - pi_f * cpr[m] + qbr[f] * cbi[m] - bi_f * cbr[m];
       }
     }
-    for (std::size_t m = 0; m < block; ++m) best[m] = -INFINITY;
     // Rotations s and K - s share their terms: cos(2 pi f (K - s) / K) = cos(2 pi f s / K)
     // and the sine changes sign, so X(s) = C - S and X(K - s) = C + S with C and S summed once.
     auto keep = [&](const float* x, int shift) {
@@ -147,6 +155,8 @@ void coarse_compare(const prepared& query, const spectrum_batch& b, std::size_t 
         keep(pair, k - s);
       }
     }
+    }  // passes
+    for (std::size_t m = 0; m < block; ++m) best_mirrored[m] = o.mirror && best[m] > unmirrored_best[m];
     for (std::size_t m = 0; m < count; ++m) {
       const std::size_t c = start + m;
       const float fn = static_cast<float>(n);
@@ -161,6 +171,7 @@ void coarse_compare(const prepared& query, const spectrum_batch& b, std::size_t 
       out[c - first].distance = std::sqrt(low);
       out[c - first].upper_bound = std::sqrt(full + slack + margin);
       out[c - first].shift = best_shift[m];
+      out[c - first].mirrored = best_mirrored[m];
     }
   }
 }

@@ -33,10 +33,11 @@ struct coarse_result {
   float distance = 0;     // the best band-limited distance (frequencies up to K/2) over the K rotations
   float upper_bound = 0;  // compare().distance (RMS norm, no height, metres) never exceeds it
   int shift = 0;          // the best of the K rotations
+  bool mirrored = false;  // found on the mirror image of the query (only with options.mirror)
 };
 
-// `query` against candidates [first, last) of `batch`, no mirror, RMS norm, metres, geometry
-// only. `out` receives last - first results.
+// `query` against candidates [first, last) of `batch`, RMS norm, metres, geometry only; the
+// mirror image of the query too when options.mirror. `out` receives last - first results.
 void coarse_compare(const prepared& query, const spectrum_batch& batch, std::size_t first, std::size_t last,
                     const compare_options& options, coarse_result* out);
 

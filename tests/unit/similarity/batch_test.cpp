@@ -10,7 +10,10 @@
 namespace urbandict {
 namespace {
 
-TEST(Batch, UpperBoundHoldsAndMatchesCompareOnRealLayers) {
+class BatchOnRealLayers : public ::testing::TestWithParam<bool> {};
+
+TEST_P(BatchOnRealLayers, UpperBoundHoldsAndMatchesCompare) {
+  const bool mirror = GetParam();
   for (const auto& [path, layer] : std::vector<std::pair<std::string, std::string>>{
            {test::sample_data("bubenec.gpkg"), "plots"}, {test::sample_data("tenerife.gpkg"), "parcels"}}) {
     test::built_structures b;
@@ -20,9 +23,10 @@ TEST(Batch, UpperBoundHoldsAndMatchesCompareOnRealLayers) {
     std::vector<similarity::prepared> all;
     for (const auto& s : sigs) all.push_back(similarity::prepare(s));
     similarity::compare_options options;
+    options.mirror = mirror;
     const auto batch = similarity::make_batch(all, options);
     std::vector<similarity::coarse_result> out(all.size());
-    std::size_t pairs = 0, same_step = 0;
+    std::size_t pairs = 0, same_step = 0, same_side = 0;
     double gap = 0;
     for (std::size_t q = 0; q < all.size(); ++q) {
       similarity::coarse_compare(all[q], batch, 0, all.size(), options, out.data());
@@ -34,14 +38,25 @@ TEST(Batch, UpperBoundHoldsAndMatchesCompareOnRealLayers) {
         const double step = 360.0 / 64;
         double diff = std::fmod(std::abs(out[c].shift * step - exact.rotation_deg), 360.0);
         diff = std::min(diff, 360.0 - diff);
-        same_step += diff <= step ? 1 : 0;
+        // With mirroring, near-symmetric lots have two almost equal alignments: the step is
+        // compared where both searches chose the same side.
+        if (out[c].mirrored == exact.mirrored) {
+          same_side += 1;
+          same_step += diff <= step ? 1 : 0;
+        }
+        if (!mirror) {
+          ASSERT_FALSE(out[c].mirrored);
+        }
         ++pairs;
       }
     }
     EXPECT_LT(gap / static_cast<double>(pairs), 0.05) << path << ": on average the band-limited search is close to the refined distance";
-    EXPECT_GT(static_cast<double>(same_step), 0.97 * static_cast<double>(pairs)) << path;
+    EXPECT_GT(static_cast<double>(same_step), 0.97 * static_cast<double>(same_side)) << path;
+    EXPECT_GT(static_cast<double>(same_side), (mirror ? 0.75 : 1.0) * static_cast<double>(pairs) - 0.5) << path;
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Mirror, BatchOnRealLayers, ::testing::Values(false, true));
 
 }  // namespace
 }  // namespace urbandict
