@@ -75,8 +75,7 @@ json vector_input_json(const io::vector_layer& layer, std::int64_t accepted, std
 }
 
 // Raster facts and how many structures it covers (centroid on a valid pixel).
-json raster_json(const std::string& path, const geom::metric_frame& frame, const geom::assembly& built, json& warnings) {
-  io::raster_source raster(path);
+json raster_json(const io::raster_source& raster, const geom::metric_frame& frame, const geom::assembly& built, json& warnings) {
   const io::raster_info& info = raster.info();
   json overviews = json::array();
   for (const auto& o : info.overviews) overviews.push_back({{"width", o.width}, {"height", o.height}, {"pixel_size_m", optional_json(o.pixel_size_m)}});
@@ -211,8 +210,11 @@ std::string execute(const std::string& request_json, const progress& progress) {
   for (const auto* layer : {read.parcels ? &*read.parcels : nullptr, read.buildings ? &*read.buildings : nullptr})
     if (layer != nullptr && layer->curved_or_3d_flattened)
       warnings.push_back(layer->role + ": curved, Z or M geometries were linearised and flattened to 2D");
-  if (!in.raster.empty()) {
-    report["inputs"]["raster"] = raster_json(in.raster, frame, built, warnings);
+  // The raster is opened once: for its report here, and for image signatures below.
+  std::optional<io::raster_source> raster;
+  if (!in.raster.empty()) raster.emplace(in.raster);
+  if (raster) {
+    report["inputs"]["raster"] = raster_json(*raster, frame, built, warnings);
     const auto& coverage = report["inputs"]["raster"]["coverage"];
     if (coverage["fraction"].is_number() && coverage["covered"].get<std::int64_t>() == 0)
       warnings.push_back("the raster covers none of the structures (no centroid falls on a valid pixel)");
@@ -236,8 +238,8 @@ std::string execute(const std::string& request_json, const progress& progress) {
   report["rejected"] = {{"count", built.rejected.size()}, {"by_reason", by_reason}, {"examples", examples}};
 
   if (request.algorithm == "compare" || request.algorithm == "neighbours") {
-    std::optional<image_source> images;
-    if (!in.raster.empty() && request.parameters["image_weight"].get<double>() > 0) images.emplace(in.raster, proj, frame, frame_layer.crs.wkt);
+    std::optional<similarity::image_sampler> images;
+    if (raster && request.parameters["image_weight"].get<double>() > 0) images.emplace(proj, frame, frame_layer.crs.wkt, *raster, 0);
     if (request.algorithm == "compare") {
       report["comparison"] = compare_section(request.parameters, built, images ? &*images : nullptr);
     } else {

@@ -45,11 +45,7 @@ json structure_json(const geom::structure& s, const similarity::signature& sig) 
 
 }  // namespace
 
-image_source::image_source(const std::string& path, const geom::proj_context& proj, const geom::metric_frame& frame,
-                           const std::string& layer_crs_wkt)
-    : raster(path), sampler(proj, frame, layer_crs_wkt, raster, 0) {}
-
-json compare_section(const json& p, const geom::assembly& built, const image_source* images) {
+json compare_section(const json& p, const geom::assembly& built, const similarity::image_sampler* images) {
   const auto& a = structure_by_fid(built, p["fid_a"].get<std::int64_t>(), "fid_a");
   const auto& b = structure_by_fid(built, p["fid_b"].get<std::int64_t>(), "fid_b");
   const int angles = p["angles"], oversample = p["oversample"], rings = p["rings"];
@@ -59,8 +55,8 @@ json compare_section(const json& p, const geom::assembly& built, const image_sou
   auto prepared_a = similarity::prepare(sig_a), prepared_b = similarity::prepare(sig_b);
   std::optional<similarity::image_signature> image_a, image_b;
   if (images != nullptr && options.image_weight > 0) {
-    image_a = images->sampler.sample(a, sig_a, angles, rings);
-    image_b = images->sampler.sample(b, sig_b, angles, rings);
+    image_a = images->sample(a, sig_a, angles, rings);
+    image_b = images->sample(b, sig_b, angles, rings);
     prepared_a.image = &*image_a;
     prepared_b.image = &*image_b;
   }
@@ -79,7 +75,7 @@ json compare_section(const json& p, const geom::assembly& built, const image_sou
   return section;
 }
 
-json neighbours_section(const json& p, const geom::assembly& built, const image_source* images, const progress& progress) {
+json neighbours_section(const json& p, const geom::assembly& built, const similarity::image_sampler* images, const progress& progress) {
   const auto& query = structure_by_fid(built, p["fid"].get<std::int64_t>(), "fid");
   const int angles = p["angles"], oversample = p["oversample"], rings = p["rings"];
   similarity::knn_options knn;
@@ -99,7 +95,7 @@ json neighbours_section(const json& p, const geom::assembly& built, const image_
   if (images != nullptr && knn.compare.image_weight > 0) {
     patches.reserve(sigs.size());
     for (std::size_t i = 0; i < sigs.size(); ++i) {
-      patches.push_back(images->sampler.sample(built.structures[i], sigs[i], angles, rings));
+      patches.push_back(images->sample(built.structures[i], sigs[i], angles, rings));
       if (i % 256 == 0) progress.report(0.5 + 0.3 * static_cast<double>(i) / static_cast<double>(sigs.size()), "image signatures");
     }
   }

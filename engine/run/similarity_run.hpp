@@ -6,7 +6,6 @@
 
 #include "core/progress.hpp"
 #include "geom/structures.hpp"
-#include "io/raster_source.hpp"
 #include "similarity/align.hpp"
 #include "similarity/image_signature.hpp"
 
@@ -20,18 +19,11 @@ similarity::compare_options compare_options_from(const nlohmann::json& parameter
 // the feature was rejected, why.
 const geom::structure& structure_by_fid(const geom::assembly& built, std::int64_t fid, const std::string& parameter);
 
-// The raster of a run, opened once, with the sampler of its image signatures.
-struct image_source {
-  io::raster_source raster;
-  similarity::image_sampler sampler;
-  image_source(const std::string& path, const geom::proj_context& proj, const geom::metric_frame& frame, const std::string& layer_crs_wkt);
-};
-
 // The report's "neighbours" section for neighbours; `images` may be null (no image term).
-nlohmann::json neighbours_section(const nlohmann::json& parameters, const geom::assembly& built, const image_source* images,
+nlohmann::json neighbours_section(const nlohmann::json& parameters, const geom::assembly& built, const similarity::image_sampler* images,
                                   const progress& progress);
 
 // The report's "comparison" section for compare; `images` may be null (no image term).
-nlohmann::json compare_section(const nlohmann::json& parameters, const geom::assembly& built, const image_source* images);
+nlohmann::json compare_section(const nlohmann::json& parameters, const geom::assembly& built, const similarity::image_sampler* images);
 
 }  // namespace urbandict::run
