@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -121,6 +122,67 @@ TEST(CApi, CancelFromAnotherThread) {
   EXPECT_EQ(ud_run(ctx, bubenec_request("inspect").c_str(), nullptr, nullptr, &report), UD_OK);
   ud_free(report);
   ud_context_free(ctx);
+  std::filesystem::remove_all(dir);
+}
+
+// What one host thread does: on its own context, a build (written to `output`) and a k-nearest
+// search, returning both reports. Errors come back as the report text so that they compare.
+std::vector<std::string> one_host_job(const std::string& source, const std::string& parcels_layer,
+                                      const std::string& output) {
+  std::vector<std::string> reports;
+  ud_context* ctx = nullptr;
+  if (ud_context_new(&ctx) != UD_OK) return {"ud_context_new failed"};
+  const nlohmann::json input = {{"parcels", source}, {"parcels_layer", parcels_layer}};
+  nlohmann::json build = {{"algorithm", "build"}, {"parameters", input}};
+  build["parameters"]["eps"] = 1.0;
+  build["parameters"]["output"] = output;
+  nlohmann::json knn = {{"algorithm", "neighbours"}, {"parameters", input}};
+  knn["parameters"]["fid"] = 1;
+  knn["parameters"]["k"] = 8;
+  for (const auto& request : {build, knn}) {
+    char* report = nullptr;
+    const int rc = ud_run(ctx, request.dump().c_str(), nullptr, nullptr, &report);
+    reports.push_back(rc == UD_OK ? std::string(report) : "status " + std::to_string(rc) + ": " + ud_errmsg(ctx));
+    ud_free(report);
+  }
+  ud_context_free(ctx);
+  return reports;
+}
+
+TEST(CApi, TwoThreadsTwoContextsGiveTheSequentialResults) {
+  // Each job writes to the same path in both modes (the sequential file is digested, then
+  // removed), so the reports and the GeoPackages must be equal byte for byte.
+  const std::string dir = urbandict::test::scratch_dir("threads");
+  const std::string bubenec = urbandict::test::sample_data("bubenec.gpkg");
+  const std::string tenerife = urbandict::test::sample_data("tenerife.gpkg");
+  const std::string out_a = dir + "/a.gpkg";
+  const std::string out_b = dir + "/b.gpkg";
+
+  const auto seq_a = one_host_job(bubenec, "plots", out_a);
+  const auto seq_b = one_host_job(tenerife, "parcels", out_b);
+  ASSERT_EQ(seq_a.size(), 2u);
+  ASSERT_EQ(seq_a[0].rfind("status", 0), std::string::npos) << seq_a[0];
+  ASSERT_EQ(seq_a[1].rfind("status", 0), std::string::npos) << seq_a[1];
+  ASSERT_EQ(seq_b[0].rfind("status", 0), std::string::npos) << seq_b[0];
+  ASSERT_EQ(seq_b[1].rfind("status", 0), std::string::npos) << seq_b[1];
+  const std::string digest_a = urbandict::test::digest(out_a);
+  const std::string digest_b = urbandict::test::digest(out_b);
+
+  // Several rounds: a race that corrupts a result need not show on the first.
+  for (int round = 0; round < 3; ++round) {
+    std::filesystem::remove(out_a);
+    std::filesystem::remove(out_b);
+    std::vector<std::string> par_a;
+    std::vector<std::string> par_b;
+    std::thread ta([&] { par_a = one_host_job(bubenec, "plots", out_a); });
+    std::thread tb([&] { par_b = one_host_job(tenerife, "parcels", out_b); });
+    ta.join();
+    tb.join();
+    EXPECT_EQ(par_a, seq_a) << "round " << round;
+    EXPECT_EQ(par_b, seq_b) << "round " << round;
+    EXPECT_EQ(urbandict::test::digest(out_a), digest_a) << "round " << round;
+    EXPECT_EQ(urbandict::test::digest(out_b), digest_b) << "round " << round;
+  }
   std::filesystem::remove_all(dir);
 }
 
