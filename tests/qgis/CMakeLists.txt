@@ -15,3 +15,18 @@ set(common_env
 
 add_test(NAME python.binding COMMAND ${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python_binding_test.py)
 set_tests_properties(python.binding PROPERTIES ENVIRONMENT "${common_env}" TIMEOUT 300)
+
+# The QGIS tests load the plugin folder staged by qgis_plugin_zip (plugin/qgis), which is
+# exactly what the zip holds; one of them unpacks the zip itself.
+if(EXISTS /usr/bin/qgis_process.bin)
+  set(qgis_env ${common_env}
+    URBANDICT_QGIS_PLUGIN_DIR=${URBANDICT_QGIS_STAGE}
+    URBANDICT_QGIS_ZIP=${URBANDICT_QGIS_ZIP})
+  add_test(NAME qgis.process COMMAND ${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/qgis_process_test.py)
+  add_test(NAME qgis.pyqgis COMMAND ${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/pyqgis_test.py)
+  set_tests_properties(qgis.process qgis.pyqgis PROPERTIES ENVIRONMENT "${qgis_env}" TIMEOUT 600)
+else()
+  # setup.sh installs QGIS; without it these tests would only fail to start.
+  message(WARNING "QGIS (qgis_process.bin) is not installed: the QGIS tests are not registered. "
+                  "Run scripts/setup.sh, or apt-get install qgis python3-qgis qgis-providers.")
+endif()

@@ -27,6 +27,15 @@ BUBENEC_INPUT = {"parcels": BUBENEC, "parcels_layer": "plots",
                  "buildings": BUBENEC, "buildings_layer": "buildings"}
 
 
+def without_timings(report):
+    """A report without its "timing" members, the only ones that differ between identical runs."""
+    if isinstance(report, dict):
+        return {k: without_timings(v) for k, v in report.items() if k != "timing"}
+    if isinstance(report, list):
+        return [without_timings(v) for v in report]
+    return report
+
+
 def build_parameters(output, **more):
     p = dict(BUBENEC_INPUT, eps=1.0, output=output)
     p.update(more)
@@ -102,11 +111,11 @@ class Runs(Scratch):
         report = urbandict.run("build", build_parameters(out), lambda f, m: seen.append((f, m)))
         self.assertEqual(report["output"]["path"], out)
         ds = ogr.Open(out)
-        names = [ds.GetLayer(i).GetName() for i in range(ds.GetLayerCount())]
+        names = [layer["name"] for layer in report["output"]["layers"]]
         declared = [a for a in urbandict.algorithms() if a["id"] == "build"][0]["outputs"]
-        # Every layer written is one the algorithm declares (the list grows with the engine).
-        self.assertTrue(set(names) <= set(declared), (names, declared))
-        self.assertIn("structures", names)
+        # The report lists the layers the algorithm declares (the list grows with the engine),
+        # and GDAL reads each with the count reported.
+        self.assertEqual(sorted(names), sorted(declared))
         self.assertEqual(ds.GetLayerByName("structures").GetFeatureCount(), 406)
         for layer in report["output"]["layers"]:
             self.assertEqual(ds.GetLayerByName(layer["name"]).GetFeatureCount(), layer["features"])
@@ -191,7 +200,7 @@ class Runs(Scratch):
         def run_job(key, results):
             algorithm, parameters = jobs[key]
             with urbandict.Context() as ctx:
-                results[key] = json.dumps(ctx.run(algorithm, parameters), sort_keys=True)
+                results[key] = json.dumps(without_timings(ctx.run(algorithm, parameters)), sort_keys=True)
 
         def digests():
             out = {}

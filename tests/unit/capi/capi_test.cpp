@@ -125,6 +125,20 @@ TEST(CApi, CancelFromAnotherThread) {
   std::filesystem::remove_all(dir);
 }
 
+// A report without its "timing" members, the only ones that differ between identical runs.
+std::string without_timings(const char* report) {
+  nlohmann::json parsed = nlohmann::json::parse(report);
+  std::vector<nlohmann::json*> pending{&parsed};
+  while (!pending.empty()) {
+    nlohmann::json* node = pending.back();
+    pending.pop_back();
+    if (node->is_object()) node->erase("timing");
+    if (node->is_structured())
+      for (auto& child : *node) pending.push_back(&child);
+  }
+  return parsed.dump();
+}
+
 // What one host thread does: on its own context, a build (written to `output`) and a k-nearest
 // search, returning both reports. Errors come back as the report text so that they compare.
 std::vector<std::string> one_host_job(const std::string& source, const std::string& parcels_layer,
@@ -142,7 +156,7 @@ std::vector<std::string> one_host_job(const std::string& source, const std::stri
   for (const auto& request : {build, knn}) {
     char* report = nullptr;
     const int rc = ud_run(ctx, request.dump().c_str(), nullptr, nullptr, &report);
-    reports.push_back(rc == UD_OK ? std::string(report) : "status " + std::to_string(rc) + ": " + ud_errmsg(ctx));
+    reports.push_back(rc == UD_OK ? without_timings(report) : "status " + std::to_string(rc) + ": " + ud_errmsg(ctx));
     ud_free(report);
   }
   ud_context_free(ctx);

@@ -1,0 +1,237 @@
+"""One Processing algorithm per engine algorithm, described by ud_algorithms_json()."""
+
+import json
+import os
+import threading
+
+from qgis.core import (
+    QgsProcessingAlgorithm,
+    QgsProcessingContext,
+    QgsProcessingException,
+    QgsProcessingOutputMultipleLayers,
+    QgsProcessingOutputString,
+    QgsVectorLayer,
+)
+
+from . import parameters as params
+from . import styles
+from .binding import ud
+
+# Display names for the toolbox; an algorithm not listed shows its id.
+_DISPLAY_NAMES = {
+    "inspect": "Inspect inputs",
+    "build": "Build dictionary",
+    "compare": "Compare two structures",
+    "neighbours": "Nearest structures",
+}
+
+# How often the cancel watcher looks at the feedback, in seconds: the bound on how long a
+# cancel waits when the engine is between two progress calls.
+_CANCEL_POLL_S = 0.05
+
+REPORT = "REPORT"
+LAYERS = "LAYERS"
+
+
+class EngineAlgorithm(QgsProcessingAlgorithm):
+    """A Processing algorithm whose id, parameters and help come from the engine's JSON."""
+
+    def __init__(self, description):
+        super().__init__()
+        self._description = description
+        self._written = None  # (output path, [layer names]) of the last run, for postProcess
+
+    # -- identity and help ------------------------------------------------------------------
+    def createInstance(self):  # noqa: N802
+        return EngineAlgorithm(self._description)
+
+    def name(self):
+        return self._description["id"]
+
+    def displayName(self):  # noqa: N802
+        return _DISPLAY_NAMES.get(self.name(), self.name())
+
+    def shortDescription(self):  # noqa: N802
+        return self._description.get("description", "")
+
+    def shortHelpString(self):  # noqa: N802
+        lines = [self._description.get("description", "")]
+        for p in self._description["parameters"]:
+            if params.is_hidden(p):
+                continue
+            lines.append("<b>%s</b> (%s): %s" % (params.label(p), params.qgis_name(p["id"]),
+                                                   params.help_text(p)))
+        hidden = [p["id"] for p in self._description["parameters"] if params.is_hidden(p)]
+        if hidden:
+            lines.append("The layer of each vector input (%s) is the one chosen in QGIS, taken "
+                         "from the layer's source." % ", ".join(hidden))
+        outputs = self._description.get("outputs") or []
+        if outputs:
+            lines.append("Writes the layers %s to the output file and loads them with a default "
+                         "style." % ", ".join(outputs))
+        lines.append("The JSON report is returned as %s." % REPORT)
+        return "<br><br>".join(lines)
+
+    def flags(self):
+        # The engine runs in the algorithm's thread and cancels cleanly.
+        return super().flags() | QgsProcessingAlgorithm.FlagCanCancel
+
+    # -- parameters ---------------------------------------------------------------------------
+    def initAlgorithm(self, config=None):  # noqa: N802
+        for p in self._description["parameters"]:
+            d = params.definition(p, self._description)
+            if d is not None:
+                self.addParameter(d)
+        if self._output_parameter() is not None:
+            self.addOutput(QgsProcessingOutputMultipleLayers(LAYERS, "Output layers"))
+        self.addOutput(QgsProcessingOutputString(REPORT, "JSON report"))
+
+    def _output_parameter(self):
+        for p in self._description["parameters"]:
+            if p.get("role") == "vector_output":
+                return p
+        return None
+
+    def _request(self, parameters, context, feedback):
+        """The engine's parameters from the QGIS values."""
+        out = {}
+        by_id = {p["id"]: p for p in self._description["parameters"]}
+        requires = self._description.get("requires", {})
+        for p in self._description["parameters"]:
+            pid, name, role, kind = p["id"], params.qgis_name(p["id"]), p.get("role"), p.get("type")
+            if params.is_hidden(p):
+                continue
+            if role == "vector_input":
+                layer = self.parameterAsVectorLayer(parameters, name, context)
+                if layer is None:
+                    if parameters.get(name) not in (None, ""):
+                        raise QgsProcessingException("%s: cannot open '%s' as a vector layer"
+                                                     % (params.label(p), parameters[name]))
+                    continue
+                path, layer_name = params.vector_source(layer)
+                out[pid] = path
+                for hidden_id, parent in requires.items():
+                    if parent == pid and hidden_id in by_id and params.is_hidden(by_id[hidden_id]) and layer_name:
+                        out[hidden_id] = layer_name
+                feedback.pushInfo("%s: %s%s" % (params.label(p), path,
+                                                " (layer %s)" % layer_name if layer_name else ""))
+            elif role == "raster_input":
+                layer = self.parameterAsRasterLayer(parameters, name, context)
+                if layer is None:
+                    if parameters.get(name) not in (None, ""):
+                        raise QgsProcessingException("%s: cannot open '%s' as a raster layer"
+                                                     % (params.label(p), parameters[name]))
+                    continue
+                out[pid] = params.raster_source(layer)
+            elif role == "crs":
+                crs = self.parameterAsCrs(parameters, name, context)
+                if crs.isValid():
+                    out[pid] = crs.authid() or crs.toWkt()
+            elif role == "vector_output":
+                out[pid] = self.parameterAsFileOutput(parameters, name, context)
+            elif parameters.get(name) is None and self.parameterDefinition(name).defaultValue() is None:
+                continue  # an optional parameter left empty: the engine's default applies
+            elif kind == "boolean":
+                out[pid] = self.parameterAsBool(parameters, name, context)
+            elif "enum" in p:
+                out[pid] = self.parameterAsEnumString(parameters, name, context)
+            elif kind == "integer":
+                # parameterAsInt is a C int; FIDs are 64-bit.
+                out[pid] = int(round(self.parameterAsDouble(parameters, name, context)))
+            elif kind == "number":
+                out[pid] = self.parameterAsDouble(parameters, name, context)
+            else:
+                value = self.parameterAsString(parameters, name, context)
+                if value:
+                    out[pid] = value
+        return out
+
+    # -- running ------------------------------------------------------------------------------
+    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+        try:
+            return self._process(parameters, context, feedback)
+        except QgsProcessingException as e:
+            message = str(e)
+        # Raised again here, with the inputs dropped: the host keeps the traceback of an
+        # algorithm's exception, and a layer held by its frames outlives QGIS and crashes a
+        # standalone PyQGIS script when it exits.
+        del parameters, context, feedback
+        raise QgsProcessingException(message)
+
+    def _process(self, parameters, context, feedback):
+        self._written = None
+        request = self._request(parameters, context, feedback)
+        if feedback.isCanceled():
+            return {}
+        try:
+            ctx = ud.Context()
+        except ud.Error as e:
+            raise QgsProcessingException("urbandict cannot start: %s" % e.message)
+        finished = threading.Event()
+
+        def watch():
+            # The engine checks its cancel flag in its inner loops, not only when it reports
+            # progress, so a cancel from the dialog is seen within one poll interval.
+            while not finished.wait(_CANCEL_POLL_S):
+                if feedback.isCanceled():
+                    ctx.cancel()
+
+        def progress(fraction, message):
+            feedback.setProgress(100.0 * fraction)
+            if message:
+                feedback.setProgressText(message)
+            return not feedback.isCanceled()
+
+        watcher = threading.Thread(target=watch, name="urbandict-cancel-watcher", daemon=True)
+        watcher.start()
+        try:
+            report = ctx.run(self.name(), request, progress)
+        except ud.Interrupted as e:
+            if e.__cause__ is not None:
+                raise QgsProcessingException("urbandict %s: %s" % (self.name(), e.__cause__))
+            feedback.pushInfo("Cancelled: urbandict wrote no output.")
+            return {}
+        except ud.Error as e:
+            raise QgsProcessingException("urbandict %s: %s (%s)" % (self.name(), e.message, e.status))
+        finally:
+            finished.set()
+            watcher.join()
+            ctx.close()
+
+        for warning in report.get("warnings", []):
+            feedback.pushWarning(warning)
+        results = {REPORT: json.dumps(report, indent=2, sort_keys=True)}
+        output = self._output_parameter()
+        if output is None:
+            # Nothing written: the report is the result, shown in the log as well.
+            feedback.pushInfo(results[REPORT])
+            return results
+        written = report.get("output", {})
+        path = written.get("path", request[output["id"]])
+        declared = self._description.get("outputs") or []
+        names = [layer["name"] for layer in written.get("layers", [])]
+        # The algorithm's declared order first (the most useful layer on top), then any other.
+        names = [n for n in declared if n in names] + [n for n in names if n not in declared]
+        for layer in written.get("layers", []):
+            feedback.pushInfo("wrote %s: %d features" % (layer["name"], layer.get("features", 0)))
+        results[params.qgis_name(output["id"])] = path
+        results[LAYERS] = ["%s|layername=%s" % (path, n) for n in names]
+        self._written = (path, names)
+        return results
+
+    def postProcessAlgorithm(self, context, feedback):  # noqa: N802
+        # Runs on the main thread, where layers may be made for the project.
+        if self._written is None or context.project() is None:
+            return {}
+        path, names = self._written
+        for order, name in enumerate(names):
+            layer = QgsVectorLayer("%s|layername=%s" % (path, name), name, "ogr")
+            if not layer.isValid():
+                feedback.reportError("cannot load layer %s of %s" % (name, path))
+                continue
+            styles.apply(layer)
+            context.temporaryLayerStore().addMapLayer(layer)
+            details = QgsProcessingContext.LayerDetails(name, context.project(), name)
+            details.layerSortKey = order
+            context.addLayerToLoadOnCompletion(layer.id(), details)
+        return {}

@@ -1,0 +1,227 @@
+"""The urbandict plugin in a standalone PyQGIS application: loaded as QGIS loads it
+(classFactory, initProcessing, unload), run through processing.run with QGIS layers as inputs,
+cancelled from its feedback at 30 % (no output and no temporary file remain), its outputs
+queued for loading with their default styles, and its errors raised as QgsProcessingException.
+
+Run by CTest with Debian's /usr/bin/python3 (the environment of qgis_support.qgis_environment).
+"""
+
+import gc
+import os
+import shutil
+import sys
+import unittest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import qgis_support as qs  # noqa: E402
+
+_home = qs.scratch_dir("pyqgis-home")
+os.environ.update(qs.qgis_environment(_home))
+
+from qgis.core import (  # noqa: E402
+    QgsApplication,
+    QgsCategorizedSymbolRenderer,
+    QgsProcessingContext,
+    QgsProcessingException,
+    QgsProcessingFeedback,
+    QgsProject,
+    QgsSingleSymbolRenderer,
+    QgsVectorLayer,
+)
+
+QGS = QgsApplication([], False)
+QGS.initQgis()
+sys.path.append("/usr/share/qgis/python/plugins")  # for `processing`
+sys.path.insert(0, qs.PLUGIN_DIR)  # the staged plugin, as the zip unpacks it
+import processing  # noqa: E402
+from processing.core.Processing import Processing  # noqa: E402
+import qgis.utils  # noqa: E402
+
+Processing.initialize()
+
+BUBENEC = os.path.join(qs.SAMPLE, "bubenec.gpkg")
+SHAPEFILE = os.path.join(qs.TESTDATA, "alexandria_buildings_ftus.shp")
+
+
+def forget_layers(parameters):
+    """Empties a parameter dict given to a processing.run that raised.
+
+    The traceback of an exception raised by an algorithm is kept by the Python-C++ layer, and
+    with it the frames of processing.run, which hold this dict. A layer still referenced from
+    there is destroyed after exitQgis(), which crashes the interpreter on exit.
+    """
+    parameters.clear()
+
+
+def registry():
+    return QgsApplication.processingRegistry()
+
+
+class PluginTest(unittest.TestCase):
+    """Runs first (unittest sorts by name: PluginTest < ProviderTest): load and unload."""
+
+    def test_load_start_and_unload(self):
+        self.assertTrue(qgis.utils.loadPlugin("urbandict"))
+        self.assertTrue(qgis.utils.startProcessingPlugin("urbandict"))
+        self.assertIsNotNone(registry().providerById("urbandict"))
+        self.assertIsNotNone(registry().algorithmById("urbandict:build"))
+        plugin = qgis.utils.plugins["urbandict"]
+        plugin.unload()
+        self.assertIsNone(registry().providerById("urbandict"))
+        # The desktop's entry point registers the same provider again.
+        plugin.initGui()
+        self.assertEqual(sorted(a.name() for a in registry().providerById("urbandict").algorithms()),
+                         ["build", "compare", "inspect", "neighbours"])
+
+
+class ProviderTest(unittest.TestCase):
+    def setUp(self):
+        if registry().providerById("urbandict") is None:
+            qgis.utils.loadPlugin("urbandict")
+            qgis.utils.startProcessingPlugin("urbandict")
+        self.dir = qs.scratch_dir("pyqgis-out")
+        self.layers = []
+
+    def tearDown(self):
+        QgsProject.instance().removeAllMapLayers()
+        # QGIS crashes on exit while a layer is referenced: drop ours now, and collect the
+        # cycles through caught exceptions' tracebacks, whose frames hold layers too.
+        self.layers.clear()
+        gc.collect()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+    def layer(self, uri, name):
+        layer = QgsVectorLayer(uri, name, "ogr")
+        self.assertTrue(layer.isValid(), uri)
+        self.layers.append(layer)
+        return layer
+
+    def context(self, feedback):
+        context = QgsProcessingContext()
+        context.setProject(QgsProject.instance())
+        context.setFeedback(feedback)
+        return context
+
+    def test_build_from_layers_loads_styled_outputs(self):
+        plots = self.layer(BUBENEC + "|layername=plots", "plots")
+        buildings = self.layer(BUBENEC + "|layername=buildings", "buildings")
+        out = os.path.join(self.dir, "bubenec.gpkg")
+        feedback = QgsProcessingFeedback()
+        context = self.context(feedback)
+        results = processing.run("urbandict:build", {"PARCELS": plots, "BUILDINGS": buildings,
+                                                     "EPS": 1.0, "OUTPUT": out},
+                                 feedback=feedback, context=context)
+        self.assertEqual(results["OUTPUT"], out)
+        self.assertTrue(os.path.exists(out))
+        # The layer names came from the layers' URIs.
+        self.assertIn("Parcels: %s (layer plots)" % BUBENEC, feedback.textLog())
+        self.assertIn("Buildings: %s (layer buildings)" % BUBENEC, feedback.textLog())
+        queued = context.layersToLoadOnCompletion()
+        loaded = {}
+        for layer_id, details in queued.items():
+            layer = context.getMapLayer(layer_id)
+            self.assertIsNotNone(layer, details.name)
+            loaded[details.name] = layer
+        self.assertEqual(sorted(loaded), sorted(u.split("layername=")[1] for u in results["LAYERS"]))
+        self.assertEqual(loaded["structures"].featureCount(), 406)
+        structures = loaded["structures"].renderer()
+        self.assertIsInstance(structures, QgsSingleSymbolRenderer)
+        self.assertEqual(structures.symbol().color().name(), "#f1e6d2")
+        self.assertEqual(loaded["rejected"].renderer().symbol().color().name(), "#d7301f")
+        for name in ("dictionary", "instances", "instance_buildings", "clusters"):
+            if name in loaded:  # present once build writes them; styled per word or cluster
+                self.assertIsInstance(loaded[name].renderer(), QgsCategorizedSymbolRenderer, name)
+        del loaded, queued, structures
+        context = None
+
+    def test_shapefile_layer_input(self):
+        shapefile = self.layer(SHAPEFILE, "alexandria")
+        out = os.path.join(self.dir, "alexandria.gpkg")
+        results = processing.run("urbandict:build", {"BUILDINGS": shapefile, "HEIGHT_FIELD": "HEIGHT",
+                                                     "EPS": 1.0, "OUTPUT": out})
+        self.assertEqual(results["OUTPUT"], out)
+        check = self.layer(out + "|layername=structures", "check")
+        self.assertEqual(check.featureCount(), 84)
+
+    def test_cancel_at_30_percent_leaves_nothing(self):
+        out = os.path.join(self.dir, "cancelled.gpkg")
+        feedback = QgsProcessingFeedback()
+        seen = []
+
+        def on_progress(percent):
+            seen.append(percent)
+            if percent >= 30:
+                feedback.cancel()
+
+        feedback.progressChanged.connect(on_progress)
+        results = processing.run("urbandict:build", {"PARCELS": BUBENEC + "|layername=plots",
+                                                     "BUILDINGS": BUBENEC + "|layername=buildings",
+                                                     "EPS": 1.0, "OUTPUT": out},
+                                 feedback=feedback, context=self.context(feedback))
+        self.assertTrue(feedback.isCanceled())
+        self.assertNotIn("OUTPUT", results)
+        self.assertIn("Cancelled: urbandict wrote no output.", feedback.textLog())
+        # Promptly: the run stopped at the step it was in, not at the end.
+        self.assertGreaterEqual(max(seen), 30)
+        self.assertLess(max(seen), 60, seen)
+        # Neither the output nor its temporary file is left.
+        self.assertEqual(os.listdir(self.dir), [])
+
+    def test_engine_error_is_a_processing_exception(self):
+        out = os.path.join(self.dir, "zero.gpkg")
+        feedback = QgsProcessingFeedback()
+        with self.assertRaises(QgsProcessingException) as caught:
+            processing.run("urbandict:build", {"PARCELS": BUBENEC + "|layername=plots", "EPS": 0,
+                                               "OUTPUT": out}, feedback=feedback)
+        self.assertEqual(str(caught.exception), "urbandict build: parameters.eps: must be greater "
+                                                "than 0, not 0.0 (bad request)")
+        self.assertEqual(os.listdir(self.dir), [])
+
+    def test_missing_required_parameter(self):
+        feedback = QgsProcessingFeedback()
+        with self.assertRaises(QgsProcessingException):
+            processing.run("urbandict:build", {"PARCELS": BUBENEC + "|layername=plots",
+                                               "OUTPUT": os.path.join(self.dir, "x.gpkg")},
+                           feedback=feedback)
+        self.assertIn("EPS", feedback.textLog())
+
+    def test_layers_without_a_file_are_refused_clearly(self):
+        memory = QgsVectorLayer("Polygon?crs=EPSG:3857", "scratch", "memory")
+        self.layers.append(memory)
+        feedback = QgsProcessingFeedback()
+        parameters = {"PARCELS": memory}
+        with self.assertRaises(QgsProcessingException) as caught:
+            processing.run("urbandict:inspect", parameters, feedback=feedback)
+        self.assertIn("Layer 'scratch' is a 'memory' layer", str(caught.exception))
+        forget_layers(parameters)
+        del memory
+
+    def test_a_filtered_layer_is_refused(self):
+        plots = self.layer(BUBENEC + "|layername=plots", "plots")
+        plots.setSubsetString("fid < 10")
+        self.assertEqual(plots.featureCount(), 9)
+        feedback = QgsProcessingFeedback()
+        parameters = {"PARCELS": plots}
+        with self.assertRaises(QgsProcessingException) as caught:
+            processing.run("urbandict:inspect", parameters, feedback=feedback)
+        self.assertIn("Layer 'plots' has a filter (fid < 10)", str(caught.exception))
+        forget_layers(parameters)
+        del plots
+
+    def test_inspect_returns_the_report(self):
+        import json
+        results = processing.run("urbandict:inspect", {"PARCELS": BUBENEC})
+        # A GeoPackage given without a layer name is read as QGIS shows it: its first layer.
+        report = json.loads(results["REPORT"])
+        self.assertEqual(report["inputs"]["parcels"]["layer"], "plots")
+        self.assertEqual(report["structures"]["count"], 406)
+
+
+if __name__ == "__main__":
+    program = unittest.main(verbosity=2, exit=False)
+    QgsProject.instance().removeAllMapLayers()
+    ok = program.result.wasSuccessful()
+    del program
+    gc.collect()
+    QGS.exitQgis()
+    sys.exit(0 if ok else 1)

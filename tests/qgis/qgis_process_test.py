@@ -1,0 +1,195 @@
+"""The urbandict provider in the real QGIS, through qgis_process.bin headless: it lists the
+algorithms the library describes, builds from a GeoPackage and from a Shapefile (outputs
+checked with GDAL), inspects with a raster, and turns bad parameters into clear errors."""
+
+import json
+import os
+import shutil
+import sys
+import unittest
+
+from osgeo import ogr
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import qgis_support as qs  # noqa: E402
+
+sys.path.insert(0, os.path.join(qs.PLUGIN_DIR, "urbandict", "libs"))
+import urbandict as ud  # noqa: E402  (the binding as the zip ships it)
+
+BUBENEC = os.path.join(qs.SAMPLE, "bubenec.gpkg")
+SHAPEFILE = os.path.join(qs.TESTDATA, "alexandria_buildings_ftus.shp")
+
+
+def layers_of(path):
+    ds = ogr.Open(path)
+    try:
+        return {ds.GetLayer(i).GetName(): ds.GetLayer(i).GetFeatureCount()
+                for i in range(ds.GetLayerCount())}
+    finally:
+        ds = None
+
+
+class QgisProcessTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.qgis = qs.QgisProcess("qgis-process")
+        cls.descriptions = {a["id"]: a for a in ud.algorithms()}
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.qgis.close()
+
+    def setUp(self):
+        self.dir = qs.scratch_dir("out")
+
+    def tearDown(self):
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+    def test_lists_every_algorithm_of_the_library(self):
+        r = self.qgis("list")
+        # qgis_process exits 0 even when a plugin fails to load: the listing is the proof.
+        self.assertEqual(r.returncode, 0, r.stderr)
+        listed = sorted(line.split("\t")[1].split(":")[1] for line in r.stdout.splitlines()
+                        if line.startswith("\turbandict:"))
+        self.assertEqual(listed, sorted(self.descriptions))
+        self.assertIn("urbandict:build\tBuild dictionary", r.stdout)
+        self.assertIn("urbandict:inspect\tInspect inputs", r.stdout)
+
+    def test_the_zip_installs_and_lists_the_algorithms(self):
+        # What "Install from ZIP" does: unpack into a plugin folder. Nothing from the build
+        # tree is needed then: the library and the binding are inside.
+        import zipfile
+        plugins = os.path.join(self.dir, "plugins")
+        with zipfile.ZipFile(os.environ["URBANDICT_QGIS_ZIP"]) as z:
+            names = z.namelist()
+            z.extractall(plugins)
+        for required in ("urbandict/metadata.txt", "urbandict/__init__.py",
+                         "urbandict/libs/urbandict.py", "urbandict/libs/liburbandict.so.1"):
+            self.assertIn(required, names)
+        os.chmod(os.path.join(plugins, "urbandict", "libs", "liburbandict.so.1"), 0o755)
+        qgis = qs.QgisProcess("zip")
+        try:
+            qgis.env["QGIS_PLUGINPATH"] = plugins
+            r = qgis("list")
+            self.assertIn("urbandict:build\tBuild dictionary", r.stdout, r.stderr)
+            out = os.path.join(self.dir, "from-zip.gpkg")
+            code, result, log = qgis.run_json("urbandict:build", PARCELS=BUBENEC + "|layername=plots",
+                                              EPS=1.0, OUTPUT=out)
+            self.assertEqual(code, 0, log)
+            self.assertEqual(layers_of(out)["structures"], 406)
+        finally:
+            qgis.close()
+
+    def test_help_shows_every_parameter_of_the_json(self):
+        for algorithm, description in self.descriptions.items():
+            r = self.qgis("help", "urbandict:" + algorithm)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            for p in description["parameters"]:
+                if p["role"] == "layer_name":
+                    continue  # taken from the layer's URI, not asked for
+                self.assertIn("\n%s: " % p["id"].upper(), r.stdout, (algorithm, p["id"]))
+                self.assertIn(p["description"][:60], r.stdout, (algorithm, p["id"]))
+
+    def test_build_on_the_sample_geopackage(self):
+        out = os.path.join(self.dir, "bubenec.gpkg")
+        code, result, log = self.qgis.run_json(
+            "urbandict:build", PARCELS=BUBENEC + "|layername=plots",
+            BUILDINGS=BUBENEC + "|layername=buildings", EPS=1.0, OUTPUT=out)
+        self.assertEqual(code, 0, log)
+        results = result["results"]
+        self.assertEqual(results["OUTPUT"], out)
+        in_file = layers_of(out)
+        report = json.loads(results["REPORT"])
+        declared = self.descriptions["build"]["outputs"]
+        written = {layer["name"]: layer["features"] for layer in report["output"]["layers"]}
+        # Every declared layer is written, with the count GDAL reads back (the file may hold
+        # more tables, such as the mapping tables of related-tables relations).
+        self.assertEqual(sorted(written), sorted(declared))
+        for name, count in written.items():
+            self.assertEqual(in_file[name], count, name)
+        self.assertEqual(written["structures"], 406)
+        self.assertEqual(written["rejected"], 1)
+        # LAYERS lists every written layer as a QGIS URI, in the declared order.
+        self.assertEqual(results["LAYERS"], ["%s|layername=%s" % (out, n) for n in declared])
+        self.assertEqual(report["structures"]["count"], 406)
+        self.assertEqual(report["inputs"]["buildings"]["layer"], "buildings")
+        ds = ogr.Open(out)
+        structures = ds.GetLayerByName("structures")
+        self.assertEqual(structures.GetSpatialRef().GetAuthorityCode(None), "3857")
+        with_buildings = sum(1 for f in structures if f.GetField("building_count") > 0)
+        self.assertEqual(with_buildings, report["structures"]["with_buildings"])
+        ds = None
+
+    def test_build_on_a_shapefile_with_heights(self):
+        # Buildings alone (each its own structure), in US survey feet, heights from HEIGHT.
+        out = os.path.join(self.dir, "alexandria.gpkg")
+        code, result, log = self.qgis.run_json("urbandict:build", BUILDINGS=SHAPEFILE,
+                                               HEIGHT_FIELD="HEIGHT", EPS=0.5, OUTPUT=out)
+        self.assertEqual(code, 0, log)
+        self.assertEqual(result["results"]["OUTPUT"], out)
+        ds = ogr.Open(out)
+        structures = ds.GetLayerByName("structures")
+        self.assertEqual(structures.GetFeatureCount(), 84)
+        self.assertEqual(structures.GetSpatialRef().GetAuthorityCode(None), "2283")
+        src = ogr.Open(SHAPEFILE)  # held: its layer dies with it
+        heights = {f.GetFID(): f.GetField("HEIGHT") for f in src.GetLayer(0)}
+        src = None
+        for f in structures:
+            self.assertEqual(f.GetField("source"), "buildings")
+            self.assertAlmostEqual(f.GetField("height_m"), heights[f.GetField("source_fid")], places=6)
+            # Areas in square metres although the layer is in feet (1 ftUS = 0.3048006 m): in
+            # ft2 the ratio would be 10.76; the 1 % allows the projection's scale near Alexandria.
+            square_feet_in_m2 = 0.304800609601219 ** 2
+            ratio = f.GetField("area_m2") / (f.GetGeometryRef().GetArea() * square_feet_in_m2)
+            self.assertAlmostEqual(ratio, 1.0, delta=0.01)
+        ds = None
+
+    def test_inspect_with_a_raster(self):
+        atlanta = os.path.join(qs.SAMPLE, "atlanta.gpkg")
+        code, result, log = self.qgis.run_json("urbandict:inspect", BUILDINGS=atlanta,
+                                               RASTER=os.path.join(qs.SAMPLE, "atlanta.tif"))
+        self.assertEqual(code, 0, log)
+        report = json.loads(result["results"]["REPORT"])
+        self.assertEqual(report["inputs"]["buildings"]["features"], 43)
+        self.assertTrue(report["inputs"]["raster"]["path"].endswith("atlanta.tif"))
+
+    def test_neighbours(self):
+        code, result, log = self.qgis.run_json("urbandict:neighbours", PARCELS=BUBENEC + "|layername=plots",
+                                               FID=10, K=5)
+        self.assertEqual(code, 0, log)
+        report = json.loads(result["results"]["REPORT"])
+        found = report["neighbours"]["neighbours"]
+        self.assertEqual(len(found), 5)
+        self.assertEqual(report["neighbours"]["query"]["source_fid"], 10)
+        distances = [n["distance"] for n in found]
+        self.assertEqual(distances, sorted(distances))
+
+    def test_an_engine_error_is_a_clear_qgis_error(self):
+        out = os.path.join(self.dir, "zero.gpkg")
+        code, _, log = self.qgis.run_json("urbandict:build", PARCELS=BUBENEC + "|layername=plots",
+                                          EPS=0, OUTPUT=out)
+        self.assertNotEqual(code, 0)
+        self.assertIn("urbandict build: parameters.eps: must be greater than 0", log)
+        self.assertFalse(os.path.exists(out))
+        code, _, log = self.qgis.run_json("urbandict:build", PARCELS=BUBENEC + "|layername=plots",
+                                          EPS=1, OUTPUT=BUBENEC)
+        self.assertNotEqual(code, 0)
+        self.assertIn("is one of the inputs", log)
+
+    def test_a_value_outside_the_json_range_is_refused_by_qgis(self):
+        # The minimum comes from algorithms.json: QGIS itself refuses before the engine runs.
+        out = os.path.join(self.dir, "negative.gpkg")
+        code, _, log = self.qgis.run_json("urbandict:build", PARCELS=BUBENEC + "|layername=plots",
+                                          EPS=-1, OUTPUT=out)
+        self.assertNotEqual(code, 0)
+        self.assertIn("EPS", log)
+        self.assertFalse(os.path.exists(out))
+        code, _, log = self.qgis.run_json("urbandict:build", PARCELS="/nowhere/plots.gpkg",
+                                          EPS=1, OUTPUT=out)
+        self.assertNotEqual(code, 0)
+        self.assertIn("PARCELS", log)
+        self.assertEqual(os.listdir(self.dir), [])
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
