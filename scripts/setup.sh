@@ -7,7 +7,8 @@ here="$(cd "$(dirname "$0")/.." && pwd)"
 packages=(cmake make g++ pkg-config libgdal-dev gdal-bin libproj-dev proj-bin libgeos-dev
   libgeographiclib-dev libsqlite3-dev libspatialite-dev libsqlite3-mod-spatialite sqlite3
   libgtest-dev libbenchmark-dev libssl-dev nlohmann-json3-dev libcli11-dev libkissfft-dev
-  python3-gdal python3-jsonschema)
+  python3-gdal python3-jsonschema
+  qgis python3-qgis qgis-providers)  # QGIS 3.22, for the plugin's tests in the real QGIS (about 800 MB)
 
 missing=()
 for p in "${packages[@]}"; do
