@@ -21,8 +21,13 @@ add_library(urbandict_engine STATIC
   similarity/batch.cpp
   similarity/image_signature.cpp
   similarity/neighbours.cpp
+  dictionary/sites.cpp
+  dictionary/cover.cpp
+  dictionary/discover.cpp
+  reconstruct/placement.cpp
   run/run.cpp
-  run/similarity_run.cpp)
+  run/similarity_run.cpp
+  run/dictionary_run.cpp)
 add_library(urbandict::engine ALIAS urbandict_engine)
 urbandict_embed_schemas(urbandict_engine
   ${PROJECT_SOURCE_DIR}/schemas/v1/algorithms.json
@@ -39,4 +44,4 @@ target_link_libraries(urbandict_engine INTERFACE GDAL::GDAL)
 # The batched rotation search is the hot kernel: let GCC vectorise it fully (-O3) and fuse its
 # multiply-adds (ISO C++ mode turns contraction off by default). Its target_clones pick AVX-512,
 # AVX2 or plain x86-64 at load time; results are the same run to run on one machine.
-set_source_files_properties(similarity/batch.cpp PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=fast")
+set_source_files_properties(similarity/batch.cpp similarity/align.cpp PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=fast")

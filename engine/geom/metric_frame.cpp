@@ -96,6 +96,15 @@ bool metric_frame::lonlat_to(const std::string& target_wkt, std::vector<double>&
   return true;
 }
 
+bool metric_frame::from_lonlat(std::vector<double>& x, std::vector<double>& y) const {
+  if (x.size() != y.size()) return false;
+  proj_trans_generic(m_to_lonlat.get(), PJ_INV, x.data(), sizeof(double), x.size(), y.data(), sizeof(double), y.size(), nullptr, 0, 0,
+                     nullptr, 0, 0);
+  for (std::size_t i = 0; i < x.size(); ++i)
+    if (!std::isfinite(x[i]) || !std::isfinite(y[i]) || x[i] == HUGE_VAL || y[i] == HUGE_VAL) return false;
+  return true;
+}
+
 ground_measure measure(const metric_frame& frame, const std::vector<lonlat_ring>& rings) {
   ground_measure m;
   for (const auto& ring : rings) {
@@ -127,6 +136,27 @@ local_shape to_local(const metric_frame& frame, const std::vector<lonlat_ring>& 
     }
   }
   return shape;
+}
+
+std::vector<lonlat_ring> from_local(const metric_frame& frame, const local_shape& shape, double lon0, double lat0) {
+  const GeographicLib::AzimuthalEquidistant aeqd(frame.geodesic());
+  std::vector<lonlat_ring> rings;
+  auto add = [&](const std::vector<point>& pts, bool shell) {
+    lonlat_ring ring;
+    ring.shell = shell;
+    ring.lon.resize(pts.size());
+    ring.lat.resize(pts.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      double azimuth = 0, scale = 0;
+      aeqd.Reverse(lat0, lon0, pts[i].x, pts[i].y, ring.lat[i], ring.lon[i], azimuth, scale);
+    }
+    rings.push_back(std::move(ring));
+  };
+  for (const auto& polygon : shape) {
+    add(polygon.shell, true);
+    for (const auto& hole : polygon.holes) add(hole, false);
+  }
+  return rings;
 }
 
 }  // namespace urbandict::geom

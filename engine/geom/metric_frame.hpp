@@ -78,6 +78,9 @@ public:
   // Transforms points in place from this frame's longitude/latitude into another CRS (for
   // sampling a raster in its own CRS). False, with nothing changed, if PROJ cannot relate them.
   bool lonlat_to(const std::string& target_wkt, std::vector<double>& x, std::vector<double>& y) const;
+  // The inverse of to_lonlat, in place: longitude/latitude (degrees) into the layer's CRS, for
+  // writing shapes made in metres back into the layer's own coordinates. False if any failed.
+  bool from_lonlat(std::vector<double>& x, std::vector<double>& y) const;
 
 private:
   PJ_CONTEXT* m_ctx;
@@ -93,5 +96,9 @@ ground_measure measure(const metric_frame& frame, const std::vector<lonlat_ring>
 
 // The rings in metres of an azimuthal-equidistant frame centred at (lon0, lat0).
 local_shape to_local(const metric_frame& frame, const std::vector<lonlat_ring>& rings, double lon0, double lat0);
+
+// The inverse of to_local: a shape in metres of the frame centred at (lon0, lat0), as rings in
+// longitude/latitude (shells first, each followed by its holes).
+std::vector<lonlat_ring> from_local(const metric_frame& frame, const local_shape& shape, double lon0, double lat0);
 
 }  // namespace urbandict::geom

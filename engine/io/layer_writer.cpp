@@ -1,5 +1,7 @@
 #include "io/layer_writer.hpp"
 
+#include <sqlite3.h>
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -175,11 +177,73 @@ std::int64_t output_dataset::write_layer(const std::string& name, const std::vec
   return written;
 }
 
+void output_dataset::add_relation(relation r) { m_relations.push_back(std::move(r)); }
+
+namespace {
+
+// The GeoPackage Related Tables Extension (OGC 18-000): one gpkgext_relations row and one
+// mapping table per relation, both registered in gpkg_extensions; the mapping tables are
+// attribute tables of gpkg_contents. Everything in one transaction.
+void write_relations(const std::string& path, const std::string& target, const std::vector<output_dataset::relation>& relations) {
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr) != SQLITE_OK) {
+    const std::string why = db != nullptr ? sqlite3_errmsg(db) : "out of memory";
+    sqlite3_close(db);
+    throw error(status::output, "cannot add the related tables to '" + target + "': " + why);
+  }
+  auto fail = [&](const std::string& what) {
+    const std::string why = sqlite3_errmsg(db);
+    sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
+    sqlite3_close(db);
+    throw error(status::output, "cannot add the related tables to '" + target + "' (" + what + "): " + why);
+  };
+  auto exec = [&](const std::string& sql) {
+    if (sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr) != SQLITE_OK) fail(sql.substr(0, 60));
+  };
+  const std::string definition = "'http://www.geopackage.org/18-000.html'";
+  exec("BEGIN");
+  exec("CREATE TABLE gpkgext_relations (id INTEGER PRIMARY KEY AUTOINCREMENT, base_table_name TEXT NOT NULL, "
+       "base_primary_column TEXT NOT NULL DEFAULT 'id', related_table_name TEXT NOT NULL, related_primary_column TEXT NOT NULL DEFAULT 'id', "
+       "relation_name TEXT NOT NULL, mapping_table_name TEXT NOT NULL UNIQUE)");
+  exec("INSERT INTO gpkg_extensions (table_name, column_name, extension_name, definition, scope) VALUES "
+       "('gpkgext_relations', NULL, 'related_tables', " + definition + ", 'read-write')");
+  for (const auto& r : relations) {
+    // Names come from the layer schema, never from user input; quoted all the same.
+    const std::string mapping = "\"" + r.mapping_table + "\"";
+    exec("CREATE TABLE " + mapping + " (base_id INTEGER NOT NULL, related_id INTEGER NOT NULL)");
+    exec("INSERT INTO gpkg_extensions (table_name, column_name, extension_name, definition, scope) VALUES ('" + r.mapping_table +
+         "', NULL, 'related_tables', " + definition + ", 'read-write')");
+    exec("INSERT INTO gpkg_contents (table_name, data_type, identifier, description, last_change) VALUES ('" + r.mapping_table +
+         "', 'attributes', '" + r.mapping_table + "', 'related tables mapping: " + r.base_table + " -> " + r.related_table +
+         "', '2000-01-01T00:00:00.000Z')");
+    exec("INSERT INTO gpkgext_relations (base_table_name, base_primary_column, related_table_name, related_primary_column, relation_name, "
+         "mapping_table_name) VALUES ('" + r.base_table + "', 'fid', '" + r.related_table + "', 'fid', 'features', '" + r.mapping_table + "')");
+    sqlite3_stmt* insert = nullptr;
+    if (sqlite3_prepare_v2(db, ("INSERT INTO " + mapping + " (base_id, related_id) VALUES (?, ?)").c_str(), -1, &insert, nullptr) != SQLITE_OK)
+      fail("prepare " + r.mapping_table);
+    for (const auto& [base, related] : r.pairs) {
+      sqlite3_bind_int64(insert, 1, base);
+      sqlite3_bind_int64(insert, 2, related);
+      if (sqlite3_step(insert) != SQLITE_DONE) {
+        sqlite3_finalize(insert);
+        fail("insert into " + r.mapping_table);
+      }
+      sqlite3_reset(insert);
+    }
+    sqlite3_finalize(insert);
+  }
+  exec("COMMIT");
+  if (sqlite3_close(db) != SQLITE_OK) throw error(status::output, "cannot close '" + target + "' after adding the related tables");
+}
+
+}  // namespace
+
 void output_dataset::commit() {
   gdal_error_capture gdal_errors;
   GDALClose(m_ds);
   m_ds = nullptr;
   if (!gdal_errors.last_error().empty()) throw error(status::output, "cannot finish writing '" + m_target + "'" + gdal_says(gdal_errors));
+  if (m_driver == "GPKG" && !m_relations.empty()) write_relations(m_temporary, m_target, m_relations);
   sync_file(m_temporary);
   std::error_code ec;
   fs::rename(m_temporary, m_target, ec);

@@ -4,6 +4,7 @@
 // Layers and fields are created from schemas/v1/layers.json, the one place that declares them.
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -35,7 +36,15 @@ public:
 
   // Creates layer `name` of layers.json and writes rows in one transaction; returns the count.
   std::int64_t write_layer(const std::string& name, const std::vector<output_row>& rows);
-  // Closes the dataset and renames it over the target.
+  // A GeoPackage related-tables relation (a mapping table of base fid -> related fid), written
+  // by commit() with SQLite directly (GDAL 3.6 cannot write them). Ignored by other formats.
+  struct relation {
+    std::string base_table, related_table, mapping_table;
+    std::vector<std::pair<std::int64_t, std::int64_t>> pairs;
+  };
+  void add_relation(relation r);
+
+  // Closes the dataset, writes the relations, and renames it over the target.
   void commit();
 
   const std::string& driver() const noexcept { return m_driver; }
@@ -50,6 +59,7 @@ private:
   GDALDataset* m_ds = nullptr;
   bool m_committed = false;
   std::string m_previous_current_date;
+  std::vector<relation> m_relations;
 };
 
 }  // namespace urbandict::io

@@ -21,6 +21,7 @@
 #include "io/raster_source.hpp"
 #include "io/vector_source.hpp"
 #include "request/request.hpp"
+#include "run/dictionary_run.hpp"
 #include "run/similarity_run.hpp"
 
 namespace urbandict::run {
@@ -115,7 +116,7 @@ std::vector<io::output_row> structure_rows(const geom::geos_context& geos, const
 
 std::vector<io::output_row> rejected_rows(const geom::assembly& built) {
   std::vector<io::output_row> rows;
-  for (const auto& r : built.rejected) rows.push_back({{r.source, r.fid, r.reason, r.detail}, r.wkb});
+  for (const auto& r : built.rejected) rows.push_back({{r.source, r.fid, r.reason, r.detail, r.source == "parcels" ? io::field_value(r.fid) : io::field_value(std::monostate{})}, r.wkb});
   return rows;
 }
 
@@ -134,6 +135,20 @@ std::vector<io::output_row> run_rows(const request::run_request& request, const 
   add("count.structures", std::to_string(report["structures"]["count"].get<std::int64_t>()));
   add("count.rejected", std::to_string(report["rejected"]["count"].get<std::int64_t>()));
   for (const auto& [reason, n] : report["rejected"]["by_reason"].items()) add("count.rejected." + reason, std::to_string(n.get<std::int64_t>()));
+  if (report.contains("dictionary")) {
+    // The metrics, flattened: metric.words, metric.error.max, metric.iou.area_weighted_mean, ...
+    // Timings and comparison counts are left out: they vary from run to run, and the same
+    // request must write the same bytes.
+    json metrics = report["dictionary"];
+    metrics.erase("timing");
+    metrics.erase("queue");
+    const json flat = metrics.flatten();
+    for (const auto& [pointer, value] : flat.items()) {
+      std::string key = pointer.substr(1);
+      std::replace(key.begin(), key.end(), '/', '.');
+      add("metric." + key, value.is_string() ? value.get<std::string>() : value.dump());
+    }
+  }
   return rows;
 }
 
@@ -237,9 +252,9 @@ std::string execute(const std::string& request_json, const progress& progress) {
   }
   report["rejected"] = {{"count", built.rejected.size()}, {"by_reason", by_reason}, {"examples", examples}};
 
+  std::optional<similarity::image_sampler> images;
+  if (raster && request.parameters.value("image_weight", 0.0) > 0) images.emplace(proj, frame, frame_layer.crs.wkt, *raster, 0);
   if (request.algorithm == "compare" || request.algorithm == "neighbours") {
-    std::optional<similarity::image_sampler> images;
-    if (raster && request.parameters["image_weight"].get<double>() > 0) images.emplace(proj, frame, frame_layer.crs.wkt, *raster, 0);
     if (request.algorithm == "compare") {
       report["comparison"] = compare_section(request.parameters, built, images ? &*images : nullptr);
     } else {
@@ -248,8 +263,6 @@ std::string execute(const std::string& request_json, const progress& progress) {
   }
 
   if (request.algorithm == "build") {
-    // Said plainly so nobody mistakes the structures for a dictionary.
-    warnings.push_back("this version builds and writes the structures only; the dictionary layers come with a later version (eps is recorded in the run table)");
     std::vector<std::string> input_files;
     for (const char* role : {"parcels", "buildings", "raster"})
       if (report["inputs"].contains(role))
@@ -257,13 +270,15 @@ std::string execute(const std::string& request_json, const progress& progress) {
     io::output_dataset output(request.output, request.overwrite, input_files, frame_layer.crs.wkt);
     json layers = json::array();
     layers.push_back({{"name", "structures"}, {"features", output.write_layer("structures", structure_rows(geos, built))}});
-    progress.report(0.9, "wrote structures");
+    progress.report(0.82, "wrote structures");
+    report["dictionary"] = build_dictionary(request.parameters, built, geos, frame, images ? &*images : nullptr, output, layers,
+                                            progress.sub(0.82, 0.98));
     layers.push_back({{"name", "rejected"}, {"features", output.write_layer("rejected", rejected_rows(built))}});
     layers.push_back({{"name", "run"}, {"features", 0}});
     report["output"] = {{"path", request.output}, {"driver", output.driver()}, {"layers", layers}};
     report["warnings"] = warnings;
     const auto rows = run_rows(request, report);
-    report["output"]["layers"][2]["features"] = rows.size();
+    report["output"]["layers"][layers.size() - 1]["features"] = rows.size();
     output.write_layer("run", rows);
     // The last progress call comes before the rename: a cancel there still leaves nothing,
     // and once the output is published no callback can ask to take it back.

@@ -1,0 +1,152 @@
+#include "dictionary/cover.hpp"
+
+#include <algorithm>
+#include <queue>
+
+namespace urbandict::dictionary {
+
+std::vector<std::uint32_t> greedy_cover(const cover_problem& problem) {
+  std::vector<bool> covered(problem.elements, false);
+  std::size_t left = problem.elements;
+  // (gain, -candidate): the largest gain first, then the lowest index.
+  std::priority_queue<std::pair<std::size_t, std::int64_t>> queue;
+  for (std::uint32_t c = 0; c < problem.covers.size(); ++c)
+    if (!problem.covers[c].empty()) queue.emplace(problem.covers[c].size(), -static_cast<std::int64_t>(c));
+  std::vector<std::uint32_t> chosen;
+  while (left > 0 && !queue.empty()) {
+    const auto [stale_gain, negative] = queue.top();
+    queue.pop();
+    const auto c = static_cast<std::uint32_t>(-negative);
+    std::size_t gain = 0;
+    for (const std::uint32_t e : problem.covers[c]) gain += covered[e] ? 0 : 1;
+    if (gain == 0) continue;
+    // Lazy: gains only shrink, so a candidate whose fresh gain still leads is the best.
+    if (!queue.empty() && (gain < queue.top().first || (gain == queue.top().first && negative < queue.top().second))) {
+      queue.emplace(gain, negative);
+      continue;
+    }
+    chosen.push_back(c);
+    for (const std::uint32_t e : problem.covers[c])
+      if (!covered[e]) {
+        covered[e] = true;
+        --left;
+      }
+  }
+  std::sort(chosen.begin(), chosen.end());
+  return chosen;
+}
+
+bool is_cover(const cover_problem& problem, const std::vector<std::uint32_t>& chosen) {
+  std::vector<bool> covered(problem.elements, false);
+  for (const std::uint32_t c : chosen)
+    for (const std::uint32_t e : problem.covers[c]) covered[e] = true;
+  return std::all_of(covered.begin(), covered.end(), [](bool b) { return b; });
+}
+
+std::vector<std::uint32_t> improve_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen, int rounds) {
+  const std::size_t candidates = problem.covers.size();
+  std::vector<bool> in(candidates, false);
+  for (const std::uint32_t c : chosen) in[c] = true;
+  // count[e]: chosen candidates covering e; owner[e]: one of them (the only one when count is 1).
+  std::vector<std::uint32_t> count(problem.elements, 0);
+  std::vector<std::uint32_t> owner(problem.elements, 0);
+  auto rebuild = [&] {
+    std::fill(count.begin(), count.end(), 0);
+    for (std::uint32_t c = 0; c < candidates; ++c)
+      if (in[c])
+        for (const std::uint32_t e : problem.covers[c]) {
+          ++count[e];
+          owner[e] = c;
+        }
+    // An element covered once must name its only coverer.
+    for (std::uint32_t c = 0; c < candidates; ++c)
+      if (in[c])
+        for (const std::uint32_t e : problem.covers[c])
+          if (count[e] == 1) owner[e] = c;
+  };
+  auto remove_redundant = [&] {
+    bool any = false;
+    // Smallest first: a candidate covering little is the likeliest to be covered by others.
+    std::vector<std::uint32_t> order;
+    for (std::uint32_t c = 0; c < candidates; ++c)
+      if (in[c]) order.push_back(c);
+    std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return problem.covers[a].size() < problem.covers[b].size(); });
+    for (const std::uint32_t c : order) {
+      bool redundant = true;
+      for (const std::uint32_t e : problem.covers[c])
+        if (count[e] <= 1) { redundant = false; break; }
+      if (!redundant) continue;
+      in[c] = false;
+      for (const std::uint32_t e : problem.covers[c]) --count[e];
+      any = true;
+    }
+    return any;
+  };
+  rebuild();
+  remove_redundant();
+  rebuild();
+  // unique[w]: elements only w covers.
+  std::vector<std::uint32_t> unique(candidates, 0), hits(candidates, 0);
+  std::vector<std::uint32_t> touched;
+  for (int round = 0; round < rounds; ++round) {
+    std::fill(unique.begin(), unique.end(), 0);
+    for (std::uint32_t e = 0; e < problem.elements; ++e)
+      if (count[e] == 1) ++unique[owner[e]];
+    bool improved = false;
+    for (std::uint32_t c = 0; c < candidates; ++c) {
+      if (in[c]) continue;
+      // Which chosen words would c make redundant? Those all of whose unique elements it covers.
+      touched.clear();
+      for (const std::uint32_t e : problem.covers[c])
+        if (count[e] == 1) {
+          const std::uint32_t w = owner[e];
+          if (hits[w]++ == 0) touched.push_back(w);
+        }
+      std::vector<std::uint32_t> freed;
+      for (const std::uint32_t w : touched) {
+        if (hits[w] == unique[w]) freed.push_back(w);
+        hits[w] = 0;
+      }
+      // A chosen word with no unique element is redundant already (removed above). Two or
+      // more freed: one word fewer at least, once each is checked against the others (two
+      // freed words may share an element c does not cover).
+      if (freed.size() < 2) continue;
+      in[c] = true;
+      for (const std::uint32_t e : problem.covers[c]) ++count[e];
+      std::vector<std::uint32_t> removed;
+      for (const std::uint32_t w : freed) {
+        bool removable = true;
+        for (const std::uint32_t e : problem.covers[w])
+          if (count[e] < 2) { removable = false; break; }
+        if (!removable) continue;
+        in[w] = false;
+        for (const std::uint32_t e : problem.covers[w]) --count[e];
+        removed.push_back(w);
+      }
+      if (removed.size() < 2) {
+        // Not an improvement after all: undo.
+        for (const std::uint32_t w : removed) {
+          in[w] = true;
+          for (const std::uint32_t e : problem.covers[w]) ++count[e];
+        }
+        in[c] = false;
+        for (const std::uint32_t e : problem.covers[c]) --count[e];
+        continue;
+      }
+      rebuild();
+      remove_redundant();
+      rebuild();
+      std::fill(unique.begin(), unique.end(), 0);
+      for (std::uint32_t e = 0; e < problem.elements; ++e)
+        if (count[e] == 1) ++unique[owner[e]];
+      improved = true;
+    }
+    if (!improved) break;
+  }
+  chosen.clear();
+  for (std::uint32_t c = 0; c < candidates; ++c)
+    if (in[c]) chosen.push_back(c);
+  return chosen;
+}
+
+}  // namespace urbandict::dictionary

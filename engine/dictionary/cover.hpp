@@ -1,0 +1,29 @@
+#pragma once
+// Choosing the fewest words: every structure must lie within eps of a word, which is a set
+// cover over the eps-graph (a candidate word covers the structures within eps of it). The
+// queue's classes are one answer; greedy set cover is another; both are then improved by
+// local search: drop a word whose structures are all covered by other words, and replace two
+// or more words by one candidate that covers everything only they covered. Deterministic:
+// ties go to the lower candidate index.
+#include <cstdint>
+#include <vector>
+
+namespace urbandict::dictionary {
+
+struct cover_problem {
+  std::size_t elements = 0;                          // structures 0..elements-1
+  std::vector<std::vector<std::uint32_t>> covers;    // per candidate: the elements it covers, ascending
+};
+
+// Greedy set cover: the candidate covering most uncovered elements first (lazy evaluation).
+std::vector<std::uint32_t> greedy_cover(const cover_problem& problem);
+
+// Local search from `chosen` (a cover): removes redundant candidates, then applies improving
+// swaps (one new candidate for two or more chosen ones) until none is left or `rounds` pass.
+// `order` ranks candidates for removal (lower first), e.g. by how few elements they cover.
+std::vector<std::uint32_t> improve_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen, int rounds = 8);
+
+// Whether `chosen` covers every element.
+bool is_cover(const cover_problem& problem, const std::vector<std::uint32_t>& chosen);
+
+}  // namespace urbandict::dictionary

@@ -1,0 +1,668 @@
+#include "dictionary/discover.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <mutex>
+#include <numeric>
+#include <optional>
+#include <queue>
+#include <stdexcept>
+#include <thread>
+
+#include "dictionary/cover.hpp"
+#include "similarity/neighbours.hpp"
+
+namespace urbandict::dictionary {
+namespace {
+
+using similarity::comparison;
+
+constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
+constexpr std::size_t check_every = 256;
+
+// compare() is computed in double from single-precision spectra; a pair whose distance comes
+// out a hair above eps through that rounding is still within it. Bounds that prune candidates
+// keep this much room so they never drop a pair compare() would accept.
+constexpr double bound_slack = 1e-6;
+
+struct klass {
+  std::uint32_t rep = 0;
+  std::vector<std::uint32_t> members;   // ascending
+  std::vector<double> errors;           // members' distances to rep
+  double max_error = 0, sum_error = 0;
+  std::vector<std::uint32_t> neighbours;  // class slots (may be stale: resolve with find)
+  std::uint32_t version = 0;
+  bool alive = true;
+  std::int64_t node = 0;
+};
+
+struct cluster {
+  std::vector<std::uint32_t> members;
+  double sx = 0, sy = 0;
+  double radius = 0;
+  std::vector<std::uint32_t> neighbours;
+  std::uint32_t version = 0;
+  bool alive = true;
+  std::int64_t words = 0;
+};
+
+struct operation {
+  double key = 0;
+  bool join = false;
+  std::uint32_t a = 0, b = 0;
+  std::uint32_t va = 0, vb = 0;
+  bool evaluated = false;
+};
+
+// Smallest key first; merges before joins at equal keys; then by slots: a fixed order.
+struct later {
+  bool operator()(const operation& x, const operation& y) const {
+    if (x.key != y.key) return x.key > y.key;
+    if (x.join != y.join) return x.join;
+    if (x.a != y.a) return x.a > y.a;
+    return x.b > y.b;
+  }
+};
+
+// Runs fn(i) for i in [0, n) on `threads` threads; fn must only write its own slot.
+template <class Fn>
+void parallel_for(std::size_t n, int threads, const progress& p, Fn&& fn) {
+  std::size_t count = threads > 0 ? static_cast<std::size_t>(threads) : std::max(1u, std::thread::hardware_concurrency());
+  count = std::max<std::size_t>(1, std::min(count, n / 64 + 1));
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> stop{false};
+  std::mutex guard;
+  std::exception_ptr failure;
+  auto work = [&] {
+    try {
+      while (!stop.load(std::memory_order_relaxed)) {
+        const std::size_t begin = next.fetch_add(32);
+        if (begin >= n) break;
+        p.check();
+        for (std::size_t i = begin; i < std::min(n, begin + 32); ++i) fn(i);
+      }
+    } catch (...) {
+      stop = true;
+      std::lock_guard<std::mutex> lock(guard);
+      if (!failure) failure = std::current_exception();
+    }
+  };
+  std::vector<std::thread> workers;
+  for (std::size_t t = 1; t < count; ++t) workers.emplace_back(work);
+  work();
+  for (auto& w : workers) w.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
+class queue_run {
+public:
+  queue_run(const std::vector<similarity::prepared>& all, const std::vector<site>& sites, const options& o, const progress& p)
+      : m_all(all), m_sites(sites), m_o(o), m_p(p) {}
+
+  discovery run(const std::vector<adjacency_edge>& adjacency) {
+    const std::size_t n = m_all.size();
+    discovery out;
+    if (n == 0) return out;
+    if (!(m_o.eps > 0)) throw std::invalid_argument("eps must be greater than 0");
+    initialise(out);
+    offer_merges(out);
+    m_p.report(0.5, "queue");
+    offer_joins(adjacency);
+    drain(out);
+    out.stats.words_after_queue = live_classes();
+    m_p.report(0.8, "retiring words");
+    finish(out);
+    out.stats.compares = m_compares;
+    m_p.report(1.0, "dictionary");
+    return out;
+  }
+
+private:
+  // ---- distances
+  comparison measure(std::size_t a, std::size_t b) {
+    if (++m_compares % check_every == 0) m_p.check();
+    return similarity::compare(m_all[a], m_all[b], m_o.compare);
+  }
+
+  // The member's error under the word, or nothing if it is not within eps (or not admissible).
+  std::optional<double> error_under(std::size_t word, std::size_t member) {
+    if (word == member) return 0.0;
+    const comparison c = measure(word, member);
+    if (!(c.distance <= m_o.eps)) return std::nullopt;
+    if (m_o.admissible && !m_o.admissible(word, member, c)) return std::nullopt;
+    return c.distance;
+  }
+
+  // ---- slots
+  std::uint32_t find_class(std::uint32_t s) {
+    while (m_class_parent[s] != s) s = m_class_parent[s] = m_class_parent[m_class_parent[s]];
+    return s;
+  }
+  std::uint32_t find_cluster(std::uint32_t s) {
+    while (m_cluster_parent[s] != s) s = m_cluster_parent[s] = m_cluster_parent[m_cluster_parent[s]];
+    return s;
+  }
+  std::size_t live_classes() const { return m_live_classes; }
+
+  void initialise(discovery& out) {
+    const std::size_t n = m_all.size();
+    m_classes.resize(n);
+    m_clusters.resize(n);
+    m_class_parent.resize(n);
+    m_cluster_parent.resize(n);
+    m_cluster_of.resize(n);
+    out.tree.resize(n);
+    for (std::uint32_t i = 0; i < n; ++i) {
+      m_classes[i].rep = i;
+      m_classes[i].members = {i};
+      m_classes[i].errors = {0.0};
+      m_classes[i].node = i + 1;
+      m_class_parent[i] = i;
+      m_cluster_parent[i] = i;
+      m_cluster_of[i] = i;
+      m_clusters[i].members = {i};
+      m_clusters[i].sx = m_sites[i].x;
+      m_clusters[i].sy = m_sites[i].y;
+      m_clusters[i].radius = m_sites[i].reach_m;
+      m_clusters[i].words = 1;
+      out.tree[i] = {static_cast<std::int64_t>(i) + 1, 0, i, 1, 0.0, 0};
+    }
+    m_live_classes = n;
+    m_live_clusters = n;
+    m_word_sites = static_cast<std::int64_t>(n);
+    m_site_radius_sum = 0;
+    for (std::size_t i = 0; i < n; ++i) m_site_radius_sum += m_clusters[i].radius;
+  }
+
+  // The exact k nearest neighbours of every structure; the pairs within eps become merges.
+  void offer_merges(discovery& out) {
+    similarity::knn_options knn;
+    knn.k = m_o.candidates;
+    knn.compare = m_o.compare;
+    knn.threads = m_o.threads;
+    similarity::knn_statistics stats;
+    const auto found = similarity::nearest_neighbours(m_all, knn, m_p.sub(0.0, 0.5), &stats);
+    out.stats.neighbour_compares = stats.compares;
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
+    std::vector<double> distance;
+    for (std::uint32_t i = 0; i < found.size(); ++i)
+      for (const auto& nb : found[i])
+        if (nb.distance <= m_o.eps) pairs.emplace_back(std::min<std::uint32_t>(i, static_cast<std::uint32_t>(nb.index)),
+                                                       std::max<std::uint32_t>(i, static_cast<std::uint32_t>(nb.index)));
+    std::sort(pairs.begin(), pairs.end());
+    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+    out.stats.candidate_pairs = pairs.size();
+    // Distances again from the lists (both ends hold the same number: compare is symmetric).
+    for (std::uint32_t i = 0; i < found.size(); ++i)
+      for (const auto& nb : found[i]) {
+        if (!(nb.distance <= m_o.eps) || nb.index < i) continue;
+        m_initial.push_back({(1 - m_o.lambda) * nb.distance / m_o.eps, false, i,
+                             static_cast<std::uint32_t>(nb.index), 0, 0, false});
+      }
+    for (const auto& [a, b] : pairs) {
+      m_classes[a].neighbours.push_back(b);
+      m_classes[b].neighbours.push_back(a);
+    }
+  }
+
+  void offer_joins(const std::vector<adjacency_edge>& adjacency) {
+    for (const auto& e : adjacency) {
+      if (e.a >= m_clusters.size() || e.b >= m_clusters.size() || e.a == e.b) continue;
+      m_clusters[e.a].neighbours.push_back(e.b);
+      m_clusters[e.b].neighbours.push_back(e.a);
+      offer_join(e.a, e.b);
+    }
+  }
+
+  // ---- the site term: 1 / (1 + the words in the structure's cluster other than `skip_a`, `skip_b`)
+  double site_term(std::uint32_t structure, std::uint32_t skip_a, std::uint32_t skip_b) {
+    const std::uint32_t c = find_cluster(m_cluster_of[structure]);
+    std::int64_t words = m_clusters[c].words;
+    if (find_cluster(m_cluster_of[skip_a]) == c) --words;
+    if (skip_b != skip_a && find_cluster(m_cluster_of[skip_b]) == c) --words;
+    return 1.0 / (1.0 + static_cast<double>(std::max<std::int64_t>(words, 0)));
+  }
+
+  struct choice {
+    std::uint32_t rep = none;
+    double key = 0, max_error = 0, sum_error = 0;
+    std::vector<double> errors_a, errors_b;  // members of a, of b, to rep
+  };
+
+  // The best legal representative of the union of classes a and b, if any.
+  std::optional<choice> evaluate_merge(std::uint32_t a, std::uint32_t b) {
+    const klass& A = m_classes[a];
+    const klass& B = m_classes[b];
+    const std::size_t size = A.members.size() + B.members.size();
+    std::vector<std::uint32_t> candidates;
+    if (size <= static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) {
+      candidates = A.members;
+      candidates.insert(candidates.end(), B.members.begin(), B.members.end());
+    } else if (A.members.size() > 4 * B.members.size()) {
+      candidates = {A.rep};
+    } else if (B.members.size() > 4 * A.members.size()) {
+      candidates = {B.rep};
+    } else {
+      candidates = {A.rep, B.rep};
+    }
+    std::sort(candidates.begin(), candidates.end());
+    std::optional<choice> best;
+    for (const std::uint32_t r : candidates) {
+      choice c;
+      c.rep = r;
+      c.key = m_o.lambda > 0 ? m_o.lambda * site_term(r, A.rep, B.rep) : 0.0;
+      bool legal = true;
+      auto fill = [&](const klass& K, std::vector<double>& errors) {
+        errors.resize(K.members.size());
+        for (std::size_t i = 0; i < K.members.size() && legal; ++i) {
+          if (r == K.rep) {
+            errors[i] = K.errors[i];
+          } else {
+            const auto e = error_under(r, K.members[i]);
+            if (!e) { legal = false; break; }
+            errors[i] = *e;
+          }
+          c.max_error = std::max(c.max_error, errors[i]);
+          c.sum_error += errors[i];
+          // Cannot beat the best found so far: stop measuring this candidate.
+          if (best && (1 - m_o.lambda) * c.max_error / m_o.eps + c.key > best->key) { legal = false; break; }
+        }
+      };
+      fill(A, c.errors_a);
+      if (legal) fill(B, c.errors_b);
+      if (!legal) continue;
+      c.key += (1 - m_o.lambda) * c.max_error / m_o.eps;
+      if (!best || c.key < best->key || (c.key == best->key && c.sum_error < best->sum_error)) best = std::move(c);
+    }
+    return best;
+  }
+
+  void offer_merge(std::uint32_t a, std::uint32_t b) {
+    if (a == b) return;
+    if (a > b) std::swap(a, b);
+    const klass& A = m_classes[a];
+    const klass& B = m_classes[b];
+    const std::size_t size = A.members.size() + B.members.size();
+    // With the representatives as the only candidates, each must be within eps of the other.
+    const comparison c = measure(A.rep, B.rep);
+    if (!(c.distance <= m_o.eps) && size > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) return;
+    const double lower = (1 - m_o.lambda) * std::min(c.distance, m_o.eps) / m_o.eps;
+    m_queue.push({lower, false, a, b, A.version, B.version, false});
+  }
+
+  double union_radius(const cluster& x, const cluster& y) const {
+    const double count = static_cast<double>(x.members.size() + y.members.size());
+    const double cx = (x.sx + y.sx) / count, cy = (x.sy + y.sy) / count;
+    double radius = 0;
+    for (const cluster* k : {&x, &y})
+      for (const std::uint32_t m : k->members)
+        radius = std::max(radius, std::hypot(m_sites[m].x - cx, m_sites[m].y - cy) + m_sites[m].reach_m);
+    return radius;
+  }
+
+  void offer_join(std::uint32_t a, std::uint32_t b) {
+    a = find_cluster(a);
+    b = find_cluster(b);
+    if (a == b) return;
+    if (a > b) std::swap(a, b);
+    const double radius = union_radius(m_clusters[a], m_clusters[b]);
+    if (!(radius <= m_o.cluster_radius_max_m)) return;
+    m_queue.push({radius / m_o.cluster_radius_max_m, true, a, b, m_clusters[a].version, m_clusters[b].version, true});
+  }
+
+  // ---- word-site bookkeeping
+  void site_words_change(std::uint32_t cluster_slot, std::int64_t delta) {
+    cluster& k = m_clusters[cluster_slot];
+    const bool before = k.words > 0;
+    k.words += delta;
+    const bool after = k.words > 0;
+    if (before && !after) { --m_word_sites; m_site_radius_sum -= k.radius; }
+    if (!before && after) { ++m_word_sites; m_site_radius_sum += k.radius; }
+  }
+
+  void record(discovery& out, step_kind kind, double cost, double key) {
+    step_record s;
+    s.step = static_cast<std::int64_t>(out.steps.size()) + 1;
+    s.kind = kind;
+    s.cost = cost;
+    s.key = key;
+    s.words = static_cast<std::int64_t>(m_live_classes);
+    s.clusters = static_cast<std::int64_t>(m_live_clusters);
+    s.word_sites = m_word_sites;
+    s.mean_site_radius_m = m_word_sites > 0 ? m_site_radius_sum / static_cast<double>(m_word_sites) : 0.0;
+    out.steps.push_back(s);
+  }
+
+  void execute_merge(discovery& out, std::uint32_t a, std::uint32_t b, choice&& c, double key) {
+    klass& A = m_classes[a];
+    klass& B = m_classes[b];
+    site_words_change(find_cluster(m_cluster_of[A.rep]), -1);
+    site_words_change(find_cluster(m_cluster_of[B.rep]), -1);
+    site_words_change(find_cluster(m_cluster_of[c.rep]), +1);
+    // The union, members ascending, with their errors to the new representative.
+    std::vector<std::uint32_t> members;
+    std::vector<double> errors;
+    members.reserve(A.members.size() + B.members.size());
+    errors.reserve(members.capacity());
+    std::size_t i = 0, j = 0;
+    while (i < A.members.size() || j < B.members.size()) {
+      if (j == B.members.size() || (i < A.members.size() && A.members[i] < B.members[j])) {
+        members.push_back(A.members[i]);
+        errors.push_back(c.errors_a[i++]);
+      } else {
+        members.push_back(B.members[j]);
+        errors.push_back(c.errors_b[j++]);
+      }
+    }
+    const std::int64_t node = static_cast<std::int64_t>(out.tree.size()) + 1;
+    out.tree[static_cast<std::size_t>(A.node - 1)].parent = node;
+    out.tree[static_cast<std::size_t>(B.node - 1)].parent = node;
+    out.tree.push_back({node, 0, c.rep, members.size(), c.max_error, static_cast<std::int64_t>(out.steps.size()) + 1});
+    A.members = std::move(members);
+    A.errors = std::move(errors);
+    A.rep = c.rep;
+    A.max_error = c.max_error;
+    A.sum_error = c.sum_error;
+    A.node = node;
+    ++A.version;
+    A.neighbours.insert(A.neighbours.end(), B.neighbours.begin(), B.neighbours.end());
+    B.alive = false;
+    B.members.clear();
+    B.members.shrink_to_fit();
+    B.errors.clear();
+    B.errors.shrink_to_fit();
+    B.neighbours.clear();
+    B.neighbours.shrink_to_fit();
+    m_class_parent[b] = a;
+    --m_live_classes;
+    ++out.stats.merges;
+    record(out, step_kind::merge, c.max_error, key);
+    // The merged class's neighbours, resolved and deduplicated, each offered again.
+    for (auto& nb : A.neighbours) nb = find_class(nb);
+    std::sort(A.neighbours.begin(), A.neighbours.end());
+    A.neighbours.erase(std::unique(A.neighbours.begin(), A.neighbours.end()), A.neighbours.end());
+    A.neighbours.erase(std::remove(A.neighbours.begin(), A.neighbours.end(), a), A.neighbours.end());
+    for (const std::uint32_t nb : A.neighbours) offer_merge(a, nb);
+  }
+
+  void execute_join(discovery& out, std::uint32_t a, std::uint32_t b, double key) {
+    cluster& A = m_clusters[a];
+    cluster& B = m_clusters[b];
+    const double radius = union_radius(A, B);
+    const std::int64_t words = A.words + B.words;
+    site_words_change(a, -A.words);
+    site_words_change(b, -B.words);
+    for (const std::uint32_t m : B.members) m_cluster_of[m] = a;
+    A.members.insert(A.members.end(), B.members.begin(), B.members.end());
+    std::sort(A.members.begin(), A.members.end());
+    A.sx += B.sx;
+    A.sy += B.sy;
+    A.radius = radius;
+    site_words_change(a, words);
+    ++A.version;
+    A.neighbours.insert(A.neighbours.end(), B.neighbours.begin(), B.neighbours.end());
+    B.alive = false;
+    B.members.clear();
+    B.members.shrink_to_fit();
+    B.neighbours.clear();
+    B.neighbours.shrink_to_fit();
+    B.words = 0;
+    m_cluster_parent[b] = a;
+    --m_live_clusters;
+    ++out.stats.joins;
+    record(out, step_kind::join, radius, key);
+    for (auto& nb : A.neighbours) nb = find_cluster(nb);
+    std::sort(A.neighbours.begin(), A.neighbours.end());
+    A.neighbours.erase(std::unique(A.neighbours.begin(), A.neighbours.end()), A.neighbours.end());
+    A.neighbours.erase(std::remove(A.neighbours.begin(), A.neighbours.end(), a), A.neighbours.end());
+    for (const std::uint32_t nb : A.neighbours) offer_join(a, nb);
+  }
+
+  void drain(discovery& out) {
+    for (const auto& op : m_initial) m_queue.push(op);
+    m_initial.clear();
+    m_initial.shrink_to_fit();
+    const double start = static_cast<double>(m_live_classes);
+    std::size_t popped = 0;
+    while (!m_queue.empty()) {
+      operation op = m_queue.top();
+      m_queue.pop();
+      if (++popped % check_every == 0) {
+        m_p.check();
+        m_p.report(0.5 + 0.3 * (1.0 - static_cast<double>(m_live_classes) / start), "queue");
+      }
+      if (op.join) {
+        if (!m_clusters[op.a].alive || !m_clusters[op.b].alive || m_clusters[op.a].version != op.va || m_clusters[op.b].version != op.vb) continue;
+        execute_join(out, op.a, op.b, op.key);
+        continue;
+      }
+      // Merges hold class slots as they were; a merged slot has a new version and its own entries.
+      if (!m_classes[op.a].alive || !m_classes[op.b].alive || m_classes[op.a].version != op.va || m_classes[op.b].version != op.vb) continue;
+      auto c = evaluate_merge(op.a, op.b);
+      if (!c) continue;
+      // Lazy: the entry held a lower bound; taken only if its true key still leads the queue.
+      if (!op.evaluated && !m_queue.empty() && later()(operation{c->key, false, op.a, op.b, 0, 0, false}, m_queue.top())) {
+        op.key = c->key;
+        op.evaluated = true;
+        m_queue.push(op);
+        continue;
+      }
+      execute_merge(out, op.a, op.b, std::move(*c), c->key);
+    }
+  }
+
+  // ---- the local search and the final assignment
+  struct cover_entry {
+    double distance;
+    std::uint32_t candidate;  // index into the candidate list
+  };
+
+  void finish(discovery& out) {
+    const std::size_t n = m_all.size();
+    // The queue's words, numbered by representative.
+    std::vector<std::uint32_t> queue_rep;
+    std::vector<std::int64_t> node_of(n, 0);  // class node of a queue representative
+    std::vector<std::uint32_t> own(n);        // each structure's queue representative
+    std::vector<double> own_error(n);
+    for (std::uint32_t s = 0; s < n; ++s)
+      if (m_classes[s].alive) {
+        queue_rep.push_back(m_classes[s].rep);
+        node_of[m_classes[s].rep] = m_classes[s].node;
+        for (std::size_t i = 0; i < m_classes[s].members.size(); ++i) {
+          own[m_classes[s].members[i]] = m_classes[s].rep;
+          own_error[m_classes[s].members[i]] = m_classes[s].errors[i];
+        }
+      }
+    std::sort(queue_rep.begin(), queue_rep.end());
+    // Candidate words: every structure on a layer small enough to measure its whole eps-graph,
+    // else the queue's words (at city scale they already hold whole families of copies).
+    const bool full = m_o.retire && n <= static_cast<std::size_t>(std::max(m_o.full_graph_limit, 0));
+    std::vector<std::uint32_t> candidate_rep = full ? std::vector<std::uint32_t>(n) : queue_rep;
+    if (full) std::iota(candidate_rep.begin(), candidate_rep.end(), 0u);
+    std::vector<std::uint32_t> candidate_of(n, none);
+    for (std::uint32_t c = 0; c < candidate_rep.size(); ++c) candidate_of[candidate_rep[c]] = c;
+    const std::size_t candidates = candidate_rep.size();
+
+    // Every candidate within eps of every structure. Candidates sorted by mean radius; the mean
+    // radius is bin 0 of the parcel spectrum, so sqrt(w_p) |r_a - r_b| (x the pair's scale)
+    // bounds the distance from below and limits the scan.
+    std::vector<std::vector<cover_entry>> cover(n);
+    if (m_o.retire && candidates > 1) {
+      std::vector<std::uint32_t> by_radius(candidates);
+      std::iota(by_radius.begin(), by_radius.end(), 0u);
+      auto radius = [&](std::uint32_t c) { return m_all[candidate_rep[c]].sig->mean_radius; };
+      std::sort(by_radius.begin(), by_radius.end(), [&](std::uint32_t x, std::uint32_t y) { return radius(x) < radius(y) || (radius(x) == radius(y) && x < y); });
+      std::vector<double> sorted_radius(candidates);
+      for (std::size_t i = 0; i < candidates; ++i) sorted_radius[i] = radius(by_radius[i]);
+      const double wp = std::sqrt(std::max(0.0, m_o.compare.parcel_weight));
+      const bool relative = m_o.compare.units == similarity::error_units::relative;
+      std::atomic<std::size_t> compares{0};
+      parallel_for(n, m_o.threads, m_p, [&](std::size_t s) {
+        const double rs = m_all[s].sig->mean_radius;
+        auto too_far = [&](double rw) {
+          if (!(wp > 0)) return false;
+          const double scale = relative ? (rs + rw > 0 ? 2.0 / (rs + rw) : 1.0) : 1.0;
+          return wp * std::abs(rs - rw) * scale * (1 - bound_slack) - bound_slack * (rs + rw) > m_o.eps;
+        };
+        const auto at = static_cast<std::size_t>(std::lower_bound(sorted_radius.begin(), sorted_radius.end(), rs) - sorted_radius.begin());
+        std::vector<cover_entry> mine;
+        std::size_t local = 0;
+        auto consider = [&](std::uint32_t c) {
+          const std::uint32_t r = candidate_rep[c];
+          if (r == s) { mine.push_back({0.0, c}); return; }
+          if (r == own[s]) { mine.push_back({own_error[s], c}); return; }
+          if (similarity::spectral_lower_bound(m_all[r], m_all[s], m_o.compare) * (1 - bound_slack) > m_o.eps) return;
+          ++local;
+          const comparison cmp = similarity::compare(m_all[r], m_all[s], m_o.compare);
+          if (!(cmp.distance <= m_o.eps)) return;
+          if (m_o.admissible && !m_o.admissible(r, s, cmp)) return;
+          mine.push_back({cmp.distance, c});
+        };
+        for (std::size_t i = at; i < candidates && !too_far(sorted_radius[i]); ++i) consider(by_radius[i]);
+        for (std::size_t i = at; i-- > 0 && !too_far(sorted_radius[i]);) consider(by_radius[i]);
+        std::sort(mine.begin(), mine.end(), [](const cover_entry& x, const cover_entry& y) {
+          return x.candidate < y.candidate;
+        });
+        mine.erase(std::unique(mine.begin(), mine.end(), [](const cover_entry& x, const cover_entry& y) { return x.candidate == y.candidate; }), mine.end());
+        cover[s] = std::move(mine);
+        compares += local;
+      });
+      m_compares += compares;
+    }
+    // The queue's own answer is always there, even where the scan's bounds would have cut it.
+    for (std::uint32_t s = 0; s < n; ++s) {
+      const std::uint32_t c = candidate_of[own[s]];
+      if (std::none_of(cover[s].begin(), cover[s].end(), [&](const cover_entry& e) { return e.candidate == c; })) cover[s].push_back({own_error[s], c});
+      std::sort(cover[s].begin(), cover[s].end(), [](const cover_entry& x, const cover_entry& y) {
+        return x.distance < y.distance || (x.distance == y.distance && x.candidate < y.candidate);
+      });
+    }
+
+    // The words: the queue's classes, improved by local search; and greedy set cover, improved
+    // the same way. The fewer words win (the queue's on a tie).
+    std::vector<std::uint32_t> queue_words;
+    for (const std::uint32_t r : queue_rep) queue_words.push_back(candidate_of[r]);
+    std::vector<std::uint32_t> chosen = queue_words;
+    if (m_o.retire) {
+      cover_problem problem;
+      problem.elements = n;
+      problem.covers.resize(candidates);
+      for (std::uint32_t s = 0; s < n; ++s)
+        for (const auto& e : cover[s]) problem.covers[e.candidate].push_back(s);
+      auto from_queue = improve_cover(problem, queue_words);
+      auto from_greedy = improve_cover(problem, greedy_cover(problem));
+      chosen = from_greedy.size() < from_queue.size() ? std::move(from_greedy) : std::move(from_queue);
+      if (!is_cover(problem, chosen)) throw std::logic_error("the local search lost a structure's word");
+      out.stats.retired = queue_words.size() > chosen.size() ? queue_words.size() - chosen.size() : 0;
+    }
+    std::vector<bool> alive(candidates, false);
+    for (const std::uint32_t c : chosen) alive[c] = true;
+    auto best_other = [&](std::uint32_t s, std::uint32_t skip) -> const cover_entry* {
+      for (const auto& e : cover[s])
+        if (e.candidate != skip && alive[e.candidate]) return &e;
+      return nullptr;
+    };
+    // The words the local search dropped, as one step of the curves; and the sites they leave.
+    for (const std::uint32_t r : queue_rep)
+      if (!alive[candidate_of[r]]) site_words_change(find_cluster(m_cluster_of[r]), -1);
+    for (const std::uint32_t c : chosen)
+      if (node_of[candidate_rep[c]] == 0) site_words_change(find_cluster(m_cluster_of[candidate_rep[c]]), +1);
+    m_live_classes = chosen.size();
+    if (m_o.retire) record(out, step_kind::retire, 0.0, 0.0);
+
+    // Final: every structure under its nearest remaining word.
+    std::vector<std::uint32_t> final_index(candidates, none);
+    for (std::uint32_t c = 0; c < candidates; ++c)
+      if (alive[c]) {
+        final_index[c] = static_cast<std::uint32_t>(out.words.size());
+        word wd;
+        wd.representative = candidate_rep[c];
+        wd.node = node_of[candidate_rep[c]] != 0 ? node_of[candidate_rep[c]] : static_cast<std::int64_t>(candidate_rep[c]) + 1;
+        out.words.push_back(std::move(wd));
+      }
+    std::vector<std::uint32_t> chosen_word(n);
+    for (std::uint32_t s = 0; s < n; ++s) {
+      const cover_entry* e = best_other(s, none);
+      if (e == nullptr) throw std::logic_error("a structure lost every word within eps");
+      chosen_word[s] = final_index[e->candidate];
+      out.words[chosen_word[s]].members.push_back(s);
+    }
+    out.instances.resize(n);
+    parallel_for(n, m_o.threads, m_p, [&](std::size_t s) {
+      out.instances[s].word = chosen_word[s];
+      out.instances[s].alignment = similarity::compare(m_all[out.words[chosen_word[s]].representative], m_all[s], m_o.compare);
+      if (out.words[chosen_word[s]].representative == s) out.instances[s].alignment = comparison{};
+    });
+    m_compares += n;
+    for (auto& w : out.words) {
+      double sum = 0;
+      for (const std::size_t m : w.members) {
+        const double e = out.instances[m].alignment.distance;
+        w.max_error = std::max(w.max_error, e);
+        sum += e;
+      }
+      w.mean_error = w.members.empty() ? 0.0 : sum / static_cast<double>(w.members.size());
+    }
+
+    // Clusters: numbered 1.. by their lowest structure; the sites are those holding words.
+    std::vector<std::int64_t> cluster_id(n, 0);
+    std::int64_t next_id = 0;
+    out.cluster_of.resize(n);
+    for (std::uint32_t s = 0; s < n; ++s) {
+      const std::uint32_t c = find_cluster(m_cluster_of[s]);
+      if (cluster_id[c] == 0) cluster_id[c] = ++next_id;
+      out.cluster_of[s] = cluster_id[c];
+    }
+    std::vector<std::int64_t> site_index(static_cast<std::size_t>(next_id) + 1, -1);
+    for (std::size_t w = 0; w < out.words.size(); ++w) {
+      const std::size_t r = out.words[w].representative;
+      const std::int64_t id = out.cluster_of[r];
+      out.words[w].cluster = id;
+      if (site_index[static_cast<std::size_t>(id)] < 0) {
+        site_index[static_cast<std::size_t>(id)] = static_cast<std::int64_t>(out.sites.size());
+        const cluster& k = m_clusters[find_cluster(m_cluster_of[r])];
+        cluster_site site;
+        site.id = id;
+        site.structures.assign(k.members.begin(), k.members.end());
+        site.radius_m = k.radius;
+        site.x = k.sx / static_cast<double>(k.members.size());
+        site.y = k.sy / static_cast<double>(k.members.size());
+        out.sites.push_back(std::move(site));
+      }
+      auto& site = out.sites[static_cast<std::size_t>(site_index[static_cast<std::size_t>(id)])];
+      site.words.push_back(w);
+      site.served += out.words[w].members.size();
+    }
+    std::sort(out.sites.begin(), out.sites.end(), [](const cluster_site& x, const cluster_site& y) { return x.id < y.id; });
+  }
+
+  const std::vector<similarity::prepared>& m_all;
+  const std::vector<site>& m_sites;
+  const options& m_o;
+  const progress& m_p;
+  std::vector<klass> m_classes;
+  std::vector<cluster> m_clusters;
+  std::vector<std::uint32_t> m_class_parent, m_cluster_parent, m_cluster_of;
+  std::priority_queue<operation, std::vector<operation>, later> m_queue;
+  std::vector<operation> m_initial;
+  std::size_t m_live_classes = 0, m_live_clusters = 0;
+  std::int64_t m_word_sites = 0;
+  double m_site_radius_sum = 0;
+  std::size_t m_compares = 0;
+};
+
+}  // namespace
+
+discovery discover(const std::vector<similarity::prepared>& all, const std::vector<site>& sites,
+                   const std::vector<adjacency_edge>& adjacency, const options& o, const progress& p) {
+  if (sites.size() != all.size()) throw std::invalid_argument("one site per structure is needed");
+  if (!(o.lambda >= 0 && o.lambda <= 1)) throw std::invalid_argument("lambda must be within [0, 1]");
+  if (!(o.cluster_radius_max_m > 0)) throw std::invalid_argument("cluster_radius_max_m must be greater than 0");
+  queue_run run(all, sites, o, p);
+  return run.run(adjacency);
+}
+
+}  // namespace urbandict::dictionary

@@ -1,0 +1,116 @@
+#pragma once
+// Dictionary discovery (the paper's sections 3.1, 3.2 and 4): equivalence classes and spatial
+// clusters grow bottom-up from one priority queue of operations, and a final local search
+// retires words whose members all fit other words.
+//
+// - A class starts as one structure. Merging two classes is legal only if every member of the
+//   merged class lies within eps of its new representative (by similarity::compare), so the
+//   dictionary guarantees the error bound for every structure. The representative is a real
+//   member: the legal candidate with the least combined key, then the least total error (the
+//   medoid), then the lowest index. Candidates: the two representatives, and every member
+//   when the merged class is small (medoid_limit); a class more than four times larger than
+//   the other keeps its representative (trying the small one's would cost the large class's
+//   size in comparisons for a change that seldom pays).
+// - Merge candidates come from each structure's exact k nearest neighbours within eps.
+// - A cluster starts as one structure and joins adjacent ones (touching, or within the
+//   adjacency gap), while its radius stays within cluster_radius_max_m.
+// - One queue orders both: a merge's key is (1 - lambda) x error / eps + lambda x site term,
+//   the site term being 1 / (1 + the other words in the representative's cluster), so with
+//   lambda > 0 representatives gather in clusters that already hold words (compact word
+//   sites); a join's key is its radius / cluster_radius_max_m. lambda = 0 is instancing only.
+// - Then the retire pass: in order of fewest members (lambda > 0: fewest words in the site
+//   first), a word is retired when each of its members lies within eps of another remaining
+//   word; members move to their nearest remaining word. Every structure finally belongs to
+//   its nearest remaining word within eps (it always has one).
+// Every step is deterministic: ties break by index, never by address or thread timing.
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "core/progress.hpp"
+#include "dictionary/sites.hpp"
+#include "similarity/align.hpp"
+
+namespace urbandict::dictionary {
+
+struct options {
+  double eps = 1.0;                    // in the units of compare_options (metres, or relative)
+  double lambda = 0.0;                 // weight of compact word sites against the merge error
+  double cluster_radius_max_m = 150.0;
+  int candidates = 32;                 // nearest neighbours per structure offered as merges
+  int medoid_limit = 8;                // merged classes up to this size try every member as representative
+  bool retire = true;                  // the final local search
+  int full_graph_limit = 4096;         // up to this many structures, every structure is a candidate word
+  int threads = 0;                     // 0: one per hardware thread; results never depend on it
+  similarity::compare_options compare;
+  // Further conditions on a member under a word (e.g. a minimum IoU); null: none.
+  std::function<bool(std::size_t word, std::size_t member, const similarity::comparison&)> admissible;
+};
+
+struct tree_node {
+  std::int64_t node = 0;            // leaves 1..N are the structures (index + 1); merges follow
+  std::int64_t parent = 0;          // 0: a root
+  std::size_t representative = 0;   // structure index
+  std::size_t members = 1;
+  double formed_at_error = 0;       // the largest member error when the node formed
+  std::int64_t step = 0;            // the queue step that formed it (0 for leaves)
+};
+
+enum class step_kind { merge, join, retire };
+
+struct step_record {
+  std::int64_t step = 0;
+  step_kind kind = step_kind::merge;
+  double cost = 0;                 // merge and retire: largest member error; join: the cluster's radius (m)
+  double key = 0;                  // the queue key it was taken at (retire: 0)
+  std::int64_t words = 0;          // after the step
+  std::int64_t clusters = 0;
+  std::int64_t word_sites = 0;     // clusters holding at least one word
+  double mean_site_radius_m = 0;
+};
+
+struct word {
+  std::size_t representative = 0;  // structure index
+  std::vector<std::size_t> members;  // structure indices, ascending (the representative included)
+  double max_error = 0, mean_error = 0;
+  std::int64_t cluster = 0;        // cluster id of its site
+  std::int64_t node = 0;           // tree node of the class the queue formed around it
+};
+
+struct instance {
+  std::size_t word = 0;            // index into words
+  similarity::comparison alignment;  // compare(representative, structure): lays the word onto it
+};
+
+struct cluster_site {
+  std::int64_t id = 0;
+  std::vector<std::size_t> structures;  // every structure in the cluster, ascending
+  std::vector<std::size_t> words;       // indices into words
+  std::size_t served = 0;               // structures instantiated from its words
+  double radius_m = 0;
+  double x = 0, y = 0;                  // centre in the sites' plane
+};
+
+struct statistics {
+  std::size_t candidate_pairs = 0;     // distinct nearest-neighbour pairs within eps
+  std::size_t compares = 0;            // compare() calls after the neighbour search
+  std::size_t neighbour_compares = 0;
+  std::size_t merges = 0, joins = 0, retired = 0;
+  std::size_t words_after_queue = 0;
+};
+
+struct discovery {
+  std::vector<word> words;             // ordered by representative index
+  std::vector<instance> instances;     // one per structure
+  std::vector<tree_node> tree;
+  std::vector<step_record> steps;
+  std::vector<cluster_site> sites;     // the clusters that hold words, by id
+  std::vector<std::int64_t> cluster_of;  // per structure, its cluster id (1..)
+  statistics stats;
+};
+
+// `sites` and `all` are in the same order; `adjacency` from dictionary::adjacency.
+discovery discover(const std::vector<similarity::prepared>& all, const std::vector<site>& sites,
+                   const std::vector<adjacency_edge>& adjacency, const options& o, const progress& p);
+
+}  // namespace urbandict::dictionary

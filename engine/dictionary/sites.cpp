@@ -1,0 +1,77 @@
+#include "dictionary/sites.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <GeographicLib/AzimuthalEquidistant.hpp>
+
+namespace urbandict::dictionary {
+
+std::vector<site> layer_sites(const geom::metric_frame& frame, const std::vector<geom::structure>& structures,
+                              const std::vector<similarity::signature>& signatures) {
+  std::vector<site> out(structures.size());
+  if (structures.empty()) return out;
+  // The plane's centre: the mean of the centroids (a city is far smaller than where the mean
+  // of longitudes misleads; a layer across the antimeridian would need more care).
+  double lon0 = 0, lat0 = 0;
+  for (const auto& s : structures) {
+    lon0 += s.origin_lonlat.x;
+    lat0 += s.origin_lonlat.y;
+  }
+  lon0 /= static_cast<double>(structures.size());
+  lat0 /= static_cast<double>(structures.size());
+  const GeographicLib::AzimuthalEquidistant aeqd(frame.geodesic());
+  for (std::size_t i = 0; i < structures.size(); ++i) {
+    double azimuth = 0, scale = 0;
+    aeqd.Forward(lat0, lon0, structures[i].origin_lonlat.y, structures[i].origin_lonlat.x, out[i].x, out[i].y, azimuth, scale);
+    const auto& r = signatures[i].parcel_radius;
+    out[i].reach_m = r.empty() ? 0.0 : static_cast<double>(*std::max_element(r.begin(), r.end()));
+  }
+  return out;
+}
+
+std::vector<adjacency_edge> adjacency(const geom::geos_context& geos, const std::vector<geom::structure>& structures, double gap_m) {
+  const GEOSContextHandle_t h = geos.handle();
+  std::vector<adjacency_edge> edges;
+  const std::size_t n = structures.size();
+  if (n < 2) return edges;
+  // Native units per ground metre, per structure.
+  std::vector<double> native_per_metre(n, 1.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    double native_area = 0;
+    if (GEOSArea_r(h, structures[i].geometry.get(), &native_area) == 1 && native_area > 0 && structures[i].area_m2 > 0)
+      native_per_metre[i] = std::sqrt(native_area / structures[i].area_m2);
+  }
+  GEOSSTRtree* tree = GEOSSTRtree_create_r(h, 10);
+  std::vector<geom::geometry_ptr> envelopes;
+  envelopes.reserve(n);
+  std::vector<std::size_t> ids(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    ids[i] = i;
+    envelopes.push_back(geom::own(geos, GEOSEnvelope_r(h, structures[i].geometry.get())));
+    GEOSSTRtree_insert_r(h, tree, envelopes.back().get(), &ids[i]);
+  }
+  std::vector<std::size_t> found;
+  for (std::size_t i = 0; i < n; ++i) {
+    const GEOSGeometry* g = structures[i].geometry.get();
+    // The search box: the envelope grown by the gap (in this structure's native units, with
+    // room for a neighbour whose scale differs a little).
+    const auto grown = geom::own(geos, GEOSBuffer_r(h, envelopes[i].get(), 1.5 * gap_m * native_per_metre[i] + 1e-9, 1));
+    found.clear();
+    GEOSSTRtree_query_r(h, tree, grown ? grown.get() : envelopes[i].get(),
+                        [](void* item, void* user) { static_cast<std::vector<std::size_t>*>(user)->push_back(*static_cast<std::size_t*>(item)); },
+                        &found);
+    std::sort(found.begin(), found.end());
+    for (const std::size_t j : found) {
+      if (j <= i) continue;
+      double d = 0;
+      if (GEOSDistance_r(h, g, structures[j].geometry.get(), &d) != 1) continue;
+      const double metres = d / (0.5 * (native_per_metre[i] + native_per_metre[j]));
+      if (metres <= gap_m) edges.push_back({static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(j), metres});
+    }
+  }
+  GEOSSTRtree_destroy_r(h, tree);
+  return edges;
+}
+
+}  // namespace urbandict::dictionary

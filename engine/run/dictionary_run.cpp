@@ -1,0 +1,244 @@
+#include "run/dictionary_run.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "core/error.hpp"
+#include "dictionary/discover.hpp"
+#include "dictionary/sites.hpp"
+#include "reconstruct/placement.hpp"
+#include "run/similarity_run.hpp"
+#include "similarity/signature.hpp"
+
+namespace urbandict::run {
+namespace {
+
+using nlohmann::json;
+
+std::string joined(const std::vector<std::int64_t>& ids) {
+  std::string s;
+  for (auto id : ids) s += (s.empty() ? "" : ",") + std::to_string(id);
+  return s;
+}
+
+io::field_value optional_field(const std::optional<double>& v) { return v ? io::field_value(*v) : io::field_value(std::monostate{}); }
+
+const char* kind_name(dictionary::step_kind k) {
+  switch (k) {
+    case dictionary::step_kind::merge: return "merge";
+    case dictionary::step_kind::join: return "join";
+    case dictionary::step_kind::retire: return "retire";
+  }
+  return "merge";
+}
+
+// The planar centroid of a geometry in the layer's own coordinates (what a GIS shows).
+geom::point native_centroid(const geom::geos_context& geos, const GEOSGeometry* g) {
+  geom::point p{NAN, NAN};
+  const auto c = geom::own(geos, GEOSGetCentroid_r(geos.handle(), g));
+  if (c) {
+    GEOSGeomGetX_r(geos.handle(), c.get(), &p.x);
+    GEOSGeomGetY_r(geos.handle(), c.get(), &p.y);
+  }
+  return p;
+}
+
+std::size_t geometry_bytes(const geom::geos_context& geos, const GEOSGeometry* g) { return g == nullptr ? 0 : geom::to_wkb(geos, g).size(); }
+
+}  // namespace
+
+json build_dictionary(const json& p, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
+                      const similarity::image_sampler* images, io::output_dataset& output, json& layers, const progress& progress) {
+  const auto& structures = built.structures;
+  const std::size_t n = structures.size();
+  const int angles = p["angles"], oversample = p["oversample"], rings = p["rings"];
+
+  // Signatures and spectra, once per structure.
+  std::vector<similarity::signature> sigs;
+  sigs.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    sigs.push_back(similarity::boundary_signature(structures[i], angles, oversample));
+    if (i % 1024 == 0) progress.report(0.05 * static_cast<double>(i) / static_cast<double>(n), "signatures");
+  }
+  dictionary::options o;
+  o.compare = compare_options_from(p);
+  o.eps = p["eps"];
+  o.lambda = p["lambda"];
+  o.cluster_radius_max_m = p["cluster_radius_max_m"];
+  o.candidates = p["k"];
+  o.retire = p["local_search"] == "retire";
+  const double min_iou = p["min_iou"];
+  std::vector<similarity::image_signature> patches;
+  if (images != nullptr && o.compare.image_weight > 0) {
+    patches.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      patches.push_back(images->sample(structures[i], sigs[i], angles, rings));
+      if (i % 256 == 0) progress.report(0.05 + 0.1 * static_cast<double>(i) / static_cast<double>(n), "image signatures");
+    }
+  }
+  std::vector<similarity::prepared> all;
+  all.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    all.push_back(similarity::prepare(sigs[i]));
+    if (!patches.empty()) all.back().image = &patches[i];
+  }
+
+  const auto sites = dictionary::layer_sites(frame, structures, sigs);
+  const auto adjacency = dictionary::adjacency(geos, structures, p["adjacency_gap_m"].get<double>());
+
+  // A minimum IoU is checked in the queue itself, so the guarantee covers it too. GEOS
+  // contexts are not shared between threads: the check runs under one lock.
+  std::mutex iou_lock;
+  if (min_iou > 0) {
+    o.admissible = [&](std::size_t word, std::size_t member, const similarity::comparison& c) {
+      const reconstruct::placement at{sigs[word].centroid, sigs[member].centroid, c.rotation_deg, c.mirrored};
+      std::lock_guard<std::mutex> lock(iou_lock);
+      const auto overlap = reconstruct::iou(geos, structures[member].shape, reconstruct::place(structures[word].shape, at));
+      return overlap && *overlap >= min_iou;
+    };
+  }
+  const dictionary::discovery d = dictionary::discover(all, sites, adjacency, o, progress.sub(0.15, 0.75));
+
+  // The reconstructed city: each word laid onto each of its structures.
+  std::vector<io::output_row> instance_rows, building_rows;
+  instance_rows.reserve(n);
+  std::vector<double> errors(n), ious(n), hausdorff(n);
+  std::vector<geom::point> centroids(n);
+  for (std::size_t i = 0; i < n; ++i) centroids[i] = native_centroid(geos, structures[i].geometry.get());
+  std::size_t bytes_before = 0, failed_fits = 0;
+  for (std::size_t s = 0; s < n; ++s) {
+    progress.check();
+    const auto& inst = d.instances[s];
+    const std::size_t r = d.words[inst.word].representative;
+    const reconstruct::placement at{sigs[r].centroid, sigs[s].centroid, inst.alignment.rotation_deg, inst.alignment.mirrored};
+    const auto placed = reconstruct::place(structures[r].shape, at);
+    const auto f = reconstruct::measure_fit(geos, structures[s].shape, placed);
+    if (!f) ++failed_fits;
+    errors[s] = inst.alignment.distance;
+    ious[s] = f ? f->iou : NAN;
+    hausdorff[s] = f ? f->hausdorff_m : NAN;
+    auto wkb = reconstruct::layer_wkb(geos, frame, placed, structures[s].origin_lonlat);
+    if (wkb.empty()) throw error(status::internal, "structure " + std::to_string(structures[s].id) + ": PROJ could not take its instance back into the layer's CRS");
+    bytes_before += geometry_bytes(geos, structures[s].geometry.get());
+    const auto& st = structures[s];
+    instance_rows.push_back({{st.id, st.source_fid, joined(st.parcel_fids), static_cast<std::int64_t>(inst.word) + 1, inst.alignment.rotation_deg,
+                              static_cast<std::int64_t>(inst.alignment.mirrored ? 1 : 0), centroids[s].x - centroids[r].x,
+                              centroids[s].y - centroids[r].y, errors[s], inst.alignment.parcel_term, inst.alignment.building_term,
+                              f ? io::field_value(f->iou) : io::field_value(std::monostate{}),
+                              f ? io::field_value(f->hausdorff_m) : io::field_value(std::monostate{}),
+                              static_cast<std::int64_t>(d.cluster_of[r])},
+                             std::move(wkb)});
+    for (std::size_t b = 0; b < structures[r].building_shapes.size(); ++b) {
+      auto bw = reconstruct::layer_wkb(geos, frame, reconstruct::place(structures[r].building_shapes[b], at), st.origin_lonlat);
+      if (bw.empty()) continue;
+      building_rows.push_back({{st.id, static_cast<std::int64_t>(inst.word) + 1, structures[r].building_fids[b], optional_field(structures[r].height_m)},
+                               std::move(bw)});
+    }
+    if (s % 512 == 0) progress.report(0.75 + 0.15 * static_cast<double>(s) / static_cast<double>(n), "instances");
+  }
+
+  // Words at their real places.
+  std::vector<io::output_row> word_rows;
+  std::size_t bytes_after = 0;
+  for (std::size_t w = 0; w < d.words.size(); ++w) {
+    const auto& word = d.words[w];
+    const auto& st = structures[word.representative];
+    word_rows.push_back({{static_cast<std::int64_t>(w) + 1, st.id, st.source_fid, joined(st.parcel_fids),
+                          static_cast<std::int64_t>(word.members.size()), word.max_error, word.mean_error, st.area_m2,
+                          static_cast<std::int64_t>(st.building_fids.size()), optional_field(st.height_m), word.cluster},
+                         geom::to_wkb(geos, st.geometry.get())});
+    bytes_after += word_rows.back().wkb.size();
+  }
+  // Each instance is stored as its word and transform: word id, rotation, mirror, dx, dy.
+  constexpr std::size_t transform_bytes = 8 + 8 + 1 + 8 + 8;
+  bytes_after += n * transform_bytes;
+
+  // Word sites: the clusters that hold words, as the convex hull of their structures.
+  std::vector<io::output_row> cluster_rows;
+  double site_radius_sum = 0;
+  for (const auto& site : d.sites) {
+    std::vector<GEOSGeometry*> parts;
+    for (const std::size_t s : site.structures) parts.push_back(GEOSGeom_clone_r(geos.handle(), structures[s].geometry.get()));
+    const auto collection = geom::own(geos, GEOSGeom_createCollection_r(geos.handle(), GEOS_GEOMETRYCOLLECTION, parts.data(), static_cast<unsigned>(parts.size())));
+    const auto hull = collection ? geom::own(geos, GEOSConvexHull_r(geos.handle(), collection.get())) : geom::geometry_ptr(nullptr, {geos.handle()});
+    std::string ids;
+    for (const std::size_t w : site.words) ids += (ids.empty() ? "" : ",") + std::to_string(w + 1);
+    cluster_rows.push_back({{site.id, static_cast<std::int64_t>(site.words.size()), static_cast<std::int64_t>(site.structures.size()),
+                             static_cast<std::int64_t>(site.served), site.radius_m, ids},
+                            hull ? geom::to_wkb(geos, hull.get()) : std::vector<unsigned char>{}});
+    site_radius_sum += site.radius_m;
+  }
+
+  std::vector<io::output_row> tree_rows;
+  tree_rows.reserve(d.tree.size());
+  for (const auto& t : d.tree)
+    tree_rows.push_back({{t.node, t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(t.parent),
+                          structures[t.representative].id, structures[t.representative].source_fid, static_cast<std::int64_t>(t.members),
+                          t.formed_at_error, t.step},
+                         {}});
+  std::vector<io::output_row> step_rows;
+  step_rows.reserve(d.steps.size());
+  for (const auto& s : d.steps)
+    step_rows.push_back({{s.step, std::string(kind_name(s.kind)), s.cost, s.key, s.words, s.clusters, s.word_sites, s.mean_site_radius_m,
+                          s.words > 0 ? static_cast<double>(n) / static_cast<double>(s.words) : 0.0,
+                          s.word_sites > 0 ? static_cast<double>(n) / static_cast<double>(s.word_sites) : 0.0},
+                         {}});
+
+  progress.report(0.92, "writing");
+  layers.push_back({{"name", "dictionary"}, {"features", output.write_layer("dictionary", word_rows)}});
+  layers.push_back({{"name", "instances"}, {"features", output.write_layer("instances", instance_rows)}});
+  layers.push_back({{"name", "instance_buildings"}, {"features", output.write_layer("instance_buildings", building_rows)}});
+  layers.push_back({{"name", "clusters"}, {"features", output.write_layer("clusters", cluster_rows)}});
+  layers.push_back({{"name", "class_tree"}, {"features", output.write_layer("class_tree", tree_rows)}});
+  layers.push_back({{"name", "steps"}, {"features", output.write_layer("steps", step_rows)}});
+  // Hosts follow these (GeoPackage related tables): an instance to its word, a word to its site.
+  {
+    std::vector<std::pair<std::int64_t, std::int64_t>> instance_word, word_site;
+    for (std::size_t s = 0; s < n; ++s) instance_word.emplace_back(static_cast<std::int64_t>(s) + 1, static_cast<std::int64_t>(d.instances[s].word) + 1);
+    std::vector<std::int64_t> site_fid(d.sites.empty() ? 1 : static_cast<std::size_t>(d.sites.back().id) + 1, 0);
+    for (std::size_t i = 0; i < d.sites.size(); ++i) site_fid[static_cast<std::size_t>(d.sites[i].id)] = static_cast<std::int64_t>(i) + 1;
+    for (std::size_t w = 0; w < d.words.size(); ++w)
+      word_site.emplace_back(static_cast<std::int64_t>(w) + 1, site_fid[static_cast<std::size_t>(d.words[w].cluster)]);
+    output.add_relation({"instances", "dictionary", "instance_word", std::move(instance_word)});
+    output.add_relation({"dictionary", "clusters", "word_site", std::move(word_site)});
+  }
+
+  // The metrics.
+  double area_sum = 0, iou_area_sum = 0, error_sum = 0, error_max = 0, iou_min = 1, hausdorff_sum = 0, hausdorff_max = 0;
+  std::size_t fitted = 0;
+  for (std::size_t s = 0; s < n; ++s) {
+    error_sum += errors[s];
+    error_max = std::max(error_max, errors[s]);
+    if (!std::isfinite(ious[s])) continue;
+    ++fitted;
+    area_sum += structures[s].area_m2;
+    iou_area_sum += ious[s] * structures[s].area_m2;
+    iou_min = std::min(iou_min, ious[s]);
+    hausdorff_sum += hausdorff[s];
+    hausdorff_max = std::max(hausdorff_max, hausdorff[s]);
+  }
+  const auto words = static_cast<double>(d.words.size());
+  return {{"structures", n},
+          {"words", d.words.size()},
+          {"words_per_structure", n > 0 ? words / static_cast<double>(n) : 0.0},
+          {"eps", o.eps},
+          {"units", o.compare.units == similarity::error_units::relative ? "relative" : "metres"},
+          {"norm", o.compare.norm == similarity::error_norm::max ? "max" : "rms"},
+          {"lambda", o.lambda},
+          {"error", {{"mean", n > 0 ? error_sum / static_cast<double>(n) : 0.0}, {"max", error_max}}},
+          {"iou", {{"area_weighted_mean", area_sum > 0 ? iou_area_sum / area_sum : 0.0}, {"min", fitted > 0 ? iou_min : 0.0},
+                   {"measured", fitted}, {"not_measured", failed_fits}}},
+          {"hausdorff_m", {{"mean", fitted > 0 ? hausdorff_sum / static_cast<double>(fitted) : 0.0}, {"max", hausdorff_max}}},
+          {"geometry_bytes", {{"before", bytes_before}, {"after", bytes_after},
+                              {"ratio", bytes_before > 0 ? static_cast<double>(bytes_after) / static_cast<double>(bytes_before) : 0.0}}},
+          {"word_sites", {{"count", d.sites.size()}, {"mean_radius_m", d.sites.empty() ? 0.0 : site_radius_sum / static_cast<double>(d.sites.size())},
+                          {"clusters", d.cluster_of.empty() ? 0 : *std::max_element(d.cluster_of.begin(), d.cluster_of.end())}}},
+          {"queue", {{"candidate_pairs", d.stats.candidate_pairs}, {"neighbour_compares", d.stats.neighbour_compares},
+                     {"compares", d.stats.compares}, {"merges", d.stats.merges}, {"joins", d.stats.joins},
+                     {"words_after_queue", d.stats.words_after_queue}, {"retired", d.stats.retired}, {"adjacency_edges", adjacency.size()}}}};
+}
+
+}  // namespace urbandict::run

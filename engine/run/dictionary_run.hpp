@@ -1,0 +1,24 @@
+#pragma once
+// The build algorithm's dictionary: signatures of every structure, the queue of
+// dictionary::discover, the reconstructed city (reconstruct::place), and the output layers
+// dictionary, instances, instance_buildings, clusters, class_tree and steps, with the related
+// tables that tie instances to words and words to their sites.
+#include <nlohmann/json.hpp>
+
+#include "core/progress.hpp"
+#include "geom/geos.hpp"
+#include "geom/metric_frame.hpp"
+#include "geom/structures.hpp"
+#include "io/layer_writer.hpp"
+#include "similarity/image_signature.hpp"
+
+namespace urbandict::run {
+
+// Runs the dictionary on `built` with the request's (validated, defaulted) parameters, writes
+// its layers to `output`, appends {name, features} to `layers`, and returns the report's
+// "dictionary" section (the metrics). `images` may be null (no image term).
+nlohmann::json build_dictionary(const nlohmann::json& parameters, const geom::assembly& built, const geom::geos_context& geos,
+                                const geom::metric_frame& frame, const similarity::image_sampler* images, io::output_dataset& output,
+                                nlohmann::json& layers, const progress& progress);
+
+}  // namespace urbandict::run

@@ -1,0 +1,283 @@
+// Dictionary discovery through the whole build run, on real files: a generated city of a few
+// real Tenerife parcels copied with random rotations, mirror images, offsets and noise must
+// give exactly those shapes as words; on the real Bubeneč and Tenerife layers, the guarantee
+// (every error within eps and equal to a fresh compare()), monotony in eps, one instance per
+// structure, steering by lambda, a minimum IoU, and bit-identical reruns.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <random>
+#include <set>
+
+#include <nlohmann/json.hpp>
+#include <ogrsf_frmts.h>
+
+#include "core/progress.hpp"
+#include "geom/geos.hpp"
+#include "geom/metric_frame.hpp"
+#include "run/run.hpp"
+#include "similarity/align.hpp"
+#include "similarity/signature.hpp"
+#include "support/engine_support.hpp"
+#include "support/test_support.hpp"
+
+namespace urbandict {
+namespace {
+
+using nlohmann::json;
+
+json build(json parameters) {
+  parameters["overwrite"] = true;
+  return json::parse(run::execute(json({{"algorithm", "build"}, {"parameters", parameters}}).dump(), progress()));
+}
+
+struct row {
+  std::int64_t fid = 0;
+  std::map<std::string, double> number;
+  std::map<std::string, std::string> text;
+  std::unique_ptr<OGRGeometry> geometry;
+};
+
+std::vector<row> read_layer(const std::string& path, const std::string& layer_name) {
+  GDALDataset* ds = GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  if (ds == nullptr) throw std::runtime_error("cannot open " + path);
+  OGRLayer* layer = ds->GetLayerByName(layer_name.c_str());
+  if (layer == nullptr) throw std::runtime_error("no layer " + layer_name + " in " + path);
+  std::vector<row> rows;
+  for (auto& f : *layer) {
+    row r;
+    r.fid = f->GetFID();
+    for (int i = 0; i < f->GetFieldCount(); ++i) {
+      const OGRFieldDefn* defn = f->GetFieldDefnRef(i);
+      if (!f->IsFieldSetAndNotNull(i)) continue;
+      if (defn->GetType() == OFTString) r.text[defn->GetNameRef()] = f->GetFieldAsString(i);
+      else r.number[defn->GetNameRef()] = f->GetFieldAsDouble(i);
+    }
+    if (f->GetGeometryRef() != nullptr) r.geometry.reset(f->GetGeometryRef()->clone());
+    rows.push_back(std::move(r));
+  }
+  GDALClose(ds);
+  return rows;
+}
+
+// A city of `copies` rotated (and, for odd copies, mirrored) copies of each of `shapes`, with
+// vertex noise of `noise_m`, on a grid 400 m apart (UTM 28N, metres). Returns the path; fills
+// shape_of[fid] with the shape each parcel copies and angle_of[fid] its rotation (degrees).
+std::string generated_city(const std::string& dir, const std::vector<std::int64_t>& shapes, int copies, double noise_m,
+                           std::map<std::int64_t, std::size_t>& shape_of, std::map<std::int64_t, double>& angle_of,
+                           std::map<std::int64_t, bool>& mirrored_of) {
+  GDALDataset* src = GDALDataset::Open(test::sample_data("tenerife.gpkg").c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  OGRLayer* parcels = src->GetLayerByName("parcels");
+  const std::string path = dir + "/city.gpkg";
+  GDALDataset* out = GetGDALDriverManager()->GetDriverByName("GPKG")->Create(path.c_str(), 0, 0, 0, GDT_Unknown, nullptr);
+  OGRLayer* layer = out->CreateLayer("parcels", parcels->GetSpatialRef(), wkbMultiPolygon, nullptr);
+  std::mt19937 random(7u);
+  std::uniform_real_distribution<double> turn(0.0, 360.0), jitter(-noise_m, noise_m);
+  if (layer->StartTransaction() != OGRERR_NONE) throw std::runtime_error("cannot write " + path);
+  std::int64_t fid = 0;
+  for (int c = 0; c < copies; ++c) {
+    for (std::size_t s = 0; s < shapes.size(); ++s) {
+      std::unique_ptr<OGRFeature> f(parcels->GetFeature(shapes[s]));
+      std::unique_ptr<OGRGeometry> g(f->GetGeometryRef()->clone());
+      OGREnvelope e;
+      g->getEnvelope(&e);
+      const double cx = 0.5 * (e.MinX + e.MaxX), cy = 0.5 * (e.MinY + e.MaxY);
+      const double angle = turn(random);
+      const bool mirror = c % 2 == 1;
+      const double dx = 400.0 * c - cx + 350000.0, dy = 400.0 * static_cast<double>(s) - cy + 3100000.0;
+      test::move_rings(g.get(), angle * M_PI / 180.0, cx, cy, dx, dy, mirror);
+      // Noise on every vertex but the closing one (kept equal to the first).
+      OGRMultiPolygon* mp = g->toMultiPolygon();
+      for (auto* polygon : *mp)
+        for (auto* ring : *polygon) {
+          const int n = ring->getNumPoints();
+          for (int i = 0; i + 1 < n; ++i) ring->setPoint(i, ring->getX(i) + jitter(random), ring->getY(i) + jitter(random));
+          ring->setPoint(n - 1, ring->getX(0), ring->getY(0));
+        }
+      OGRFeature nf(layer->GetLayerDefn());
+      nf.SetGeometry(g.get());
+      if (layer->CreateFeature(&nf) != OGRERR_NONE) throw std::runtime_error("cannot write " + path);
+      ++fid;
+      shape_of[nf.GetFID()] = s;
+      angle_of[nf.GetFID()] = angle;
+      mirrored_of[nf.GetFID()] = mirror;
+    }
+  }
+  if (layer->CommitTransaction() != OGRERR_NONE) throw std::runtime_error("cannot write " + path);
+  GDALClose(out);
+  GDALClose(src);
+  return path;
+}
+
+double angle_difference(double a, double b) {
+  double d = std::fmod(a - b, 360.0);
+  if (d < 0) d += 360.0;
+  return std::min(d, 360.0 - d);
+}
+
+TEST(Dictionary, GeneratedCityGivesExactlyItsShapesAsWords) {
+  const std::string dir = test::scratch_dir("dictionary-truth");
+  // Four real parcels of clearly different sizes (FIDs of sample_gpkg/tenerife.gpkg).
+  const std::vector<std::int64_t> shapes = {98, 60, 196, 226};
+  std::map<std::int64_t, std::size_t> shape_of;
+  std::map<std::int64_t, double> angle_of;
+  std::map<std::int64_t, bool> mirrored_of;
+  const std::string city = generated_city(dir, shapes, 12, 0.01, shape_of, angle_of, mirrored_of);
+  const std::string output = dir + "/out.gpkg";
+  const json report = build({{"parcels", city}, {"eps", 0.3}, {"mirror", true}, {"output", output}});
+  const auto words = read_layer(output, "dictionary");
+  const auto instances = read_layer(output, "instances");
+  ASSERT_EQ(instances.size(), shapes.size() * 12);
+  EXPECT_EQ(report["dictionary"]["words"], shapes.size());
+  ASSERT_EQ(words.size(), shapes.size());
+  // Each word is one of the shapes, each shape has one word, and every copy uses its shape's word.
+  std::map<std::int64_t, std::size_t> word_shape;
+  for (const auto& w : words) word_shape[static_cast<std::int64_t>(w.number.at("word_id"))] = shape_of.at(static_cast<std::int64_t>(w.number.at("source_fid")));
+  std::set<std::size_t> distinct;
+  for (const auto& [id, s] : word_shape) distinct.insert(s);
+  EXPECT_EQ(distinct.size(), shapes.size());
+  std::map<std::int64_t, std::int64_t> word_source;
+  for (const auto& w : words) word_source[static_cast<std::int64_t>(w.number.at("word_id"))] = static_cast<std::int64_t>(w.number.at("source_fid"));
+  for (const auto& inst : instances) {
+    const auto fid = static_cast<std::int64_t>(inst.number.at("parcel_fid"));
+    const auto word = static_cast<std::int64_t>(inst.number.at("word_id"));
+    EXPECT_EQ(word_shape.at(word), shape_of.at(fid)) << "parcel " << fid;
+    EXPECT_LE(inst.number.at("error_m"), 0.3);
+    EXPECT_GT(inst.number.at("iou"), 0.97) << "parcel " << fid;
+    // The rotation recovered, within one of the K = 64 steps: the copy's angle relative to its
+    // word's (a mirrored pair turns the other way: R(a) M = M R(-a)).
+    const std::int64_t source = word_source.at(word);
+    const bool mirrored = mirrored_of.at(fid) != mirrored_of.at(source);
+    EXPECT_EQ(inst.number.at("mirrored") != 0, mirrored) << "parcel " << fid;
+    const double expected = mirrored ? angle_of.at(fid) + angle_of.at(source) : angle_of.at(fid) - angle_of.at(source);
+    EXPECT_LT(angle_difference(inst.number.at("rotation_deg"), expected), 360.0 / 64) << "parcel " << fid;
+  }
+}
+
+// Structures and prepared signatures of a real layer, as the build run makes them.
+struct signed_layer {
+  test::built_structures built;
+  std::vector<similarity::signature> sigs;
+  std::vector<similarity::prepared> prepared;
+  std::map<std::int64_t, std::size_t> by_fid;
+};
+
+void sign(signed_layer& s, const test::layer_ref& parcels, const test::layer_ref& buildings = {}) {
+  test::build_structures(s.built, parcels, buildings);
+  for (const auto& st : s.built.result.structures) s.sigs.push_back(similarity::boundary_signature(st, 64));
+  for (const auto& sig : s.sigs) s.prepared.push_back(similarity::prepare(sig));
+  for (std::size_t i = 0; i < s.built.result.structures.size(); ++i) s.by_fid[s.built.result.structures[i].source_fid] = i;
+}
+
+TEST(Dictionary, EveryInstanceIsWithinEpsAndItsErrorIsTheAlignedDistance) {
+  const std::string dir = test::scratch_dir("dictionary-guarantee");
+  const std::string plots = test::sample_data("bubenec.gpkg");
+  const std::string output = dir + "/out.gpkg";
+  const double eps = 1.0;
+  build({{"parcels", plots}, {"parcels_layer", "plots"}, {"buildings", plots}, {"buildings_layer", "buildings"}, {"eps", eps}, {"output", output}});
+  signed_layer layer;
+  sign(layer, {plots, "plots"}, {plots, "buildings"});
+  const auto words = read_layer(output, "dictionary");
+  const auto instances = read_layer(output, "instances");
+  ASSERT_EQ(instances.size(), layer.built.result.structures.size());
+  std::map<std::int64_t, std::int64_t> word_fid;
+  for (const auto& w : words) word_fid[static_cast<std::int64_t>(w.number.at("word_id"))] = static_cast<std::int64_t>(w.number.at("source_fid"));
+  std::set<std::int64_t> seen;
+  double iou_sum = 0, worst_discrepancy = 0;
+  for (const auto& inst : instances) {
+    const auto fid = static_cast<std::int64_t>(inst.number.at("parcel_fid"));
+    EXPECT_TRUE(seen.insert(fid).second) << "parcel " << fid << " has two instances";
+    const double error = inst.number.at("error_m");
+    EXPECT_LE(error, eps);
+    // Recomputed independently of the run: compare() of the word and the structure afresh.
+    const auto& w = layer.prepared[layer.by_fid.at(word_fid.at(static_cast<std::int64_t>(inst.number.at("word_id"))))];
+    const auto& s = layer.prepared[layer.by_fid.at(fid)];
+    // (A word's own instance is exact: 0, where compare() of a structure with itself leaves
+    // the rounding of its single-precision spectra, some 1e-7 m.)
+    const auto c = similarity::compare(w, s, {});
+    EXPECT_NEAR(&w == &s ? 0.0 : c.distance, error, 1e-9) << "parcel " << fid;
+    // The geometry written is the alignment measured: the instance's own rays, cast from the
+    // structure's centroid in its local frame at zero rotation, differ from the structure's
+    // by the parcel term (rays of the rotated word fall between the word's own, hence the
+    // tolerance), and a word within eps of its structure overlaps it.
+    const auto& st = layer.built.result.structures[layer.by_fid.at(fid)];
+    const auto& sig = layer.sigs[layer.by_fid.at(fid)];
+    std::vector<unsigned char> wkb(static_cast<std::size_t>(inst.geometry->WkbSize()));
+    inst.geometry->exportToWkb(wkbNDR, wkb.data(), wkbVariantIso);
+    const auto g = geom::from_wkb(layer.built.geos, wkb.data(), wkb.size());
+    std::vector<geom::lonlat_ring> rings;
+    ASSERT_TRUE(layer.built.frame->rings_lonlat(layer.built.geos, g.get(), rings));
+    const auto local = geom::to_local(*layer.built.frame, rings, st.origin_lonlat.x, st.origin_lonlat.y);
+    double sum = 0;
+    for (int j = 0; j < sig.samples; ++j) {
+      const double r = similarity::farthest_crossing(local, sig.centroid, 2 * M_PI * j / sig.samples);
+      sum += (r - sig.parcel_radius[static_cast<std::size_t>(j)]) * (r - sig.parcel_radius[static_cast<std::size_t>(j)]);
+    }
+    const double placed = std::sqrt(sum / sig.samples);
+    worst_discrepancy = std::max(worst_discrepancy, std::abs(placed - inst.number.at("parcel_error_m")));
+    EXPECT_NEAR(placed, inst.number.at("parcel_error_m"), 0.02 + 0.05 * inst.number.at("parcel_error_m")) << "parcel " << fid;
+    EXPECT_GT(inst.number.at("iou"), 0.3) << "parcel " << fid;
+    iou_sum += inst.number.at("iou");
+  }
+  std::cout << "placed radial RMS against parcel_error_m: largest difference " << worst_discrepancy << " m\n";
+  EXPECT_GT(iou_sum / static_cast<double>(instances.size()), 0.9);
+}
+
+TEST(Dictionary, WordsNeverIncreaseWithEps) {
+  const std::string dir = test::scratch_dir("dictionary-monotone");
+  const std::string plots = test::sample_data("bubenec.gpkg");
+  std::int64_t previous = std::numeric_limits<std::int64_t>::max();
+  for (const double eps : {0.25, 0.5, 1.0, 2.0, 4.0}) {
+    const std::string output = dir + "/out-" + std::to_string(eps) + ".gpkg";
+    const json report = build({{"parcels", plots}, {"parcels_layer", "plots"}, {"eps", eps}, {"output", output}});
+    const std::int64_t words = report["dictionary"]["words"];
+    EXPECT_LE(words, previous) << "eps " << eps;
+    EXPECT_LE(report["dictionary"]["error"]["max"].get<double>(), eps);
+    EXPECT_EQ(read_layer(output, "instances").size(), report["dictionary"]["structures"].get<std::size_t>());
+    previous = words;
+  }
+  EXPECT_LT(previous, 100);
+}
+
+TEST(Dictionary, LambdaGivesCompactWordSitesAtAFewMoreWords) {
+  const std::string dir = test::scratch_dir("dictionary-lambda");
+  const std::string tenerife = test::sample_data("tenerife.gpkg");
+  const json none = build({{"parcels", tenerife}, {"parcels_layer", "parcels"}, {"eps", 1.0}, {"lambda", 0.0}, {"cluster_radius_max_m", 40.0}, {"output", dir + "/a.gpkg"}});
+  const json some = build({{"parcels", tenerife}, {"parcels_layer", "parcels"}, {"eps", 1.0}, {"lambda", 0.7}, {"cluster_radius_max_m", 40.0}, {"output", dir + "/b.gpkg"}});
+  const auto& a = none["dictionary"];
+  const auto& b = some["dictionary"];
+  std::cout << "lambda 0: " << a["words"] << " words, " << a["word_sites"].dump() << "\nlambda 0.7: " << b["words"] << " words, "
+            << b["word_sites"].dump() << "\n";
+  EXPECT_LE(b["word_sites"]["count"].get<double>(), a["word_sites"]["count"].get<double>());
+  EXPECT_LE(b["words"].get<double>(), 1.1 * a["words"].get<double>());
+  EXPECT_LE(b["error"]["max"].get<double>(), 1.0);
+}
+
+TEST(Dictionary, MinimumIouIsHonoured) {
+  const std::string dir = test::scratch_dir("dictionary-iou");
+  const std::string plots = test::sample_data("bubenec.gpkg");
+  const json report = build({{"parcels", plots}, {"parcels_layer", "plots"}, {"eps", 2.0}, {"min_iou", 0.9}, {"output", dir + "/out.gpkg"}});
+  for (const auto& inst : read_layer(dir + "/out.gpkg", "instances")) EXPECT_GE(inst.number.at("iou"), 0.9 - 1e-9);
+  const json free = build({{"parcels", plots}, {"parcels_layer", "plots"}, {"eps", 2.0}, {"output", dir + "/free.gpkg"}});
+  EXPECT_GE(report["dictionary"]["words"].get<int>(), free["dictionary"]["words"].get<int>());
+  EXPECT_LT(free["dictionary"]["iou"]["min"].get<double>(), 0.9);  // else the condition would not be tested
+}
+
+TEST(Dictionary, TwoRunsWriteTheSameBytes) {
+  const std::string dir = test::scratch_dir("dictionary-determinism");
+  const std::string plots = test::sample_data("bubenec.gpkg");
+  // The same request twice (the output path is part of the request the run table records).
+  std::string first;
+  for (int run = 0; run < 2; ++run) {
+    build({{"parcels", plots}, {"parcels_layer", "plots"}, {"buildings", plots}, {"buildings_layer", "buildings"}, {"eps", 1.0},
+           {"lambda", 0.5}, {"mirror", true}, {"output", dir + "/out.gpkg"}});
+    if (run == 0) first = test::digest(dir + "/out.gpkg");
+  }
+  EXPECT_EQ(first, test::digest(dir + "/out.gpkg"));
+}
+
+}  // namespace
+}  // namespace urbandict
