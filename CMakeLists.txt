@@ -37,6 +37,7 @@ include(GNUInstallDirs)
 
 add_subdirectory(engine)
 add_subdirectory(plugin)
+include(install)
 
 if(URBANDICT_BUILD_TESTS)
   include(gtest)

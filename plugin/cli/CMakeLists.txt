@@ -3,4 +3,6 @@
 add_executable(urbandict_cli main.cpp)
 set_target_properties(urbandict_cli PROPERTIES OUTPUT_NAME urbandict)
 target_link_libraries(urbandict_cli PRIVATE urbandict::urbandict CLI11::CLI11 nlohmann_json::nlohmann_json urbandict_warnings)
-install(TARGETS urbandict_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Installed, it finds the library of its own prefix, wherever that prefix is.
+set_target_properties(urbandict_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+install(TARGETS urbandict_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)

@@ -30,3 +30,9 @@ else()
   message(WARNING "QGIS (qgis_process.bin) is not installed: the QGIS tests are not registered. "
                   "Run scripts/setup.sh, or apt-get install qgis python3-qgis qgis-providers.")
 endif()
+
+# The installed package, used from outside: cmake --install into a temporary prefix, then the
+# CLI, find_package(urbandict) and pkg-config consumers, and the Python binding.
+add_test(NAME packaging.install
+  COMMAND ${PROJECT_SOURCE_DIR}/tests/unit/capi/install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${scratch})
+set_tests_properties(packaging.install PROPERTIES TIMEOUT 300)
