@@ -57,11 +57,23 @@ extern "C" {
 #define UD_VERSION_NUMBER (UD_VERSION_MAJOR * 1000000 + UD_VERSION_MINOR * 1000 + UD_VERSION_PATCH)
 #define UD_ABI_VERSION    1
 
-/* Release version of the loaded library, as text ("0.1.0"). Static storage: do not free. */
+/*
+** Release version of the loaded library, as text ("0.1.0").
+** Ownership: static storage; do not free. Threads: any thread, any time.
+*/
 UD_API const char *ud_version(void);
-/* Release version of the loaded library as UD_VERSION_NUMBER encodes it. */
+
+/*
+** Release version of the loaded library as UD_VERSION_NUMBER encodes it (0.1.0 -> 1000).
+** Threads: any thread, any time.
+*/
 UD_API int ud_version_number(void);
-/* Interface revision of the loaded library (UD_ABI_VERSION it was built with). */
+
+/*
+** Interface revision of the loaded library (the UD_ABI_VERSION it was built with). A host
+** built against revision N runs with any library whose revision is N or more.
+** Threads: any thread, any time.
+*/
 UD_API int ud_abi_version(void);
 
 /*
@@ -90,30 +102,49 @@ typedef int (*ud_progress_fn)(double complete, const char *message, void *user_d
 typedef struct ud_context ud_context;
 
 /*
-** Creates a context and stores it in *out. Returns UD_OK, UD_MISUSE if out is NULL, or
-** UD_NOMEM (then *out is NULL). Free it with ud_context_free().
+** Creates a context and stores it in *out. The first call in a process also registers GDAL's
+** drivers (once).
+** Returns: UD_OK; UD_MISUSE if out is NULL; UD_NOMEM (then *out is NULL).
+** Ownership: the caller owns the context and frees it with ud_context_free().
+** Threads: any thread. Create one context per thread that runs algorithms.
 */
 UD_API int ud_context_new(ud_context **out);
 
-/* Frees a context and everything it owns. ud_context_free(NULL) is a harmless no-op. */
+/*
+** Frees a context and everything it owns, its error text included (read ud_errmsg() first).
+** NULL: ud_context_free(NULL) is a harmless no-op.
+** Threads: not while a ud_run() on the same context is in progress (ud_cancel() it and wait
+** for ud_run() to return first).
+*/
 UD_API void ud_context_free(ud_context *ctx);
 
 /*
-** The message of the last failed call on ctx, in UTF-8, or "" after a success. The text
-** belongs to the context and stays valid until the next call on it: do not free it.
-** ud_errmsg(NULL) returns a static message saying the context is NULL.
+** The message of the last failed call on ctx, in UTF-8, or "" after a success. It names the
+** file, layer, field or parameter concerned ("parameters.eps: must be greater than 0, not 0").
+** Ownership: the text belongs to the context and stays valid until the next call on it; do
+** not free it, copy it to keep it.
+** NULL: ud_errmsg(NULL) returns a static message saying the context is NULL.
+** Threads: the thread that uses ctx.
 */
 UD_API const char *ud_errmsg(const ud_context *ctx);
 
-/* The status code of the last call on ctx (UD_OK after a success); UD_MISUSE for NULL. */
+/*
+** The status code of the last call on ctx (UD_OK after a success).
+** NULL: returns UD_MISUSE. Threads: the thread that uses ctx.
+*/
 UD_API int ud_errcode(const ud_context *ctx);
 
-/* A static English description of a status code ("user interrupt" for UD_INTERRUPTED). */
+/*
+** A static English description of a status code ("user interrupt" for UD_INTERRUPTED,
+** "unknown status" for a value that is not a status code).
+** Ownership: static storage; do not free. Threads: any thread, any time.
+*/
 UD_API const char *ud_errstr(int status);
 
 /*
-** Frees memory that a ud_ function returned to the caller (reports, algorithm JSON).
-** ud_free(NULL) is a harmless no-op.
+** Frees memory that a ud_ function returned to the caller: the report of ud_run() and the
+** JSON of ud_algorithms_json(). Do not use free() for these, nor ud_free() for anything else.
+** NULL: ud_free(NULL) is a harmless no-op. Threads: any thread.
 */
 UD_API void ud_free(void *p);
 
@@ -121,8 +152,12 @@ UD_API void ud_free(void *p);
 ** The algorithms this library runs, as a JSON document (schemas/v1/algorithms.json,
 ** expanded): for each algorithm its id, description, parameters (id, description, type,
 ** default, range or choices, whether required) and outputs. Hosts build their forms and
-** options from it. On UD_OK *out_json is a NUL-terminated string the caller frees with
-** ud_free(). ctx may be NULL (then no error text is kept).
+** options from it.
+** Returns: UD_OK; UD_MISUSE if out_json is NULL; UD_NOMEM.
+** Ownership: on UD_OK *out_json is a NUL-terminated UTF-8 string the caller frees with
+** ud_free(); on failure it is NULL.
+** NULL: ctx may be NULL (then no error text is kept).
+** Threads: any thread, with a context no other thread is using (or NULL).
 */
 UD_API int ud_algorithms_json(ud_context *ctx, char **out_json);
 
@@ -138,16 +173,27 @@ UD_API int ud_algorithms_json(ud_context *ctx, char **out_json);
 ** an output is written to a temporary file beside its target and renamed only when
 ** complete, so it appears complete or not at all.
 **
-** One call at a time per context; ud_cancel() may be called from another thread.
+** Returns: UD_OK or the status of the failure (UD_BAD_REQUEST, UD_INPUT_OPEN,
+** UD_INPUT_INVALID, UD_OUTPUT, UD_INTERRUPTED, UD_NOMEM, UD_ERROR).
+** Ownership: the caller keeps request_json; the report belongs to the caller (ud_free()).
+** NULL: ctx NULL -> UD_MISUSE (no message can be kept); request_json NULL -> UD_MISUSE with
+** a message; out_report_json NULL discards the report.
+** Threads: one call at a time per context; runs on the calling thread, and so does the
+** progress callback; ud_cancel() may be called from another thread. Runs on different
+** contexts are independent and may go on in parallel threads. Starting a run clears the
+** context's cancellation flag.
 */
 UD_API int ud_run(ud_context *ctx, const char *request_json, ud_progress_fn progress,
                   void *user_data, char **out_report_json);
 
 /*
 ** Asks the run in progress on ctx to stop at its next check (it then returns
-** UD_INTERRUPTED and leaves no output). Safe to call from any thread, and when no run is in
-** progress (the flag is cleared when the next ud_run() starts). Returns UD_OK, or UD_MISUSE
-** for NULL.
+** UD_INTERRUPTED and leaves no output). The run checks at every progress call and in its
+** per-feature loops, whether or not a callback was given.
+** Returns: UD_OK; UD_MISUSE for NULL.
+** Threads: any thread, at any time while ctx exists; when no run is in progress the call is
+** harmless but has no lasting effect (the next ud_run() clears the flag). A host that may
+** cancel before the run starts keeps calling it until ud_run() returns.
 */
 UD_API int ud_cancel(ud_context *ctx);
 
