@@ -176,10 +176,14 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
                 if feedback.isCanceled():
                     ctx.cancel()
 
+        last_message = [None]
+
         def progress(fraction, message):
             feedback.setProgress(100.0 * fraction)
-            if message:
+            # A step reports its name with each of its progress calls: show it once.
+            if message and message != last_message[0]:
                 feedback.setProgressText(message)
+                last_message[0] = message
             return not feedback.isCanceled()
 
         watcher = threading.Thread(target=watch, name="urbandict-cancel-watcher", daemon=True)
