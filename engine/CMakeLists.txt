@@ -21,6 +21,7 @@ add_library(urbandict_engine STATIC
   similarity/batch.cpp
   similarity/image_signature.cpp
   similarity/neighbours.cpp
+  similarity/sampled_error.cpp
   dictionary/sites.cpp
   dictionary/cover.cpp
   dictionary/discover.cpp

@@ -150,3 +150,63 @@ std::vector<std::uint32_t> improve_cover(const cover_problem& problem, std::vect
 }
 
 }  // namespace urbandict::dictionary
+
+namespace urbandict::dictionary {
+
+std::vector<std::uint32_t> reseat_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen,
+                                        const std::vector<std::uint32_t>& site, std::size_t sites) {
+  const std::size_t candidates = problem.covers.size();
+  std::vector<bool> in(candidates, false);
+  std::vector<std::int64_t> words_in(sites, 0);
+  std::vector<std::uint32_t> count(problem.elements, 0);
+  for (const std::uint32_t c : chosen) {
+    in[c] = true;
+    ++words_in[site[c]];
+    for (const std::uint32_t e : problem.covers[c]) ++count[e];
+  }
+  // Which candidates cover an element, to find replacements.
+  std::vector<std::vector<std::uint32_t>> coverers(problem.elements);
+  for (std::uint32_t c = 0; c < candidates; ++c)
+    for (const std::uint32_t e : problem.covers[c]) coverers[e].push_back(c);
+  std::vector<std::uint32_t> order = chosen;
+  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return words_in[site[a]] < words_in[site[b]]; });
+  std::vector<std::uint32_t> mark(candidates, 0);
+  for (const std::uint32_t w : order) {
+    if (!in[w]) continue;
+    std::vector<std::uint32_t> only;
+    for (const std::uint32_t e : problem.covers[w])
+      if (count[e] == 1) only.push_back(e);
+    const std::int64_t here = words_in[site[w]] - 1;  // the other words in w's site
+    std::uint32_t best = w;
+    std::int64_t best_words = here;
+    if (only.empty()) continue;  // redundant words were removed before; nothing to gain
+    // Candidates covering every element only w covers: count how many of them each covers.
+    std::vector<std::uint32_t> touched;
+    for (const std::uint32_t e : only)
+      for (const std::uint32_t c : coverers[e])
+        if (mark[c]++ == 0) touched.push_back(c);
+    for (const std::uint32_t c : touched) {
+      if (mark[c] == only.size() && !in[c] && c != w) {
+        const std::int64_t there = words_in[site[c]] - (site[c] == site[w] ? 1 : 0);
+        if (there > best_words || (there == best_words && best != w && c < best)) {
+          best = c;
+          best_words = there;
+        }
+      }
+    }
+    for (const std::uint32_t c : touched) mark[c] = 0;
+    if (best == w) continue;
+    in[w] = false;
+    --words_in[site[w]];
+    for (const std::uint32_t e : problem.covers[w]) --count[e];
+    in[best] = true;
+    ++words_in[site[best]];
+    for (const std::uint32_t e : problem.covers[best]) ++count[e];
+  }
+  chosen.clear();
+  for (std::uint32_t c = 0; c < candidates; ++c)
+    if (in[c]) chosen.push_back(c);
+  return chosen;
+}
+
+}  // namespace urbandict::dictionary

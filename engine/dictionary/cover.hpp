@@ -27,3 +27,14 @@ std::vector<std::uint32_t> improve_cover(const cover_problem& problem, std::vect
 bool is_cover(const cover_problem& problem, const std::vector<std::uint32_t>& chosen);
 
 }  // namespace urbandict::dictionary
+
+namespace urbandict::dictionary {
+
+// Compact word sites (lambda > 0): keeps the number of words and moves words into sites that
+// hold more words. A chosen word alone in its site (or in a poorer one) is replaced by another
+// candidate covering everything only it covered, standing in the richest site that has one.
+// site[c] is candidate c's site (cluster) id, 0..sites-1.
+std::vector<std::uint32_t> reseat_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen,
+                                        const std::vector<std::uint32_t>& site, std::size_t sites);
+
+}  // namespace urbandict::dictionary

@@ -14,6 +14,7 @@
 
 #include "dictionary/cover.hpp"
 #include "similarity/neighbours.hpp"
+#include "similarity/sampled_error.hpp"
 
 namespace urbandict::dictionary {
 namespace {
@@ -132,8 +133,10 @@ private:
     if (word == member) return 0.0;
     const comparison c = measure(word, member);
     if (!(c.distance <= m_o.eps)) return std::nullopt;
+    const double error = similarity::sampled_error(m_all[word], m_all[member], c, m_o.compare);
+    if (!(error <= m_o.eps)) return std::nullopt;
     if (m_o.admissible && !m_o.admissible(word, member, c)) return std::nullopt;
-    return c.distance;
+    return error;
   }
 
   // ---- slots
@@ -518,8 +521,10 @@ private:
           ++local;
           const comparison cmp = similarity::compare(m_all[r], m_all[s], m_o.compare);
           if (!(cmp.distance <= m_o.eps)) return;
+          const double error = similarity::sampled_error(m_all[r], m_all[s], cmp, m_o.compare);
+          if (!(error <= m_o.eps)) return;
           if (m_o.admissible && !m_o.admissible(r, s, cmp)) return;
-          mine.push_back({cmp.distance, c});
+          mine.push_back({error, c});
         };
         for (std::size_t i = at; i < candidates && !too_far(sorted_radius[i]); ++i) consider(by_radius[i]);
         for (std::size_t i = at; i-- > 0 && !too_far(sorted_radius[i]);) consider(by_radius[i]);
@@ -555,6 +560,11 @@ private:
       auto from_queue = improve_cover(problem, queue_words);
       auto from_greedy = improve_cover(problem, greedy_cover(problem));
       chosen = from_greedy.size() < from_queue.size() ? std::move(from_greedy) : std::move(from_queue);
+      if (m_o.lambda > 0) {
+        std::vector<std::uint32_t> site(candidates);
+        for (std::uint32_t c = 0; c < candidates; ++c) site[c] = find_cluster(m_cluster_of[candidate_rep[c]]);
+        chosen = reseat_cover(problem, std::move(chosen), site, n);
+      }
       if (!is_cover(problem, chosen)) throw std::logic_error("the local search lost a structure's word");
       out.stats.retired = queue_words.size() > chosen.size() ? queue_words.size() - chosen.size() : 0;
     }
@@ -593,7 +603,9 @@ private:
     out.instances.resize(n);
     parallel_for(n, m_o.threads, m_p, [&](std::size_t s) {
       out.instances[s].word = chosen_word[s];
-      out.instances[s].alignment = similarity::compare(m_all[out.words[chosen_word[s]].representative], m_all[s], m_o.compare);
+      const auto& word = m_all[out.words[chosen_word[s]].representative];
+      out.instances[s].alignment = similarity::compare(word, m_all[s], m_o.compare);
+      out.instances[s].alignment.distance = similarity::sampled_error(word, m_all[s], out.instances[s].alignment, m_o.compare);
       if (out.words[chosen_word[s]].representative == s) out.instances[s].alignment = comparison{};
     });
     m_compares += n;

@@ -20,6 +20,7 @@
 #include "geom/metric_frame.hpp"
 #include "run/run.hpp"
 #include "similarity/align.hpp"
+#include "similarity/sampled_error.hpp"
 #include "similarity/signature.hpp"
 #include "support/engine_support.hpp"
 #include "support/test_support.hpp"
@@ -196,9 +197,11 @@ TEST(Dictionary, EveryInstanceIsWithinEpsAndItsErrorIsTheAlignedDistance) {
     const auto& w = layer.prepared[layer.by_fid.at(word_fid.at(static_cast<std::int64_t>(inst.number.at("word_id"))))];
     const auto& s = layer.prepared[layer.by_fid.at(fid)];
     // (A word's own instance is exact: 0, where compare() of a structure with itself leaves
-    // the rounding of its single-precision spectra, some 1e-7 m.)
+    // the rounding of its single-precision spectra, some 1e-7 m.) The error held to eps is
+    // never below the aligned distance, and is the sampled error of that alignment.
     const auto c = similarity::compare(w, s, {});
-    EXPECT_NEAR(&w == &s ? 0.0 : c.distance, error, 1e-9) << "parcel " << fid;
+    EXPECT_GE(error, &w == &s ? 0.0 : c.distance - 1e-9) << "parcel " << fid;
+    EXPECT_NEAR(&w == &s ? 0.0 : similarity::sampled_error(w, s, c, {}), error, 1e-9) << "parcel " << fid;
     // The geometry written is the alignment measured: the instance's own rays, cast from the
     // structure's centroid in its local frame at zero rotation, differ from the structure's
     // by the parcel term (rays of the rotated word fall between the word's own, hence the
@@ -212,11 +215,16 @@ TEST(Dictionary, EveryInstanceIsWithinEpsAndItsErrorIsTheAlignedDistance) {
     ASSERT_TRUE(layer.built.frame->rings_lonlat(layer.built.geos, g.get(), rings));
     const auto local = geom::to_local(*layer.built.frame, rings, st.origin_lonlat.x, st.origin_lonlat.y);
     double sum = 0;
+    std::vector<double> grid(static_cast<std::size_t>(sig.samples / sig.angles), 0.0);
     for (int j = 0; j < sig.samples; ++j) {
       const double r = similarity::farthest_crossing(local, sig.centroid, 2 * M_PI * j / sig.samples);
-      sum += (r - sig.parcel_radius[static_cast<std::size_t>(j)]) * (r - sig.parcel_radius[static_cast<std::size_t>(j)]);
+      const double d = r - sig.parcel_radius[static_cast<std::size_t>(j)];
+      sum += d * d;
+      grid[static_cast<std::size_t>(j) % grid.size()] += d * d;
     }
     const double placed = std::sqrt(sum / sig.samples);
+    // Every K-ray grid of the placed geometry, as a K-ray check would cast them, is within the error.
+    for (const double on_grid : grid) EXPECT_LE(std::sqrt(on_grid / sig.angles), error + 0.01) << "parcel " << fid;
     worst_discrepancy = std::max(worst_discrepancy, std::abs(placed - inst.number.at("parcel_error_m")));
     EXPECT_NEAR(placed, inst.number.at("parcel_error_m"), 0.02 + 0.05 * inst.number.at("parcel_error_m")) << "parcel " << fid;
     EXPECT_GT(inst.number.at("iou"), 0.3) << "parcel " << fid;

@@ -1,0 +1,68 @@
+#include "similarity/sampled_error.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <memory>
+#include <stdexcept>
+#include <vector>
+
+#include <kissfft/kiss_fftr.h>
+
+namespace urbandict::similarity {
+namespace {
+
+// One inverse plan per size and thread (a KISS FFT plan holds its scratch buffers).
+kiss_fftr_cfg inverse_plan(int n) {
+  thread_local std::vector<std::pair<int, std::unique_ptr<void, void (*)(void*)>>> plans;
+  for (const auto& [size, cfg] : plans)
+    if (size == n) return static_cast<kiss_fftr_cfg>(cfg.get());
+  kiss_fftr_cfg cfg = kiss_fftr_alloc(n, 1, nullptr, nullptr);
+  if (cfg == nullptr) throw std::invalid_argument("KISS FFT cannot transform " + std::to_string(n) + " points");
+  plans.emplace_back(n, std::unique_ptr<void, void (*)(void*)>(cfg, &kiss_fftr_free));
+  return cfg;
+}
+
+// a's rays laid onto b's angles: a(theta - alpha), or a(alpha - theta) when mirrored.
+void placed_rays(const std::vector<std::complex<double>>& spectrum, int n, double alpha, bool mirrored, std::vector<float>& out) {
+  std::vector<kiss_fft_cpx> turned(spectrum.size());
+  for (std::size_t f = 0; f < spectrum.size(); ++f) {
+    const std::complex<double> s = mirrored ? std::conj(spectrum[f]) : spectrum[f];
+    const std::complex<double> v = s * std::polar(1.0, -static_cast<double>(f) * alpha) / static_cast<double>(n);
+    turned[f] = {static_cast<float>(v.real()), static_cast<float>(v.imag())};
+  }
+  out.resize(static_cast<std::size_t>(n));
+  kiss_fftri(inverse_plan(n), turned.data(), out.data());
+}
+
+}  // namespace
+
+double sampled_error(const prepared& a, const prepared& b, const comparison& c, const compare_options& o) {
+  if (o.norm != error_norm::rms) return c.distance;
+  const int n = a.sig->samples;
+  const int k = a.sig->angles;
+  if (n <= 0 || k <= 0 || n % k != 0) return c.distance;
+  const int oversample = n / k;
+  std::vector<float> parcel, building;
+  const double alpha = c.rotation_deg * M_PI / 180.0;
+  placed_rays(a.parcel_spectrum, n, alpha, c.mirrored, parcel);
+  placed_rays(a.building_spectrum, n, alpha, c.mirrored, building);
+  std::vector<double> grid(static_cast<std::size_t>(oversample), 0.0);
+  double all = 0;
+  for (int j = 0; j < n; ++j) {
+    const double dp = static_cast<double>(b.sig->parcel_radius[static_cast<std::size_t>(j)]) - parcel[static_cast<std::size_t>(j)];
+    const double db = static_cast<double>(b.sig->building_radius[static_cast<std::size_t>(j)]) - building[static_cast<std::size_t>(j)];
+    const double sq = o.parcel_weight * dp * dp + o.building_weight * db * db;
+    all += sq;
+    grid[static_cast<std::size_t>(j % oversample)] += sq;
+  }
+  double worst = std::sqrt(all / n);
+  for (const double g : grid) worst = std::max(worst, std::sqrt(g / k));
+  const double scale = o.units == error_units::relative && a.sig->mean_radius + b.sig->mean_radius > 0
+                           ? 2.0 / (a.sig->mean_radius + b.sig->mean_radius)
+                           : 1.0;
+  const double measured = std::sqrt(o.parcel_weight * c.parcel_term * c.parcel_term + o.building_weight * c.building_term * c.building_term);
+  return std::max(c.distance, c.distance - measured + worst * scale);
+}
+
+}  // namespace urbandict::similarity
