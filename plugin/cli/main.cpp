@@ -154,6 +154,21 @@ void print_summary(const json& report) {
                   e["source_fid"].get<long long>(), figure(e["distance"].get<double>(), 3).c_str(), unit.c_str(),
                   figure(e["rotation_deg"].get<double>(), 2).c_str(), e["mirrored"].get<bool>() ? ", mirrored" : "");
   }
+  if (report.contains("dictionary")) {
+    const json& d = report["dictionary"];
+    const std::string unit = d["units"] == "relative" ? "" : " m";
+    std::printf("%-11s%lld words for %lld structures (%s %%), every one within eps %s%s (%s)\n", "dictionary", d["words"].get<long long>(),
+                d["structures"].get<long long>(), figure(100.0 * d["words_per_structure"].get<double>()).c_str(),
+                figure(d["eps"].get<double>()).c_str(), unit.c_str(), d["norm"].get<std::string>().c_str());
+    std::printf("%-11smean %s%s, max %s%s; area-weighted IoU %s (min %s); Hausdorff mean %s m, max %s m\n", "error",
+                figure(d["error"]["mean"].get<double>(), 3).c_str(), unit.c_str(), figure(d["error"]["max"].get<double>(), 3).c_str(), unit.c_str(),
+                figure(d["iou"]["area_weighted_mean"].get<double>(), 3).c_str(), figure(d["iou"]["min"].get<double>(), 3).c_str(),
+                figure(d["hausdorff_m"]["mean"].get<double>(), 3).c_str(), figure(d["hausdorff_m"]["max"].get<double>(), 3).c_str());
+    std::printf("%-11s%lld clusters hold the words (mean radius %s m); geometry %lld -> %lld bytes (%s %%)\n", "word sites",
+                d["word_sites"]["count"].get<long long>(), figure(d["word_sites"]["mean_radius_m"].get<double>()).c_str(),
+                d["geometry_bytes"]["before"].get<long long>(), d["geometry_bytes"]["after"].get<long long>(),
+                figure(100.0 * d["geometry_bytes"]["ratio"].get<double>()).c_str());
+  }
   if (report.contains("output")) {
     const json& o = report["output"];
     std::printf("%-11s%s (%s):", "output", o["path"].get<std::string>().c_str(), o["driver"].get<std::string>().c_str());
