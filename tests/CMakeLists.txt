@@ -55,5 +55,11 @@ if(URBANDICT_BUILD_BENCHMARKS)
   target_compile_definitions(urbandict_neighbours_bench PRIVATE
     URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")
   target_link_libraries(urbandict_neighbours_bench PRIVATE urbandict::engine benchmark::benchmark urbandict_warnings)
+  # The eps-graph the dictionary measures, for scripts/bench_quality.py's exact minimum.
+  add_executable(urbandict_eps_graph bench/eps_graph.cpp support/engine_support.cpp support/test_support.cpp)
+  target_include_directories(urbandict_eps_graph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(urbandict_eps_graph PRIVATE
+    URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")
+  target_link_libraries(urbandict_eps_graph PRIVATE urbandict::engine urbandict_warnings)
 endif()
 add_subdirectory(qgis)

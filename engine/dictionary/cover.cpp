@@ -210,3 +210,92 @@ std::vector<std::uint32_t> reseat_cover(const cover_problem& problem, std::vecto
 }
 
 }  // namespace urbandict::dictionary
+
+#include <random>
+
+namespace urbandict::dictionary {
+
+std::vector<std::uint32_t> iterated_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen, int iterations) {
+  const std::size_t candidates = problem.covers.size();
+  if (chosen.size() < 2 || iterations <= 0) return chosen;
+  std::vector<std::vector<std::uint32_t>> coverers(problem.elements);
+  for (std::uint32_t c = 0; c < candidates; ++c)
+    for (const std::uint32_t e : problem.covers[c]) coverers[e].push_back(c);
+  std::vector<bool> in(candidates, false);
+  std::vector<std::uint32_t> count(problem.elements, 0);
+  auto add = [&](std::uint32_t c) {
+    in[c] = true;
+    for (const std::uint32_t e : problem.covers[c]) ++count[e];
+  };
+  auto drop = [&](std::uint32_t c) {
+    in[c] = false;
+    for (const std::uint32_t e : problem.covers[c]) --count[e];
+  };
+  for (const std::uint32_t c : chosen) add(c);
+  std::vector<std::uint32_t> current = chosen, best = chosen;
+  std::mt19937_64 random(0x75726264696374ull);  // fixed: the same problem, the same cover
+  std::vector<std::uint32_t> gain(candidates, 0), touched, uncovered;
+  for (int it = 0; it < iterations; ++it) {
+    const std::vector<std::uint32_t> before = current;
+    // Two nearby words out.
+    const std::uint32_t w = current[random() % current.size()];
+    std::vector<std::uint32_t> near;
+    for (const std::uint32_t e : problem.covers[w])
+      for (const std::uint32_t c : coverers[e])
+        if (in[c] && c != w) near.push_back(c);
+    std::sort(near.begin(), near.end());
+    near.erase(std::unique(near.begin(), near.end()), near.end());
+    drop(w);
+    if (!near.empty()) drop(near[random() % near.size()]);
+    // Cover again, greedily: most newly covered first, ties at random.
+    uncovered.clear();
+    for (std::uint32_t e = 0; e < problem.elements; ++e)
+      if (count[e] == 0) uncovered.push_back(e);
+    while (!uncovered.empty()) {
+      touched.clear();
+      for (const std::uint32_t e : uncovered)
+        for (const std::uint32_t c : coverers[e])
+          if (gain[c]++ == 0) touched.push_back(c);
+      std::uint32_t pick = touched.front();
+      std::uint64_t tie = random();
+      for (const std::uint32_t c : touched) {
+        const std::uint64_t t = random();
+        if (gain[c] > gain[pick] || (gain[c] == gain[pick] && t < tie)) {
+          pick = c;
+          tie = t;
+        }
+      }
+      for (const std::uint32_t c : touched) gain[c] = 0;
+      add(pick);
+      std::vector<std::uint32_t> still;
+      for (const std::uint32_t e : uncovered)
+        if (count[e] == 0) still.push_back(e);
+      uncovered.swap(still);
+    }
+    // Drop what became redundant, in random order.
+    std::vector<std::uint32_t> now;
+    for (std::uint32_t c = 0; c < candidates; ++c)
+      if (in[c]) now.push_back(c);
+    std::shuffle(now.begin(), now.end(), random);
+    for (const std::uint32_t c : now) {
+      bool redundant = true;
+      for (const std::uint32_t e : problem.covers[c])
+        if (count[e] < 2) { redundant = false; break; }
+      if (redundant) drop(c);
+    }
+    std::vector<std::uint32_t> next;
+    for (std::uint32_t c = 0; c < candidates; ++c)
+      if (in[c]) next.push_back(c);
+    if (next.size() <= current.size()) {
+      current = std::move(next);
+      if (current.size() < best.size()) best = current;
+    } else {
+      for (const std::uint32_t c : next) drop(c);
+      for (const std::uint32_t c : before) add(c);
+      current = before;
+    }
+  }
+  return best;
+}
+
+}  // namespace urbandict::dictionary

@@ -38,3 +38,13 @@ std::vector<std::uint32_t> reseat_cover(const cover_problem& problem, std::vecto
                                         const std::vector<std::uint32_t>& site, std::size_t sites);
 
 }  // namespace urbandict::dictionary
+
+namespace urbandict::dictionary {
+
+// Iterated local search from a cover: `iterations` times, drop two nearby words (one chosen
+// at random, one that shares a structure with it), cover again greedily, drop what became
+// redundant, and keep the result unless it has more words. Returns the best cover seen.
+// The random choices come from a fixed seed: the same problem gives the same cover.
+std::vector<std::uint32_t> iterated_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen, int iterations);
+
+}  // namespace urbandict::dictionary

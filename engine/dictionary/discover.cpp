@@ -560,6 +560,10 @@ private:
       auto from_queue = improve_cover(problem, queue_words);
       auto from_greedy = improve_cover(problem, greedy_cover(problem));
       chosen = from_greedy.size() < from_queue.size() ? std::move(from_greedy) : std::move(from_queue);
+      // Then iterated local search; its length grows with the layer, bounded so a large
+      // layer's run stays dominated by its measuring, not by this.
+      const int iterations = static_cast<int>(std::min<std::size_t>(20000, 20 * chosen.size() + 200));
+      chosen = improve_cover(problem, iterated_cover(problem, std::move(chosen), iterations));
       if (m_o.lambda > 0) {
         std::vector<std::uint32_t> site(candidates);
         for (std::uint32_t c = 0; c < candidates; ++c) site[c] = find_cluster(m_cluster_of[candidate_rep[c]]);
