@@ -66,7 +66,8 @@ class QgisProcessTest(unittest.TestCase):
         for required in ("urbandict/metadata.txt", "urbandict/__init__.py",
                          "urbandict/libs/urbandict.py", "urbandict/libs/liburbandict.so.1"):
             self.assertIn(required, names)
-        os.chmod(os.path.join(plugins, "urbandict", "libs", "liburbandict.so.1"), 0o755)
+        # zipfile drops the modes, as QGIS's installer (also zipfile) does: dlopen needs none.
+        self.assertFalse(os.stat(os.path.join(plugins, "urbandict", "libs", "liburbandict.so.1")).st_mode & 0o111)
         qgis = qs.QgisProcess("zip")
         try:
             qgis.env["QGIS_PLUGINPATH"] = plugins
