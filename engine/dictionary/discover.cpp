@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <exception>
 #include <limits>
@@ -11,7 +12,9 @@
 #include <queue>
 #include <stdexcept>
 #include <thread>
+#include <unordered_map>
 
+#include "core/parallel.hpp"
 #include "dictionary/cover.hpp"
 #include "similarity/neighbours.hpp"
 #include "similarity/sampled_error.hpp"
@@ -68,36 +71,6 @@ struct later {
   }
 };
 
-// Runs fn(i) for i in [0, n) on `threads` threads; fn must only write its own slot.
-template <class Fn>
-void parallel_for(std::size_t n, int threads, const progress& p, Fn&& fn) {
-  std::size_t count = threads > 0 ? static_cast<std::size_t>(threads) : std::max(1u, std::thread::hardware_concurrency());
-  count = std::max<std::size_t>(1, std::min(count, n / 64 + 1));
-  std::atomic<std::size_t> next{0};
-  std::atomic<bool> stop{false};
-  std::mutex guard;
-  std::exception_ptr failure;
-  auto work = [&] {
-    try {
-      while (!stop.load(std::memory_order_relaxed)) {
-        const std::size_t begin = next.fetch_add(32);
-        if (begin >= n) break;
-        p.check();
-        for (std::size_t i = begin; i < std::min(n, begin + 32); ++i) fn(i);
-      }
-    } catch (...) {
-      stop = true;
-      std::lock_guard<std::mutex> lock(guard);
-      if (!failure) failure = std::current_exception();
-    }
-  };
-  std::vector<std::thread> workers;
-  for (std::size_t t = 1; t < count; ++t) workers.emplace_back(work);
-  work();
-  for (auto& w : workers) w.join();
-  if (failure) std::rethrow_exception(failure);
-}
-
 class queue_run {
 public:
   queue_run(const std::vector<similarity::prepared>& all, const std::vector<site>& sites, const options& o, const progress& p)
@@ -108,14 +81,23 @@ public:
     discovery out;
     if (n == 0) return out;
     if (!(m_o.eps > 0)) throw std::invalid_argument("eps must be greater than 0");
+    auto clock = std::chrono::steady_clock::now();
+    auto lap = [&](double& into) {
+      const auto now = std::chrono::steady_clock::now();
+      into = std::chrono::duration<double>(now - clock).count();
+      clock = now;
+    };
     initialise(out);
     offer_merges(out);
+    lap(out.stats.neighbours_s);
     m_p.report(0.5, "queue");
     offer_joins(adjacency);
     drain(out);
+    lap(out.stats.queue_s);
     out.stats.words_after_queue = live_classes();
     m_p.report(0.8, "retiring words");
     finish(out);
+    lap(out.stats.search_s);
     out.stats.compares = m_compares;
     m_p.report(1.0, "dictionary");
     return out;
@@ -131,12 +113,30 @@ private:
   // The member's error under the word, or nothing if it is not within eps (or not admissible).
   std::optional<double> error_under(std::size_t word, std::size_t member) {
     if (word == member) return 0.0;
+    const measured& m = pair(word, member);
+    if (!m.within) return std::nullopt;
+    return m.error;
+  }
+
+  // The rotation search and the sampled error of a (word, member) pair, measured once: the
+  // queue asks for the same representatives again each time one of two neighbours merges.
+  struct measured {
+    double distance = 0;  // compare(word, member).distance
+    double error = 0;     // the sampled error held to eps
+    bool within = false;  // error within eps and admissible
+  };
+  const measured& pair(std::size_t word, std::size_t member) {
+    const std::uint64_t key = (static_cast<std::uint64_t>(word) << 32) | static_cast<std::uint64_t>(member);
+    const auto found = m_measured.find(key);
+    if (found != m_measured.end()) return found->second;
     const comparison c = measure(word, member);
-    if (!(c.distance <= m_o.eps)) return std::nullopt;
-    const double error = similarity::sampled_error(m_all[word], m_all[member], c, m_o.compare);
-    if (!(error <= m_o.eps)) return std::nullopt;
-    if (m_o.admissible && !m_o.admissible(word, member, c)) return std::nullopt;
-    return error;
+    measured m;
+    m.distance = c.distance;
+    if (c.distance <= m_o.eps) {
+      m.error = similarity::sampled_error(m_all[word], m_all[member], c, m_o.compare);
+      m.within = m.error <= m_o.eps && (!m_o.admissible || m_o.admissible(word, member, c));
+    }
+    return m_measured.emplace(key, m).first->second;
   }
 
   // ---- slots
@@ -290,9 +290,9 @@ private:
     const klass& B = m_classes[b];
     const std::size_t size = A.members.size() + B.members.size();
     // With the representatives as the only candidates, each must be within eps of the other.
-    const comparison c = measure(A.rep, B.rep);
-    if (!(c.distance <= m_o.eps) && size > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) return;
-    const double lower = (1 - m_o.lambda) * std::min(c.distance, m_o.eps) / m_o.eps;
+    const double distance = pair(A.rep, B.rep).distance;
+    if (!(distance <= m_o.eps) && size > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) return;
+    const double lower = (1 - m_o.lambda) * std::min(distance, m_o.eps) / m_o.eps;
     m_queue.push({lower, false, a, b, A.version, B.version, false});
   }
 
@@ -668,6 +668,7 @@ private:
   std::int64_t m_word_sites = 0;
   double m_site_radius_sum = 0;
   std::size_t m_compares = 0;
+  std::unordered_map<std::uint64_t, measured> m_measured;
 };
 
 }  // namespace

@@ -97,6 +97,7 @@ struct statistics {
   std::size_t neighbour_compares = 0;
   std::size_t merges = 0, joins = 0, retired = 0;
   std::size_t words_after_queue = 0;
+  double neighbours_s = 0, queue_s = 0, search_s = 0;  // wall time of the stages (reports only)
 };
 
 struct discovery {

@@ -88,7 +88,7 @@ std::optional<fit> measure_fit(const geom::geos_context& geos, const geom::local
   if (!ba || !bb) return std::nullopt;
   double hausdorff = 0;
   // Densified so the distance is that of the boundaries, not only of their vertices.
-  if (GEOSHausdorffDistanceDensify_r(geos.handle(), ba.get(), bb.get(), 0.05, &hausdorff) != 1) return std::nullopt;
+  if (GEOSHausdorffDistanceDensify_r(geos.handle(), ba.get(), bb.get(), 0.25, &hausdorff) != 1) return std::nullopt;
   return fit{*overlap, hausdorff};
 }
 

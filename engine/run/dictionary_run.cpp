@@ -1,12 +1,15 @@
 #include "run/dictionary_run.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
 
 #include "core/error.hpp"
+#include "core/parallel.hpp"
 #include "dictionary/discover.hpp"
 #include "dictionary/sites.hpp"
 #include "reconstruct/placement.hpp"
@@ -46,6 +49,11 @@ geom::point native_centroid(const geom::geos_context& geos, const GEOSGeometry* 
   return p;
 }
 
+// Seconds since `t`, for the report's "timing" (never written to the output: it varies).
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
 std::size_t geometry_bytes(const geom::geos_context& geos, const GEOSGeometry* g) { return g == nullptr ? 0 : geom::to_wkb(geos, g).size(); }
 
 }  // namespace
@@ -55,14 +63,18 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   const auto& structures = built.structures;
   const std::size_t n = structures.size();
   const int angles = p["angles"], oversample = p["oversample"], rings = p["rings"];
+  json timing = json::object();
+  auto clock = std::chrono::steady_clock::now();
+  auto lap = [&](const char* stage) {
+    timing[stage] = seconds_since(clock);
+    clock = std::chrono::steady_clock::now();
+  };
 
   // Signatures and spectra, once per structure.
-  std::vector<similarity::signature> sigs;
-  sigs.reserve(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    sigs.push_back(similarity::boundary_signature(structures[i], angles, oversample));
-    if (i % 1024 == 0) progress.report(0.05 * static_cast<double>(i) / static_cast<double>(n), "signatures");
-  }
+  progress.report(0.0, "signatures");
+  std::vector<similarity::signature> sigs(n);
+  parallel_for(n, 0, progress, [&](std::size_t i) { sigs[i] = similarity::boundary_signature(structures[i], angles, oversample); });
+  progress.report(0.05, "signatures");
   dictionary::options o;
   o.compare = compare_options_from(p);
   o.eps = p["eps"];
@@ -79,16 +91,17 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
       if (i % 256 == 0) progress.report(0.05 + 0.1 * static_cast<double>(i) / static_cast<double>(n), "image signatures");
     }
   }
-  std::vector<similarity::prepared> all;
-  all.reserve(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    all.push_back(similarity::prepare(sigs[i]));
-    if (!patches.empty()) all.back().image = &patches[i];
-  }
+  std::vector<similarity::prepared> all(n);
+  parallel_for(n, 0, progress, [&](std::size_t i) {
+    all[i] = similarity::prepare(sigs[i]);
+    if (!patches.empty()) all[i].image = &patches[i];
+  });
 
+  lap("signatures_s");
   const auto sites = dictionary::layer_sites(frame, structures, sigs);
   const auto adjacency = dictionary::adjacency(geos, structures, p["adjacency_gap_m"].get<double>());
 
+  lap("adjacency_s");
   // A minimum IoU is checked in the queue itself, so the guarantee covers it too. GEOS
   // contexts are not shared between threads: the check runs under one lock.
   std::mutex iou_lock;
@@ -102,6 +115,10 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   }
   const dictionary::discovery d = dictionary::discover(all, sites, adjacency, o, progress.sub(0.15, 0.75));
 
+  lap("dictionary_s");
+  timing["dictionary_neighbours_s"] = d.stats.neighbours_s;
+  timing["dictionary_queue_s"] = d.stats.queue_s;
+  timing["dictionary_search_s"] = d.stats.search_s;
   // The reconstructed city: each word laid onto each of its structures.
   std::vector<io::output_row> instance_rows, building_rows;
   instance_rows.reserve(n);
@@ -109,13 +126,25 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   std::vector<geom::point> centroids(n);
   for (std::size_t i = 0; i < n; ++i) centroids[i] = native_centroid(geos, structures[i].geometry.get());
   std::size_t bytes_before = 0, failed_fits = 0;
+  // The fits (GEOS overlays, the costly part) on every core, one GEOS context per thread;
+  // then the writing rows in order, through PROJ, on this thread.
+  std::vector<std::optional<reconstruct::fit>> fits(n);
+  parallel_for(n, 0, progress, [&](std::size_t s) {
+    thread_local std::unique_ptr<geom::geos_context> own_geos;
+    if (!own_geos) own_geos = std::make_unique<geom::geos_context>();
+    const auto& inst = d.instances[s];
+    const std::size_t r = d.words[inst.word].representative;
+    const reconstruct::placement at{sigs[r].centroid, sigs[s].centroid, inst.alignment.rotation_deg, inst.alignment.mirrored};
+    fits[s] = reconstruct::measure_fit(*own_geos, structures[s].shape, reconstruct::place(structures[r].shape, at));
+  }, 16);
+  progress.report(0.83, "instances");
   for (std::size_t s = 0; s < n; ++s) {
     progress.check();
     const auto& inst = d.instances[s];
     const std::size_t r = d.words[inst.word].representative;
     const reconstruct::placement at{sigs[r].centroid, sigs[s].centroid, inst.alignment.rotation_deg, inst.alignment.mirrored};
     const auto placed = reconstruct::place(structures[r].shape, at);
-    const auto f = reconstruct::measure_fit(geos, structures[s].shape, placed);
+    const auto& f = fits[s];
     if (!f) ++failed_fits;
     errors[s] = inst.alignment.distance;
     ious[s] = f ? f->iou : NAN;
@@ -137,9 +166,10 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
       building_rows.push_back({{st.id, static_cast<std::int64_t>(inst.word) + 1, structures[r].building_fids[b], optional_field(structures[r].height_m)},
                                std::move(bw)});
     }
-    if (s % 512 == 0) progress.report(0.75 + 0.15 * static_cast<double>(s) / static_cast<double>(n), "instances");
+    if (s % 512 == 0) progress.report(0.83 + 0.07 * static_cast<double>(s) / static_cast<double>(n), "instances");
   }
 
+  lap("instances_s");
   // Words at their real places.
   std::vector<io::output_row> word_rows;
   std::size_t bytes_after = 0;
@@ -206,6 +236,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
     output.add_relation({"dictionary", "clusters", "word_site", std::move(word_site)});
   }
 
+  lap("write_s");
   // The metrics.
   double area_sum = 0, iou_area_sum = 0, error_sum = 0, error_max = 0, iou_min = 1, hausdorff_sum = 0, hausdorff_max = 0;
   std::size_t fitted = 0;
@@ -238,7 +269,8 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
                           {"clusters", d.cluster_of.empty() ? 0 : *std::max_element(d.cluster_of.begin(), d.cluster_of.end())}}},
           {"queue", {{"candidate_pairs", d.stats.candidate_pairs}, {"neighbour_compares", d.stats.neighbour_compares},
                      {"compares", d.stats.compares}, {"merges", d.stats.merges}, {"joins", d.stats.joins},
-                     {"words_after_queue", d.stats.words_after_queue}, {"retired", d.stats.retired}, {"adjacency_edges", adjacency.size()}}}};
+                     {"words_after_queue", d.stats.words_after_queue}, {"retired", d.stats.retired}, {"adjacency_edges", adjacency.size()}}},
+          {"timing", timing}};
 }
 
 }  // namespace urbandict::run

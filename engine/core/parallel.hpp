@@ -1,0 +1,51 @@
+#pragma once
+// Independent work on several threads: fn(i) for i in [0, n), in chunks taken in turn. Each
+// call may only write its own slot, so the result never depends on the threads or their timing.
+// The first exception thrown stops the others and is rethrown on the calling thread.
+#include <algorithm>
+#include <atomic>
+#include <cstddef>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "core/progress.hpp"
+
+namespace urbandict {
+
+// threads 0: one per hardware thread. p.check() runs between chunks (cancel is honoured).
+template <class Fn>
+void parallel_for(std::size_t n, int threads, const progress& p, Fn&& fn, std::size_t chunk = 32) {
+  std::size_t count = threads > 0 ? static_cast<std::size_t>(threads) : std::max(1u, std::thread::hardware_concurrency());
+  count = std::max<std::size_t>(1, std::min(count, n / (2 * chunk) + 1));
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> stop{false};
+  std::mutex guard;
+  std::exception_ptr failure;
+  auto work = [&] {
+    try {
+      while (!stop.load(std::memory_order_relaxed)) {
+        const std::size_t begin = next.fetch_add(chunk);
+        if (begin >= n) break;
+        p.check();
+        for (std::size_t i = begin; i < std::min(n, begin + chunk); ++i) fn(i);
+      }
+    } catch (...) {
+      stop = true;
+      std::lock_guard<std::mutex> lock(guard);
+      if (!failure) failure = std::current_exception();
+    }
+  };
+  std::vector<std::thread> workers;
+  try {
+    for (std::size_t t = 1; t < count; ++t) workers.emplace_back(work);
+  } catch (...) {
+    // Could not start a thread: the ones that did, and this one, do the work.
+  }
+  work();
+  for (auto& w : workers) w.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
+}  // namespace urbandict
