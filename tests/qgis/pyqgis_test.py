@@ -7,6 +7,7 @@ Run by CTest with Debian's /usr/bin/python3 (the environment of qgis_support.qgi
 """
 
 import gc
+import hashlib
 import os
 import shutil
 import sys
@@ -74,7 +75,16 @@ class PluginTest(unittest.TestCase):
                          ["build", "compare", "inspect", "neighbours"])
 
 
+def digest(path):
+    with open(path, "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
 class ProviderTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.inputs = {p: digest(p) for p in (BUBENEC, SHAPEFILE)}
+
     def setUp(self):
         if registry().providerById("urbandict") is None:
             qgis.utils.loadPlugin("urbandict")
@@ -89,6 +99,8 @@ class ProviderTest(unittest.TestCase):
         self.layers.clear()
         gc.collect()
         shutil.rmtree(self.dir, ignore_errors=True)
+        # Neither the engine nor QGIS may have written to the sample inputs.
+        self.assertEqual({p: digest(p) for p in self.inputs}, self.inputs)
 
     def layer(self, uri, name):
         layer = QgsVectorLayer(uri, name, "ogr")
@@ -197,7 +209,11 @@ class ProviderTest(unittest.TestCase):
         del memory
 
     def test_a_filtered_layer_is_refused(self):
-        plots = self.layer(BUBENEC + "|layername=plots", "plots")
+        # On a copy: QGIS opens a GeoPackage for update to filter it, and SQLite then bumps
+        # the file's change counter, which would alter the repository's sample.
+        copy = os.path.join(self.dir, "bubenec-copy.gpkg")
+        shutil.copy(BUBENEC, copy)
+        plots = self.layer(copy + "|layername=plots", "plots")
         plots.setSubsetString("fid < 10")
         self.assertEqual(plots.featureCount(), 9)
         feedback = QgsProcessingFeedback()
