@@ -4,6 +4,7 @@
 #include <cmath>
 #include <memory>
 #include <stdexcept>
+#include <tuple>
 
 #include <kissfft/kiss_fftr.h>
 
@@ -47,76 +48,253 @@ double parseval_energy(const std::vector<cpx>& spectrum, int n) {
   return e / n;
 }
 
-// Cross-correlation sum_j a_j b(theta_j + alpha) at a continuous rotation alpha (radians),
-// from the product spectrum C_f = conj(A_f) B_f (or A_f B_f for the mirror) of the N rays: the
-// trigonometric interpolation of the sampled correlation.
-double correlation_at(const std::vector<cpx>& c, int n, double alpha) {
-  // e^{i f alpha} by recurrence: one sin/cos per call instead of one per frequency.
-  const cpx turn(std::cos(alpha), std::sin(alpha));
-  cpx rotor = turn;
-  double x = c[0].real();
-  for (std::size_t f = 1; f < c.size(); ++f, rotor *= turn) {
-    const bool nyquist = n % 2 == 0 && static_cast<int>(f) == n / 2;
-    x += nyquist ? c[f].real() * rotor.real() : 2 * (c[f] * rotor).real();
-  }
-  return x / n;
-}
+// The refinement works on the product spectrum C_f = conj(A_f) B_f (A_f B_f for the mirror) of
+// the N rays, whose trigonometric interpolation is the cross-correlation
+//   X(alpha) = sum_j a_j b(theta_j + alpha)
+//            = (C_0 + 2 sum_{0<f<N/2} Re(C_f e^{i f alpha}) + C_{N/2} cos(N alpha / 2)) / N.
+// It is held structure-of-arrays, with the bin weights (1 at bins 0 and N/2, else 2) folded in
+// and zeros up to a multiple of `lanes` bins, so that one pass over it is `lanes` independent
+// recurrences that GCC turns into SIMD: the rotor e^{i f alpha} of bin f + lanes is that of f
+// times e^{i lanes alpha}, so each lane's recurrence is N / (2 lanes) steps long, not N / 2 (a
+// serial chain of complex products, which was most of the time of a comparison). The Nyquist
+// bin's product is real (both spectra are real there), so treating it as the others with
+// weight 1 gives C_{N/2} cos(N alpha / 2).
+constexpr std::size_t lanes = 8;
 
-// The first and second derivatives of correlation_at with respect to alpha.
-std::pair<double, double> correlation_slope(const std::vector<cpx>& c, int n, double alpha) {
-  const cpx turn(std::cos(alpha), std::sin(alpha));
-  cpx rotor = turn;
-  double d1 = 0, d2 = 0;
-  for (std::size_t f = 1; f < c.size(); ++f, rotor *= turn) {
-    const double fd = static_cast<double>(f);
-    const bool nyquist = n % 2 == 0 && static_cast<int>(f) == n / 2;
-    const cpx v = c[f] * rotor;
-    const double weight = nyquist ? 1.0 : 2.0;
-    d1 += weight * fd * -v.imag();
-    d2 += weight * fd * fd * -v.real();
-  }
-  return {d1 / n, d2 / n};
-}
+// The kernels run as AVX-512, AVX2 + FMA or plain x86-64, chosen when the library loads (as in
+// batch.cpp; sanitizer builds keep one plain version, whose resolver would run before the
+// sanitizer's runtime is up). The result on one machine is the same on every run and thread.
+#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
+#define URBANDICT_ALIGN_CLONES
+#else
+#define URBANDICT_ALIGN_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#endif
 
-// The rotation in [lo, hi] maximising the correlation, from `start`: Newton's method on the
-// analytic derivatives (a few steps, since the correlation is smooth near its peak), falling
-// back to a golden-section search when a step leaves the bracket or climbs the wrong way.
-template <class F>
-double golden_minimum(F&& f, double lo, double hi);
-
-double refine_peak(const std::vector<cpx>& c, int n, double start, double lo, double hi) {
-  double alpha = start;
-  for (int i = 0; i < 8; ++i) {
-    const auto [d1, d2] = correlation_slope(c, n, alpha);
-    if (!(d2 < 0)) break;  // not concave here: let the bracketing search decide
-    const double next = alpha - d1 / d2;
-    if (!(next >= lo && next <= hi)) break;
-    if (std::abs(next - alpha) < 1e-10) return next;
-    alpha = next;
-    if (i == 7) return alpha;
-  }
-  return golden_minimum([&](double a) { return -correlation_at(c, n, a); }, lo, hi);
-}
-
-struct channel_product {
-  std::vector<cpx> parcel, building, combined;
+struct product_spectrum {
+  std::vector<double> re, im;     // the weighted sum of both channels' products, which the search maximises
+  std::vector<double> frequency;  // f, per bin
+  std::size_t bins = 0;           // N/2 + 1 padded to a multiple of lanes
+  int n = 0;                      // N
 };
 
-channel_product products(const prepared& a, const prepared& b, const compare_options& o, bool mirrored) {
-  channel_product p;
-  const std::size_t bins = a.parcel_spectrum.size();
-  p.parcel.resize(bins);
-  p.building.resize(bins);
-  p.combined.resize(bins);
-  for (std::size_t f = 0; f < bins; ++f) {
-    // Mirroring A (theta -> -theta) conjugates its spectrum.
-    const cpx ap = mirrored ? a.parcel_spectrum[f] : std::conj(a.parcel_spectrum[f]);
-    const cpx ab = mirrored ? a.building_spectrum[f] : std::conj(a.building_spectrum[f]);
-    p.parcel[f] = ap * b.parcel_spectrum[f];
-    p.building[f] = ab * b.building_spectrum[f];
-    p.combined[f] = o.parcel_weight * p.parcel[f] + o.building_weight * p.building[f];
+// One thread's workspace: compare() allocates nothing once it has run at a size.
+product_spectrum& workspace(std::size_t half, int n) {
+  thread_local product_spectrum p;
+  const std::size_t bins = (half + lanes - 1) / lanes * lanes;
+  if (p.bins != bins || p.n != n) {
+    p.re.assign(bins, 0.0);
+    p.im.assign(bins, 0.0);
+    p.frequency.resize(bins);
+    for (std::size_t f = 0; f < bins; ++f) p.frequency[f] = static_cast<double>(f);
+    p.bins = bins;
+    p.n = n;
   }
   return p;
+}
+
+// The bin's weight in the half spectrum: 1 at bins 0 and N/2, which appear once in the full
+// spectrum, 2 for the others, which stand for themselves and their conjugates.
+double bin_weight(std::size_t f, int n) { return (f == 0 || 2 * f == static_cast<std::size_t>(n)) ? 1.0 : 2.0; }
+
+// A channel whose spectrum is zero on either side (its energy is a sum of squares of the
+// spectrum, so 0 only when every bin is exactly 0) contributes exact zeros to every sum.
+bool skips_building(const prepared& a, const prepared& b, const compare_options& o) {
+  return (a.building_energy == 0 || b.building_energy == 0) && std::isfinite(o.building_weight);
+}
+
+// The weighted sum over both channels of the products conj(A_f) B_f (A_f B_f mirrored), the
+// bins' weights folded in. Only the sum: the search needs nothing else, and each channel's
+// correlation at the final angle is taken from the spectra themselves (channel_correlations).
+URBANDICT_ALIGN_CLONES
+void fill_products(product_spectrum& p, const prepared& a, const prepared& b, const compare_options& o, bool mirrored) {
+  const std::size_t half = a.parcel_spectrum.size();
+  // std::complex<double> is laid out as two doubles (real, imaginary), by the standard.
+  const double* ap = reinterpret_cast<const double*>(a.parcel_spectrum.data());
+  const double* ab = reinterpret_cast<const double*>(a.building_spectrum.data());
+  const double* bp = reinterpret_cast<const double*>(b.parcel_spectrum.data());
+  const double* bb = reinterpret_cast<const double*>(b.building_spectrum.data());
+  // Mirroring A (theta -> -theta) conjugates its spectrum, so the mirror's product A B is
+  // conj(conj(A)) B.
+  const double sign = mirrored ? -1.0 : 1.0;
+  // conj(x) z = (xr zr + xi zi) + i (xr zi - xi zr), x = A or its conjugate, weights folded in x.
+  const double wp = 2 * o.parcel_weight, wb = 2 * o.building_weight;
+  double* cr = p.re.data();
+  double* ci = p.im.data();
+  if (skips_building(a, b, o)) {
+    // No building on one side: that channel's products are all exactly 0 and the sum is the
+    // parcel's alone (bit for bit: adding a zero product changes nothing), without reading the
+    // building spectra, half of what a comparison reads from memory.
+    for (std::size_t f = 0; f < half; ++f) {
+      const double xr = wp * ap[2 * f], xi = sign * wp * ap[2 * f + 1];
+      cr[f] = xr * bp[2 * f] + xi * bp[2 * f + 1];
+      ci[f] = xr * bp[2 * f + 1] - xi * bp[2 * f];
+    }
+  } else {
+    for (std::size_t f = 0; f < half; ++f) {
+      const double xr = wp * ap[2 * f], xi = sign * wp * ap[2 * f + 1];
+      const double yr = wb * ab[2 * f], yi = sign * wb * ab[2 * f + 1];
+      cr[f] = xr * bp[2 * f] + xi * bp[2 * f + 1] + yr * bb[2 * f] + yi * bb[2 * f + 1];
+      ci[f] = xr * bp[2 * f + 1] - xi * bp[2 * f] + yr * bb[2 * f + 1] - yi * bb[2 * f];
+    }
+  }
+  // Bins 0 and N/2 count once (a power of two: halving is exact).
+  for (std::size_t f : {std::size_t{0}, half - 1})
+    if (bin_weight(f, p.n) == 1.0) {
+      cr[f] *= 0.5;
+      ci[f] *= 0.5;
+    }
+}
+
+// e^{i j alpha} for j < lanes, and e^{i lanes alpha}, the step of every lane.
+struct rotors {
+  double re[lanes], im[lanes];
+  double step_re, step_im;
+  explicit rotors(double alpha) {
+    const double c = std::cos(alpha), s = std::sin(alpha);
+    re[0] = 1.0;
+    im[0] = 0.0;
+    for (std::size_t j = 1; j < lanes; ++j) {
+      re[j] = re[j - 1] * c - im[j - 1] * s;
+      im[j] = re[j - 1] * s + im[j - 1] * c;
+    }
+    step_re = re[lanes - 1] * c - im[lanes - 1] * s;
+    step_im = re[lanes - 1] * s + im[lanes - 1] * c;
+  }
+};
+
+struct peak_slope {
+  double value = 0, first = 0, second = 0;  // X(alpha), X'(alpha), X''(alpha)
+};
+
+// X and its first two derivatives at alpha, in one pass over a product spectrum.
+URBANDICT_ALIGN_CLONES
+peak_slope correlation_slope(const double* cr, const double* ci, const double* frequency, std::size_t bins, int n, double alpha) {
+  rotors r(alpha);
+  double v[lanes] = {}, d1[lanes] = {}, d2[lanes] = {};
+  for (std::size_t f0 = 0; f0 < bins; f0 += lanes) {
+    for (std::size_t j = 0; j < lanes; ++j) {
+      const double x = cr[f0 + j], y = ci[f0 + j], fq = frequency[f0 + j];
+      const double re = x * r.re[j] - y * r.im[j];  // Re(C_f e^{i f alpha})
+      const double im = x * r.im[j] + y * r.re[j];
+      v[j] += re;
+      d1[j] -= fq * im;
+      d2[j] -= fq * fq * re;
+      const double next = r.re[j] * r.step_re - r.im[j] * r.step_im;
+      r.im[j] = r.re[j] * r.step_im + r.im[j] * r.step_re;
+      r.re[j] = next;
+    }
+  }
+  peak_slope out;
+  for (std::size_t j = 0; j < lanes; ++j) {
+    out.value += v[j];
+    out.first += d1[j];
+    out.second += d2[j];
+  }
+  out.value /= n;
+  out.first /= n;
+  out.second /= n;
+  return out;
+}
+
+// Each channel's correlation X at alpha, from the spectra themselves, in one pass (with the
+// building channel only when `building`: a separate instance, so the loop has no branch;
+// inlined into each clone of channel_correlations, so that it is compiled for its target).
+template <bool building>
+__attribute__((always_inline)) inline std::pair<double, double> channel_correlations_of(const prepared& a, const prepared& b, bool mirrored, double alpha) {
+  const std::size_t half = a.parcel_spectrum.size();
+  const double* ap = reinterpret_cast<const double*>(a.parcel_spectrum.data());
+  const double* ab = reinterpret_cast<const double*>(a.building_spectrum.data());
+  const double* bp = reinterpret_cast<const double*>(b.parcel_spectrum.data());
+  const double* bb = reinterpret_cast<const double*>(b.building_spectrum.data());
+  const double sign = mirrored ? -1.0 : 1.0;
+  const int n = a.sig->samples;
+  rotors r(alpha);
+  double va[lanes] = {}, vb[lanes] = {};
+  auto term = [&](const double* x, const double* z, std::size_t f, double re, double im) {
+    const double pr = x[2 * f] * z[2 * f] + sign * x[2 * f + 1] * z[2 * f + 1];
+    const double pi = x[2 * f] * z[2 * f + 1] - sign * x[2 * f + 1] * z[2 * f];
+    return pr * re - pi * im;  // Re(P_f e^{i f alpha})
+  };
+  // Whole blocks of lanes at weight 2; then the last bins, whose rotors the recurrence has
+  // reached, at their own weight; then bin 0 gives back its second copy.
+  const std::size_t whole = half / lanes * lanes;
+  for (std::size_t f0 = 0; f0 < whole; f0 += lanes) {
+    for (std::size_t j = 0; j < lanes; ++j) {
+      va[j] += term(ap, bp, f0 + j, r.re[j], r.im[j]);
+      if constexpr (building) vb[j] += term(ab, bb, f0 + j, r.re[j], r.im[j]);
+      const double next = r.re[j] * r.step_re - r.im[j] * r.step_im;
+      r.im[j] = r.re[j] * r.step_im + r.im[j] * r.step_re;
+      r.re[j] = next;
+    }
+  }
+  double x = 0, y = 0;
+  for (std::size_t j = 0; j < lanes; ++j) {
+    x += va[j];
+    y += vb[j];
+  }
+  x *= 2;
+  y *= 2;
+  for (std::size_t f = whole; f < half; ++f) {
+    const double w = bin_weight(f, n);
+    x += w * term(ap, bp, f, r.re[f - whole], r.im[f - whole]);
+    if constexpr (building) y += w * term(ab, bb, f, r.re[f - whole], r.im[f - whole]);
+  }
+  if (whole > 0) {
+    x -= term(ap, bp, 0, 1.0, 0.0);
+    if constexpr (building) y -= term(ab, bb, 0, 1.0, 0.0);
+  }
+  return {x / n, y / n};
+}
+
+URBANDICT_ALIGN_CLONES
+std::pair<double, double> channel_correlations(const prepared& a, const prepared& b, bool mirrored, bool building, double alpha) {
+  return building ? channel_correlations_of<true>(a, b, mirrored, alpha) : channel_correlations_of<false>(a, b, mirrored, alpha);
+}
+
+peak_slope slope_at(const product_spectrum& p, double alpha) {
+  return correlation_slope(p.re.data(), p.im.data(), p.frequency.data(), p.bins, p.n, alpha);
+}
+
+// Newton stops once its step is below this (radians). Convergence is quadratic near the peak,
+// so the angle is then much closer than that, and the distance (always evaluated at the angle
+// returned) is off its minimum by a second-order amount. A finer tolerance only chases the
+// rounding of the single-precision spectra: below about 1e-7 rad the sign of the slope is
+// noise (at 1e-8, a quarter of the steps turned into bisections). 1e-6 rad moves a point 100 m
+// from the centroid by 0.1 mm.
+constexpr double newton_tolerance = 1e-6;
+
+// A peak of the correlation in [lo, hi], from `start`: Newton's method on the analytic
+// derivatives, safeguarded by bisection on the sign of the slope (each pass gives the slope, so
+// every point visited narrows a bracket [a, b] with X' >= 0 at a and X' <= 0 at b; a Newton
+// step that would leave it, or a point where X is not concave, bisects it instead). Ends at a
+// stationary point (a local maximum) or at an end of [lo, hi] when X climbs all the way there.
+// Sets *at_start to X(start), which the first pass computes anyway.
+double refine_peak(const product_spectrum& p, double start, double lo, double hi, double* at_start) {
+  double a = lo, b = hi, alpha = start;
+  bool a_seen = false, b_seen = false;  // whether the slope is known at a, at b
+  for (int i = 0; i < 60; ++i) {
+    const peak_slope s = slope_at(p, alpha);
+    if (i == 0) *at_start = s.value;
+    if (s.first > 0) {
+      a = alpha;
+      a_seen = true;
+    } else if (s.first < 0) {
+      b = alpha;
+      b_seen = true;
+    } else {
+      return alpha;
+    }
+    // Climbing all the way to an end of [lo, hi]: the peak on it is that end.
+    if ((a == hi && s.first > 0) || (b == lo && s.first < 0)) return alpha;
+    double next = s.second < 0 ? alpha - s.first / s.second : NAN;
+    if (!(next > a && next < b)) {
+      // Bisect, but first look at an end of [lo, hi] not seen yet: the peak may be there.
+      next = s.first > 0 ? (b_seen ? 0.5 * (a + b) : b) : (a_seen ? 0.5 * (a + b) : a);
+    }
+    if (std::abs(next - alpha) < newton_tolerance || b - a < newton_tolerance) return next;
+    alpha = next;
+  }
+  return alpha;
 }
 
 double height_difference(const signature& a, const signature& b) {
@@ -128,22 +306,6 @@ double scale_of(const prepared& a, const prepared& b, const compare_options& o) 
   if (o.units == error_units::metres) return 1.0;
   const double mean = 0.5 * (a.sig->mean_radius + b.sig->mean_radius);
   return mean > 0 ? 1.0 / mean : 1.0;
-}
-
-// Golden-section search for the minimum of f on [lo, hi]; f is smooth and unimodal there.
-template <class F>
-double golden_minimum(F&& f, double lo, double hi) {
-  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
-  double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
-  double f1 = f(x1), f2 = f(x2);
-  for (int i = 0; i < 40 && hi - lo > 1e-7; ++i) {
-    if (f1 < f2) {
-      hi = x2; x2 = x1; f2 = f1; x1 = hi - g * (hi - lo); f1 = f(x1);
-    } else {
-      lo = x1; x1 = x2; f1 = f2; x2 = lo + g * (hi - lo); f2 = f(x2);
-    }
-  }
-  return f1 < f2 ? x1 : x2;
 }
 
 // The largest weighted radial deviation at rotation alpha: B's dense rays are interpolated
@@ -190,14 +352,21 @@ comparison compare_ordered(const prepared& a, const prepared& b, const compare_o
   if (b.sig->angles != k || b.sig->samples != n) throw std::invalid_argument("signatures of different K or oversampling cannot be compared");
   comparison best;
   best.distance = INFINITY;
-  std::vector<kiss_fft_cpx> low(static_cast<std::size_t>(k / 2 + 1));
-  std::vector<float> correlation(static_cast<std::size_t>(k));
+  product_spectrum& p = workspace(a.parcel_spectrum.size(), n);
+  thread_local std::vector<kiss_fft_cpx> low;
+  thread_local std::vector<float> correlation;
+  low.resize(static_cast<std::size_t>(k / 2 + 1));
+  correlation.resize(static_cast<std::size_t>(k));
   for (const bool mirrored : {false, true}) {
     if (mirrored && !o.mirror) break;
-    const channel_product p = products(a, b, o, mirrored);
+    fill_products(p, a, b, o, mirrored);
     // All K rotations at once: the inverse K-point FFT of the product's low frequencies
-    // (|f| <= K/2), the correlation of the signatures' band-limited parts.
-    for (std::size_t f = 0; f < low.size(); ++f) low[f] = {static_cast<float>(p.combined[f].real()), static_cast<float>(p.combined[f].imag())};
+    // (|f| <= K/2), the correlation of the signatures' band-limited parts. The products carry
+    // the bins' weights (2 but at bins 0 and N/2), the inverse transform its own.
+    for (std::size_t f = 0; f < low.size(); ++f) {
+      const double w = bin_weight(f, n) == 1.0 ? 1.0 : 0.5;
+      low[f] = {static_cast<float>(w * p.re[f]), static_cast<float>(w * p.im[f])};
+    }
     kiss_fftri(plan(k, true), low.data(), correlation.data());
     auto peak = static_cast<int>(std::max_element(correlation.begin(), correlation.end()) - correlation.begin());
     const bool with_image = o.image_weight > 0 && a.image != nullptr && b.image != nullptr;
@@ -218,19 +387,21 @@ comparison compare_ordered(const prepared& a, const prepared& b, const compare_o
         }
       }
     }
-    // Refine around the peak to a continuous angle, in double, with every frequency.
+    // Refine around the peak to a continuous angle, in double, with every frequency. Newton
+    // starts from the searched step itself, so its first pass also gives the correlation there.
     const double step = 2 * M_PI / k;
-    // Start from the parabola through the peak and its neighbours.
-    const double left = correlation[static_cast<std::size_t>((peak + k - 1) % k)];
-    const double centre = correlation[static_cast<std::size_t>(peak)];
-    const double right = correlation[static_cast<std::size_t>((peak + 1) % k)];
-    const double curvature = left - 2 * centre + right;
-    const double offset = curvature < 0 ? std::clamp(0.5 * (left - right) / curvature, -0.5, 0.5) : 0.0;
-    double alpha = refine_peak(p.combined, n, (peak + offset) * step, (peak - 1.0) * step, (peak + 1.0) * step);
+    double at_peak = 0;
+    double alpha = refine_peak(p, peak * step, (peak - 1.0) * step, (peak + 1.0) * step, &at_peak);
+    // The correlation of each channel at the refined angle, from which the distance is taken:
+    // the distance returned is the true one at the rotation returned.
+    auto [parcel_x, building_x] = channel_correlations(a, b, mirrored, !skips_building(a, b, o), alpha);
     // Never worse than the search's own best rotation (batch.hpp's upper bound relies on it).
-    if (correlation_at(p.combined, n, peak * step) > correlation_at(p.combined, n, alpha)) alpha = peak * step;
-    const double parcel_sq = std::max(0.0, (a.parcel_energy + b.parcel_energy - 2 * correlation_at(p.parcel, n, alpha)) / n);
-    const double building_sq = std::max(0.0, (a.building_energy + b.building_energy - 2 * correlation_at(p.building, n, alpha)) / n);
+    if (at_peak > o.parcel_weight * parcel_x + o.building_weight * building_x) {
+      alpha = peak * step;
+      std::tie(parcel_x, building_x) = channel_correlations(a, b, mirrored, !skips_building(a, b, o), alpha);
+    }
+    const double parcel_sq = std::max(0.0, (a.parcel_energy + b.parcel_energy - 2 * parcel_x) / n);
+    const double building_sq = std::max(0.0, (a.building_energy + b.building_energy - 2 * building_x) / n);
     double geometric = std::sqrt(o.parcel_weight * parcel_sq + o.building_weight * building_sq);
     if (o.norm == error_norm::max) geometric = max_deviation(a, b, o, mirrored, alpha);
     const double scale = scale_of(a, b, o);

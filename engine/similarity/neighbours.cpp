@@ -163,16 +163,21 @@ public:
     return from(q, c, prefix_sum(q, c), std::max(m_loss_prefix[q], m_loss_prefix[c]));
   }
 
-  // The same with every bin of the spectrum: tighter, and dearer.
-  double refined(std::size_t q, std::size_t c) const {
+  // Whether the same bound with every bin of the spectrum exceeds `limit`: tighter, and
+  // dearer, so the rest of the spectrum is read in chunks, from the low frequencies up, and
+  // the answer is given as soon as the bins read so far prove it (any subset of the bins is a
+  // bound, and the loss subtracted is that of all of them, never less).
+  bool refined_above(std::size_t q, std::size_t c, double limit) const {
     const float* a = &m_tails[q * m_tail];
     const float* b = &m_tails[c * m_tail];
-    double tail = 0;
-    for (std::size_t d = 0; d < m_tail; ++d) {
-      const double x = static_cast<double>(a[d]) - static_cast<double>(b[d]);
-      tail += x * x;
+    const double loss = std::max(m_loss_full[q], m_loss_full[c]);
+    double sum = prefix_sum(q, c);
+    constexpr std::size_t chunk = 64;
+    for (std::size_t d = 0; d < m_tail; d += chunk) {
+      sum += squared_distance(a + d, b + d, std::min(chunk, m_tail - d));
+      if (from(q, c, sum, loss) > limit) return true;
     }
-    return from(q, c, prefix_sum(q, c) + tail, std::max(m_loss_full[q], m_loss_full[c]));
+    return false;
   }
 
   // A lower bound of compare(all[q], all[c]).distance for every c whose tree coordinates are
@@ -194,6 +199,26 @@ public:
   }
 
 private:
+  // Sum of squared differences, in double, in eight independent lanes so that it vectorises
+  // (a single running sum is one long chain of dependent additions).
+  static double squared_distance(const float* a, const float* b, std::size_t n) {
+    constexpr std::size_t lanes = 8;
+    double acc[lanes] = {};
+    std::size_t i = 0;
+    for (; i + lanes <= n; i += lanes)
+      for (std::size_t j = 0; j < lanes; ++j) {
+        const double x = static_cast<double>(a[i + j]) - static_cast<double>(b[i + j]);
+        acc[j] += x * x;
+      }
+    double sum = 0;
+    for (std::size_t j = 0; j < lanes; ++j) sum += acc[j];
+    for (; i < n; ++i) {
+      const double x = static_cast<double>(a[i]) - static_cast<double>(b[i]);
+      sum += x * x;
+    }
+    return sum;
+  }
+
   double prefix_sum(std::size_t q, std::size_t c) const {
     const double* a = row(q);
     const double* b = row(c);
@@ -334,6 +359,13 @@ public:
   exact_search(const std::vector<prepared>& all, const knn_options& options)
       : m_all(all), m_o(options), m_bounds(all, options), m_tree(m_bounds) {}
 
+  // The i-th structure in the tree's leaf order. Queries taken in this order come in runs of
+  // alike structures (the same leaf, then its neighbouring cells), which visit mostly the same
+  // candidates: their features and spectra are still in the cache from the previous query,
+  // where in input order every query reads its candidates afresh from memory. The results do
+  // not depend on the order.
+  std::size_t in_tree_order(std::size_t i) const { return m_tree.point(i); }
+
   void query(std::size_t q, std::size_t k, std::vector<neighbour>& best, counters& c, const progress& p) const {
     std::vector<entry>& heap = c.heap;
     best.clear();
@@ -348,7 +380,7 @@ public:
       const double kth = kth_distance(best, k);
       if (top.key > kth) break;
       if (top.is_point) {
-        if (m_bounds.refinable() && best.size() == k && m_bounds.refined(q, top.id) > kth) continue;
+        if (m_bounds.refinable() && best.size() == k && m_bounds.refined_above(q, top.id, kth)) continue;
         offer(best, k, as_neighbour(top.id, exact(m_all[q], m_all[top.id], m_o.compare, c, p)));
         continue;
       }
@@ -481,7 +513,8 @@ std::vector<std::vector<neighbour>> nearest_neighbours(const std::vector<prepare
     });
   } else {
     const exact_search search(all, options);
-    c = for_each_query(all.size(), options.threads, p, [&](std::size_t q, counters& mine) {
+    c = for_each_query(all.size(), options.threads, p, [&](std::size_t i, counters& mine) {
+      const std::size_t q = search.in_tree_order(i);
       search.query(q, k, out[q], mine, p);
       out[q].shrink_to_fit();
     });
@@ -518,7 +551,7 @@ std::vector<neighbour> nearest_of(std::size_t query, const std::vector<prepared>
   for (const auto& [bound, j] : candidates) {
     const double kth = kth_distance(best, k);
     if (bound > kth) break;
-    if (b.refinable() && best.size() == k && b.refined(query, j) > kth) continue;
+    if (b.refinable() && best.size() == k && b.refined_above(query, j, kth)) continue;
     offer(best, k, as_neighbour(j, exact(all[query], all[j], options.compare, c, none)));
   }
   c.queries = 1;

@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <complex>
+#include <iostream>
+#include <tuple>
 #include <filesystem>
 
 #include <ogrsf_frmts.h>
@@ -139,6 +142,89 @@ TEST_P(AlignRealParcels, ScalingByTenPercentCostsTenPercentOfTheRadius) {
 
 // The nth parcel of the layer: small, large, L-shaped and irregular lots among them.
 INSTANTIATE_TEST_SUITE_P(Tenerife, AlignRealParcels, ::testing::Values(0, 17, 40, 77, 100, 150, 185));
+
+// The squared RMS distance of two prepared signatures with B turned by alpha (A mirrored when
+// asked), directly from the definition on the spectra: one cos and sin per bin, no recurrence,
+// no SIMD; the reference the fast kernels of align.cpp are checked against.
+double reference_squared(const similarity::prepared& a, const similarity::prepared& b, bool mirrored, double alpha,
+                         const similarity::compare_options& o) {
+  const int n = a.sig->samples;
+  auto channel = [&](const std::vector<std::complex<double>>& x, const std::vector<std::complex<double>>& z, double ex, double ez) {
+    double correlation = 0;
+    for (std::size_t f = 0; f < x.size(); ++f) {
+      const double w = (f == 0 || 2 * f == static_cast<std::size_t>(n)) ? 1.0 : 2.0;
+      const std::complex<double> xa = mirrored ? x[f] : std::conj(x[f]);
+      correlation += w * (xa * z[f] * std::polar(1.0, static_cast<double>(f) * alpha)).real();
+    }
+    return std::max(0.0, (ex + ez - 2 * correlation / n) / n);
+  };
+  return o.parcel_weight * channel(a.parcel_spectrum, b.parcel_spectrum, a.parcel_energy, b.parcel_energy) +
+         o.building_weight * channel(a.building_spectrum, b.building_spectrum, a.building_energy, b.building_energy);
+}
+
+TEST(Align, RefinedDistanceIsTheTrueDistanceAtItsAngleAndALocalMinimum) {
+  // Bubenec plots with their buildings (both channels), with and without mirroring: the fast
+  // kernels (SIMD recurrences, weights folded into the products, safeguarded Newton) must give
+  // the distance the definition gives at the angle returned, and no angle near it may do better;
+  // over the whole circle, the refined search must find the best alignment for nearly all pairs.
+  signatures_of_copies s;
+  test::build_structures(s.built, {test::sample_data("bubenec.gpkg"), "plots"}, {test::sample_data("bubenec.gpkg"), "buildings"});
+  for (const auto& st : s.built.result.structures) s.sigs.push_back(similarity::boundary_signature(st, 64));
+  for (const auto& sig : s.sigs) s.prepared.push_back(similarity::prepare(sig));
+  ASSERT_GT(s.prepared.size(), 300u);
+  std::size_t pairs = 0, global = 0;
+  for (const bool mirror : {false, true}) {
+    similarity::compare_options o;
+    o.mirror = mirror;
+    o.building_weight = 0.7;
+    for (std::size_t i = 0; i < s.prepared.size(); i += 37)
+      for (std::size_t j = 5; j < s.prepared.size(); j += 29) {
+        const auto& a = s.prepared[i];
+        const auto& b = s.prepared[j];
+        const auto c = similarity::compare(a, b, o);
+        // compare() aligns the pair in structure-id order; the reference does too.
+        const bool swap = a.sig->structure_id > b.sig->structure_id;
+        const auto& x = swap ? b : a;
+        const auto& y = swap ? a : b;
+        double alpha = c.rotation_deg * M_PI / 180.0;
+        if (swap && !c.mirrored) alpha = -alpha;
+        // Squares, compared to the rounding of E_a + E_b - 2 X (the energies are ~ r^2).
+        const double scale = 1e-11 * (1.0 + x.sig->mean_radius * x.sig->mean_radius + y.sig->mean_radius * y.sig->mean_radius);
+        ASSERT_NEAR(c.distance * c.distance, reference_squared(x, y, c.mirrored, alpha, o), scale) << i << " " << j;
+        ASSERT_NEAR(c.parcel_term * c.parcel_term, reference_squared(x, y, c.mirrored, alpha, {1.0, 0.0}), scale) << i << " " << j;
+        // Around the angle found (+-0.1 degree in 0.005 degree steps), nothing better: a local
+        // minimum. (The distance of real lots is rough at the scale of the N rays, 0.7 degree:
+        // another local minimum a degree away may be a little better, as for the golden-section
+        // search this refinement replaced; the whole-circle check below bounds that.)
+        for (int t = -20; t <= 20; ++t) {
+          const double near = reference_squared(x, y, c.mirrored, alpha + t * 0.005 * M_PI / 180.0, o);
+          ASSERT_GE(near, c.distance * c.distance - scale) << i << " " << j << " at " << t * 0.005 << " degrees off, by " << c.distance * c.distance - near << " m2, rotation " << c.rotation_deg;
+        }
+        // Over the whole circle: every half degree (both sides when mirroring), then every 0.01
+        // degree within half a degree of the best of those.
+        double best = INFINITY, best_angle = 0;
+        bool best_mirrored = false;
+        for (const bool m : {false, true}) {
+          if (m && !mirror) break;
+          for (int t = 0; t < 720; ++t) {
+            const double d = reference_squared(x, y, m, t * M_PI / 360.0, o);
+            if (d < best) std::tie(best, best_angle, best_mirrored) = std::make_tuple(d, t * M_PI / 360.0, m);
+          }
+        }
+        for (int t = -50; t <= 50; ++t) best = std::min(best, reference_squared(x, y, best_mirrored, best_angle + t * M_PI / 18000.0, o));
+        best = std::sqrt(best);
+        ASSERT_LE(c.distance, best + 1e-3 * (1.0 + x.sig->mean_radius)) << i << " " << j << ": worse than a grid over the circle";
+        global += c.distance <= best + 1e-6 * (1.0 + x.sig->mean_radius) ? 1 : 0;
+        ++pairs;
+      }
+  }
+  EXPECT_GT(pairs, 300u);
+  std::cout << global << " of " << pairs << " pairs at the best alignment of the whole circle\n";
+  // Measured: 294 of 308, with this refinement and with the golden-section search before it
+  // (the others are pairs whose best alignment is not next to the best of the 64 band-limited
+  // steps, which both refine from).
+  EXPECT_GT(static_cast<double>(global), 0.93 * static_cast<double>(pairs)) << "pairs whose refined distance is the best over the whole circle";
+}
 
 TEST(Align, SymmetricNonNegativeAndBoundedBelowOnTheSampleLayers) {
   for (const auto& [path, layer] : std::vector<std::pair<std::string, std::string>>{
