@@ -152,8 +152,15 @@ std::vector<io::output_row> run_rows(const request::run_request& request, const 
   return rows;
 }
 
+// PROJ's proj_info() rewrites a static buffer on every call, so two runs in two threads would
+// race on it (ThreadSanitizer saw it): read it once per process.
+const std::string& proj_version() {
+  static const std::string version = proj_info().version;
+  return version;
+}
+
 json versions_json() {
-  return {{"urbandict", version_string()}, {"gdal", GDALVersionInfo("RELEASE_NAME")}, {"proj", proj_info().version},
+  return {{"urbandict", version_string()}, {"gdal", GDALVersionInfo("RELEASE_NAME")}, {"proj", proj_version()},
           {"geos", GEOSversion()}, {"geographiclib", GEOGRAPHICLIB_VERSION_STRING}, {"sqlite", sqlite3_libversion()}};
 }
 

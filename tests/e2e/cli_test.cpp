@@ -110,6 +110,43 @@ TEST_F(Cli, BuildWritesRealLayersInGroundMetres) {
   GDALClose(ds);
 }
 
+// The dictionary through the command line on two real layers: every layer of layers.json
+// readable by ogrinfo and by GDAL's Python, in the input's CRS, one instance per structure, the
+// related tables followed by GDAL.
+TEST_F(Cli, BuildWritesTheDictionaryLayersReadableByGdal) {
+  struct case_t {
+    std::string args, epsg;
+    int structures;
+  };
+  const std::string t = shell_quote(sample_data("tenerife.gpkg"));
+  const std::vector<case_t> cases = {
+      {bubenec_inputs(), "3857", 406},
+      {"--parcels " + t + " --parcels-layer parcels --buildings " + t + " --buildings-layer buildings --floors-field floors", "32628", 186}};
+  std::ifstream schema_file(std::string(URBANDICT_SCHEMAS) + "/layers.json");
+  const auto schema = nlohmann::json::parse(schema_file);
+  for (const auto& c : cases) {
+    const std::string out = dir + "/dictionary.gpkg";
+    const auto r = run_command(cli("build " + c.args + " --eps 1 -o " + shell_quote(out) + " --overwrite -q"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.out.find("words for"), std::string::npos) << r.out;
+    for (const auto& [name, layer] : schema["layers"].items()) {
+      const auto info = run_command("ogrinfo -ro -so " + shell_quote(out) + " " + name);
+      EXPECT_EQ(info.exit_code, 0) << name << ": " << info.err;
+      if (layer["geometry"] != "None") {
+        EXPECT_NE(info.out.find("ID[\"EPSG\"," + c.epsg + "]]"), std::string::npos) << name << " not in EPSG:" << c.epsg;
+      }
+    }
+    // GDAL's Python: one instance per structure, every word used, both relations.
+    const std::string check = "/usr/bin/python3 -c \"import sys; from osgeo import gdal; gdal.UseExceptions(); "
+                              "ds = gdal.OpenEx(sys.argv[1], gdal.OF_VECTOR); i = ds.GetLayerByName('instances'); d = ds.GetLayerByName('dictionary'); "
+                              "words = set(f['word_id'] for f in i); "
+                              "print(i.GetFeatureCount(), d.GetFeatureCount() == len(words), sorted(ds.GetRelationshipNames()))\" " + shell_quote(out);
+    const auto py = run_command(check);
+    ASSERT_EQ(py.exit_code, 0) << py.err;
+    EXPECT_EQ(py.out, std::to_string(c.structures) + " True ['dictionary_clusters_features', 'instances_dictionary_features']\n");
+  }
+}
+
 TEST_F(Cli, SameInputSameBytes) {
   // Same parameters, output path included (it is recorded in the run table).
   const std::string a = dir + "/a.gpkg";
