@@ -2,8 +2,20 @@
 
 #include <algorithm>
 #include <queue>
+#include <random>
 
 namespace urbandict::dictionary {
+namespace {
+
+// The candidates marked in `in`, ascending.
+std::vector<std::uint32_t> marked(const std::vector<bool>& in) {
+  std::vector<std::uint32_t> out;
+  for (std::uint32_t c = 0; c < in.size(); ++c)
+    if (in[c]) out.push_back(c);
+  return out;
+}
+
+}  // namespace
 
 std::vector<std::uint32_t> greedy_cover(const cover_problem& problem) {
   std::vector<bool> covered(problem.elements, false);
@@ -67,9 +79,7 @@ std::vector<std::uint32_t> improve_cover(const cover_problem& problem, std::vect
   auto remove_redundant = [&] {
     bool any = false;
     // Smallest first: a candidate covering little is the likeliest to be covered by others.
-    std::vector<std::uint32_t> order;
-    for (std::uint32_t c = 0; c < candidates; ++c)
-      if (in[c]) order.push_back(c);
+    std::vector<std::uint32_t> order = marked(in);
     std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return problem.covers[a].size() < problem.covers[b].size(); });
     for (const std::uint32_t c : order) {
       bool redundant = true;
@@ -143,15 +153,9 @@ std::vector<std::uint32_t> improve_cover(const cover_problem& problem, std::vect
     }
     if (!improved) break;
   }
-  chosen.clear();
-  for (std::uint32_t c = 0; c < candidates; ++c)
-    if (in[c]) chosen.push_back(c);
-  return chosen;
+  return marked(in);
 }
 
-}  // namespace urbandict::dictionary
-
-namespace urbandict::dictionary {
 
 std::vector<std::uint32_t> reseat_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen,
                                         const std::vector<std::uint32_t>& site, std::size_t sites) {
@@ -203,17 +207,9 @@ std::vector<std::uint32_t> reseat_cover(const cover_problem& problem, std::vecto
     ++words_in[site[best]];
     for (const std::uint32_t e : problem.covers[best]) ++count[e];
   }
-  chosen.clear();
-  for (std::uint32_t c = 0; c < candidates; ++c)
-    if (in[c]) chosen.push_back(c);
-  return chosen;
+  return marked(in);
 }
 
-}  // namespace urbandict::dictionary
-
-#include <random>
-
-namespace urbandict::dictionary {
 
 std::vector<std::uint32_t> iterated_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen, int iterations) {
   const std::size_t candidates = problem.covers.size();
@@ -273,9 +269,7 @@ std::vector<std::uint32_t> iterated_cover(const cover_problem& problem, std::vec
       uncovered.swap(still);
     }
     // Drop what became redundant, in random order.
-    std::vector<std::uint32_t> now;
-    for (std::uint32_t c = 0; c < candidates; ++c)
-      if (in[c]) now.push_back(c);
+    std::vector<std::uint32_t> now = marked(in);
     std::shuffle(now.begin(), now.end(), random);
     for (const std::uint32_t c : now) {
       bool redundant = true;
@@ -283,9 +277,7 @@ std::vector<std::uint32_t> iterated_cover(const cover_problem& problem, std::vec
         if (count[e] < 2) { redundant = false; break; }
       if (redundant) drop(c);
     }
-    std::vector<std::uint32_t> next;
-    for (std::uint32_t c = 0; c < candidates; ++c)
-      if (in[c]) next.push_back(c);
+    std::vector<std::uint32_t> next = marked(in);
     if (next.size() <= current.size()) {
       current = std::move(next);
       if (current.size() < best.size()) best = current;

@@ -26,9 +26,6 @@ std::vector<std::uint32_t> improve_cover(const cover_problem& problem, std::vect
 // Whether `chosen` covers every element.
 bool is_cover(const cover_problem& problem, const std::vector<std::uint32_t>& chosen);
 
-}  // namespace urbandict::dictionary
-
-namespace urbandict::dictionary {
 
 // Compact word sites (lambda > 0): keeps the number of words and moves words into sites that
 // hold more words. A chosen word alone in its site (or in a poorer one) is replaced by another
@@ -37,9 +34,6 @@ namespace urbandict::dictionary {
 std::vector<std::uint32_t> reseat_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen,
                                         const std::vector<std::uint32_t>& site, std::size_t sites);
 
-}  // namespace urbandict::dictionary
-
-namespace urbandict::dictionary {
 
 // Iterated local search from a cover: `iterations` times, drop two nearby words (one chosen
 // at random, one that shares a structure with it), cover again greedily, drop what became
