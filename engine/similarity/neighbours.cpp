@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <exception>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <numeric>
 #include <stdexcept>
@@ -337,10 +338,57 @@ bool later(const entry& a, const entry& b) {
   return a.id > b.id;
 }
 
+// A neighbour as the search keeps it: with the rotation of the pair in structure-id order (as
+// compare() aligns it before turning it to the caller's order), which a later query of the
+// other structure turns to its own order exactly as compare() would.
+struct found {
+  neighbour n;
+  double canonical_rotation = 0;
+  bool reusable = false;  // false when the two structures have the same id (no canonical order)
+};
+
+bool closer_found(const found& a, const found& b) { return closer(a.n, b.n); }
+
+void offer(std::vector<found>& best, std::size_t k, const found& f) {
+  if (best.size() == k && !closer(f.n, best.back().n)) return;
+  best.insert(std::upper_bound(best.begin(), best.end(), f, closer_found), f);
+  if (best.size() > k) best.pop_back();
+}
+
+double kth_distance(const std::vector<found>& best, std::size_t k) {
+  return best.size() == k ? best.back().n.distance : std::numeric_limits<double>::infinity();
+}
+
+// What finished queries leave for the others. d(a, b) = d(b, a) exactly (compare() aligns every
+// pair in structure-id order), so when q meets a candidate c whose own query has finished:
+// if q is among c's k nearest, the pair's comparison is there; if not, and c has k, then
+// d(q, c) >= c's k-th distance, a lower bound as good as any other. The results are the same
+// whichever queries have finished (a query being answered on another thread simply does not
+// count yet), so they do not depend on the threads; only the number of compare() calls does.
+struct finished_queries {
+  const std::vector<std::vector<neighbour>>* results = nullptr;
+  std::vector<std::vector<double>> canonical;  // per query, its neighbours' canonical rotations (NaN: not reusable)
+  std::unique_ptr<std::atomic<bool>[]> done;   // set (release) once results[q] and canonical[q] are written
+
+  explicit finished_queries(const std::vector<std::vector<neighbour>>& out)
+      : results(&out), canonical(out.size()), done(new std::atomic<bool>[out.size()]) {
+    for (std::size_t i = 0; i < out.size(); ++i) done[i].store(false, std::memory_order_relaxed);
+  }
+};
+
+// compare(all[q], all[j]) from the canonical rotation of the pair: what compare() does when
+// the second structure has the lower id.
+neighbour oriented(std::size_t j, double distance, double canonical_rotation, bool mirrored, bool q_is_lower) {
+  double rotation = canonical_rotation;
+  if (!q_is_lower && !mirrored && rotation != 0) rotation = 360.0 - rotation;
+  return {j, distance, rotation, mirrored};
+}
+
 struct counters {
   std::size_t compares = 0;
   std::size_t queries = 0;
   std::vector<entry> heap;         // the search's workspace, one per thread
+  std::vector<found> best;         // likewise
   std::mutex* serial = nullptr;    // held around compare() when it is not thread-safe
 };
 
@@ -350,6 +398,17 @@ comparison exact(const prepared& a, const prepared& b, const compare_options& o,
   if (c.serial == nullptr) return compare(a, b, o);
   std::lock_guard<std::mutex> lock(*c.serial);
   return compare(a, b, o);
+}
+
+// compare(all[q], all[j]), with the pair's canonical rotation: the comparison is made in
+// structure-id order and turned to q's order as compare() itself does, bit for bit.
+found exact_found(std::size_t q, std::size_t j, const std::vector<prepared>& all, const compare_options& o, counters& c,
+                  const progress& p) {
+  const std::int64_t iq = all[q].sig->structure_id, ij = all[j].sig->structure_id;
+  if (iq == ij) return {as_neighbour(j, exact(all[q], all[j], o, c, p)), 0.0, false};
+  const bool q_is_lower = iq < ij;
+  const comparison r = q_is_lower ? exact(all[q], all[j], o, c, p) : exact(all[j], all[q], o, c, p);
+  return {oriented(j, r.distance, r.rotation_deg, r.mirrored, q_is_lower), r.rotation_deg, true};
 }
 
 // Best-first search of the k-d tree: cells and candidates in increasing lower bound, exact
@@ -366,11 +425,49 @@ public:
   // not depend on the order.
   std::size_t in_tree_order(std::size_t i) const { return m_tree.point(i); }
 
-  void query(std::size_t q, std::size_t k, std::vector<neighbour>& best, counters& c, const progress& p) const {
+  // The k nearest of q into `out` (and, with `shared`, their canonical rotations into
+  // shared->canonical[q], q then marked done).
+  void query(std::size_t q, std::size_t k, std::vector<neighbour>& out, counters& c, const progress& p,
+             finished_queries* shared = nullptr) const {
     std::vector<entry>& heap = c.heap;
+    std::vector<found>& best = c.best;
     best.clear();
     heap.clear();
-    if (k == 0 || m_tree.nodes().empty()) return;
+    if (k > 0 && !m_tree.nodes().empty()) search(q, k, best, c, p, shared);
+    out.resize(best.size());
+    for (std::size_t i = 0; i < best.size(); ++i) out[i] = best[i].n;
+    out.shrink_to_fit();
+    if (shared != nullptr) {
+      auto& rotations = shared->canonical[q];
+      rotations.resize(best.size());
+      for (std::size_t i = 0; i < best.size(); ++i) rotations[i] = best[i].reusable ? best[i].canonical_rotation : NAN;
+      shared->done[q].store(true, std::memory_order_release);
+    }
+    ++c.queries;
+  }
+
+private:
+  // What a finished query of j says about the pair (q, j): its comparison, or that it is
+  // farther than `kth` (true), or nothing (false).
+  bool from_finished(std::size_t q, std::uint32_t j, std::size_t k, double kth, std::vector<found>& best,
+                     const finished_queries& shared) const {
+    if (!shared.done[j].load(std::memory_order_acquire)) return false;
+    const std::vector<neighbour>& theirs = (*shared.results)[j];
+    for (std::size_t i = 0; i < theirs.size(); ++i) {
+      if (theirs[i].index != q) continue;
+      const double canonical = shared.canonical[j][i];
+      if (std::isnan(canonical)) return false;  // same ids: no canonical order, compare afresh
+      const bool q_is_lower = m_all[q].sig->structure_id < m_all[j].sig->structure_id;
+      offer(best, k, found{oriented(j, theirs[i].distance, canonical, theirs[i].mirrored, q_is_lower), canonical, true});
+      return true;
+    }
+    // Not among j's k nearest: d(q, j) >= j's k-th distance (ties go by index, so equal is possible).
+    return theirs.size() == k && theirs.back().distance > kth;
+  }
+
+  void search(std::size_t q, std::size_t k, std::vector<found>& best, counters& c, const progress& p,
+              const finished_queries* shared) const {
+    std::vector<entry>& heap = c.heap;
     const double* fq = m_bounds.row(q);
     heap.push_back({m_bounds.cell(q, m_tree.box_distance2(0, fq)), 0, false});
     while (!heap.empty()) {
@@ -380,8 +477,9 @@ public:
       const double kth = kth_distance(best, k);
       if (top.key > kth) break;
       if (top.is_point) {
+        if (shared != nullptr && from_finished(q, top.id, k, kth, best, *shared)) continue;
         if (m_bounds.refinable() && best.size() == k && m_bounds.refined_above(q, top.id, kth)) continue;
-        offer(best, k, as_neighbour(top.id, exact(m_all[q], m_all[top.id], m_o.compare, c, p)));
+        offer(best, k, exact_found(q, top.id, m_all, m_o.compare, c, p));
         continue;
       }
       const kd_tree::node& n = m_tree.nodes()[top.id];
@@ -403,8 +501,9 @@ public:
         std::push_heap(heap.begin(), heap.end(), later);
       }
     }
-    ++c.queries;
   }
+
+public:
 
 private:
   const std::vector<prepared>& m_all;
@@ -513,10 +612,10 @@ std::vector<std::vector<neighbour>> nearest_neighbours(const std::vector<prepare
     });
   } else {
     const exact_search search(all, options);
+    finished_queries shared(out);
     c = for_each_query(all.size(), options.threads, p, [&](std::size_t i, counters& mine) {
       const std::size_t q = search.in_tree_order(i);
-      search.query(q, k, out[q], mine, p);
-      out[q].shrink_to_fit();
+      search.query(q, k, out[q], mine, p, &shared);
     });
   }
   p.report(1.0, "neighbours");
