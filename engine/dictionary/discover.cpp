@@ -244,16 +244,18 @@ private:
     if (size <= static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) {
       candidates = A.members;
       candidates.insert(candidates.end(), B.members.begin(), B.members.end());
-    } else if (A.members.size() > 4 * B.members.size()) {
-      candidates = {A.rep};
-    } else if (B.members.size() > 4 * A.members.size()) {
-      candidates = {B.rep};
     } else {
-      candidates = {A.rep, B.rep};
+      // The larger class's representative first (ties: the lower slot's); the other's only if
+      // it fails. Trying both would cost the larger class's size in comparisons for a choice
+      // the local search revisits anyway.
+      const bool a_first = A.members.size() >= B.members.size();
+      candidates = a_first ? std::vector<std::uint32_t>{A.rep, B.rep} : std::vector<std::uint32_t>{B.rep, A.rep};
     }
-    std::sort(candidates.begin(), candidates.end());
+    const bool first_legal_wins = size > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2));
+    if (!first_legal_wins) std::sort(candidates.begin(), candidates.end());
     std::optional<choice> best;
     for (const std::uint32_t r : candidates) {
+      if (best && first_legal_wins) break;
       choice c;
       c.rep = r;
       c.key = m_o.lambda > 0 ? m_o.lambda * site_term(r, A.rep, B.rep) : 0.0;
@@ -290,7 +292,13 @@ private:
     const klass& B = m_classes[b];
     const std::size_t size = A.members.size() + B.members.size();
     // With the representatives as the only candidates, each must be within eps of the other.
-    const double distance = pair(A.rep, B.rep).distance;
+    // The spectral lower bound decides that without a comparison, and keys the entry: the
+    // comparisons wait until the entry reaches the top (most never do: one of the two classes
+    // merges elsewhere first).
+    const auto cached = m_measured.find((static_cast<std::uint64_t>(A.rep) << 32) | B.rep);
+    const double distance = cached != m_measured.end()
+                                ? cached->second.distance
+                                : similarity::spectral_lower_bound(m_all[A.rep], m_all[B.rep], m_o.compare) * (1 - bound_slack);
     if (!(distance <= m_o.eps) && size > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) return;
     const double lower = (1 - m_o.lambda) * std::min(distance, m_o.eps) / m_o.eps;
     m_queue.push({lower, false, a, b, A.version, B.version, false});
