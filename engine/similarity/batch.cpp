@@ -176,4 +176,53 @@ void coarse_compare(const prepared& query, const spectrum_batch& b, std::size_t 
   }
 }
 
+namespace {
+
+constexpr std::size_t lanes = 8;
+
+template <class T>
+inline double squared_difference_of(const T* a, const T* b, std::size_t n) {
+  double acc[lanes] = {};
+  std::size_t i = 0;
+  for (; i + lanes <= n; i += lanes)
+    for (std::size_t j = 0; j < lanes; ++j) {
+      const double x = static_cast<double>(a[i + j]) - static_cast<double>(b[i + j]);
+      acc[j] += x * x;
+    }
+  double sum = 0;
+  for (std::size_t j = 0; j < lanes; ++j) sum += acc[j];
+  for (; i < n; ++i) {
+    const double x = static_cast<double>(a[i]) - static_cast<double>(b[i]);
+    sum += x * x;
+  }
+  return sum;
+}
+
+}  // namespace
+
+URBANDICT_KERNEL_CLONES
+double squared_difference(const float* a, const float* b, std::size_t n) { return squared_difference_of(a, b, n); }
+
+URBANDICT_KERNEL_CLONES
+double squared_difference(const double* a, const double* b, std::size_t n) { return squared_difference_of(a, b, n); }
+
+URBANDICT_KERNEL_CLONES
+double squared_distance_to_box(const double* q, const double* lo, const double* hi, std::size_t n) {
+  double acc[lanes] = {};
+  std::size_t i = 0;
+  for (; i + lanes <= n; i += lanes)
+    for (std::size_t j = 0; j < lanes; ++j) {
+      const double below = lo[i + j] - q[i + j], above = q[i + j] - hi[i + j];
+      const double out = std::max(0.0, std::max(below, above));
+      acc[j] += out * out;
+    }
+  double sum = 0;
+  for (std::size_t j = 0; j < lanes; ++j) sum += acc[j];
+  for (; i < n; ++i) {
+    const double out = std::max(0.0, std::max(lo[i] - q[i], q[i] - hi[i]));
+    sum += out * out;
+  }
+  return sum;
+}
+
 }  // namespace urbandict::similarity

@@ -41,4 +41,13 @@ struct coarse_result {
 void coarse_compare(const prepared& query, const spectrum_batch& batch, std::size_t first, std::size_t last,
                     const compare_options& options, coarse_result* out);
 
+// Kernels of the k-nearest search's bounds (neighbours.cpp), here for this file's -O3 and
+// target clones: sums of squared differences in eight independent double lanes, summed lane by
+// lane at the end, so the result is the same for every input order of calls (and, on one
+// machine, on every run).
+double squared_difference(const float* a, const float* b, std::size_t n);
+double squared_difference(const double* a, const double* b, std::size_t n);
+// The squared Euclidean distance from q to the box [lo, hi], coordinate by coordinate.
+double squared_distance_to_box(const double* q, const double* lo, const double* hi, std::size_t n);
+
 }  // namespace urbandict::similarity

@@ -13,6 +13,8 @@
 #include <string>
 #include <thread>
 
+#include "similarity/batch.hpp"
+
 namespace urbandict::similarity {
 namespace {
 
@@ -111,8 +113,14 @@ public:
     const std::size_t bins = std::clamp<std::size_t>(static_cast<std::size_t>(std::max(options.prefix_bins, 1)), 1, half);
     const bool max_norm = o.norm == error_norm::max;
     m_slack = max_norm ? max_norm_slack : numeric_slack;
-    m_spectral = 2 * bins;
-    m_tail = 2 * (half - bins);
+    // The building channel's features only when some structure has a building (and it
+    // counts): otherwise they are all 0, and the sums would only add zeros.
+    const double wb_used = std::max(0.0, o.building_weight);
+    bool buildings = false;
+    for (const auto& p : all) buildings = buildings || (wb_used > 0 && p.building_energy > 0);
+    m_channels = buildings ? 2 : 1;
+    m_spectral = m_channels * bins;
+    m_tail = m_channels * (half - bins);
     for (const auto& p : all) m_height = m_height || (o.height_weight > 0 && p.sig->height_m.has_value());
     m_dims = m_spectral + (m_height ? 1 : 0);
     const auto interpolation_loss = [&](std::size_t f) { return max_norm ? 1.0 - std::cos(M_PI * static_cast<double>(f) / n) : 0.0; };
@@ -134,11 +142,11 @@ public:
         const double parcel = std::sqrt(w * wp) * std::abs(all[i].parcel_spectrum[f]) / n;
         const double building = std::sqrt(w * wb) * std::abs(all[i].building_spectrum[f]) / n;
         if (f < bins) {
-          row[2 * f] = parcel;
-          row[2 * f + 1] = building;
+          row[m_channels * f] = parcel;
+          if (m_channels == 2) row[2 * f + 1] = building;
         } else {
-          tail[2 * (f - bins)] = static_cast<float>(parcel);
-          tail[2 * (f - bins) + 1] = static_cast<float>(building);
+          tail[m_channels * (f - bins)] = static_cast<float>(parcel);
+          if (m_channels == 2) tail[2 * (f - bins) + 1] = static_cast<float>(building);
         }
         const double eta = interpolation_loss(f);
         loss += eta * eta * (parcel * parcel + building * building);
@@ -164,22 +172,26 @@ public:
     return from(q, c, prefix_sum(q, c), std::max(m_loss_prefix[q], m_loss_prefix[c]));
   }
 
-  // Whether the same bound with every bin of the spectrum exceeds `limit`: tighter, and
-  // dearer, so the rest of the spectrum is read in chunks, from the low frequencies up, and
-  // the answer is given as soon as the bins read so far prove it (any subset of the bins is a
-  // bound, and the loss subtracted is that of all of them, never less).
-  bool refined_above(std::size_t q, std::size_t c, double limit) const {
+  // The same bound with every bin of the spectrum, tighter and dearer: the rest of the
+  // spectrum is read in chunks, from the low frequencies up, and once the bins read so far put
+  // the bound above `limit` the answer is +infinity without reading the others (any subset of
+  // the bins gives a bound, and the loss subtracted is that of all of them, never less).
+  double refined(std::size_t q, std::size_t c, double limit) const {
     const float* a = &m_tails[q * m_tail];
     const float* b = &m_tails[c * m_tail];
     const double loss = std::max(m_loss_full[q], m_loss_full[c]);
     double sum = prefix_sum(q, c);
     constexpr std::size_t chunk = 64;
+    double bound = 0;
     for (std::size_t d = 0; d < m_tail; d += chunk) {
-      sum += squared_distance(a + d, b + d, std::min(chunk, m_tail - d));
-      if (from(q, c, sum, loss) > limit) return true;
+      sum += squared_difference(a + d, b + d, std::min(chunk, m_tail - d));
+      bound = from(q, c, sum, loss);
+      if (bound > limit) return std::numeric_limits<double>::infinity();
     }
-    return false;
+    return bound;
   }
+
+  bool refined_above(std::size_t q, std::size_t c, double limit) const { return refined(q, c, limit) > limit; }
 
   // A lower bound of compare(all[q], all[c]).distance for every c whose tree coordinates are
   // at least sqrt(e2) from q's.
@@ -200,33 +212,8 @@ public:
   }
 
 private:
-  // Sum of squared differences, in double, in eight independent lanes so that it vectorises
-  // (a single running sum is one long chain of dependent additions).
-  static double squared_distance(const float* a, const float* b, std::size_t n) {
-    constexpr std::size_t lanes = 8;
-    double acc[lanes] = {};
-    std::size_t i = 0;
-    for (; i + lanes <= n; i += lanes)
-      for (std::size_t j = 0; j < lanes; ++j) {
-        const double x = static_cast<double>(a[i + j]) - static_cast<double>(b[i + j]);
-        acc[j] += x * x;
-      }
-    double sum = 0;
-    for (std::size_t j = 0; j < lanes; ++j) sum += acc[j];
-    for (; i < n; ++i) {
-      const double x = static_cast<double>(a[i]) - static_cast<double>(b[i]);
-      sum += x * x;
-    }
-    return sum;
-  }
-
-  double prefix_sum(std::size_t q, std::size_t c) const {
-    const double* a = row(q);
-    const double* b = row(c);
-    double sum = 0;
-    for (std::size_t d = 0; d < m_spectral; ++d) sum += (a[d] - b[d]) * (a[d] - b[d]);
-    return sum;
-  }
+  // (The sums are batch.cpp's vectorised kernels.)
+  double prefix_sum(std::size_t q, std::size_t c) const { return squared_difference(row(q), row(c), m_spectral); }
 
   double from(std::size_t q, std::size_t c, double sum, double loss) const {
     if (!m_usable) return 0.0;
@@ -247,7 +234,7 @@ private:
   compare_options m_o;
   bool m_usable = true;
   bool m_height = false;
-  std::size_t m_spectral = 0, m_dims = 0, m_tail = 0;
+  std::size_t m_channels = 2, m_spectral = 0, m_dims = 0, m_tail = 0;
   double m_slack = numeric_slack, m_eta = 0, m_sqrt_wp = 0;
   double m_max_rms = 0, m_max_height_feature = 0;
   std::vector<double> m_values;              // n x dims: the tree's coordinates
@@ -275,14 +262,7 @@ public:
 
   // Squared Euclidean distance from a feature vector to a cell's box.
   double box_distance2(std::size_t n, const double* q) const {
-    const double* lo = &m_lo[n * m_dims];
-    const double* hi = &m_hi[n * m_dims];
-    double sum = 0;
-    for (std::size_t d = 0; d < m_dims; ++d) {
-      const double out = q[d] < lo[d] ? lo[d] - q[d] : (q[d] > hi[d] ? q[d] - hi[d] : 0.0);
-      sum += out * out;
-    }
-    return sum;
+    return squared_distance_to_box(q, &m_lo[n * m_dims], &m_hi[n * m_dims], m_dims);
   }
 
 private:
@@ -478,7 +458,6 @@ private:
       if (top.key > kth) break;
       if (top.is_point) {
         if (shared != nullptr && from_finished(q, top.id, k, kth, best, *shared)) continue;
-        if (m_bounds.refinable() && best.size() == k && m_bounds.refined_above(q, top.id, kth)) continue;
         offer(best, k, exact_found(q, top.id, m_all, m_o.compare, c, p));
         continue;
       }
@@ -487,7 +466,12 @@ private:
         for (std::uint32_t i = n.begin; i < n.end; ++i) {
           const std::uint32_t j = m_tree.point(i);
           if (j == q) continue;
-          const double b = m_bounds.pair(q, j);
+          double b = m_bounds.pair(q, j);
+          if (b > kth) continue;
+          // The candidate goes into the queue under its bound with every bin: candidates are
+          // then compared in the order of the tighter bound, so the k-th distance falls sooner
+          // and fewer candidates are compared before the search ends.
+          if (m_bounds.refinable()) b = m_bounds.refined(q, j, kth);
           if (b > kth) continue;
           heap.push_back({b, j, true});
           std::push_heap(heap.begin(), heap.end(), later);
