@@ -122,6 +122,14 @@ public:
     m_spectral = m_channels * bins;
     m_tail = m_channels * (half - bins);
     for (const auto& p : all) m_height = m_height || (o.height_weight > 0 && p.sig->height_m.has_value());
+    // height_term() is exactly 0 when no structure has a height, or when the weight is 0 and
+    // every height finite.
+    bool heights_finite = true, any_height = false;
+    for (const auto& p : all) {
+      any_height = any_height || p.sig->height_m.has_value();
+      heights_finite = heights_finite && std::isfinite(p.sig->height_m.value_or(0.0));
+    }
+    m_plain = o.units == error_units::metres && (!any_height || (o.height_weight == 0 && heights_finite));
     m_dims = m_spectral + (m_height ? 1 : 0);
     const auto interpolation_loss = [&](std::size_t f) { return max_norm ? 1.0 - std::cos(M_PI * static_cast<double>(f) / n) : 0.0; };
     m_eta = interpolation_loss(bins - 1);
@@ -167,20 +175,26 @@ public:
   const double* row(std::size_t i) const { return &m_values[i * m_dims]; }
   bool refinable() const { return m_usable && m_tail > 0; }
 
-  // A lower bound of compare(all[q], all[c]).distance from the k-d tree's coordinates.
-  double pair(std::size_t q, std::size_t c) const {
-    return from(q, c, prefix_sum(q, c), std::max(m_loss_prefix[q], m_loss_prefix[c]));
+  // A lower bound of compare(all[q], all[c]).distance from the k-d tree's coordinates; with
+  // `sum`, the sum of squares it rests on (refined() starts from it).
+  double pair(std::size_t q, std::size_t c, double* sum = nullptr) const {
+    const double s = prefix_sum(q, c);
+    if (sum != nullptr) *sum = s;
+    return from(q, c, s, std::max(m_loss_prefix[q], m_loss_prefix[c]));
   }
 
   // The same bound with every bin of the spectrum, tighter and dearer: the rest of the
   // spectrum is read in chunks, from the low frequencies up, and once the bins read so far put
   // the bound above `limit` the answer is +infinity without reading the others (any subset of
   // the bins gives a bound, and the loss subtracted is that of all of them, never less).
-  double refined(std::size_t q, std::size_t c, double limit) const {
+  double refined(std::size_t q, std::size_t c, double limit) const { return refined(q, c, limit, prefix_sum(q, c)); }
+
+  // The same from pair()'s sum of squares.
+  double refined(std::size_t q, std::size_t c, double limit, double prefix) const {
     const float* a = &m_tails[q * m_tail];
     const float* b = &m_tails[c * m_tail];
     const double loss = std::max(m_loss_full[q], m_loss_full[c]);
-    double sum = prefix_sum(q, c);
+    double sum = prefix;
     constexpr std::size_t chunk = 64;
     double bound = 0;
     for (std::size_t d = 0; d < m_tail; d += chunk) {
@@ -218,6 +232,9 @@ private:
   double from(std::size_t q, std::size_t c, double sum, double loss) const {
     if (!m_usable) return 0.0;
     const double geometric = (1 - m_slack) * std::sqrt(sum) - loss - m_slack * (m_rms[q] + m_rms[c]);
+    // Metres and no height term: nothing more to read (the signatures are elsewhere in
+    // memory, one cache miss per candidate).
+    if (m_plain) return std::max(0.0, geometric);
     const signature& sa = *m_all[q].sig;
     const signature& sb = *m_all[c].sig;
     return std::max(0.0, geometric) * pair_scale(sa, sb, m_o) + height_term(sa, sb, m_o);
@@ -234,6 +251,7 @@ private:
   compare_options m_o;
   bool m_usable = true;
   bool m_height = false;
+  bool m_plain = false;  // metres, and the height term 0 for every pair
   std::size_t m_channels = 2, m_spectral = 0, m_dims = 0, m_tail = 0;
   double m_slack = numeric_slack, m_eta = 0, m_sqrt_wp = 0;
   double m_max_rms = 0, m_max_height_feature = 0;
@@ -466,12 +484,13 @@ private:
         for (std::uint32_t i = n.begin; i < n.end; ++i) {
           const std::uint32_t j = m_tree.point(i);
           if (j == q) continue;
-          double b = m_bounds.pair(q, j);
+          double prefix = 0;
+          double b = m_bounds.pair(q, j, &prefix);
           if (b > kth) continue;
           // The candidate goes into the queue under its bound with every bin: candidates are
           // then compared in the order of the tighter bound, so the k-th distance falls sooner
           // and fewer candidates are compared before the search ends.
-          if (m_bounds.refinable()) b = m_bounds.refined(q, j, kth);
+          if (m_bounds.refinable()) b = m_bounds.refined(q, j, kth, prefix);
           if (b > kth) continue;
           heap.push_back({b, j, true});
           std::push_heap(heap.begin(), heap.end(), later);

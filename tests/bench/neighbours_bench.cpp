@@ -15,6 +15,7 @@
 #include <vector>
 
 #include <gdal.h>
+#include <sys/resource.h>
 #include <ogrsf_frmts.h>
 
 #include "similarity/align.hpp"
@@ -100,6 +101,12 @@ const signed_layer& layer_of(std::size_t count) {
   return *slot;
 }
 
+double process_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 // Args: structures, threads (0: the default, one per core once compare() is thread-safe).
 void BM_ExactKnn(benchmark::State& state) {
   const signed_layer& layer = layer_of(static_cast<std::size_t>(state.range(0)));
@@ -107,8 +114,13 @@ void BM_ExactKnn(benchmark::State& state) {
   options.k = 32;
   options.threads = static_cast<int>(state.range(1));
   similarity::knn_statistics stats;
+  // CPU seconds of the whole process (all threads) over the search: the machine is shared, so
+  // wall-clock time moves with the load, while this moves much less.
+  const double cpu_before = process_cpu_seconds();
   for (auto _ : state) benchmark::DoNotOptimize(similarity::nearest_neighbours(layer.prepared, options, progress(), &stats));
+  const double cpu = process_cpu_seconds() - cpu_before;
   const auto n = static_cast<double>(layer.prepared.size());
+  state.counters["cpu_s_all_threads"] = cpu / static_cast<double>(state.iterations());
   state.counters["structures"] = n;
   state.counters["compares_per_query"] = static_cast<double>(stats.compares) / n;
   state.counters["pruned_percent"] = 100.0 * (1.0 - static_cast<double>(stats.compares) / (n * (n - 1)));
