@@ -129,7 +129,7 @@ private:
     const std::uint64_t key = (static_cast<std::uint64_t>(word) << 32) | static_cast<std::uint64_t>(member);
     const auto found = m_measured.find(key);
     if (found != m_measured.end()) return found->second;
-    const comparison c = measure(word, member);
+    const comparison c = aligned(word, member);
     measured m;
     m.distance = c.distance;
     if (c.distance <= m_o.eps) {
@@ -138,6 +138,34 @@ private:
     }
     return m_measured.emplace(key, m).first->second;
   }
+
+  // compare(a, b), searched once per unordered pair: compare() always searches the pair from
+  // the lower structure id and turns the rotation back for the other order, so doing the same
+  // here gives compare(b, a) bit for bit without a second search.
+  comparison aligned(std::size_t a, std::size_t b) {
+    const bool forward = m_all[a].sig->structure_id <= m_all[b].sig->structure_id;
+    const std::size_t lo = forward ? a : b, hi = forward ? b : a;
+    const std::uint64_t key = (static_cast<std::uint64_t>(lo) << 32) | static_cast<std::uint64_t>(hi);
+    auto found = m_aligned.find(key);
+    if (found == m_aligned.end()) {
+      const comparison full = measure(lo, hi);
+      found = m_aligned.emplace(key, alignment{full.distance, full.rotation_deg, full.parcel_term, full.building_term, full.mirrored}).first;
+    }
+    const alignment& k = found->second;
+    comparison c;
+    c.distance = k.distance;
+    c.rotation_deg = k.rotation_deg;
+    c.parcel_term = k.parcel_term;
+    c.building_term = k.building_term;
+    c.mirrored = k.mirrored;
+    if (!forward && !c.mirrored && c.rotation_deg != 0) c.rotation_deg = 360.0 - c.rotation_deg;
+    return c;
+  }
+  // What sampled_error needs of a comparison (the terms to the bit: they are doubles there too).
+  struct alignment {
+    double distance, rotation_deg, parcel_term, building_term;
+    bool mirrored;
+  };
 
   // ---- slots
   std::uint32_t find_class(std::uint32_t s) {
@@ -452,6 +480,22 @@ private:
       }
       // Merges hold class slots as they were; a merged slot has a new version and its own entries.
       if (!m_classes[op.a].alive || !m_classes[op.b].alive || m_classes[op.a].version != op.va || m_classes[op.b].version != op.vb) continue;
+      // A large union's cost is at least its representatives' error one under the other: that
+      // one comparison first, and the entry goes back if it no longer leads, before the
+      // union's comparisons are made.
+      const klass& A = m_classes[op.a];
+      const klass& B = m_classes[op.b];
+      if (!op.evaluated && A.members.size() + B.members.size() > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) {
+        const measured& ab = pair(A.rep, B.rep);
+        const measured& ba = pair(B.rep, A.rep);
+        if (!ab.within && !ba.within) continue;
+        const double bound = (1 - m_o.lambda) * std::min(ab.within ? ab.error : m_o.eps, ba.within ? ba.error : m_o.eps) / m_o.eps;
+        if (bound > op.key && !m_queue.empty() && later()(operation{bound, false, op.a, op.b, 0, 0, false}, m_queue.top())) {
+          op.key = bound;
+          m_queue.push(op);
+          continue;
+        }
+      }
       auto c = evaluate_merge(op.a, op.b);
       if (!c) continue;
       // Lazy: the entry held a lower bound; taken only if its true key still leads the queue.
@@ -677,6 +721,7 @@ private:
   double m_site_radius_sum = 0;
   std::size_t m_compares = 0;
   std::unordered_map<std::uint64_t, measured> m_measured;
+  std::unordered_map<std::uint64_t, alignment> m_aligned;
 };
 
 }  // namespace
