@@ -663,6 +663,8 @@ private:
       out.instances[s].alignment = similarity::compare(word, m_all[s], m_o.compare);
       out.instances[s].alignment.distance = similarity::sampled_error(word, m_all[s], out.instances[s].alignment, m_o.compare);
       if (out.words[chosen_word[s]].representative == s) out.instances[s].alignment = comparison{};
+      // The same functions on the same pair as when it was admitted: a difference is a bug.
+      if (!(out.instances[s].alignment.distance <= m_o.eps)) throw std::logic_error("an instance came out beyond eps");
     });
     m_compares += n;
     for (auto& w : out.words) {

@@ -119,6 +119,9 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   timing["dictionary_neighbours_s"] = d.stats.neighbours_s;
   timing["dictionary_queue_s"] = d.stats.queue_s;
   timing["dictionary_search_s"] = d.stats.search_s;
+  // The neighbour search reuses the queries other threads finished, so its comparison count
+  // (not its result) depends on their timing: it goes with the timings.
+  timing["neighbour_compares"] = d.stats.neighbour_compares;
   // The reconstructed city: each word laid onto each of its structures.
   std::vector<io::output_row> instance_rows, building_rows;
   instance_rows.reserve(n);
@@ -267,7 +270,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
                               {"ratio", bytes_before > 0 ? static_cast<double>(bytes_after) / static_cast<double>(bytes_before) : 0.0}}},
           {"word_sites", {{"count", d.sites.size()}, {"mean_radius_m", d.sites.empty() ? 0.0 : site_radius_sum / static_cast<double>(d.sites.size())},
                           {"clusters", d.cluster_of.empty() ? 0 : *std::max_element(d.cluster_of.begin(), d.cluster_of.end())}}},
-          {"queue", {{"candidate_pairs", d.stats.candidate_pairs}, {"neighbour_compares", d.stats.neighbour_compares},
+          {"queue", {{"candidate_pairs", d.stats.candidate_pairs},
                      {"compares", d.stats.compares}, {"merges", d.stats.merges}, {"joins", d.stats.joins},
                      {"words_after_queue", d.stats.words_after_queue}, {"retired", d.stats.retired}, {"adjacency_edges", adjacency.size()}}},
           {"timing", timing}};
