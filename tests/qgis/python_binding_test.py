@@ -51,7 +51,7 @@ class Scratch(unittest.TestCase):
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
-class Library(unittest.TestCase):
+class Library(Scratch):
     def test_versions_agree_with_the_header(self):
         header = os.path.join(os.path.dirname(os.environ["URBANDICT_PYTHON"]), "capi", "urbandict.h")
         with open(header) as f:
@@ -81,7 +81,7 @@ class Library(unittest.TestCase):
 
     def test_finds_the_library_next_to_the_module(self):
         # As the QGIS plugin zip ships them: module and library side by side, no variable.
-        with tempfile.TemporaryDirectory(dir=os.environ["URBANDICT_SCRATCH"]) as d:
+        with tempfile.TemporaryDirectory(dir=self.dir) as d:
             shutil.copy(os.path.join(os.environ["URBANDICT_PYTHON"], "urbandict.py"), d)
             shutil.copy(os.environ["URBANDICT_LIBRARY"], os.path.join(d, "liburbandict.so.1"))
             env = {k: v for k, v in os.environ.items() if k != "URBANDICT_LIBRARY"}
