@@ -211,24 +211,33 @@ std::vector<std::uint32_t> reseat_cover(const cover_problem& problem, std::vecto
 }
 
 
-std::vector<std::uint32_t> iterated_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen, int iterations) {
+std::vector<std::uint32_t> iterated_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen, int iterations,
+                                          const std::vector<std::uint32_t>* site, std::size_t sites, double site_cost) {
   const std::size_t candidates = problem.covers.size();
   if (chosen.size() < 2 || iterations <= 0) return chosen;
+  const bool steer = site != nullptr && site_cost > 0;
   std::vector<std::vector<std::uint32_t>> coverers(problem.elements);
   for (std::uint32_t c = 0; c < candidates; ++c)
     for (const std::uint32_t e : problem.covers[c]) coverers[e].push_back(c);
   std::vector<bool> in(candidates, false);
   std::vector<std::uint32_t> count(problem.elements, 0);
+  std::vector<std::int64_t> words_in(steer ? sites : 0, 0);
+  std::int64_t sites_used = 0;
   auto add = [&](std::uint32_t c) {
     in[c] = true;
     for (const std::uint32_t e : problem.covers[c]) ++count[e];
+    if (steer && words_in[(*site)[c]]++ == 0) ++sites_used;
   };
   auto drop = [&](std::uint32_t c) {
     in[c] = false;
     for (const std::uint32_t e : problem.covers[c]) --count[e];
+    if (steer && --words_in[(*site)[c]] == 0) --sites_used;
   };
+  // The objective: words, plus site_cost for every site holding one (lambda > 0).
+  auto objective = [&](std::size_t words) { return static_cast<double>(words) + site_cost * static_cast<double>(sites_used); };
   for (const std::uint32_t c : chosen) add(c);
   std::vector<std::uint32_t> current = chosen, best = chosen;
+  double current_cost = objective(current.size()), best_cost = current_cost;
   std::mt19937_64 random(0x75726264696374ull);  // fixed: the same problem, the same cover
   std::vector<std::uint32_t> gain(candidates, 0), touched, uncovered;
   for (int it = 0; it < iterations; ++it) {
@@ -243,7 +252,8 @@ std::vector<std::uint32_t> iterated_cover(const cover_problem& problem, std::vec
     near.erase(std::unique(near.begin(), near.end()), near.end());
     drop(w);
     if (!near.empty()) drop(near[random() % near.size()]);
-    // Cover again, greedily: most newly covered first, ties at random.
+    // Cover again, greedily: most newly covered first (steered: a site already used counts
+    // as site_cost more covered), ties at random.
     uncovered.clear();
     for (std::uint32_t e = 0; e < problem.elements; ++e)
       if (count[e] == 0) uncovered.push_back(e);
@@ -252,11 +262,14 @@ std::vector<std::uint32_t> iterated_cover(const cover_problem& problem, std::vec
       for (const std::uint32_t e : uncovered)
         for (const std::uint32_t c : coverers[e])
           if (gain[c]++ == 0) touched.push_back(c);
+      auto score = [&](std::uint32_t c) {
+        return static_cast<double>(gain[c]) + (steer && words_in[(*site)[c]] > 0 ? site_cost : 0.0);
+      };
       std::uint32_t pick = touched.front();
       std::uint64_t tie = random();
       for (const std::uint32_t c : touched) {
         const std::uint64_t t = random();
-        if (gain[c] > gain[pick] || (gain[c] == gain[pick] && t < tie)) {
+        if (score(c) > score(pick) || (score(c) == score(pick) && t < tie)) {
           pick = c;
           tie = t;
         }
@@ -278,9 +291,14 @@ std::vector<std::uint32_t> iterated_cover(const cover_problem& problem, std::vec
       if (redundant) drop(c);
     }
     std::vector<std::uint32_t> next = marked(in);
-    if (next.size() <= current.size()) {
+    const double next_cost = objective(next.size());
+    if (next_cost <= current_cost) {
       current = std::move(next);
-      if (current.size() < best.size()) best = current;
+      current_cost = next_cost;
+      if (current_cost < best_cost) {
+        best = current;
+        best_cost = current_cost;
+      }
     } else {
       for (const std::uint32_t c : next) drop(c);
       for (const std::uint32_t c : before) add(c);

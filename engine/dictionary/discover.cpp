@@ -617,8 +617,12 @@ private:
       const int iterations = static_cast<int>(std::min<std::size_t>(20000, 20 * chosen.size() + 200));
       chosen = improve_cover(problem, iterated_cover(problem, std::move(chosen), iterations));
       if (m_o.lambda > 0) {
+        // Steering: a site costs lambda / (1 - lambda) words (capped at 4), so at lambda 0.5 a
+        // word more is worth a site less; then words move into sites that hold more words.
         std::vector<std::uint32_t> site(candidates);
         for (std::uint32_t c = 0; c < candidates; ++c) site[c] = find_cluster(m_cluster_of[candidate_rep[c]]);
+        const double site_cost = std::min(4.0, m_o.lambda / std::max(1e-9, 1 - m_o.lambda));
+        chosen = iterated_cover(problem, std::move(chosen), iterations, &site, n, site_cost);
         chosen = reseat_cover(problem, std::move(chosen), site, n);
       }
       if (!is_cover(problem, chosen)) throw std::logic_error("the local search lost a structure's word");
