@@ -1,6 +1,7 @@
 #include "dictionary/cover.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <queue>
 #include <random>
 
@@ -219,44 +220,67 @@ std::vector<std::uint32_t> iterated_cover(const cover_problem& problem, std::vec
   std::vector<std::vector<std::uint32_t>> coverers(problem.elements);
   for (std::uint32_t c = 0; c < candidates; ++c)
     for (const std::uint32_t e : problem.covers[c]) coverers[e].push_back(c);
-  std::vector<bool> in(candidates, false);
+  // The chosen candidates as a list with each one's place in it (removal by swap), so an
+  // iteration costs what it touches, not the size of the layer.
+  constexpr std::uint32_t out = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint32_t> list, place(candidates, out);
   std::vector<std::uint32_t> count(problem.elements, 0);
   std::vector<std::int64_t> words_in(steer ? sites : 0, 0);
   std::int64_t sites_used = 0;
   auto add = [&](std::uint32_t c) {
-    in[c] = true;
+    place[c] = static_cast<std::uint32_t>(list.size());
+    list.push_back(c);
     for (const std::uint32_t e : problem.covers[c]) ++count[e];
     if (steer && words_in[(*site)[c]]++ == 0) ++sites_used;
   };
   auto drop = [&](std::uint32_t c) {
-    in[c] = false;
+    const std::uint32_t at = place[c];
+    list[at] = list.back();
+    place[list[at]] = at;
+    list.pop_back();
+    place[c] = out;
     for (const std::uint32_t e : problem.covers[c]) --count[e];
     if (steer && --words_in[(*site)[c]] == 0) --sites_used;
   };
   // The objective: words, plus site_cost for every site holding one (lambda > 0).
-  auto objective = [&](std::size_t words) { return static_cast<double>(words) + site_cost * static_cast<double>(sites_used); };
+  auto objective = [&] { return static_cast<double>(list.size()) + site_cost * static_cast<double>(sites_used); };
+  std::sort(chosen.begin(), chosen.end());
   for (const std::uint32_t c : chosen) add(c);
-  std::vector<std::uint32_t> current = chosen, best = chosen;
-  double current_cost = objective(current.size()), best_cost = current_cost;
+  std::vector<std::uint32_t> best = chosen;
+  double current_cost = objective(), best_cost = current_cost;
   std::mt19937_64 random(0x75726264696374ull);  // fixed: the same problem, the same cover
-  std::vector<std::uint32_t> gain(candidates, 0), touched, uncovered;
-  for (int it = 0; it < iterations; ++it) {
-    const std::vector<std::uint32_t> before = current;
-    // Two nearby words out.
-    const std::uint32_t w = current[random() % current.size()];
-    std::vector<std::uint32_t> near;
+  std::vector<std::uint32_t> gain(candidates, 0), touched, uncovered, dropped, added, nearby;
+  std::vector<std::uint32_t> seen(candidates, 0), fresh(candidates, 0);
+  std::uint32_t stamp = 0;
+  for (int it = 0; it < iterations && list.size() >= 2; ++it) {
+    dropped.clear();
+    added.clear();
+    // Two nearby words out: one at random, one sharing a structure with it.
+    const std::uint32_t w = list[random() % list.size()];
+    nearby.clear();
+    ++stamp;
     for (const std::uint32_t e : problem.covers[w])
       for (const std::uint32_t c : coverers[e])
-        if (in[c] && c != w) near.push_back(c);
-    std::sort(near.begin(), near.end());
-    near.erase(std::unique(near.begin(), near.end()), near.end());
+        if (place[c] != out && c != w && seen[c] != stamp) {
+          seen[c] = stamp;
+          nearby.push_back(c);
+        }
+    std::sort(nearby.begin(), nearby.end());
     drop(w);
-    if (!near.empty()) drop(near[random() % near.size()]);
-    // Cover again, greedily: most newly covered first (steered: a site already used counts
-    // as site_cost more covered), ties at random.
+    dropped.push_back(w);
+    if (!nearby.empty()) {
+      const std::uint32_t v = nearby[random() % nearby.size()];
+      drop(v);
+      dropped.push_back(v);
+    }
+    // What they alone covered, covered again greedily: most newly covered first (steered: a
+    // site already used counts as site_cost more covered), ties at random.
     uncovered.clear();
-    for (std::uint32_t e = 0; e < problem.elements; ++e)
-      if (count[e] == 0) uncovered.push_back(e);
+    for (const std::uint32_t d : dropped)
+      for (const std::uint32_t e : problem.covers[d])
+        if (count[e] == 0) uncovered.push_back(e);
+    std::sort(uncovered.begin(), uncovered.end());
+    uncovered.erase(std::unique(uncovered.begin(), uncovered.end()), uncovered.end());
     while (!uncovered.empty()) {
       touched.clear();
       for (const std::uint32_t e : uncovered)
@@ -276,33 +300,49 @@ std::vector<std::uint32_t> iterated_cover(const cover_problem& problem, std::vec
       }
       for (const std::uint32_t c : touched) gain[c] = 0;
       add(pick);
+      added.push_back(pick);
+      fresh[pick] = static_cast<std::uint32_t>(it) + 1;
       std::vector<std::uint32_t> still;
       for (const std::uint32_t e : uncovered)
         if (count[e] == 0) still.push_back(e);
       uncovered.swap(still);
     }
-    // Drop what became redundant, in random order.
-    std::vector<std::uint32_t> now = marked(in);
-    std::shuffle(now.begin(), now.end(), random);
-    for (const std::uint32_t c : now) {
+    // Only words sharing a structure with an added one can have become redundant: those, in
+    // random order.
+    nearby.clear();
+    ++stamp;
+    for (const std::uint32_t c : added)
+      for (const std::uint32_t e : problem.covers[c])
+        for (const std::uint32_t o : coverers[e])
+          if (place[o] != out && seen[o] != stamp) {
+            seen[o] = stamp;
+            nearby.push_back(o);
+          }
+    std::sort(nearby.begin(), nearby.end());
+    std::shuffle(nearby.begin(), nearby.end(), random);
+    for (const std::uint32_t c : nearby) {
       bool redundant = true;
       for (const std::uint32_t e : problem.covers[c])
         if (count[e] < 2) { redundant = false; break; }
-      if (redundant) drop(c);
+      if (!redundant) continue;
+      drop(c);
+      if (fresh[c] != static_cast<std::uint32_t>(it) + 1) dropped.push_back(c);  // only what was there before
     }
-    std::vector<std::uint32_t> next = marked(in);
-    const double next_cost = objective(next.size());
+    const double next_cost = objective();
     if (next_cost <= current_cost) {
-      current = std::move(next);
       current_cost = next_cost;
       if (current_cost < best_cost) {
-        best = current;
         best_cost = current_cost;
+        best = list;
+        std::sort(best.begin(), best.end());
       }
     } else {
-      for (const std::uint32_t c : next) drop(c);
-      for (const std::uint32_t c : before) add(c);
-      current = before;
+      // Undo, in reverse: the cover as it was (its list order may differ; nothing depends on
+      // it but the random picks, which are the same on every run).
+      for (const std::uint32_t c : added)
+        if (place[c] != out) drop(c);
+      for (const std::uint32_t c : dropped)
+        if (place[c] == out) add(c);
     }
   }
   return best;
