@@ -614,7 +614,10 @@ private:
       chosen = from_greedy.size() < from_queue.size() ? std::move(from_greedy) : std::move(from_queue);
       // Then iterated local search; its length grows with the layer, bounded so a large
       // layer's run stays dominated by its measuring, not by this.
-      const int iterations = static_cast<int>(std::min<std::size_t>(200000, 200 * chosen.size() + 2000));
+      // (On the whole eps-graph of a small layer a long search pays; on the queue's words of a
+      // large one, whose words cover hundreds of structures each, it found no word more.)
+      const std::size_t per_word = full ? 200 : 20;
+      const int iterations = static_cast<int>(std::min<std::size_t>(200000, per_word * chosen.size() + 2000));
       chosen = improve_cover(problem, iterated_cover(problem, std::move(chosen), iterations));
       if (m_o.lambda > 0) {
         // Steering: a site costs lambda / (1 - lambda) words (capped at 4), so at lambda 0.5 a
