@@ -218,7 +218,6 @@ private:
     const auto found = similarity::nearest_neighbours(m_all, knn, m_p.sub(0.0, 0.5), &stats);
     out.stats.neighbour_compares = stats.compares;
     std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
-    std::vector<double> distance;
     for (std::uint32_t i = 0; i < found.size(); ++i)
       for (const auto& nb : found[i])
         if (nb.distance <= m_o.eps) pairs.emplace_back(std::min<std::uint32_t>(i, static_cast<std::uint32_t>(nb.index)),
@@ -226,13 +225,17 @@ private:
     std::sort(pairs.begin(), pairs.end());
     pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
     out.stats.candidate_pairs = pairs.size();
-    // Distances again from the lists (both ends hold the same number: compare is symmetric).
+    // One entry per pair, from whichever list holds it (a pair may be in one list only: the
+    // relation is not symmetric); both ends hold the same distance, compare being symmetric.
     for (std::uint32_t i = 0; i < found.size(); ++i)
       for (const auto& nb : found[i]) {
-        if (!(nb.distance <= m_o.eps) || nb.index < i) continue;
-        m_initial.push_back({(1 - m_o.lambda) * nb.distance / m_o.eps, false, i,
-                             static_cast<std::uint32_t>(nb.index), 0, 0, false});
+        if (!(nb.distance <= m_o.eps)) continue;
+        const auto j = static_cast<std::uint32_t>(nb.index);
+        m_initial.push_back({(1 - m_o.lambda) * nb.distance / m_o.eps, false, std::min(i, j), std::max(i, j), 0, 0, false});
       }
+    std::sort(m_initial.begin(), m_initial.end(), [](const operation& x, const operation& y) { return x.a < y.a || (x.a == y.a && x.b < y.b); });
+    m_initial.erase(std::unique(m_initial.begin(), m_initial.end(), [](const operation& x, const operation& y) { return x.a == y.a && x.b == y.b; }),
+                    m_initial.end());
     for (const auto& [a, b] : pairs) {
       m_classes[a].neighbours.push_back(b);
       m_classes[b].neighbours.push_back(a);

@@ -1,16 +1,16 @@
 #pragma once
 // Dictionary discovery (the paper's sections 3.1, 3.2 and 4): equivalence classes and spatial
-// clusters grow bottom-up from one priority queue of operations, and a final local search
-// retires words whose members all fit other words.
+// clusters grow bottom-up from one priority queue of operations; then a local search on the
+// eps-graph chooses the fewest words (cover.hpp).
 //
 // - A class starts as one structure. Merging two classes is legal only if every member of the
-//   merged class lies within eps of its new representative (by similarity::compare), so the
-//   dictionary guarantees the error bound for every structure. The representative is a real
-//   member: the legal candidate with the least combined key, then the least total error (the
-//   medoid), then the lowest index. Candidates: the two representatives, and every member
-//   when the merged class is small (medoid_limit); a class more than four times larger than
-//   the other keeps its representative (trying the small one's would cost the large class's
-//   size in comparisons for a change that seldom pays).
+//   merged class lies within eps of its new representative (by similarity::sampled_error of
+//   similarity::compare), so the dictionary guarantees the error bound for every structure.
+//   The representative is a real member: the legal candidate with the least key, then the
+//   least total error (the medoid), then the lowest index. Candidates: every member when the
+//   merged class is small (medoid_limit); else the larger class's representative, and the
+//   smaller's only if that fails (trying both would cost the larger class's size in
+//   comparisons, for a choice the local search revisits anyway).
 // - Merge candidates come from each structure's exact k nearest neighbours within eps.
 // - A cluster starts as one structure and joins adjacent ones (touching, or within the
 //   adjacency gap), while its radius stays within cluster_radius_max_m.
@@ -18,10 +18,11 @@
 //   the site term being 1 / (1 + the other words in the representative's cluster), so with
 //   lambda > 0 representatives gather in clusters that already hold words (compact word
 //   sites); a join's key is its radius / cluster_radius_max_m. lambda = 0 is instancing only.
-// - Then the retire pass: in order of fewest members (lambda > 0: fewest words in the site
-//   first), a word is retired when each of its members lies within eps of another remaining
-//   word; members move to their nearest remaining word. Every structure finally belongs to
-//   its nearest remaining word within eps (it always has one).
+//   Merge entries are lazy: keyed by a lower bound, measured when they reach the top.
+// - Then the local search: the candidate words are every structure (up to full_graph_limit
+//   structures) or the queue's words; the queue's cover and greedy set cover are improved
+//   (cover.hpp) and the smaller kept; with lambda > 0 words are traded against sites. Every
+//   structure finally belongs to its nearest remaining word within eps (it always has one).
 // Every step is deterministic: ties break by index, never by address or thread timing.
 #include <cstdint>
 #include <functional>
@@ -61,7 +62,7 @@ enum class step_kind { merge, join, retire };
 struct step_record {
   std::int64_t step = 0;
   step_kind kind = step_kind::merge;
-  double cost = 0;                 // merge and retire: largest member error; join: the cluster's radius (m)
+  double cost = 0;                 // merge: largest member error; join: the cluster's radius (m); retire: 0
   double key = 0;                  // the queue key it was taken at (retire: 0)
   std::int64_t words = 0;          // after the step
   std::int64_t clusters = 0;
