@@ -93,6 +93,9 @@ public:
     m_p.report(0.5, "queue");
     offer_joins(adjacency);
     drain(out);
+    // The queue's pair caches are done with; what comes next reuses their memory.
+    std::unordered_map<std::uint64_t, measured>().swap(m_measured);
+    std::unordered_map<std::uint64_t, alignment>().swap(m_aligned);
     lap(out.stats.queue_s);
     out.stats.words_after_queue = live_classes();
     m_p.report(0.8, "retiring words");
