@@ -28,22 +28,22 @@ kiss_fftr_cfg plan(int n, bool inverse) {
   return cfg;
 }
 
-std::vector<cpx> spectrum(const std::vector<float>& samples) {
+std::vector<std::complex<float>> spectrum(const std::vector<float>& samples) {
   const int n = static_cast<int>(samples.size());
   std::vector<kiss_fft_cpx> out(static_cast<std::size_t>(n / 2 + 1));
   kiss_fftr(plan(n, false), samples.data(), out.data());
-  std::vector<cpx> s(out.size());
-  for (std::size_t i = 0; i < out.size(); ++i) s[i] = cpx(out[i].r, out[i].i);
+  std::vector<std::complex<float>> s(out.size());
+  for (std::size_t i = 0; i < out.size(); ++i) s[i] = std::complex<float>(out[i].r, out[i].i);
   return s;
 }
 
 // Sum of squares of the samples, by Parseval from the half spectrum, so that distances and
 // the lower bound rest on the same (single-precision) spectra and the bound holds exactly.
-double parseval_energy(const std::vector<cpx>& spectrum, int n) {
+double parseval_energy(const std::vector<std::complex<float>>& spectrum, int n) {
   double e = 0;
   for (std::size_t f = 0; f < spectrum.size(); ++f) {
     const bool edge = f == 0 || (n % 2 == 0 && static_cast<int>(f) == n / 2);
-    e += (edge ? 1.0 : 2.0) * std::norm(spectrum[f]);
+    e += (edge ? 1.0 : 2.0) * std::norm(cpx(spectrum[f]));
   }
   return e / n;
 }
@@ -108,11 +108,12 @@ bool skips_building(const prepared& a, const prepared& b, const compare_options&
 URBANDICT_ALIGN_CLONES
 void fill_products(product_spectrum& p, const prepared& a, const prepared& b, const compare_options& o, bool mirrored) {
   const std::size_t half = a.parcel_spectrum.size();
-  // std::complex<double> is laid out as two doubles (real, imaginary), by the standard.
-  const double* ap = reinterpret_cast<const double*>(a.parcel_spectrum.data());
-  const double* ab = reinterpret_cast<const double*>(a.building_spectrum.data());
-  const double* bp = reinterpret_cast<const double*>(b.parcel_spectrum.data());
-  const double* bb = reinterpret_cast<const double*>(b.building_spectrum.data());
+  // std::complex<float> is laid out as two floats (real, imaginary), by the standard; every
+  // product below is taken in double (a double operand promotes the float one).
+  const float* ap = reinterpret_cast<const float*>(a.parcel_spectrum.data());
+  const float* ab = reinterpret_cast<const float*>(a.building_spectrum.data());
+  const float* bp = reinterpret_cast<const float*>(b.parcel_spectrum.data());
+  const float* bb = reinterpret_cast<const float*>(b.building_spectrum.data());
   // Mirroring A (theta -> -theta) conjugates its spectrum, so the mirror's product A B is
   // conj(conj(A)) B.
   const double sign = mirrored ? -1.0 : 1.0;
@@ -202,17 +203,18 @@ peak_slope correlation_slope(const double* cr, const double* ci, const double* f
 template <bool building>
 __attribute__((always_inline)) inline std::pair<double, double> channel_correlations_of(const prepared& a, const prepared& b, bool mirrored, double alpha) {
   const std::size_t half = a.parcel_spectrum.size();
-  const double* ap = reinterpret_cast<const double*>(a.parcel_spectrum.data());
-  const double* ab = reinterpret_cast<const double*>(a.building_spectrum.data());
-  const double* bp = reinterpret_cast<const double*>(b.parcel_spectrum.data());
-  const double* bb = reinterpret_cast<const double*>(b.building_spectrum.data());
+  const float* ap = reinterpret_cast<const float*>(a.parcel_spectrum.data());
+  const float* ab = reinterpret_cast<const float*>(a.building_spectrum.data());
+  const float* bp = reinterpret_cast<const float*>(b.parcel_spectrum.data());
+  const float* bb = reinterpret_cast<const float*>(b.building_spectrum.data());
   const double sign = mirrored ? -1.0 : 1.0;
   const int n = a.sig->samples;
   rotors r(alpha);
   double va[lanes] = {}, vb[lanes] = {};
-  auto term = [&](const double* x, const double* z, std::size_t f, double re, double im) {
-    const double pr = x[2 * f] * z[2 * f] + sign * x[2 * f + 1] * z[2 * f + 1];
-    const double pi = x[2 * f] * z[2 * f + 1] - sign * x[2 * f + 1] * z[2 * f];
+  auto term = [&](const float* x, const float* z, std::size_t f, double re, double im) {
+    const double xr = x[2 * f], xi = x[2 * f + 1], zr = z[2 * f], zi = z[2 * f + 1];
+    const double pr = xr * zr + sign * xi * zi;
+    const double pi = xr * zi - sign * xi * zr;
     return pr * re - pi * im;  // Re(P_f e^{i f alpha})
   };
   // Whole blocks of lanes at weight 2; then the last bins, whose rotors the recurrence has
@@ -338,8 +340,8 @@ prepared prepare(const signature& sig) {
   p.sig = &sig;
   p.parcel_spectrum = spectrum(sig.parcel_radius);
   p.building_spectrum = spectrum(sig.building_radius);
-  for (const auto& v : p.parcel_spectrum) p.parcel_magnitude.push_back(std::abs(v));
-  for (const auto& v : p.building_spectrum) p.building_magnitude.push_back(std::abs(v));
+  for (const auto& v : p.parcel_spectrum) p.parcel_magnitude.push_back(std::abs(cpx(v)));
+  for (const auto& v : p.building_spectrum) p.building_magnitude.push_back(std::abs(cpx(v)));
   p.parcel_energy = parseval_energy(p.parcel_spectrum, sig.samples);
   p.building_energy = parseval_energy(p.building_spectrum, sig.samples);
   return p;

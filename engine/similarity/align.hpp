@@ -35,8 +35,10 @@ struct compare_options {
 struct prepared {
   const signature* sig = nullptr;
   const image_signature* image = nullptr;  // the polar image patch (K angles), when there is a raster
-  std::vector<std::complex<double>> parcel_spectrum;    // N/2 + 1 bins (real FFT of the N rays)
-  std::vector<std::complex<double>> building_spectrum;
+  // N/2 + 1 bins (real FFT of the N rays). KISS FFT is single precision here, so the spectra
+  // are floats exactly: kept as floats (half the memory), and every use reads them into double.
+  std::vector<std::complex<float>> parcel_spectrum;
+  std::vector<std::complex<float>> building_spectrum;
   std::vector<double> parcel_magnitude;    // |spectrum| per bin, for the rotation-invariant bound
   std::vector<double> building_magnitude;
   double parcel_energy = 0;    // sum of squares

@@ -15,7 +15,8 @@ double unseen_energy(const prepared& p, std::size_t bins, const compare_options&
   const int n = p.sig->samples;
   double seen = 0;
   for (std::size_t f = 0; f < bins; ++f) {
-    const double power = o.parcel_weight * std::norm(p.parcel_spectrum[f]) + o.building_weight * std::norm(p.building_spectrum[f]);
+    const double power = o.parcel_weight * std::norm(std::complex<double>(p.parcel_spectrum[f])) +
+                          o.building_weight * std::norm(std::complex<double>(p.building_spectrum[f]));
     seen += (f == 0 ? 1.0 : 2.0) * power;
     if (f == bins - 1) seen -= power;  // one copy of bin K/2 is seen
   }

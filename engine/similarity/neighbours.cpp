@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <complex>
 #include <cstdint>
 #include <exception>
 #include <limits>
@@ -147,8 +148,8 @@ public:
       for (std::size_t f = 0; f < half; ++f) {
         const bool edge = f == 0 || (n % 2 == 0 && f == static_cast<std::size_t>(n / 2));
         const double w = edge ? 1.0 : 2.0;
-        const double parcel = std::sqrt(w * wp) * std::abs(all[i].parcel_spectrum[f]) / n;
-        const double building = std::sqrt(w * wb) * std::abs(all[i].building_spectrum[f]) / n;
+        const double parcel = std::sqrt(w * wp) * std::abs(std::complex<double>(all[i].parcel_spectrum[f])) / n;
+        const double building = std::sqrt(w * wb) * std::abs(std::complex<double>(all[i].building_spectrum[f])) / n;
         if (f < bins) {
           row[m_channels * f] = parcel;
           if (m_channels == 2) row[2 * f + 1] = building;

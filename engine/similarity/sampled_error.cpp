@@ -24,10 +24,11 @@ kiss_fftr_cfg inverse_plan(int n) {
 }
 
 // a's rays laid onto b's angles: a(theta - alpha), or a(alpha - theta) when mirrored.
-void placed_rays(const std::vector<std::complex<double>>& spectrum, int n, double alpha, bool mirrored, std::vector<float>& out) {
+void placed_rays(const std::vector<std::complex<float>>& spectrum, int n, double alpha, bool mirrored, std::vector<float>& out) {
   std::vector<kiss_fft_cpx> turned(spectrum.size());
   for (std::size_t f = 0; f < spectrum.size(); ++f) {
-    const std::complex<double> s = mirrored ? std::conj(spectrum[f]) : spectrum[f];
+    const std::complex<double> bin(spectrum[f]);
+    const std::complex<double> s = mirrored ? std::conj(bin) : bin;
     const std::complex<double> v = s * std::polar(1.0, -static_cast<double>(f) * alpha) / static_cast<double>(n);
     turned[f] = {static_cast<float>(v.real()), static_cast<float>(v.imag())};
   }

@@ -66,7 +66,8 @@ void BM_ComparePlainSearch(benchmark::State& state) {
     for (std::size_t c = 0; c < s.all.size(); ++c) {
       const auto& b = s.all[c];
       for (std::size_t f = 0; f < bins; ++f) {
-        const auto p = std::conj(a.parcel_spectrum[f]) * b.parcel_spectrum[f] + std::conj(a.building_spectrum[f]) * b.building_spectrum[f];
+        const std::complex<double> ap(a.parcel_spectrum[f]), ab(a.building_spectrum[f]), bp(b.parcel_spectrum[f]), bb(b.building_spectrum[f]);
+        const auto p = std::conj(ap) * bp + std::conj(ab) * bb;
         product[f] = {static_cast<float>(p.real()), static_cast<float>(p.imag())};
       }
       kiss_fftri(inverse, product.data(), correlation.data());

@@ -149,12 +149,13 @@ INSTANTIATE_TEST_SUITE_P(Tenerife, AlignRealParcels, ::testing::Values(0, 17, 40
 double reference_squared(const similarity::prepared& a, const similarity::prepared& b, bool mirrored, double alpha,
                          const similarity::compare_options& o) {
   const int n = a.sig->samples;
-  auto channel = [&](const std::vector<std::complex<double>>& x, const std::vector<std::complex<double>>& z, double ex, double ez) {
+  auto channel = [&](const std::vector<std::complex<float>>& x, const std::vector<std::complex<float>>& z, double ex, double ez) {
     double correlation = 0;
     for (std::size_t f = 0; f < x.size(); ++f) {
       const double w = (f == 0 || 2 * f == static_cast<std::size_t>(n)) ? 1.0 : 2.0;
-      const std::complex<double> xa = mirrored ? x[f] : std::conj(x[f]);
-      correlation += w * (xa * z[f] * std::polar(1.0, static_cast<double>(f) * alpha)).real();
+      const std::complex<double> xf(x[f]), zf(z[f]);
+      const std::complex<double> xa = mirrored ? xf : std::conj(xf);
+      correlation += w * (xa * zf * std::polar(1.0, static_cast<double>(f) * alpha)).real();
     }
     return std::max(0.0, (ex + ez - 2 * correlation / n) / n);
   };
