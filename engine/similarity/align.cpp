@@ -340,6 +340,9 @@ prepared prepare(const signature& sig) {
   p.sig = &sig;
   p.parcel_spectrum = spectrum(sig.parcel_radius);
   p.building_spectrum = spectrum(sig.building_radius);
+  // Sized exactly (push_back would leave up to twice the room: 4 KB a structure).
+  p.parcel_magnitude.reserve(p.parcel_spectrum.size());
+  p.building_magnitude.reserve(p.building_spectrum.size());
   for (const auto& v : p.parcel_spectrum) p.parcel_magnitude.push_back(std::abs(cpx(v)));
   for (const auto& v : p.building_spectrum) p.building_magnitude.push_back(std::abs(cpx(v)));
   p.parcel_energy = parseval_energy(p.parcel_spectrum, sig.samples);
