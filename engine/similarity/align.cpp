@@ -8,6 +8,7 @@
 
 #include <kissfft/kiss_fftr.h>
 
+#include "similarity/fft_plan.hpp"
 #include "similarity/image_signature.hpp"
 
 namespace urbandict::similarity {
@@ -15,23 +16,10 @@ namespace {
 
 using cpx = std::complex<double>;
 
-// KISS FFT plans, one per size and direction and per thread: kiss_fftr and kiss_fftri keep
-// their scratch buffers inside the plan, so a plan shared by two threads would let two
-// comparisons overwrite each other's work.
-kiss_fftr_cfg plan(int n, bool inverse) {
-  thread_local std::vector<std::pair<std::pair<int, bool>, std::unique_ptr<void, void (*)(void*)>>> plans;
-  for (const auto& [key, cfg] : plans)
-    if (key.first == n && key.second == inverse) return static_cast<kiss_fftr_cfg>(cfg.get());
-  kiss_fftr_cfg cfg = kiss_fftr_alloc(n, inverse ? 1 : 0, nullptr, nullptr);
-  if (cfg == nullptr) throw std::invalid_argument("KISS FFT cannot transform " + std::to_string(n) + " points (K must be even)");
-  plans.emplace_back(std::make_pair(n, inverse), std::unique_ptr<void, void (*)(void*)>(cfg, &kiss_fftr_free));
-  return cfg;
-}
-
 std::vector<std::complex<float>> spectrum(const std::vector<float>& samples) {
   const int n = static_cast<int>(samples.size());
   std::vector<kiss_fft_cpx> out(static_cast<std::size_t>(n / 2 + 1));
-  kiss_fftr(plan(n, false), samples.data(), out.data());
+  kiss_fftr(fft_plan(n, false), samples.data(), out.data());
   std::vector<std::complex<float>> s(out.size());
   for (std::size_t i = 0; i < out.size(); ++i) s[i] = std::complex<float>(out[i].r, out[i].i);
   return s;
@@ -335,6 +323,16 @@ double max_deviation(const prepared& a, const prepared& b, const compare_options
 
 }  // namespace
 
+kiss_fftr_cfg fft_plan(int n, bool inverse) {
+  thread_local std::vector<std::pair<std::pair<int, bool>, std::unique_ptr<void, void (*)(void*)>>> plans;
+  for (const auto& [key, cfg] : plans)
+    if (key.first == n && key.second == inverse) return static_cast<kiss_fftr_cfg>(cfg.get());
+  kiss_fftr_cfg cfg = kiss_fftr_alloc(n, inverse ? 1 : 0, nullptr, nullptr);
+  if (cfg == nullptr) throw std::invalid_argument("KISS FFT cannot transform " + std::to_string(n) + " points (K must be even)");
+  plans.emplace_back(std::make_pair(n, inverse), std::unique_ptr<void, void (*)(void*)>(cfg, &kiss_fftr_free));
+  return cfg;
+}
+
 prepared prepare(const signature& sig) {
   prepared p;
   p.sig = &sig;
@@ -372,7 +370,7 @@ comparison compare_ordered(const prepared& a, const prepared& b, const compare_o
       const double w = bin_weight(f, n) == 1.0 ? 1.0 : 0.5;
       low[f] = {static_cast<float>(w * p.re[f]), static_cast<float>(w * p.im[f])};
     }
-    kiss_fftri(plan(k, true), low.data(), correlation.data());
+    kiss_fftri(fft_plan(k, true), low.data(), correlation.data());
     auto peak = static_cast<int>(std::max_element(correlation.begin(), correlation.end()) - correlation.begin());
     const bool with_image = o.image_weight > 0 && a.image != nullptr && b.image != nullptr;
     std::vector<std::optional<double>> image_at;

@@ -9,19 +9,10 @@
 
 #include <kissfft/kiss_fftr.h>
 
+#include "similarity/fft_plan.hpp"
+
 namespace urbandict::similarity {
 namespace {
-
-// One inverse plan per size and thread (a KISS FFT plan holds its scratch buffers).
-kiss_fftr_cfg inverse_plan(int n) {
-  thread_local std::vector<std::pair<int, std::unique_ptr<void, void (*)(void*)>>> plans;
-  for (const auto& [size, cfg] : plans)
-    if (size == n) return static_cast<kiss_fftr_cfg>(cfg.get());
-  kiss_fftr_cfg cfg = kiss_fftr_alloc(n, 1, nullptr, nullptr);
-  if (cfg == nullptr) throw std::invalid_argument("KISS FFT cannot transform " + std::to_string(n) + " points");
-  plans.emplace_back(n, std::unique_ptr<void, void (*)(void*)>(cfg, &kiss_fftr_free));
-  return cfg;
-}
 
 // a's rays laid onto b's angles: a(theta - alpha), or a(alpha - theta) when mirrored.
 void placed_rays(const std::vector<std::complex<float>>& spectrum, int n, double alpha, bool mirrored, std::vector<float>& out) {
@@ -33,7 +24,7 @@ void placed_rays(const std::vector<std::complex<float>>& spectrum, int n, double
     turned[f] = {static_cast<float>(v.real()), static_cast<float>(v.imag())};
   }
   out.resize(static_cast<std::size_t>(n));
-  kiss_fftri(inverse_plan(n), turned.data(), out.data());
+  kiss_fftri(fft_plan(n, true), turned.data(), out.data());
 }
 
 }  // namespace
