@@ -13,6 +13,7 @@
 #include "dictionary/discover.hpp"
 #include "dictionary/sites.hpp"
 #include "reconstruct/placement.hpp"
+#include "run/rows.hpp"
 #include "run/similarity_run.hpp"
 #include "similarity/signature.hpp"
 
@@ -20,14 +21,6 @@ namespace urbandict::run {
 namespace {
 
 using nlohmann::json;
-
-std::string joined(const std::vector<std::int64_t>& ids) {
-  std::string s;
-  for (auto id : ids) s += (s.empty() ? "" : ",") + std::to_string(id);
-  return s;
-}
-
-io::field_value optional_field(const std::optional<double>& v) { return v ? io::field_value(*v) : io::field_value(std::monostate{}); }
 
 const char* kind_name(dictionary::step_kind k) {
   switch (k) {

@@ -22,6 +22,7 @@
 #include "io/vector_source.hpp"
 #include "request/request.hpp"
 #include "run/dictionary_run.hpp"
+#include "run/rows.hpp"
 #include "run/similarity_run.hpp"
 
 namespace urbandict::run {
@@ -54,12 +55,6 @@ json stats_json(std::vector<double> values) {
   const std::size_t n = values.size();
   const double median = n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
   return {{"min", values.front()}, {"median", median}, {"mean", total / static_cast<double>(n)}, {"max", values.back()}, {"total", total}};
-}
-
-std::string joined(const std::vector<std::int64_t>& ids) {
-  std::string s;
-  for (auto id : ids) s += (s.empty() ? "" : ",") + std::to_string(id);
-  return s;
 }
 
 struct inputs_read {
@@ -105,10 +100,9 @@ std::vector<io::output_row> structure_rows(const geom::geos_context& geos, const
   std::vector<io::output_row> rows;
   rows.reserve(built.structures.size());
   for (const auto& s : built.structures) {
-    auto opt = [](const std::optional<double>& v) { return v ? io::field_value(*v) : io::field_value(std::monostate{}); };
     rows.push_back({{s.id, s.source, s.source_fid, joined(s.parcel_fids), joined(s.building_fids),
                      static_cast<std::int64_t>(s.building_fids.size()), s.area_m2, s.perimeter_m, s.building_area_m2,
-                     opt(s.height_m), opt(s.max_height_m), opt(s.scale_factor)},
+                     optional_field(s.height_m), optional_field(s.max_height_m), optional_field(s.scale_factor)},
                     geom::to_wkb(geos, s.geometry.get())});
   }
   return rows;
