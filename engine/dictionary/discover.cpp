@@ -132,14 +132,19 @@ private:
     const std::uint64_t key = (static_cast<std::uint64_t>(word) << 32) | static_cast<std::uint64_t>(member);
     const auto found = m_measured.find(key);
     if (found != m_measured.end()) return found->second;
-    const comparison c = aligned(word, member);
+    return m_measured.emplace(key, judged(word, member, aligned(word, member))).first->second;
+  }
+
+  // The rule a member is held to under a word, given their alignment: its sampled error within
+  // eps, and admissible. No state: the parallel scans of finish() share it with the queue.
+  measured judged(std::size_t word, std::size_t member, const comparison& c) const {
     measured m;
     m.distance = c.distance;
     if (c.distance <= m_o.eps) {
       m.error = similarity::sampled_error(m_all[word], m_all[member], c, m_o.compare);
       m.within = m.error <= m_o.eps && (!m_o.admissible || m_o.admissible(word, member, c));
     }
-    return m_measured.emplace(key, m).first->second;
+    return m;
   }
 
   // compare(a, b), searched once per unordered pair: compare() always searches the pair from
@@ -577,12 +582,8 @@ private:
           if (r == own[s]) { mine.push_back({own_error[s], c}); return; }
           if (similarity::spectral_lower_bound(m_all[r], m_all[s], m_o.compare) * (1 - bound_slack) > m_o.eps) return;
           ++local;
-          const comparison cmp = similarity::compare(m_all[r], m_all[s], m_o.compare);
-          if (!(cmp.distance <= m_o.eps)) return;
-          const double error = similarity::sampled_error(m_all[r], m_all[s], cmp, m_o.compare);
-          if (!(error <= m_o.eps)) return;
-          if (m_o.admissible && !m_o.admissible(r, s, cmp)) return;
-          mine.push_back({error, c});
+          const measured m = judged(r, s, similarity::compare(m_all[r], m_all[s], m_o.compare));
+          if (m.within) mine.push_back({m.error, c});
         };
         for (std::size_t i = at; i < candidates && !too_far(sorted_radius[i]); ++i) consider(by_radius[i]);
         for (std::size_t i = at; i-- > 0 && !too_far(sorted_radius[i]);) consider(by_radius[i]);
