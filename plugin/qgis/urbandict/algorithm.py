@@ -127,8 +127,14 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
                 crs = self.parameterAsCrs(parameters, name, context)
                 if crs.isValid():
                     out[pid] = crs.authid() or crs.toWkt()
-            elif role == "vector_output":
-                out[pid] = self.parameterAsFileOutput(parameters, name, context)
+            elif role == "vector_output" or role == "file_output":
+                value = self.parameterAsFileOutput(parameters, name, context)
+                if value:
+                    out[pid] = value
+            elif role == "file_input":
+                value = self.parameterAsFile(parameters, name, context)
+                if value:
+                    out[pid] = value
             elif parameters.get(name) is None and self.parameterDefinition(name).defaultValue() is None:
                 continue  # an optional parameter left empty: the engine's default applies
             elif kind == "boolean":
@@ -205,6 +211,10 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
         for warning in report.get("warnings", []):
             feedback.pushWarning(warning)
         results = {REPORT: json.dumps(report, indent=2, sort_keys=True)}
+        # Files that are not layers (reports, 3D models) are returned by their paths.
+        for p in self._description["parameters"]:
+            if p.get("role") == "file_output" and p["id"] in request:
+                results[params.qgis_name(p["id"])] = request[p["id"]]
         output = self._output_parameter()
         if output is None:
             # Nothing written: the report is the result, shown in the log as well.

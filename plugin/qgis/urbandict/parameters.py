@@ -14,6 +14,7 @@ from qgis.core import (
     QgsProcessingParameterDefinition,
     QgsProcessingParameterEnum,
     QgsProcessingParameterField,
+    QgsProcessingParameterFile,
     QgsProcessingParameterFileDestination,
     QgsProcessingParameterNumber,
     QgsProcessingParameterRasterLayer,
@@ -100,6 +101,13 @@ def definition(parameter, algorithm):
     elif role == "vector_output":
         d = QgsProcessingParameterFileDestination(
             name, text, "GeoPackage (*.gpkg *.GPKG);;SpatiaLite (*.sqlite *.SQLITE)", None, optional)
+    elif role == "file_input":
+        # A file the engine reads as a whole (a build's output GeoPackage), not one layer of it.
+        d = QgsProcessingParameterFile(name, text, QgsProcessingParameterFile.File, "", None, optional,
+                                       parameter.get("file_filter", ""))
+    elif role == "file_output":
+        # A file that is not a vector layer (a report, a 3D model): returned as a path, not loaded.
+        d = QgsProcessingParameterFileDestination(name, text, parameter.get("file_filter", ""), None, optional)
     elif kind == "boolean":
         d = QgsProcessingParameterBoolean(name, text, bool(default), optional)
     elif "enum" in parameter:
