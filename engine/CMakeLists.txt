@@ -11,6 +11,7 @@ add_library(urbandict_engine STATIC
   io/gdal_errors.cpp
   io/layer_writer.cpp
   io/raster_source.cpp
+  io/result_source.cpp
   io/vector_source.cpp
   geom/geos.cpp
   geom/metric_frame.cpp

@@ -13,6 +13,7 @@ add_executable(urbandict_unit_tests
   unit/request/request_test.cpp
   unit/io/vector_source_test.cpp
   unit/io/raster_source_test.cpp
+  unit/io/result_source_test.cpp
   unit/geom/repair_test.cpp
   unit/geom/metric_frame_test.cpp
   unit/geom/structures_test.cpp
