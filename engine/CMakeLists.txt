@@ -10,6 +10,7 @@ add_library(urbandict_engine STATIC
   io/fingerprint.cpp
   io/gdal_errors.cpp
   io/layer_writer.cpp
+  io/layer_styles.cpp
   io/raster_source.cpp
   io/result_source.cpp
   io/vector_source.cpp
@@ -31,7 +32,10 @@ add_library(urbandict_engine STATIC
   run/similarity_run.cpp
   run/dictionary_run.cpp)
 add_library(urbandict::engine ALIAS urbandict_engine)
+# The default QGIS styles of the output layers: styles.json and the templates it names.
+file(GLOB layer_style_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schemas/v1/styles/*)
 urbandict_embed_schemas(urbandict_engine
+  ${layer_style_files}
   ${PROJECT_SOURCE_DIR}/schemas/v1/algorithms.json
   ${PROJECT_SOURCE_DIR}/schemas/v1/request.schema.json
   ${PROJECT_SOURCE_DIR}/schemas/v1/report.schema.json

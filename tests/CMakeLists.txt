@@ -14,6 +14,7 @@ add_executable(urbandict_unit_tests
   unit/io/vector_source_test.cpp
   unit/io/raster_source_test.cpp
   unit/io/result_source_test.cpp
+  unit/io/layer_styles_test.cpp
   unit/geom/repair_test.cpp
   unit/geom/metric_frame_test.cpp
   unit/geom/structures_test.cpp
@@ -29,7 +30,7 @@ add_executable(urbandict_unit_tests
 target_include_directories(urbandict_unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(urbandict_unit_tests PRIVATE
   URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")
-target_link_libraries(urbandict_unit_tests PRIVATE urbandict::engine urbandict::urbandict GTest::gtest GTest::gtest_main urbandict_warnings)
+target_link_libraries(urbandict_unit_tests PRIVATE urbandict::engine urbandict::urbandict SQLite::SQLite3 GTest::gtest GTest::gtest_main urbandict_warnings)
 gtest_discover_tests(urbandict_unit_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300)
 
 add_executable(urbandict_e2e_tests e2e/cli_test.cpp support/test_support.cpp)

@@ -15,6 +15,7 @@
 
 #include "core/error.hpp"
 #include "io/gdal_errors.hpp"
+#include "io/layer_styles.hpp"
 #include "request/schemas.hpp"
 
 namespace urbandict::io {
@@ -174,6 +175,7 @@ std::int64_t output_dataset::write_layer(const std::string& name, const std::vec
   }
   if (m_ds->CommitTransaction() != OGRERR_NONE)
     throw error(status::output, "cannot write layer '" + name + "' to '" + m_target + "'" + gdal_says(gdal_errors));
+  m_layers.push_back(name);
   return written;
 }
 
@@ -236,9 +238,64 @@ void write_relations(const std::string& path, const std::string& target, const s
   if (sqlite3_close(db) != SQLITE_OK) throw error(status::output, "cannot close '" + target + "' after adding the related tables");
 }
 
+// QGIS's layer_styles table, as QGIS 3.22 creates it (same columns, types and widths), one
+// default row per styled layer. Keyed by table and geometry column, as QGIS looks a layer's
+// default up; update_time is fixed, like gpkg_contents' dates, so the bytes stay the same.
+void write_styles(GDALDataset& ds, const std::vector<std::string>& layers, const std::string& target) {
+  std::vector<std::pair<std::string, layer_style>> styled;
+  for (const auto& name : layers)
+    if (auto style = default_style(name)) styled.emplace_back(name, std::move(*style));
+  if (styled.empty()) return;
+  gdal_error_capture gdal_errors;
+  CPLStringList options;
+  options.AddString("FID=id");
+  if (std::string(ds.GetDriverName()) == "GPKG") options.AddString("DESCRIPTION=QGIS layer styles: urbandict's default style of each output layer");
+  OGRLayer* table = ds.CreateLayer("layer_styles", nullptr, wkbNone, options.List());
+  if (table == nullptr) throw error(status::output, "cannot create the layer_styles table in '" + target + "'" + gdal_says(gdal_errors));
+  struct column {
+    const char* name;
+    OGRFieldType type;
+    int width;
+  };
+  const column columns[] = {{"f_table_catalog", OFTString, 256}, {"f_table_schema", OFTString, 256}, {"f_table_name", OFTString, 256},
+                            {"f_geometry_column", OFTString, 256}, {"styleName", OFTString, 30}, {"styleQML", OFTString, 0},
+                            {"styleSLD", OFTString, 0}, {"useAsDefault", OFTInteger, 0}, {"description", OFTString, 0},
+                            {"owner", OFTString, 30}, {"ui", OFTString, 30}, {"update_time", OFTDateTime, 0}};
+  for (const auto& c : columns) {
+    OGRFieldDefn defn(c.name, c.type);
+    defn.SetWidth(c.width);
+    if (c.type == OFTInteger) defn.SetSubType(OFSTBoolean);
+    if (c.type == OFTDateTime) defn.SetDefault("CURRENT_TIMESTAMP");
+    if (table->CreateField(&defn) != OGRERR_NONE)
+      throw error(status::output, std::string("cannot create field '") + c.name + "' of layer_styles in '" + target + "'" + gdal_says(gdal_errors));
+  }
+  if (ds.StartTransaction() != OGRERR_NONE) throw error(status::output, "cannot write '" + target + "'" + gdal_says(gdal_errors));
+  for (const auto& [name, style] : styled) {
+    OGRLayer* layer = ds.GetLayerByName(name.c_str());
+    OGRFeature row(table->GetLayerDefn());
+    row.SetField("f_table_catalog", "");
+    row.SetField("f_table_schema", "");
+    row.SetField("f_table_name", name.c_str());
+    row.SetField("f_geometry_column", layer != nullptr ? layer->GetGeometryColumn() : "");
+    row.SetField("styleName", name.c_str());
+    row.SetField("styleQML", style.qml.c_str());
+    row.SetField("styleSLD", style.sld.c_str());
+    row.SetField("useAsDefault", 1);
+    row.SetField("description", ("urbandict default style of " + name).c_str());
+    row.SetField("owner", "");
+    row.SetField("update_time", 2000, 1, 1, 0, 0, 0.0f, 100);
+    if (table->CreateFeature(&row) != OGRERR_NONE) {
+      ds.RollbackTransaction();
+      throw error(status::output, "cannot write the style of layer '" + name + "' to '" + target + "'" + gdal_says(gdal_errors));
+    }
+  }
+  if (ds.CommitTransaction() != OGRERR_NONE) throw error(status::output, "cannot write the layer styles to '" + target + "'" + gdal_says(gdal_errors));
+}
+
 }  // namespace
 
 void output_dataset::commit() {
+  write_styles(*m_ds, m_layers, m_target);
   gdal_error_capture gdal_errors;
   GDALClose(m_ds);
   m_ds = nullptr;

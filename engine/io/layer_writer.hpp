@@ -44,7 +44,9 @@ public:
   };
   void add_relation(relation r);
 
-  // Closes the dataset, writes the relations, and renames it over the target.
+  // Writes the default style of each layer written that schemas/v1/styles names (the
+  // layer_styles table QGIS reads), closes the dataset, writes the relations, and renames it
+  // over the target.
   void commit();
 
   const std::string& driver() const noexcept { return m_driver; }
@@ -60,6 +62,7 @@ private:
   bool m_committed = false;
   std::string m_previous_current_date;
   std::vector<relation> m_relations;
+  std::vector<std::string> m_layers;  // written, in order
 };
 
 }  // namespace urbandict::io

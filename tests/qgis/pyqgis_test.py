@@ -1,7 +1,9 @@
 """The urbandict plugin in a standalone PyQGIS application: loaded as QGIS loads it
 (classFactory, initProcessing, unload), run through processing.run with QGIS layers as inputs,
 cancelled from its feedback at 30 % (no output and no temporary file remain), its outputs
-queued for loading with their default styles, and its errors raised as QgsProcessingException.
+queued for loading with their default styles (stored by the engine in the output's layer_styles
+table, and applied by QGIS to a layer opened by hand), and its errors raised as
+QgsProcessingException.
 
 Run by CTest with Debian's /usr/bin/python3 (the environment of qgis_support.qgis_environment).
 """
@@ -21,12 +23,14 @@ os.environ.update(qs.qgis_environment(_home))
 
 from qgis.core import (  # noqa: E402
     QgsApplication,
-    QgsCategorizedSymbolRenderer,
+    QgsExpression,
     QgsProcessingContext,
     QgsProcessingException,
     QgsProcessingFeedback,
     QgsProject,
     QgsSingleSymbolRenderer,
+    QgsSymbolLayer,
+    QgsSymbolLayerUtils,
     QgsVectorLayer,
 )
 
@@ -73,6 +77,13 @@ class PluginTest(unittest.TestCase):
         plugin.initGui()
         self.assertEqual(sorted(a.name() for a in registry().providerById("urbandict").algorithms()),
                          ["build", "compare", "inspect", "neighbours"])
+
+
+def colour_expression(layer):
+    """The expression of the first symbol layer's data-defined fill colour ('' when none)."""
+    prop = layer.renderer().symbol().symbolLayer(0).dataDefinedProperties().property(
+        QgsSymbolLayer.PropertyFillColor)
+    return prop.expressionString() if prop.isActive() else ""
 
 
 def digest(path):
@@ -141,10 +152,50 @@ class ProviderTest(unittest.TestCase):
         self.assertEqual(structures.symbol().color().name(), "#f1e6d2")
         self.assertEqual(loaded["rejected"].renderer().symbol().color().name(), "#d7301f")
         for name in ("dictionary", "instances", "instance_buildings", "clusters"):
-            if name in loaded:  # present once build writes them; styled per word or cluster
-                self.assertIsInstance(loaded[name].renderer(), QgsCategorizedSymbolRenderer, name)
+            self.assertEqual(colour_expression(loaded[name]).split("(")[0], "color_hsva", name)
         del loaded, queued, structures
         context = None
+
+    def test_layers_opened_by_hand_get_the_stored_default_style(self):
+        # The build goes through the plugin; each layer is then opened as a user would, with a
+        # plain QgsVectorLayer: QGIS finds the style in the file's layer_styles table.
+        copy = os.path.join(self.dir, "bubenec-copy.gpkg")
+        shutil.copy(BUBENEC, copy)
+        for extension in ("gpkg", "sqlite"):
+            out = os.path.join(self.dir, "styled." + extension)
+            processing.run("urbandict:build", {"PARCELS": copy + "|layername=plots",
+                                               "BUILDINGS": copy + "|layername=buildings",
+                                               "EPS": 1.0, "OUTPUT": out})
+            expected = {
+                "structures": ("#f1e6d2", "#8c7b63", ""),
+                "rejected": ("#d7301f", "#d7301f", ""),
+                "dictionary": ("#fdae61", "#000000",
+                               'color_hsva(floor("word_id" * 137.508) % 360, 59, 82, 255)'),
+                "instances": ("#abd9e9", "#4d4d4d",
+                              'color_hsva(floor("word_id" * 137.508) % 360, 59, 82, 170)'),
+                "instance_buildings": ("#636363", "#252525",
+                                       'color_hsva(floor("word_id" * 137.508) % 360, 59, 82, 255)'),
+                "clusters": ("#bcbddc", "#3f007d",
+                             'color_hsva(floor("cluster_id" * 137.508) % 360, 59, 82, 90)'),
+            }
+            for name, (fill, outline, expression) in expected.items():
+                layer = self.layer("%s|layername=%s" % (out, name), name)
+                renderer = layer.renderer()
+                self.assertIsInstance(renderer, QgsSingleSymbolRenderer, (extension, name))
+                fill_layer = renderer.symbol().symbolLayer(0)
+                self.assertEqual(fill_layer.color().name(), fill, (extension, name))
+                self.assertEqual(fill_layer.strokeColor().name(), outline, (extension, name))
+                self.assertEqual(colour_expression(layer), expression, (extension, name))
+                if expression:
+                    # The colour QGIS computes for the first feature is the id's golden-angle hue.
+                    feature = next(layer.getFeatures())
+                    key = feature["cluster_id" if name == "clusters" else "word_id"]
+                    colour = QgsSymbolLayerUtils.decodeColor(
+                        QgsExpression(expression.replace(
+                            '"%s"' % ("cluster_id" if name == "clusters" else "word_id"),
+                            str(key))).evaluate())
+                    self.assertEqual(colour.hue(), int(key * 137.508) % 360, (extension, name))
+                del renderer, fill_layer
 
     def test_shapefile_layer_input(self):
         shapefile = self.layer(SHAPEFILE, "alexandria")

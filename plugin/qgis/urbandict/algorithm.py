@@ -14,7 +14,6 @@ from qgis.core import (
 )
 
 from . import parameters as params
-from . import styles
 from .binding import ud
 
 # Display names for the toolbox; an algorithm not listed shows its id.
@@ -67,8 +66,8 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
                          "from the layer's source." % ", ".join(hidden))
         outputs = self._description.get("outputs") or []
         if outputs:
-            lines.append("Writes the layers %s to the output file and loads them with a default "
-                         "style." % ", ".join(outputs))
+            lines.append("Writes the layers %s to the output file, each with its default style "
+                         "stored in the file, and loads them." % ", ".join(outputs))
         lines.append("The JSON report is returned as %s." % REPORT)
         return "<br><br>".join(lines)
 
@@ -243,7 +242,8 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
             if not layer.isValid():
                 feedback.reportError("cannot load layer %s of %s" % (name, path))
                 continue
-            styles.apply(layer)
+            # No styling here: the engine stored each layer's default style in the file
+            # (layer_styles), and QGIS applied it when it opened the layer.
             context.temporaryLayerStore().addMapLayer(layer)
             details = QgsProcessingContext.LayerDetails(name, context.project(), name)
             details.layerSortKey = order
