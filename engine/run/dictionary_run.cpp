@@ -92,6 +92,9 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
 
   lap("signatures_s");
   const auto sites = dictionary::layer_sites(frame, structures, sigs);
+  // From here on only the spectra are read (compare, the bound and the sampled error): the
+  // rays, a third of a prepared structure's memory, can go.
+  for (auto& sig : sigs) similarity::release_rays(sig);
   const auto adjacency = dictionary::adjacency(geos, structures, p["adjacency_gap_m"].get<double>());
 
   lap("adjacency_s");

@@ -10,6 +10,7 @@
 
 #include "similarity/fft_plan.hpp"
 #include "similarity/image_signature.hpp"
+#include "similarity/sampled_error.hpp"
 
 namespace urbandict::similarity {
 namespace {
@@ -298,24 +299,14 @@ double scale_of(const prepared& a, const prepared& b, const compare_options& o) 
   return mean > 0 ? 1.0 / mean : 1.0;
 }
 
-// The largest weighted radial deviation at rotation alpha: B's dense rays are interpolated
-// linearly at theta_j + alpha (they are N = K x oversample apart, so linear is close enough).
+// The largest weighted radial deviation at rotation alpha, at B's N ray angles (from the
+// spectra: a prepared structure keeps no rays).
 double max_deviation(const prepared& a, const prepared& b, const compare_options& o, bool mirrored, double alpha) {
-  const int n = a.sig->samples;
-  const double step = 2 * M_PI / n;
-  auto at = [&](const std::vector<float>& r, double position) {
-    double whole = std::floor(position);
-    const double frac = position - whole;
-    const auto i0 = static_cast<std::size_t>(((static_cast<long long>(whole) % n) + n) % n);
-    const auto i1 = (i0 + 1) % static_cast<std::size_t>(n);
-    return r[i0] * (1 - frac) + r[i1] * frac;
-  };
+  thread_local std::vector<float> parcel, building;
+  residual_rays(a, b, alpha, mirrored, parcel, building);
   double worst = 0;
-  for (int j = 0; j < n; ++j) {
-    const auto ja = static_cast<std::size_t>(mirrored ? (n - j) % n : j);
-    const double position = j + alpha / step;
-    const double dp = a.sig->parcel_radius[ja] - at(b.sig->parcel_radius, position);
-    const double db = a.sig->building_radius[ja] - at(b.sig->building_radius, position);
+  for (std::size_t j = 0; j < parcel.size(); ++j) {
+    const double dp = parcel[j], db = building[j];
     worst = std::max(worst, std::sqrt(o.parcel_weight * dp * dp + o.building_weight * db * db));
   }
   return worst;
@@ -338,11 +329,12 @@ prepared prepare(const signature& sig) {
   p.sig = &sig;
   p.parcel_spectrum = spectrum(sig.parcel_radius);
   p.building_spectrum = spectrum(sig.building_radius);
-  // Sized exactly (push_back would leave up to twice the room: 4 KB a structure).
+  // Sized exactly (push_back would leave up to twice the room). Single precision: the bound
+  // allows for the rounding (spectral_lower_bound).
   p.parcel_magnitude.reserve(p.parcel_spectrum.size());
   p.building_magnitude.reserve(p.building_spectrum.size());
-  for (const auto& v : p.parcel_spectrum) p.parcel_magnitude.push_back(std::abs(cpx(v)));
-  for (const auto& v : p.building_spectrum) p.building_magnitude.push_back(std::abs(cpx(v)));
+  for (const auto& v : p.parcel_spectrum) p.parcel_magnitude.push_back(static_cast<float>(std::abs(cpx(v))));
+  for (const auto& v : p.building_spectrum) p.building_magnitude.push_back(static_cast<float>(std::abs(cpx(v))));
   p.parcel_energy = parseval_energy(p.parcel_spectrum, sig.samples);
   p.building_energy = parseval_energy(p.building_spectrum, sig.samples);
   return p;
@@ -445,11 +437,18 @@ double spectral_lower_bound(const prepared& a, const prepared& b, const compare_
   double sum = 0;
   for (std::size_t f = 0; f < a.parcel_spectrum.size(); ++f) {
     const bool edge = f == 0 || (n % 2 == 0 && static_cast<int>(f) == n / 2);
-    const double dp = a.parcel_magnitude[f] - b.parcel_magnitude[f];
-    const double db = a.building_magnitude[f] - b.building_magnitude[f];
+    const double dp = static_cast<double>(a.parcel_magnitude[f]) - b.parcel_magnitude[f];
+    const double db = static_cast<double>(a.building_magnitude[f]) - b.building_magnitude[f];
     sum += (edge ? 1.0 : 2.0) * (o.parcel_weight * dp * dp + o.building_weight * db * db);
   }
-  const double rms = std::sqrt(sum) / n;
+  // The magnitudes are rounded to float, each by at most u |m| (u = 2^-24), so the distance
+  // between the rounded vectors exceeds the true one by at most u (|m_a| + |m_b|) in the same
+  // weighted norm (triangle inequality), and |m|^2 = n x (weighted energy) by Parseval. Taking
+  // off 4u of it (room for the double sums too) keeps the bound below the exact distance.
+  const double norm_a = std::sqrt(n * (o.parcel_weight * a.parcel_energy + o.building_weight * a.building_energy));
+  const double norm_b = std::sqrt(n * (o.parcel_weight * b.parcel_energy + o.building_weight * b.building_energy));
+  constexpr double rounding = 4.0 / 16777216.0;
+  const double rms = std::max(0.0, std::sqrt(sum) - rounding * (norm_a + norm_b)) / n;
   return rms * scale_of(a, b, o) + o.height_weight * height_difference(*a.sig, *b.sig);
 }
 

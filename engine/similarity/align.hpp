@@ -39,8 +39,8 @@ struct prepared {
   // are floats exactly: kept as floats (half the memory), and every use reads them into double.
   std::vector<std::complex<float>> parcel_spectrum;
   std::vector<std::complex<float>> building_spectrum;
-  std::vector<double> parcel_magnitude;    // |spectrum| per bin, for the rotation-invariant bound
-  std::vector<double> building_magnitude;
+  std::vector<float> parcel_magnitude;     // |spectrum| per bin, for the rotation-invariant bound
+  std::vector<float> building_magnitude;
   double parcel_energy = 0;    // sum of squares
   double building_energy = 0;
 };

@@ -14,13 +14,16 @@
 namespace urbandict::similarity {
 namespace {
 
-// a's rays laid onto b's angles: a(theta - alpha), or a(alpha - theta) when mirrored.
-void placed_rays(const std::vector<std::complex<float>>& spectrum, int n, double alpha, bool mirrored, std::vector<float>& out) {
-  std::vector<kiss_fft_cpx> turned(spectrum.size());
-  for (std::size_t f = 0; f < spectrum.size(); ++f) {
-    const std::complex<double> bin(spectrum[f]);
+// One channel of b minus a placed on it, at b's N angles: the inverse FFT of
+// B_f - A_f e^{-i f alpha} (conj(A_f) when mirrored), scaled by 1 / n for KISS FFT's inverse.
+void residual_channel(const std::vector<std::complex<float>>& a, const std::vector<std::complex<float>>& b, int n, double alpha,
+                      bool mirrored, std::vector<float>& out) {
+  thread_local std::vector<kiss_fft_cpx> turned;
+  turned.resize(a.size());
+  for (std::size_t f = 0; f < a.size(); ++f) {
+    const std::complex<double> bin(a[f]);
     const std::complex<double> s = mirrored ? std::conj(bin) : bin;
-    const std::complex<double> v = s * std::polar(1.0, -static_cast<double>(f) * alpha) / static_cast<double>(n);
+    const std::complex<double> v = (std::complex<double>(b[f]) - s * std::polar(1.0, -static_cast<double>(f) * alpha)) / static_cast<double>(n);
     turned[f] = {static_cast<float>(v.real()), static_cast<float>(v.imag())};
   }
   out.resize(static_cast<std::size_t>(n));
@@ -29,21 +32,25 @@ void placed_rays(const std::vector<std::complex<float>>& spectrum, int n, double
 
 }  // namespace
 
+void residual_rays(const prepared& a, const prepared& b, double alpha, bool mirrored, std::vector<float>& parcel, std::vector<float>& building) {
+  const int n = a.sig->samples;
+  residual_channel(a.parcel_spectrum, b.parcel_spectrum, n, alpha, mirrored, parcel);
+  residual_channel(a.building_spectrum, b.building_spectrum, n, alpha, mirrored, building);
+}
+
 double sampled_error(const prepared& a, const prepared& b, const comparison& c, const compare_options& o) {
   if (o.norm != error_norm::rms) return c.distance;
   const int n = a.sig->samples;
   const int k = a.sig->angles;
   if (n <= 0 || k <= 0 || n % k != 0) return c.distance;
   const int oversample = n / k;
-  std::vector<float> parcel, building;
-  const double alpha = c.rotation_deg * M_PI / 180.0;
-  placed_rays(a.parcel_spectrum, n, alpha, c.mirrored, parcel);
-  placed_rays(a.building_spectrum, n, alpha, c.mirrored, building);
+  thread_local std::vector<float> parcel, building;
+  residual_rays(a, b, c.rotation_deg * M_PI / 180.0, c.mirrored, parcel, building);
   std::vector<double> grid(static_cast<std::size_t>(oversample), 0.0);
   double all = 0;
   for (int j = 0; j < n; ++j) {
-    const double dp = static_cast<double>(b.sig->parcel_radius[static_cast<std::size_t>(j)]) - parcel[static_cast<std::size_t>(j)];
-    const double db = static_cast<double>(b.sig->building_radius[static_cast<std::size_t>(j)]) - building[static_cast<std::size_t>(j)];
+    const double dp = parcel[static_cast<std::size_t>(j)];
+    const double db = building[static_cast<std::size_t>(j)];
     const double sq = o.parcel_weight * dp * dp + o.building_weight * db * db;
     all += sq;
     grid[static_cast<std::size_t>(j % oversample)] += sq;

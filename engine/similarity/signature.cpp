@@ -90,4 +90,9 @@ signature boundary_signature(const geom::structure& s, int angles, int oversampl
   return sig;
 }
 
+void release_rays(signature& sig) {
+  std::vector<float>().swap(sig.parcel_radius);
+  std::vector<float>().swap(sig.building_radius);
+}
+
 }  // namespace urbandict::similarity

@@ -34,6 +34,10 @@ geom::point area_centroid(const geom::local_shape& shape);
 // the shape's rings, or 0 if the ray meets none.
 double farthest_crossing(const geom::local_shape& shape, geom::point origin, double theta);
 
+// Frees the rays of a signature whose prepare()d spectra are all that is read from now on
+// (compare(), spectral_lower_bound() and sampled_error() read no rays).
+void release_rays(signature& sig);
+
 // The signature of a structure with K angles (K even, >= 8) and N = K x oversample rays.
 signature boundary_signature(const geom::structure& s, int angles, int oversample = 8);
 
