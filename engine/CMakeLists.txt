@@ -30,7 +30,8 @@ add_library(urbandict_engine STATIC
   reconstruct/placement.cpp
   run/run.cpp
   run/similarity_run.cpp
-  run/dictionary_run.cpp)
+  run/dictionary_run.cpp
+  run/cut_run.cpp)
 add_library(urbandict::engine ALIAS urbandict_engine)
 # The default QGIS styles of the output layers: styles.json and the templates it names.
 file(GLOB layer_style_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schemas/v1/styles/*)

@@ -1,6 +1,7 @@
 #include "dictionary/discover.hpp"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -106,7 +107,76 @@ public:
     return out;
   }
 
+  // The cut: the build's steps again, in order, with only the kept merges (o.eps is the cut's).
+  discovery replay(const std::vector<adjacency_edge>& adjacency, const std::vector<tree_node>& tree, const std::vector<step_record>& steps) {
+    const std::size_t n = m_all.size();
+    discovery out;
+    if (n == 0) return out;
+    if (tree.size() < n) throw std::invalid_argument("the class tree has fewer leaves than there are structures");
+    const std::vector<double> levels = tree_levels(tree);
+    std::unordered_map<std::int64_t, std::size_t> merge_at_step;
+    std::vector<std::array<std::int64_t, 2>> children(tree.size() + 1, {0, 0});
+    for (std::size_t i = 0; i < tree.size(); ++i) {
+      const tree_node& t = tree[i];
+      if (t.node != static_cast<std::int64_t>(i) + 1 || t.representative >= n) throw std::invalid_argument("the class tree's nodes are not 1..N in order");
+      if (i >= n) merge_at_step[t.step] = i;
+      if (t.parent > 0) {
+        if (t.parent <= t.node || t.parent > static_cast<std::int64_t>(tree.size())) throw std::invalid_argument("a class tree node has a parent before it");
+        auto& c = children[static_cast<std::size_t>(t.parent)];
+        (c[0] == 0 ? c[0] : c[1]) = t.node;
+      }
+    }
+    initialise(out);
+    offer_joins(adjacency);
+    std::vector<std::uint32_t> slot_of_node(tree.size() + 1, none);
+    for (std::uint32_t i = 0; i < n; ++i) slot_of_node[i + 1] = i;
+    std::size_t done = 0;
+    for (const step_record& s : steps) {
+      if (++done % check_every == 0) m_p.report(0.8 * static_cast<double>(done) / static_cast<double>(steps.size()), "cutting the class tree");
+      if (s.kind == step_kind::join) {
+        if (!replay_next_join(out)) throw std::invalid_argument("the joins of the build's steps do not come out of these structures");
+        continue;
+      }
+      if (s.kind != step_kind::merge) continue;
+      const auto found = merge_at_step.find(s.step);
+      if (found == merge_at_step.end()) throw std::invalid_argument("merge step " + std::to_string(s.step) + " has no class tree node");
+      const tree_node& t = tree[found->second];
+      if (!(levels[found->second] <= m_o.eps)) continue;
+      const auto& c = children[static_cast<std::size_t>(t.node)];
+      if (c[0] == 0 || c[1] == 0) throw std::invalid_argument("class tree node " + std::to_string(t.node) + " does not have two children");
+      std::uint32_t a = find_class(slot_of_node[static_cast<std::size_t>(c[0])]), b = find_class(slot_of_node[static_cast<std::size_t>(c[1])]);
+      if (a > b) std::swap(a, b);
+      choice merged;
+      merged.rep = static_cast<std::uint32_t>(t.representative);
+      merged.max_error = t.formed_at_error;
+      // Not measured: a stand-in within the recorded bound; finish() measures each member once.
+      merged.errors_a.assign(m_classes[a].members.size(), t.formed_at_error);
+      merged.errors_b.assign(m_classes[b].members.size(), t.formed_at_error);
+      execute_merge(out, a, b, std::move(merged), s.key);
+      slot_of_node[static_cast<std::size_t>(t.node)] = a;
+    }
+    if (replay_next_join(out)) throw std::invalid_argument("these structures make more joins than the build's steps hold");
+    out.stats.words_after_queue = live_classes();
+    m_p.report(0.8, "instances");
+    finish(out);
+    out.stats.compares = m_compares;
+    m_p.report(1.0, "dictionary");
+    return out;
+  }
+
 private:
+  // The next join the queue holds (it holds no merges in a replay); false when none is left.
+  bool replay_next_join(discovery& out) {
+    while (!m_queue.empty()) {
+      const operation op = m_queue.top();
+      m_queue.pop();
+      if (!m_clusters[op.a].alive || !m_clusters[op.b].alive || m_clusters[op.a].version != op.va || m_clusters[op.b].version != op.vb) continue;
+      execute_join(out, op.a, op.b, op.key);
+      return true;
+    }
+    return false;
+  }
+
   // ---- distances
   comparison measure(std::size_t a, std::size_t b) {
     if (++m_compares % check_every == 0) m_p.check();
@@ -749,6 +819,40 @@ discovery discover(const std::vector<similarity::prepared>& all, const std::vect
   if (!(o.cluster_radius_max_m > 0)) throw std::invalid_argument("cluster_radius_max_m must be greater than 0");
   queue_run run(all, sites, o, p);
   return run.run(adjacency);
+}
+
+std::vector<double> tree_levels(const std::vector<tree_node>& tree) {
+  std::vector<double> level(tree.size());
+  for (std::size_t i = 0; i < tree.size(); ++i) level[i] = tree[i].formed_at_error;
+  // Children come before their parents, so each node has its whole subtree when it is reached.
+  for (std::size_t i = 0; i < tree.size(); ++i)
+    if (tree[i].parent > 0 && static_cast<std::size_t>(tree[i].parent) <= tree.size()) {
+      double& up = level[static_cast<std::size_t>(tree[i].parent) - 1];
+      up = std::max(up, level[i]);
+    }
+  return level;
+}
+
+std::optional<double> level_for_words(const std::vector<tree_node>& tree, const std::vector<double>& levels, std::size_t structures,
+                                      std::size_t words) {
+  // Each merge node kept is one class less, and the kept nodes at a level are those at or
+  // below it, so the classes at level v are N - #{merge nodes of level <= v}.
+  std::vector<double> merges(levels.begin() + static_cast<std::ptrdiff_t>(std::min(structures, tree.size())), levels.end());
+  if (words >= structures) return 0.0;
+  const std::size_t needed = structures - words;
+  if (needed > merges.size()) return std::nullopt;
+  std::nth_element(merges.begin(), merges.begin() + static_cast<std::ptrdiff_t>(needed - 1), merges.end());
+  return merges[needed - 1];
+}
+
+discovery cut(const std::vector<similarity::prepared>& all, const std::vector<site>& sites, const std::vector<adjacency_edge>& adjacency,
+              const std::vector<tree_node>& tree, const std::vector<step_record>& steps, const options& o, const progress& p) {
+  if (sites.size() != all.size()) throw std::invalid_argument("one site per structure is needed");
+  if (!(o.eps >= 0)) throw std::invalid_argument("eps must be at least 0");
+  options replay = o;
+  replay.retire = false;
+  queue_run run(all, sites, replay, p);
+  return run.replay(adjacency, tree, steps);
 }
 
 }  // namespace urbandict::dictionary

@@ -26,6 +26,7 @@
 // Every step is deterministic: ties break by index, never by address or thread timing.
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <vector>
 
 #include "core/progress.hpp"
@@ -114,5 +115,33 @@ struct discovery {
 // `sites` and `all` are in the same order; `adjacency` from dictionary::adjacency.
 discovery discover(const std::vector<similarity::prepared>& all, const std::vector<site>& sites,
                    const std::vector<adjacency_edge>& adjacency, const options& o, const progress& p);
+
+// ---- Cutting a stored class tree at a smaller eps (the cut algorithm)
+//
+// A node's formed_at_error is its members' largest error under its own representative, and is
+// not monotone along ancestors: a merged class may find a better representative than either
+// part had. A node exists in a run at eps' only if every merge below it was legal there, so
+// its level is the largest formed_at_error in its subtree; levels are monotone, and the cut at
+// eps' keeps the nodes whose level is at most eps'. Every kept node's members lie within its
+// formed_at_error <= level <= eps' of its representative, so the guarantee holds at eps'.
+
+// Per node of `tree` (in node order: leaves 1..N, then merges, children before parents).
+std::vector<double> tree_levels(const std::vector<tree_node>& tree);
+
+// The smallest level at which the tree has at most `words` classes, or nothing when even its
+// roots are more. `levels` from tree_levels; `structures` the leaves.
+std::optional<double> level_for_words(const std::vector<tree_node>& tree, const std::vector<double>& levels, std::size_t structures,
+                                      std::size_t words);
+
+// The dictionary of the tree cut at o.eps: the build's steps replayed in their order, the
+// merges of the kept nodes only (never measured again: each takes its recorded representative
+// and cost) and the joins, which the queue takes independently of the words (a join's key and
+// legality are its radius), so they are grown again from `sites` and `adjacency` and come out
+// the same. Then each structure is laid onto its class's representative by one compare() and
+// sampled_error() (what the instances need: rotation, mirror and error). No local search.
+// `tree` and `steps` as discover() wrote them (representatives as structure indices).
+// Throws std::invalid_argument if the tree or steps do not fit the structures.
+discovery cut(const std::vector<similarity::prepared>& all, const std::vector<site>& sites, const std::vector<adjacency_edge>& adjacency,
+              const std::vector<tree_node>& tree, const std::vector<step_record>& steps, const options& o, const progress& p);
 
 }  // namespace urbandict::dictionary

@@ -52,7 +52,8 @@ std::size_t geometry_bytes(const geom::geos_context& geos, const GEOSGeometry* g
 }  // namespace
 
 json build_dictionary(const json& p, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
-                      const similarity::image_sampler* images, io::output_dataset& output, json& layers, const progress& progress) {
+                      const similarity::image_sampler* images, const tree_cut* cut, io::output_dataset& output, json& layers,
+                      const progress& progress) {
   const auto& structures = built.structures;
   const std::size_t n = structures.size();
   const int angles = p["angles"], oversample = p["oversample"], rings = p["rings"];
@@ -70,7 +71,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   progress.report(0.05, "signatures");
   dictionary::options o;
   o.compare = compare_options_from(p);
-  o.eps = p["eps"];
+  o.eps = cut != nullptr ? cut->eps : p["eps"].get<double>();
   o.lambda = p["lambda"];
   o.cluster_radius_max_m = p["cluster_radius_max_m"];
   o.candidates = p["k"];
@@ -109,7 +110,8 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
       return overlap && *overlap >= min_iou;
     };
   }
-  const dictionary::discovery d = dictionary::discover(all, sites, adjacency, o, progress.sub(0.15, 0.75));
+  const dictionary::discovery d = cut != nullptr ? dictionary::cut(all, sites, adjacency, cut->tree, cut->steps, o, progress.sub(0.15, 0.75))
+                                                 : dictionary::discover(all, sites, adjacency, o, progress.sub(0.15, 0.75));
 
   lap("dictionary_s");
   timing["dictionary_neighbours_s"] = d.stats.neighbours_s;

@@ -10,15 +10,18 @@
 #include "geom/metric_frame.hpp"
 #include "geom/structures.hpp"
 #include "io/layer_writer.hpp"
+#include "run/cut_run.hpp"
 #include "similarity/image_signature.hpp"
 
 namespace urbandict::run {
 
 // Runs the dictionary on `built` with the request's (validated, defaulted) parameters, writes
 // its layers to `output`, appends {name, features} to `layers`, and returns the report's
-// "dictionary" section (the metrics). `images` may be null (no image term).
+// "dictionary" section (the metrics). `images` may be null (no image term). With `cut` (the
+// cut algorithm: `parameters` are then the build's), the stored class tree is cut at its level
+// in place of the neighbour search and the queue; everything else, and every layer, is the same.
 nlohmann::json build_dictionary(const nlohmann::json& parameters, const geom::assembly& built, const geom::geos_context& geos,
-                                const geom::metric_frame& frame, const similarity::image_sampler* images, io::output_dataset& output,
-                                nlohmann::json& layers, const progress& progress);
+                                const geom::metric_frame& frame, const similarity::image_sampler* images, const tree_cut* cut,
+                                io::output_dataset& output, nlohmann::json& layers, const progress& progress);
 
 }  // namespace urbandict::run

@@ -21,6 +21,7 @@
 #include "io/raster_source.hpp"
 #include "io/vector_source.hpp"
 #include "request/request.hpp"
+#include "run/cut_run.hpp"
 #include "run/dictionary_run.hpp"
 #include "run/rows.hpp"
 #include "run/similarity_run.hpp"
@@ -161,7 +162,11 @@ json versions_json() {
 }  // namespace
 
 std::string execute(const std::string& request_json, const progress& progress) {
-  const request::run_request request = request::parse(request_json);
+  const request::run_request asked = request::parse(request_json);
+  // A cut goes through the build's pipeline on the build's own inputs and parameters, with the
+  // stored class tree cut in place of the neighbour search and the queue.
+  const std::optional<cut_plan> cut = asked.algorithm == "cut" ? std::optional<cut_plan>(plan_cut(asked)) : std::nullopt;
+  const request::run_request& request = cut ? cut->build : asked;
   const auto& in = request.inputs;
   io::gdal_error_capture gdal_errors;
   geom::proj_context proj;
@@ -175,6 +180,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
     for (const auto& source : {in.parcels, in.buildings})
       if (source) given.push_back(source->path);
     if (!in.raster.empty()) given.push_back(in.raster);
+    if (cut) given.push_back(cut->source.path);
     io::check_output_target(request.output, request.overwrite, given);
   }
   if (!in.assume_crs.empty()) io::check_crs_definition(in.assume_crs, "parameters.assume_crs");
@@ -209,8 +215,8 @@ std::string execute(const std::string& request_json, const progress& progress) {
 
   json report;
   report["urbandict_version"] = version_string();
-  report["algorithm"] = request.algorithm;
-  report["parameters"] = request.parameters;
+  report["algorithm"] = asked.algorithm;
+  report["parameters"] = asked.parameters;
   report["versions"] = versions_json();
   report["inputs"] = json::object();
   if (read.parcels) report["inputs"]["parcels"] = vector_input_json(*read.parcels, built.parcels_accepted, built.parcels_repaired, built.rejected);
@@ -235,6 +241,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
     if (coverage["fraction"].is_number() && coverage["covered"].get<std::int64_t>() == 0)
       warnings.push_back("the raster covers none of the structures (no centroid falls on a valid pixel)");
   }
+  if (cut) check_same_inputs(*cut, report["inputs"]);
   progress.report(0.8, "inputs summarised");
 
   std::vector<double> areas;
@@ -268,17 +275,25 @@ std::string execute(const std::string& request_json, const progress& progress) {
     for (const char* role : {"parcels", "buildings", "raster"})
       if (report["inputs"].contains(role))
         for (const auto& f : report["inputs"][role]["files"]) input_files.push_back(f["path"]);
+    if (cut) input_files.push_back(cut->source.path);
+    std::optional<tree_cut> tree;
+    if (cut) {
+      tree = resolve_cut(*cut, built);
+      report["cut"] = tree->report;
+    }
     io::output_dataset output(request.output, request.overwrite, input_files, frame_layer.crs.wkt);
     json layers = json::array();
     layers.push_back({{"name", "structures"}, {"features", output.write_layer("structures", structure_rows(geos, built))}});
     progress.report(0.82, "wrote structures");
-    report["dictionary"] = build_dictionary(request.parameters, built, geos, frame, images ? &*images : nullptr, output, layers,
-                                            progress.sub(0.82, 0.98));
+    report["dictionary"] = build_dictionary(request.parameters, built, geos, frame, images ? &*images : nullptr, tree ? &*tree : nullptr,
+                                            output, layers, progress.sub(0.82, 0.98));
     layers.push_back({{"name", "rejected"}, {"features", output.write_layer("rejected", rejected_rows(built))}});
     layers.push_back({{"name", "run"}, {"features", 0}});
     report["output"] = {{"path", request.output}, {"driver", output.driver()}, {"layers", layers}};
     report["warnings"] = warnings;
-    const auto rows = run_rows(request, report);
+    auto rows = run_rows(asked, report);
+    // A cut's dictionary still comes from its build: the request that a further cut reads.
+    if (cut) rows.push_back({{std::string("build.request"), json({{"algorithm", "build"}, {"parameters", cut->source.build_parameters}}).dump()}, {}});
     report["output"]["layers"][layers.size() - 1]["features"] = rows.size();
     output.write_layer("run", rows);
     // The last progress call comes before the rename: a cancel there still leaves nothing,

@@ -157,6 +157,44 @@ TEST_F(Cli, SameInputSameBytes) {
   EXPECT_EQ(urbandict::test::digest(a), first);
 }
 
+// A build cut from its class tree through the command line, on a copy of the sample: the same
+// layers as build, every instance within the cut's eps, a words target, and the refusals.
+TEST_F(Cli, CutABuildAtASmallerEpsAndAtAWordsTarget) {
+  const std::string input = dir + "/bubenec.gpkg", built = dir + "/eps2.gpkg", cut = dir + "/cut1.gpkg", target = dir + "/w250.gpkg";
+  fs::copy_file(sample_data("bubenec.gpkg"), input);
+  const std::string g = shell_quote(input);
+  ASSERT_EQ(run_command(cli("build --parcels " + g + " --parcels-layer plots --buildings " + g + " --buildings-layer buildings --eps 2 -q -o " +
+                            shell_quote(built))).exit_code, 0);
+  const auto r = run_command(cli("cut --result " + shell_quote(built) + " --eps 1 -o " + shell_quote(cut) + " -q --json"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto report = nlohmann::json::parse(r.out);
+  EXPECT_EQ(report["cut"]["eps"], 1.0);
+  std::ifstream schema_file(std::string(URBANDICT_SCHEMAS) + "/algorithms.json");
+  const auto algorithms = nlohmann::json::parse(schema_file);
+  for (const auto& a : algorithms["algorithms"]) {
+    if (a["id"] != "cut") continue;
+    for (const auto& layer : a["outputs"]) EXPECT_EQ(run_command("ogrinfo -ro -so " + shell_quote(cut) + " " + layer.get<std::string>()).exit_code, 0) << layer;
+  }
+  const auto max_error = run_command("ogrinfo -ro -q -sql 'SELECT MAX(error_m) AS e, COUNT(*) AS n FROM instances' " + shell_quote(cut));
+  ASSERT_EQ(max_error.exit_code, 0) << max_error.err;
+  EXPECT_NE(max_error.out.find("n (Integer) = 406"), std::string::npos) << max_error.out;
+  const auto at = max_error.out.find("e (Real) = ");
+  ASSERT_NE(at, std::string::npos) << max_error.out;
+  EXPECT_LE(std::stod(max_error.out.substr(at + 11)), 1.0);
+
+  const auto w = run_command(cli("cut --result " + shell_quote(built) + " --words 250 -o " + shell_quote(target) + " -q --json"));
+  ASSERT_EQ(w.exit_code, 0) << w.err;
+  EXPECT_LE(nlohmann::json::parse(w.out)["dictionary"]["words"].get<int>(), 250);
+
+  const auto both = run_command(cli("cut --result " + shell_quote(built) + " --words 250 --eps 1 -o " + shell_quote(dir + "/no.gpkg") + " -q"));
+  EXPECT_EQ(both.exit_code, 2);
+  EXPECT_NE(both.err.find("give only one of eps, words"), std::string::npos) << both.err;
+  const auto above = run_command(cli("cut --result " + shell_quote(built) + " --eps 3 -o " + shell_quote(dir + "/no.gpkg") + " -q"));
+  EXPECT_EQ(above.exit_code, 2);
+  EXPECT_NE(above.err.find("is above the eps of"), std::string::npos) << above.err;
+  EXPECT_FALSE(fs::exists(dir + "/no.gpkg"));
+}
+
 TEST_F(Cli, OutputRulesAndFormats) {
   const std::string out = dir + "/o.gpkg";
   ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(out))).exit_code, 0);

@@ -1,6 +1,6 @@
 """The urbandict provider in the real QGIS, through qgis_process.bin headless: it lists the
 algorithms the library describes, builds from a GeoPackage and from a Shapefile (outputs
-checked with GDAL), inspects with a raster, and turns bad parameters into clear errors."""
+checked with GDAL), cuts a build at a smaller eps and at a words target, inspects with a raster, and turns bad parameters into clear errors."""
 
 import json
 import os
@@ -144,6 +144,43 @@ class QgisProcessTest(unittest.TestCase):
             ratio = f.GetField("area_m2") / (f.GetGeometryRef().GetArea() * square_feet_in_m2)
             self.assertAlmostEqual(ratio, 1.0, delta=0.01)
         ds = None
+
+    def test_cut_a_build_at_a_smaller_eps_and_at_a_words_target(self):
+        # On a copy of the sample (QGIS rewrites the header bytes of what it opens).
+        copy = os.path.join(self.dir, "bubenec-input.gpkg")
+        shutil.copyfile(BUBENEC, copy)
+        built = os.path.join(self.dir, "eps2.gpkg")
+        code, result, log = self.qgis.run_json(
+            "urbandict:build", PARCELS=copy + "|layername=plots",
+            BUILDINGS=copy + "|layername=buildings", EPS=2.0, OUTPUT=built)
+        self.assertEqual(code, 0, log)
+        cut = os.path.join(self.dir, "cut1.gpkg")
+        code, result, log = self.qgis.run_json("urbandict:cut", RESULT=built, EPS=1.0, OUTPUT=cut)
+        self.assertEqual(code, 0, log)
+        report = json.loads(result["results"]["REPORT"])
+        self.assertEqual(report["algorithm"], "cut")
+        self.assertEqual(report["cut"]["from_eps"], 2.0)
+        written = {layer["name"]: layer["features"] for layer in report["output"]["layers"]}
+        self.assertEqual(sorted(written), sorted(self.descriptions["cut"]["outputs"]))
+        in_file = layers_of(cut)
+        for name, count in written.items():
+            self.assertEqual(in_file[name], count, name)
+        self.assertEqual(written["instances"], 406)
+        self.assertGreater(written["dictionary"], layers_of(built)["dictionary"])
+        ds = ogr.Open(cut)
+        self.assertLessEqual(max(f.GetField("error_m") for f in ds.GetLayerByName("instances")), 1.0)
+        ds = None
+        # A words target instead of eps.
+        target = os.path.join(self.dir, "w250.gpkg")
+        code, result, log = self.qgis.run_json("urbandict:cut", RESULT=built, WORDS=250, OUTPUT=target)
+        self.assertEqual(code, 0, log)
+        self.assertLessEqual(layers_of(target)["dictionary"], 250)
+        # Both, or neither: a clear error, nothing written.
+        refused = os.path.join(self.dir, "refused.gpkg")
+        code, _, log = self.qgis.run_json("urbandict:cut", RESULT=built, EPS=1.0, WORDS=250, OUTPUT=refused)
+        self.assertNotEqual(code, 0)
+        self.assertIn("give only one of eps, words", log)
+        self.assertFalse(os.path.exists(refused))
 
     def test_inspect_with_a_raster(self):
         atlanta = os.path.join(qs.SAMPLE, "atlanta.gpkg")

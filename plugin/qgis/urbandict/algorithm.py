@@ -20,6 +20,7 @@ from .binding import ud
 _DISPLAY_NAMES = {
     "inspect": "Inspect inputs",
     "build": "Build dictionary",
+    "cut": "Cut dictionary",
     "compare": "Compare two structures",
     "neighbours": "Nearest structures",
 }

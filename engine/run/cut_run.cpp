@@ -1,0 +1,131 @@
+#include "run/cut_run.hpp"
+
+#include <filesystem>
+#include <string>
+#include <unordered_map>
+
+#include "core/error.hpp"
+
+namespace urbandict::run {
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+std::string figure(double v) {
+  json j = v;
+  return j.dump();
+}
+
+dictionary::step_kind kind_of(const std::string& kind, const std::string& what) {
+  if (kind == "merge") return dictionary::step_kind::merge;
+  if (kind == "join") return dictionary::step_kind::join;
+  if (kind == "retire") return dictionary::step_kind::retire;
+  throw error(status::input_invalid, what + ": a step of kind '" + kind + "' (not merge, join or retire)");
+}
+
+}  // namespace
+
+cut_plan plan_cut(const request::run_request& cut) {
+  cut_plan plan;
+  const std::string path = cut.parameters["result"];
+  plan.source = io::read_result(path);
+  json parameters = plan.source.build_parameters;
+  // The run table keeps the input paths as the build was given them.
+  for (const char* role : {"parcels", "buildings", "raster"}) {
+    if (!parameters.contains(role) || !parameters[role].is_string()) continue;
+    const fs::path input = parameters[role].get<std::string>();
+    std::error_code ec;
+    if (input.is_relative() && !fs::exists(input, ec))
+      throw error(status::input_open, "the " + std::string(role) + " input '" + input.string() + "' of '" + path +
+                                          "' is a relative path not found from here: run the cut in the directory the build ran in");
+  }
+  parameters["output"] = cut.output;
+  parameters["overwrite"] = cut.overwrite;
+  try {
+    plan.build = request::parse(json({{"algorithm", "build"}, {"parameters", parameters}}).dump());
+  } catch (const error& e) {
+    throw error(status::input_invalid, "result '" + path + "': the build request in its run table is not valid here: " + e.what());
+  }
+  if (cut.parameters.contains("eps")) plan.eps = cut.parameters["eps"].get<double>();
+  if (cut.parameters.contains("words")) plan.words = cut.parameters["words"].get<std::int64_t>();
+  return plan;
+}
+
+void check_same_inputs(const cut_plan& plan, const json& inputs) {
+  for (const char* role : {"parcels", "buildings", "raster"}) {
+    const std::string key = std::string("input.") + role + ".files";
+    const auto recorded_text = plan.source.run.find(key);
+    const bool read_now = inputs.contains(role);
+    if (recorded_text == plan.source.run.end()) {
+      if (read_now) throw error(status::input_invalid, "result '" + plan.source.path + "' records no " + role + " input, yet its request names one");
+      continue;
+    }
+    const json recorded = json::parse(recorded_text->second, nullptr, false);
+    if (!read_now || recorded.is_discarded() || !recorded.is_array())
+      throw error(status::input_invalid, "result '" + plan.source.path + "': its run row " + key + " cannot be matched to the inputs read");
+    const json& now = inputs[role]["files"];
+    for (const auto& file : recorded) {
+      bool same = false;
+      for (const auto& f : now) same = same || (f["path"] == file["path"] && f["bytes"] == file["bytes"] && f["sha256"] == file["sha256"]);
+      if (!same)
+        throw error(status::input_invalid, "the " + std::string(role) + " file '" + file.value("path", std::string("?")) + "' has changed since '" +
+                                               plan.source.path + "' was built (its size or SHA-256 differs): the class tree holds only for the "
+                                               "bytes it was built from; build again");
+    }
+  }
+}
+
+tree_cut resolve_cut(const cut_plan& plan, const geom::assembly& built) {
+  const auto& source = plan.source;
+  const std::string what = "class_tree of '" + source.path + "'";
+  const std::size_t n = built.structures.size();
+  std::unordered_map<std::int64_t, std::size_t> index_of;
+  for (std::size_t i = 0; i < n; ++i) index_of[built.structures[i].id] = i;
+  if (source.structures.size() != n)
+    throw error(status::input_invalid, "result '" + source.path + "' holds " + std::to_string(source.structures.size()) +
+                                           " structures, its inputs give " + std::to_string(n) + " now");
+  tree_cut out;
+  out.tree.reserve(source.class_tree.size());
+  std::int64_t above_parent = 0;
+  for (const auto& t : source.class_tree) {
+    const auto rep = index_of.find(t.representative);
+    if (rep == index_of.end() || built.structures[rep->second].source_fid != t.representative_fid)
+      throw error(status::input_invalid, what + ", node " + std::to_string(t.node) + ": its representative (structure " +
+                                             std::to_string(t.representative) + ") is not that structure of the inputs");
+    out.tree.push_back({t.node, t.parent, rep->second, static_cast<std::size_t>(t.members), t.formed_at_error_m, t.step});
+  }
+  for (const auto& t : out.tree)
+    if (t.parent > 0 && static_cast<std::size_t>(t.parent) <= out.tree.size() && t.formed_at_error > out.tree[static_cast<std::size_t>(t.parent) - 1].formed_at_error)
+      ++above_parent;
+  for (const auto& s : source.steps) out.steps.push_back({s.step, kind_of(s.kind, "steps of '" + source.path + "'"), s.cost, s.queue_key});
+
+  const auto eps_row = source.run.find("metric.eps");
+  if (eps_row == source.run.end()) throw error(status::input_invalid, "run table of '" + source.path + "' has no metric.eps row");
+  const double from_eps = std::stod(eps_row->second);
+  const std::vector<double> levels = dictionary::tree_levels(out.tree);
+  if (plan.eps) {
+    if (*plan.eps > from_eps)
+      throw error(status::bad_request, "parameters.eps: " + figure(*plan.eps) + " is above the eps of '" + source.path + "' (" + figure(from_eps) +
+                                           "); its class tree holds no merge beyond that: build again at the larger eps");
+    out.eps = *plan.eps;
+  } else {
+    const auto level = dictionary::level_for_words(out.tree, levels, n, static_cast<std::size_t>(*plan.words));
+    if (!level) {
+      std::size_t roots = 0;
+      for (const auto& t : out.tree) roots += t.parent == 0 ? 1 : 0;
+      throw error(status::bad_request, "parameters.words: " + std::to_string(*plan.words) + " words cannot be reached: the class tree of '" +
+                                           source.path + "' ends with " + std::to_string(roots) + " classes at its eps " + figure(from_eps) +
+                                           "; build again at a larger eps");
+    }
+    out.eps = *level;
+  }
+  std::int64_t kept = 0;
+  for (std::size_t i = n; i < levels.size(); ++i) kept += levels[i] <= out.eps ? 1 : 0;
+  out.report = {{"result", source.path}, {"from_eps", from_eps}, {"eps", out.eps},
+                {"words_target", plan.words ? json(*plan.words) : json(nullptr)}, {"tree_nodes", out.tree.size()},
+                {"kept_merges", kept}, {"nodes_above_their_parent", above_parent}};
+  return out;
+}
+
+}  // namespace urbandict::run
