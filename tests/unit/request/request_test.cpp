@@ -2,6 +2,9 @@
 // the bad field.
 #include <gtest/gtest.h>
 
+#include <set>
+#include <string>
+
 #include "core/error.hpp"
 #include "request/request.hpp"
 
@@ -71,7 +74,10 @@ TEST(Request, RefusesMalformedAndHugeInput) {
 
 TEST(Request, AlgorithmsDescriptionIsExpandedFromTheSchema) {
   const auto d = request::algorithms_description();
-  ASSERT_EQ(d["algorithms"].size(), 4u);  // inspect, build, compare, neighbours
+  std::set<std::string> ids;
+  for (const auto& a : d["algorithms"]) ids.insert(a["id"]);
+  for (const char* id : {"inspect", "build", "cut", "compare", "neighbours"}) EXPECT_TRUE(ids.count(id)) << id;
+  EXPECT_EQ(ids.size(), d["algorithms"].size()) << "algorithm ids are unique";
   bool saw_eps = false;
   for (const auto& a : d["algorithms"])
     for (const auto& p : a["parameters"]) {
