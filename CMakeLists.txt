@@ -22,6 +22,7 @@ option(URBANDICT_BUILD_BENCHMARKS "Build the Google Benchmark kernels" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(warnings)
+include(sanitizers)
 include(gdal)
 include(proj)
 include(geos)

@@ -8,6 +8,7 @@ packages=(cmake make g++ pkg-config libgdal-dev gdal-bin libproj-dev proj-bin li
   libgeographiclib-dev libsqlite3-dev libspatialite-dev libsqlite3-mod-spatialite sqlite3
   libgtest-dev libbenchmark-dev libssl-dev nlohmann-json3-dev libcli11-dev libkissfft-dev
   python3-gdal python3-jsonschema
+  clang libclang-rt-14-dev  # libFuzzer, for scripts/fuzz.sh (docs/fuzzing-and-sanitizers.md)
   qgis python3-qgis qgis-providers)  # QGIS 3.22, for the plugin's tests in the real QGIS (about 800 MB)
 
 missing=()
@@ -23,7 +24,13 @@ if [ ${#missing[@]} -gt 0 ]; then
   "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
+# The build directory, extra configure arguments and the targets to build can be changed for
+# the sanitizer runs of test.sh (--asan: build-asan, --tsan: build-tsan); by default ./build, all.
 build_type="${URBANDICT_BUILD_TYPE:-RelWithDebInfo}"
-cmake -S "$here" -B "$here/build" -DCMAKE_BUILD_TYPE="$build_type" > "$here/build.configure.log" 2>&1 \
-  || { cat "$here/build.configure.log"; exit 1; }
-cmake --build "$here/build" -j"$(nproc)"
+build_dir="${URBANDICT_BUILD_DIR:-$here/build}"
+read -r -a extra_args <<< "${URBANDICT_CMAKE_ARGS:-}"
+read -r -a targets <<< "${URBANDICT_BUILD_TARGETS:-all}"
+configure_log="$here/$(basename "$build_dir").configure.log"
+cmake -S "$here" -B "$build_dir" -DCMAKE_BUILD_TYPE="$build_type" "${extra_args[@]}" > "$configure_log" 2>&1 \
+  || { cat "$configure_log"; exit 1; }
+cmake --build "$build_dir" -j"$(nproc)" --target "${targets[@]}"

@@ -66,3 +66,5 @@ if(URBANDICT_BUILD_BENCHMARKS)
   target_link_libraries(urbandict_eps_graph PRIVATE urbandict::engine urbandict_warnings)
 endif()
 add_subdirectory(qgis)
+# Fuzz targets (libFuzzer, in the fuzzer build) and the replay of their crash inputs (every build).
+add_subdirectory(fuzz)

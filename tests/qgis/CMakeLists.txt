@@ -11,7 +11,8 @@ set(common_env
   URBANDICT_PYTHON=${PROJECT_SOURCE_DIR}/plugin/python
   URBANDICT_SAMPLE_DATA=${URBANDICT_SAMPLE_DATA}
   URBANDICT_TEST_DATA=${URBANDICT_TEST_DATA}
-  URBANDICT_SCRATCH=${scratch})
+  URBANDICT_SCRATCH=${scratch}
+  ${URBANDICT_SANITIZER_TEST_ENV})  # a sanitizer build's runtime, preloaded (cmake/sanitizers.cmake)
 
 add_test(NAME python.binding COMMAND ${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python_binding_test.py)
 set_tests_properties(python.binding PROPERTIES ENVIRONMENT "${common_env}" TIMEOUT 300)
@@ -35,4 +36,4 @@ endif()
 # CLI, find_package(urbandict) and pkg-config consumers, and the Python binding.
 add_test(NAME packaging.install
   COMMAND ${PROJECT_SOURCE_DIR}/tests/unit/capi/install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${scratch})
-set_tests_properties(packaging.install PROPERTIES TIMEOUT 300)
+set_tests_properties(packaging.install PROPERTIES TIMEOUT 300 ENVIRONMENT "${URBANDICT_SANITIZER_TEST_ENV}")

@@ -1,0 +1,49 @@
+# Sanitizer and fuzzing builds, each in its own build directory (docs/fuzzing-and-sanitizers.md):
+#   -DURBANDICT_SANITIZER=address  ASan + UBSan, any undefined behaviour stops the program
+#                                  (scripts/test.sh --asan, build-asan/)
+#   -DURBANDICT_SANITIZER=thread   TSan (scripts/test.sh --tsan, build-tsan/)
+#   -DURBANDICT_SANITIZER=fuzzer   clang only: everything instrumented for libFuzzer with ASan +
+#                                  UBSan, and the fuzz targets of tests/fuzz (scripts/fuzz.sh, build-fuzz/)
+# The flags go on every target of the project, so the engine, the library, the CLI and the tests
+# are all instrumented; the third-party libraries (GDAL, PROJ, GEOS, QGIS...) are Debian's, not.
+set(URBANDICT_SANITIZER "" CACHE STRING "Sanitizer build: empty (none), address, thread or fuzzer")
+set_property(CACHE URBANDICT_SANITIZER PROPERTY STRINGS "" address thread fuzzer)
+
+# Environment for the tests whose executable is not ours (Debian's Python and QGIS loading
+# liburbandict.so): the sanitizer runtime has to be loaded first, before the interpreter's own
+# allocations, or ASan refuses to start (and TSan misses them).
+set(URBANDICT_SANITIZER_TEST_ENV "")
+
+set(ud_undefined -fsanitize=undefined -fno-sanitize-recover=undefined)
+if(URBANDICT_SANITIZER STREQUAL "address")
+  add_compile_options(-fsanitize=address ${ud_undefined} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address ${ud_undefined})
+  set(ud_runtimes libasan.so libubsan.so)
+elseif(URBANDICT_SANITIZER STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+  set(ud_runtimes libtsan.so)
+elseif(URBANDICT_SANITIZER STREQUAL "fuzzer")
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "URBANDICT_SANITIZER=fuzzer needs clang (libFuzzer): configure with "
+                        "-DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  # fuzzer-no-link: coverage instrumentation everywhere; only the fuzz targets link libFuzzer's
+  # main (tests/fuzz/CMakeLists.txt).
+  add_compile_options(-fsanitize=fuzzer-no-link,address ${ud_undefined} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address ${ud_undefined})
+elseif(NOT URBANDICT_SANITIZER STREQUAL "")
+  message(FATAL_ERROR "URBANDICT_SANITIZER must be empty, address, thread or fuzzer, not '${URBANDICT_SANITIZER}'")
+endif()
+
+if(DEFINED ud_runtimes AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set(preload "")
+  foreach(runtime IN LISTS ud_runtimes)
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=${runtime}
+                    OUTPUT_VARIABLE path OUTPUT_STRIP_TRAILING_WHITESPACE)
+    file(REAL_PATH "${path}" path)
+    list(APPEND preload "${path}")
+  endforeach()
+  string(REPLACE ";" ":" preload "${preload}")
+  set(URBANDICT_SANITIZER_TEST_ENV "LD_PRELOAD=${preload}")
+endif()

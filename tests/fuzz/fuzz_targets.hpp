@@ -1,0 +1,38 @@
+#pragma once
+// The fuzz targets' entry points. libFuzzer calls each through LLVMFuzzerTestOneInput
+// (fuzz_main.cpp, one executable per target, built with URBANDICT_SANITIZER=fuzzer), and the
+// regression test (regressions_test.cpp) replays every input kept in tests/fuzz/regressions/
+// <target>/ through the same functions in every build. An entry returns normally for any input
+// the engine handles as it should (accepted, or refused with a clear error); a crash, a
+// sanitizer report, an unexpected exception or a broken_promise is a finding.
+#include <cstddef>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+
+namespace urbandict::fuzz {
+
+// Something the engine promises did not hold for this input (the message says what).
+struct broken_promise : std::logic_error {
+  using std::logic_error::logic_error;
+};
+
+inline void require(bool holds, const std::string& what) {
+  if (!holds) throw broken_promise(what);
+}
+
+// Whether text is well-formed UTF-8 (the C ABI's strings are UTF-8, error texts included).
+bool valid_utf8(const std::string& text);
+
+// Request JSON text -> request::parse() (the C ABI's request path up to validation, nothing run).
+void request_input(const std::uint8_t* data, std::size_t size);
+
+// [2-byte length n][n bytes: parcel WKB][rest: building WKB] -> repair -> structure -> boundary
+// signature -> prepare -> compare with a real Tenerife structure.
+void geometry_input(const std::uint8_t* data, std::size_t size);
+
+// A few parcels and buildings decoded from the bytes (run_input.cpp says how), written with OGR
+// to a GeoPackage in a temporary directory, then a whole `build` through ud_run().
+void run_input(const std::uint8_t* data, std::size_t size);
+
+}  // namespace urbandict::fuzz
