@@ -36,6 +36,13 @@ elseif(NOT URBANDICT_SANITIZER STREQUAL "")
   message(FATAL_ERROR "URBANDICT_SANITIZER must be empty, address, thread or fuzzer, not '${URBANDICT_SANITIZER}'")
 endif()
 
+# The kernels' target_clones resolvers run during relocation, before a sanitizer's runtime is up:
+# sanitized builds keep one plain version (similarity/align.cpp, batch.cpp). GCC says so with
+# __SANITIZE_ADDRESS__ / __SANITIZE_THREAD__; clang 14 does not, so the fuzzer build says it.
+if(URBANDICT_SANITIZER STREQUAL "fuzzer")
+  add_compile_definitions(URBANDICT_SANITIZED=1)
+endif()
+
 if(DEFINED ud_runtimes AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set(preload "")
   foreach(runtime IN LISTS ud_runtimes)

@@ -53,7 +53,7 @@ constexpr std::size_t lanes = 8;
 // The kernels run as AVX-512, AVX2 + FMA or plain x86-64, chosen when the library loads (as in
 // batch.cpp; sanitizer builds keep one plain version, whose resolver would run before the
 // sanitizer's runtime is up). The result on one machine is the same on every run and thread.
-#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
+#if defined(URBANDICT_SANITIZED) || defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
 #define URBANDICT_ALIGN_CLONES
 #else
 #define URBANDICT_ALIGN_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))

@@ -68,7 +68,7 @@ spectrum_batch make_batch(const std::vector<prepared>& all, const compare_option
 // The kernel: for AVX-512, AVX2 and plain x86-64, chosen when the library loads. Sanitizer
 // builds keep one plain version: the clones' resolver runs while the program is being
 // relocated, before a sanitizer's runtime is up, and an instrumented resolver crashes there.
-#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
+#if defined(URBANDICT_SANITIZED) || defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
 #define URBANDICT_KERNEL_CLONES
 #else
 #define URBANDICT_KERNEL_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
