@@ -28,10 +28,17 @@ add_library(urbandict_engine STATIC
   dictionary/cover.cpp
   dictionary/discover.cpp
   reconstruct/placement.cpp
+  export/staged_output.cpp
+  export/result_layers.cpp
+  export/vector_export.cpp
+  export/city_model.cpp
+  export/cityjson.cpp
+  export/gltf.cpp
   run/run.cpp
   run/similarity_run.cpp
   run/dictionary_run.cpp
-  run/cut_run.cpp)
+  run/cut_run.cpp
+  run/export_run.cpp)
 add_library(urbandict::engine ALIAS urbandict_engine)
 # The default QGIS styles of the output layers: styles.json and the templates it names.
 file(GLOB layer_style_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schemas/v1/styles/*)

@@ -59,7 +59,8 @@ format_choice format_for(const fs::path& target) {
                                   "then ogr2ogr a layer to the format you need");
 }
 
-// Flushes the file to disk so the rename publishes bytes that are really there.
+}  // namespace
+
 void sync_file(const std::string& path) {
   const int fd = ::open(path.c_str(), O_RDONLY);
   if (fd >= 0) {
@@ -67,8 +68,6 @@ void sync_file(const std::string& path) {
     ::close(fd);
   }
 }
-
-}  // namespace
 
 void check_output_target(const std::string& target, bool overwrite, const std::vector<std::string>& input_files) {
   const fs::path path(target);

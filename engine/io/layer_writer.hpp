@@ -24,6 +24,9 @@ struct output_row {
 // Throws urbandict::error(status::output).
 void check_output_target(const std::string& target, bool overwrite, const std::vector<std::string>& input_files);
 
+// Flushes a file to disk, so a rename publishes bytes that are really there.
+void sync_file(const std::string& path);
+
 class output_dataset {
 public:
   // Picks the OGR driver by the target's extension, refuses an existing target unless

@@ -23,6 +23,7 @@
 #include "request/request.hpp"
 #include "run/cut_run.hpp"
 #include "run/dictionary_run.hpp"
+#include "run/export_run.hpp"
 #include "run/rows.hpp"
 #include "run/similarity_run.hpp"
 
@@ -172,6 +173,18 @@ std::string execute(const std::string& request_json, const progress& progress) {
   geom::proj_context proj;
   geom::geos_context geos;
   json warnings = json::array();
+
+  if (request.algorithm == "export") {
+    // Reads a result, not parcels and buildings: its own path.
+    json report = export_result(request, progress);
+    report["urbandict_version"] = version_string();
+    report["algorithm"] = request.algorithm;
+    report["parameters"] = request.parameters;
+    report["versions"] = versions_json();
+    report["warnings"] = warnings;
+    for (const auto& w : gdal_errors.warnings()) report["warnings"].push_back("GDAL: " + w);
+    return report.dump(2);
+  }
 
   if (request.algorithm == "build") {
     // Fail at once on a target that cannot be written, not after the whole computation; the

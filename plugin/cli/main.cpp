@@ -112,8 +112,11 @@ void print_summary(const json& report) {
       std::printf("%-11scoverage unknown: %s\n", "", c.value("note", "no structures").c_str());
   }
   const json& s = report["structures"];
-  std::printf("%-11s%lld: %lld joined from several parcels, %lld with buildings\n", "structures", s["count"].get<long long>(),
-              s.value("joined", 0LL), s.value("with_buildings", 0LL));
+  if (s.contains("joined"))
+    std::printf("%-11s%lld: %lld joined from several parcels, %lld with buildings\n", "structures", s["count"].get<long long>(),
+                s.value("joined", 0LL), s.value("with_buildings", 0LL));
+  else
+    std::printf("%-11s%lld\n", "structures", s["count"].get<long long>());
   if (s.contains("area_m2") && s["area_m2"].contains("min")) {
     const json& a = s["area_m2"];
     std::printf("%-11sground area m2: min %s, median %s, mean %s, max %s, total %s\n", "", figure(a["min"]).c_str(),
@@ -168,6 +171,14 @@ void print_summary(const json& report) {
                 d["word_sites"]["count"].get<long long>(), figure(d["word_sites"]["mean_radius_m"].get<double>()).c_str(),
                 d["geometry_bytes"]["before"].get<long long>(), d["geometry_bytes"]["after"].get<long long>(),
                 figure(100.0 * d["geometry_bytes"]["ratio"].get<double>()).c_str());
+  }
+  if (report.contains("export") && report["export"].contains("crs")) {
+    const json& e = report["export"];
+    std::printf("%-11s%lld of %lld structures in 3D (%lld words), in %s: %s\n", "export", e["structures"]["exported"].get<long long>(),
+                e["structures"]["in_result"].get<long long>(), e["words"]["exported"].get<long long>(),
+                e["crs"]["authority"].get<std::string>().c_str(), e["crs"]["reason"].get<std::string>().c_str());
+    std::printf("%-11sskipped: %lld whose word has no buildings, %lld whose word has no height (give --default-height)\n", "",
+                e["structures"]["skipped_no_buildings"].get<long long>(), e["structures"]["skipped_no_height"].get<long long>());
   }
   if (report.contains("output")) {
     const json& o = report["output"];

@@ -5,6 +5,7 @@ checked with GDAL), cuts a build at a smaller eps and at a words target, inspect
 import json
 import os
 import shutil
+import subprocess
 import sys
 import unittest
 
@@ -201,6 +202,41 @@ class QgisProcessTest(unittest.TestCase):
         self.assertEqual(report["neighbours"]["query"]["source_fid"], 10)
         distances = [n["distance"] for n in found]
         self.assertEqual(distances, sorted(distances))
+
+    def test_export_a_result_to_cityjson_and_a_shapefile(self):
+        # On a copy of the sample (QGIS rewrites a GeoPackage's header when it opens one).
+        tenerife = os.path.join(self.dir, "tenerife.gpkg")
+        shutil.copyfile(os.path.join(qs.SAMPLE, "tenerife.gpkg"), tenerife)
+        result = os.path.join(self.dir, "result.gpkg")
+        code, _, log = self.qgis.run_json("urbandict:build", PARCELS=tenerife + "|layername=parcels",
+                                          BUILDINGS=tenerife + "|layername=buildings", FLOORS_FIELD="floors",
+                                          EPS=2.0, MIRROR=True, OUTPUT=result)
+        self.assertEqual(code, 0, log)
+        city = os.path.join(self.dir, "tenerife.city.json")
+        code, out, log = self.qgis.run_json("urbandict:export", RESULT=result, FORMAT="cityjson", EXPORT_OUTPUT=city)
+        self.assertEqual(code, 0, log)
+        # A file, not a layer: returned by its path.
+        self.assertEqual(out["results"]["EXPORT_OUTPUT"], city)
+        report = json.loads(out["results"]["REPORT"])
+        self.assertEqual(report["export"]["crs"]["authority"], "EPSG:32628")
+        check = subprocess.run([sys.executable, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "export", "check_export.py"), result,
+                                "--cityjson", city, "--min-mirrored", "1"], capture_output=True, text=True)
+        self.assertEqual(check.returncode, 0, check.stderr)
+        self.assertEqual(json.loads(check.stdout)["cityjson"]["instances"], report["export"]["structures"]["exported"])
+        shapefile = os.path.join(self.dir, "words.shp")
+        code, out, log = self.qgis.run_json("urbandict:export", RESULT=result, FORMAT="shapefile", EXPORT_OUTPUT=shapefile)
+        self.assertEqual(code, 0, log)
+        words = layers_of(result)["dictionary"]
+        ds = ogr.Open(shapefile)
+        layer = ds.GetLayer(0)
+        self.assertEqual(layer.GetFeatureCount(), words)
+        self.assertEqual(layer.GetSpatialRef().GetAuthorityCode(None), "32628")
+        self.assertIn("members", [layer.GetLayerDefn().GetFieldDefn(i).GetName() for i in range(layer.GetLayerDefn().GetFieldCount())])
+        ds = None
+        # The result is read, never written.
+        code, _, log = self.qgis.run_json("urbandict:export", RESULT=result, FORMAT="gpkg", EXPORT_OUTPUT=result, OVERWRITE=True)
+        self.assertNotEqual(code, 0)
+        self.assertIn("is one of the inputs", log)
 
     def test_an_engine_error_is_a_clear_qgis_error(self):
         out = os.path.join(self.dir, "zero.gpkg")

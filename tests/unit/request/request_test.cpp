@@ -76,7 +76,7 @@ TEST(Request, AlgorithmsDescriptionIsExpandedFromTheSchema) {
   const auto d = request::algorithms_description();
   std::set<std::string> ids;
   for (const auto& a : d["algorithms"]) ids.insert(a["id"]);
-  for (const char* id : {"inspect", "build", "cut", "compare", "neighbours"}) EXPECT_TRUE(ids.count(id)) << id;
+  for (const char* id : {"inspect", "build", "cut", "compare", "neighbours", "export"}) EXPECT_TRUE(ids.count(id)) << id;
   EXPECT_EQ(ids.size(), d["algorithms"].size()) << "algorithm ids are unique";
   bool saw_eps = false;
   for (const auto& a : d["algorithms"])

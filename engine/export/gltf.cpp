@@ -1,0 +1,244 @@
+#include "export/gltf.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.hpp"
+#include "reconstruct/placement.hpp"
+
+namespace urbandict::exporting {
+namespace {
+
+using nlohmann::json;
+
+constexpr int array_buffer = 34962;
+constexpr int element_array_buffer = 34963;
+constexpr int float_type = 5126;
+constexpr int uint_type = 5125;
+
+struct mesh_data {
+  std::vector<float> positions;  // glTF axes
+  std::vector<float> normals;
+  std::vector<std::uint32_t> indices;
+
+  // A vertex from export-CRS metres (x east, y north, z up) and its face normal.
+  void vertex(double x, double y, double z, double nx, double ny, double nz) {
+    positions.insert(positions.end(), {static_cast<float>(x), static_cast<float>(z), static_cast<float>(-y)});
+    normals.insert(normals.end(), {static_cast<float>(nx), static_cast<float>(nz), static_cast<float>(-ny)});
+  }
+  std::uint32_t next() const { return static_cast<std::uint32_t>(positions.size() / 3); }
+};
+
+// The triangles of a footprint (GEOS constrained Delaunay), each counter-clockwise from above.
+std::vector<std::array<geom::point, 3>> triangles_of(const geom::geos_context& geos, const footprint& f, std::int64_t word_id) {
+  geom::local_polygon polygon;
+  for (std::size_t r = 0; r < f.rings.size(); ++r) {
+    auto ring = f.rings[r];
+    ring.push_back(ring.front());
+    if (r == 0) polygon.shell = std::move(ring);
+    else polygon.holes.push_back(std::move(ring));
+  }
+  const auto shape = reconstruct::local_geometry(geos, {polygon});
+  const auto tin = shape ? geom::own(geos, GEOSConstrainedDelaunayTriangulation_r(geos.handle(), shape.get())) : geom::geometry_ptr(nullptr, {geos.handle()});
+  if (!tin) throw error(status::internal, "word " + std::to_string(word_id) + ": GEOS cannot triangulate a building's footprint: " + geos.last_error());
+  std::vector<std::array<geom::point, 3>> out;
+  const int n = GEOSGetNumGeometries_r(geos.handle(), tin.get());
+  for (int i = 0; i < n; ++i) {
+    const GEOSGeometry* triangle = GEOSGetGeometryN_r(geos.handle(), tin.get(), i);
+    const GEOSCoordSequence* seq = GEOSGeom_getCoordSeq_r(geos.handle(), GEOSGetExteriorRing_r(geos.handle(), triangle));
+    std::array<geom::point, 3> t;
+    for (unsigned k = 0; k < 3; ++k) GEOSCoordSeq_getXY_r(geos.handle(), seq, k, &t[k].x, &t[k].y);
+    const double twice_area = (t[1].x - t[0].x) * (t[2].y - t[0].y) - (t[2].x - t[0].x) * (t[1].y - t[0].y);
+    if (std::abs(twice_area) < 1e-12) continue;
+    if (twice_area < 0) std::swap(t[1], t[2]);
+    out.push_back(t);
+  }
+  return out;
+}
+
+mesh_data mesh_of(const geom::geos_context& geos, const word_template& word) {
+  mesh_data m;
+  const double h = word.height_m;
+  for (const auto& building : word.buildings) {
+    for (const auto& t : triangles_of(geos, building, word.word_id)) {
+      // Roof, facing up; floor, facing down (the same triangle reversed).
+      const auto roof = m.next();
+      for (const auto& p : t) m.vertex(p.x, p.y, h, 0, 0, 1);
+      m.indices.insert(m.indices.end(), {roof, roof + 1, roof + 2});
+      const auto floor = m.next();
+      for (const auto& p : t) m.vertex(p.x, p.y, 0, 0, 0, -1);
+      m.indices.insert(m.indices.end(), {floor, floor + 2, floor + 1});
+    }
+    // Walls: for edge a -> b with the interior on its left, the outward normal is (ey, -ex).
+    for (const auto& ring : building.rings) {
+      for (std::size_t i = 0; i < ring.size(); ++i) {
+        const auto& a = ring[i];
+        const auto& b = ring[(i + 1) % ring.size()];
+        const double ex = b.x - a.x, ey = b.y - a.y, length = std::hypot(ex, ey);
+        if (length < 1e-9) continue;
+        const double nx = ey / length, ny = -ex / length;
+        const auto w = m.next();
+        m.vertex(a.x, a.y, 0, nx, ny, 0);
+        m.vertex(b.x, b.y, 0, nx, ny, 0);
+        m.vertex(b.x, b.y, h, nx, ny, 0);
+        m.vertex(a.x, a.y, h, nx, ny, 0);
+        m.indices.insert(m.indices.end(), {w, w + 1, w + 2, w, w + 2, w + 3});
+      }
+    }
+  }
+  return m;
+}
+
+// The binary buffer and its views and accessors, built together.
+class buffer_builder {
+public:
+  template <class T>
+  int add(const std::vector<T>& values, int component, const char* type, std::size_t count, int target, bool bounds) {
+    while (m_bytes.size() % 4 != 0) m_bytes.push_back(0);
+    const std::size_t offset = m_bytes.size();
+    m_bytes.resize(offset + values.size() * sizeof(T));
+    std::memcpy(m_bytes.data() + offset, values.data(), values.size() * sizeof(T));
+    json view = {{"buffer", 0}, {"byteOffset", offset}, {"byteLength", values.size() * sizeof(T)}};
+    if (target != 0) view["target"] = target;
+    m_views.push_back(view);
+    json accessor = {{"bufferView", m_views.size() - 1}, {"componentType", component}, {"count", count}, {"type", type}};
+    if (bounds) {
+      const std::size_t width = values.size() / count;
+      std::vector<double> lo(width, std::numeric_limits<double>::max()), hi(width, -std::numeric_limits<double>::max());
+      for (std::size_t i = 0; i < values.size(); ++i) {
+        lo[i % width] = std::min(lo[i % width], static_cast<double>(values[i]));
+        hi[i % width] = std::max(hi[i % width], static_cast<double>(values[i]));
+      }
+      accessor["min"] = lo;
+      accessor["max"] = hi;
+    }
+    m_accessors.push_back(accessor);
+    return static_cast<int>(m_accessors.size() - 1);
+  }
+  std::vector<std::uint8_t>& bytes() { return m_bytes; }
+  const json& views() const { return m_views; }
+  const json& accessors() const { return m_accessors; }
+
+private:
+  std::vector<std::uint8_t> m_bytes;
+  json m_views = json::array();
+  json m_accessors = json::array();
+};
+
+void append_u32(std::vector<std::uint8_t>& out, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& model, const std::string& title) {
+  // The origin: the centre of the instances' reference points, to the metre.
+  double min_x = std::numeric_limits<double>::max(), min_y = min_x, max_x = -min_x, max_y = -min_x;
+  for (const auto& inst : model.instances) {
+    min_x = std::min(min_x, inst.transform.tx), max_x = std::max(max_x, inst.transform.tx);
+    min_y = std::min(min_y, inst.transform.ty), max_y = std::max(max_y, inst.transform.ty);
+  }
+  const double origin_x = model.instances.empty() ? 0.0 : std::round(0.5 * (min_x + max_x));
+  const double origin_y = model.instances.empty() ? 0.0 : std::round(0.5 * (min_y + max_y));
+
+  buffer_builder buffer;
+  json meshes = json::array(), nodes = json::array(), children = json::array();
+  std::vector<std::vector<const placed_instance*>> direct(model.words.size()), mirrored(model.words.size());
+  for (const auto& inst : model.instances) (inst.transform.mirrored() ? mirrored : direct)[inst.word].push_back(&inst);
+  for (std::size_t w = 0; w < model.words.size(); ++w) {
+    const auto& word = model.words[w];
+    if (direct[w].empty() && mirrored[w].empty()) continue;
+    const mesh_data m = mesh_of(geos, word);
+    if (m.indices.empty()) continue;
+    const std::size_t vertices = m.positions.size() / 3;
+    const int position = buffer.add(m.positions, float_type, "VEC3", vertices, array_buffer, true);
+    const int normal = buffer.add(m.normals, float_type, "VEC3", vertices, array_buffer, false);
+    const int index = buffer.add(m.indices, uint_type, "SCALAR", m.indices.size(), element_array_buffer, false);
+    const std::size_t mesh = meshes.size();
+    meshes.push_back({{"name", "word " + std::to_string(word.word_id)},
+                      {"primitives", json::array({{{"attributes", {{"POSITION", position}, {"NORMAL", normal}}}, {"indices", index}, {"material", 0}}})}});
+    for (const bool mirror : {false, true}) {
+      const auto& group = mirror ? mirrored[w] : direct[w];
+      if (group.empty()) continue;
+      std::vector<float> translation, rotation, scale;
+      json structure_ids = json::array();
+      for (const auto* inst : group) {
+        const auto& t = inst->transform;
+        const double theta = std::atan2(t.c, t.a), s = t.scale();
+        const double x = t.tx - origin_x, z = -(t.ty - origin_y);
+        // Under the (1, 1, -1) node the placement is conjugated by the reflection: z and the
+        // rotation change sign (see the header).
+        const double half = 0.5 * (mirror ? -theta : theta);
+        translation.insert(translation.end(), {static_cast<float>(x), 0.0f, static_cast<float>(mirror ? -z : z)});
+        rotation.insert(rotation.end(), {0.0f, static_cast<float>(std::sin(half)), 0.0f, static_cast<float>(std::cos(half))});
+        scale.insert(scale.end(), {static_cast<float>(s), 1.0f, static_cast<float>(s)});
+        structure_ids.push_back(inst->structure_id);
+      }
+      const int tr = buffer.add(translation, float_type, "VEC3", group.size(), 0, false);
+      const int ro = buffer.add(rotation, float_type, "VEC4", group.size(), 0, false);
+      const int sc = buffer.add(scale, float_type, "VEC3", group.size(), 0, false);
+      json node = {{"name", "word " + std::to_string(word.word_id) + (mirror ? " mirrored" : "")},
+                   {"mesh", mesh},
+                   {"extensions", {{"EXT_mesh_gpu_instancing", {{"attributes", {{"TRANSLATION", tr}, {"ROTATION", ro}, {"SCALE", sc}}}}}}},
+                   {"extras", {{"word_id", word.word_id}, {"height_m", word.height_m}, {"structure_ids", structure_ids}}}};
+      if (mirror) node["scale"] = {1.0, 1.0, -1.0};
+      children.push_back(nodes.size());
+      nodes.push_back(node);
+    }
+  }
+  json root = {{"name", title}, {"children", children}};
+  nodes.push_back(root);
+  auto& bytes = buffer.bytes();
+  while (bytes.size() % 4 != 0) bytes.push_back(0);
+  json document = {
+      {"asset",
+       {{"version", "2.0"},
+        {"generator", "urbandict export"},
+        {"extras",
+         {{"crs", model.crs.authority.empty() ? model.crs.name : model.crs.authority},
+          {"crs_name", model.crs.name},
+          {"crs_choice", model.crs.reason},
+          {"origin", {origin_x, origin_y, 0.0}},
+          {"axes", "x = easting - origin[0], y = height above the ground (0), z = -(northing - origin[1]), metres"}}}}},
+      {"extensionsUsed", {"EXT_mesh_gpu_instancing"}},
+      {"extensionsRequired", {"EXT_mesh_gpu_instancing"}},
+      {"scene", 0},
+      {"scenes", json::array({{{"name", title}, {"nodes", {nodes.size() - 1}}}})},
+      {"nodes", nodes},
+      {"meshes", meshes},
+      {"materials", json::array({{{"name", "building"}, {"pbrMetallicRoughness", {{"baseColorFactor", {0.85, 0.82, 0.78, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 0.9}}}}})},
+      {"accessors", buffer.accessors()},
+      {"bufferViews", buffer.views()},
+      {"buffers", json::array({{{"byteLength", bytes.size()}}})}};
+  if (meshes.empty()) {
+    // A glTF without meshes has no use for buffers (the validator rejects an empty one).
+    document.erase("accessors");
+    document.erase("bufferViews");
+    document.erase("buffers");
+    document.erase("extensionsUsed");
+    document.erase("extensionsRequired");
+    bytes.clear();
+  }
+  std::string text = document.dump();
+  while (text.size() % 4 != 0) text.push_back(' ');
+  std::vector<std::uint8_t> out;
+  const std::size_t total = 12 + 8 + text.size() + (bytes.empty() ? 0 : 8 + bytes.size());
+  append_u32(out, 0x46546C67);  // "glTF"
+  append_u32(out, 2);
+  append_u32(out, static_cast<std::uint32_t>(total));
+  append_u32(out, static_cast<std::uint32_t>(text.size()));
+  append_u32(out, 0x4E4F534A);  // "JSON"
+  out.insert(out.end(), text.begin(), text.end());
+  if (!bytes.empty()) {
+    append_u32(out, static_cast<std::uint32_t>(bytes.size()));
+    append_u32(out, 0x004E4942);  // "BIN"
+    out.insert(out.end(), bytes.begin(), bytes.end());
+  }
+  return out;
+}
+
+}  // namespace urbandict::exporting

@@ -1,0 +1,24 @@
+#include "export/result_layers.hpp"
+
+#include <gdal_priv.h>
+
+#include "core/error.hpp"
+#include "io/gdal_errors.hpp"
+
+namespace urbandict::exporting {
+
+void dataset_closer::operator()(GDALDataset* ds) const noexcept {
+  if (ds != nullptr) GDALClose(ds);
+}
+
+dataset_ptr open_result(const std::string& path) {
+  io::gdal_error_capture gdal_errors;
+  const char* const drivers[] = {"GPKG", "SQLite", nullptr};
+  dataset_ptr ds(GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY, drivers, nullptr, nullptr));
+  if (!ds) throw error(status::input_open, "result '" + path + "': cannot open it as a GeoPackage written by urbandict build" + io::gdal_says(gdal_errors));
+  if (ds->GetLayerByName("dictionary") == nullptr)
+    throw error(status::input_invalid, "result '" + path + "': has no 'dictionary' layer; give the output of urbandict build");
+  return ds;
+}
+
+}  // namespace urbandict::exporting

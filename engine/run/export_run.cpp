@@ -1,0 +1,128 @@
+#include "run/export_run.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include <gdal_priv.h>
+#include <ogrsf_frmts.h>
+
+#include "core/error.hpp"
+#include "export/city_model.hpp"
+#include "export/cityjson.hpp"
+#include "export/gltf.hpp"
+#include "export/result_layers.hpp"
+#include "export/staged_output.hpp"
+#include "export/vector_export.hpp"
+#include "geom/geos.hpp"
+#include "io/fingerprint.hpp"
+
+namespace urbandict::run {
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+std::string lower(std::string s) {
+  for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+bool ends_with(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// The target's extension must say what the file is, so a file is never misnamed.
+void check_extension(const std::string& target, const std::string& format, const std::vector<std::string>& allowed) {
+  const std::string name = lower(fs::path(target).filename().string());
+  for (const auto& e : allowed)
+    if (ends_with(name, e)) return;
+  std::string list;
+  for (const auto& e : allowed) list += (list.empty() ? "" : " or ") + e;
+  throw error(status::bad_request, "parameters.export_output: '" + target + "' does not end in " + list + ", as format " + format + " writes");
+}
+
+void write_bytes(const std::string& path, const void* data, std::size_t size) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
+  out.close();
+  if (!out) throw error(status::output, "cannot write '" + path + "'");
+}
+
+// What the result holds, for the report's common sections.
+void describe_result(const std::string& path, json& report) {
+  const auto ds = exporting::open_result(path);
+  const auto fingerprint = io::fingerprint_file(path);
+  report["inputs"] = {{"result", {{"path", path}, {"files", json::array({{{"path", fingerprint.path}, {"bytes", fingerprint.bytes}, {"sha256", fingerprint.sha256}}})}}}};
+  OGRLayer* instances = ds->GetLayerByName("instances");
+  report["structures"] = {{"count", instances != nullptr ? instances->GetFeatureCount() : 0}};
+  json by_reason = json::object();
+  std::int64_t rejected = 0;
+  if (OGRLayer* layer = ds->GetLayerByName("rejected")) {
+    for (auto& f : *layer) {
+      ++rejected;
+      const std::string reason = f->GetFieldAsString("reason");
+      by_reason[reason] = by_reason.value(reason, 0) + 1;
+    }
+  }
+  report["rejected"] = {{"count", rejected}, {"by_reason", by_reason}};
+}
+
+}  // namespace
+
+json export_result(const request::run_request& request, const progress& progress) {
+  const json& p = request.parameters;
+  const std::string result = p["result"], format = p["format"], target = p["export_output"], which = p["export_layers"];
+  json report;
+  describe_result(result, report);
+  json section = {{"format", format}};
+  const std::vector<std::string> inputs = {result};
+
+  static const std::map<std::string, exporting::vector_format> vector_formats = {
+      {"gpkg", exporting::vector_format::gpkg}, {"shapefile", exporting::vector_format::shapefile},
+      {"geojson", exporting::vector_format::geojson}, {"csv", exporting::vector_format::csv}};
+  if (const auto v = vector_formats.find(format); v != vector_formats.end()) {
+    const auto layers = exporting::layers_to_export(result, which);
+    const bool directory = exporting::one_layer_per_file(v->second) && which == "all";
+    if (!directory) check_extension(target, format, {exporting::extension_of(v->second)});
+    exporting::staged_output out(target, directory, request.overwrite, inputs);
+    json renamed = json::object();
+    const json written = exporting::export_vector_layers(result, layers, v->second, directory, out, renamed, progress.sub(0.0, 0.98));
+    progress.report(1.0, "done");
+    out.commit();
+    section["layers"] = which;
+    section["directory"] = directory;
+    if (v->second == exporting::vector_format::shapefile) section["shapefile_fields"] = renamed;
+    static const std::map<std::string, std::string> drivers = {{"gpkg", "GPKG"}, {"shapefile", "ESRI Shapefile"}, {"geojson", "GeoJSON"}, {"csv", "CSV"}};
+    report["output"] = {{"path", target}, {"driver", drivers.at(format)}, {"layers", written}};
+  } else {
+    const bool cityjson = format == "cityjson";
+    check_extension(target, format, cityjson ? std::vector<std::string>{".json"} : std::vector<std::string>{".glb"});
+    exporting::staged_output out(target, false, request.overwrite, inputs);
+    const exporting::city_model model = exporting::read_city_model(result, p["default_height_m"], progress.sub(0.0, 0.7));
+    const std::string title = "urbandict reconstruction of " + fs::path(result).filename().string();
+    if (cityjson) {
+      const std::string text = exporting::city_json(model, title).dump();
+      write_bytes(out.staged_target(), text.data(), text.size());
+    } else {
+      geom::geos_context geos;
+      const auto bytes = exporting::glb(geos, model, title);
+      write_bytes(out.staged_target(), bytes.data(), bytes.size());
+    }
+    progress.report(1.0, "done");
+    out.commit();
+    section["crs"] = {{"name", model.crs.name}, {"authority", model.crs.authority}, {"from_result", model.crs.from_result}, {"reason", model.crs.reason}};
+    section["default_height_m"] = p["default_height_m"];
+    section["words"] = {{"in_result", model.words_in_result}, {"exported", model.words.size()}, {"default_height", model.words_defaulted}};
+    section["structures"] = {{"in_result", model.structures}, {"exported", model.instances.size()},
+                             {"skipped_no_buildings", model.skipped_no_buildings}, {"skipped_no_height", model.skipped_no_height}};
+    section["placement"] = {{"max_residual_m", model.max_residual_m}, {"max_scale_deviation", model.max_scale_deviation},
+                            {"max_grid_rotation_difference_deg", model.max_grid_rotation_difference_deg}};
+    report["output"] = {{"path", target}, {"driver", cityjson ? "CityJSON 2.0" : "glTF 2.0 binary"},
+                        {"layers", json::array({{{"name", "instances"}, {"features", model.instances.size()}}})}};
+  }
+  report["export"] = section;
+  return report;
+}
+
+}  // namespace urbandict::run

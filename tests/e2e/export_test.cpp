@@ -1,0 +1,216 @@
+// urbandict export on real results of the sample data: the 2D formats read back by OGR, the
+// 3D formats checked by readers that are not ours (the CityJSON JSON Schema, the Khronos
+// glTF-Validator, three.js) and placed onto the result's instance_buildings; outputs
+// complete or absent, the same bytes each time.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <gdal_priv.h>
+#include <nlohmann/json.hpp>
+#include <ogrsf_frmts.h>
+
+#include "support/test_support.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using urbandict::test::digest;
+using urbandict::test::run_command;
+using urbandict::test::sample_data;
+using urbandict::test::shell_quote;
+
+std::string cli(const std::string& args) { return shell_quote(URBANDICT_CLI) + " " + args; }
+std::string tools(const std::string& name) { return std::string(URBANDICT_SOURCE_DIR) + "/tests/export/" + name; }
+
+// Results built once for all tests (a build of Tenerife with floors, and Bubeneč without heights).
+class Export : public ::testing::Test {
+protected:
+  static void SetUpTestSuite() {
+    GDALAllRegister();
+    dir = new std::string(urbandict::test::scratch_dir("export"));
+    const std::string t = shell_quote(sample_data("tenerife.gpkg")), b = shell_quote(sample_data("bubenec.gpkg"));
+    const auto ten = run_command(cli("build -q --parcels " + t + " --parcels-layer parcels --buildings " + t +
+                                     " --buildings-layer buildings --floors-field floors --eps 2 --mirror -o " + shell_quote(tenerife())));
+    ASSERT_EQ(ten.exit_code, 0) << ten.err;
+    const auto bub = run_command(cli("build -q --parcels " + b + " --parcels-layer plots --buildings " + b +
+                                     " --buildings-layer buildings --eps 3 --mirror -o " + shell_quote(bubenec())));
+    ASSERT_EQ(bub.exit_code, 0) << bub.err;
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir);
+    delete dir;
+  }
+  static std::string tenerife() { return *dir + "/tenerife.gpkg"; }
+  static std::string bubenec() { return *dir + "/bubenec.gpkg"; }
+  static std::string* dir;
+
+  static nlohmann::json export_json(const std::string& args) {
+    const auto r = run_command(cli("export -q --json " + args));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return r.exit_code == 0 ? nlohmann::json::parse(r.out) : nlohmann::json::object();
+  }
+  static std::int64_t count(const std::string& path, const char* layer) {
+    GDALDataset* ds = GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+    if (ds == nullptr) return -1;
+    OGRLayer* l = layer != nullptr ? ds->GetLayerByName(layer) : ds->GetLayer(0);
+    const std::int64_t n = l != nullptr ? l->GetFeatureCount() : -1;
+    GDALClose(ds);
+    return n;
+  }
+};
+std::string* Export::dir = nullptr;
+
+struct opened {
+  GDALDataset* ds = nullptr;
+  explicit opened(const std::string& path) : ds(GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY)) {}
+  ~opened() {
+    if (ds != nullptr) GDALClose(ds);
+  }
+};
+
+TEST_F(Export, TwoDimensionalFormatsReadBackWithOgrKeepingCrsAndFields) {
+  opened result(tenerife());
+  ASSERT_NE(result.ds, nullptr);
+  OGRLayer* dictionary = result.ds->GetLayerByName("dictionary");
+  const std::int64_t words = dictionary->GetFeatureCount();
+  ASSERT_GT(words, 10);
+  // The members of word 3, to find again in every format.
+  std::unique_ptr<OGRFeature> third(dictionary->GetFeature(3));
+  const std::int64_t members = third->GetFieldAsInteger64("member_count");
+  const double area = third->GetFieldAsDouble("area_m2");
+  struct format_case {
+    const char* format;
+    const char* file;
+    const char* members_field;
+  };
+  for (const auto& c : {format_case{"gpkg", "d.gpkg", "member_count"}, format_case{"shapefile", "d.shp", "members"},
+                        format_case{"geojson", "d.geojson", "member_count"}, format_case{"csv", "d.csv", "member_count"}}) {
+    SCOPED_TRACE(c.format);
+    const std::string out = *dir + "/" + c.file;
+    const auto report = export_json("--result " + shell_quote(tenerife()) + " --format " + c.format + " -o " + shell_quote(out));
+    ASSERT_EQ(report["output"]["layers"][0]["features"], words);
+    opened back(out);
+    ASSERT_NE(back.ds, nullptr);
+    OGRLayer* layer = back.ds->GetLayer(0);
+    EXPECT_EQ(layer->GetFeatureCount(), words);
+    ASSERT_NE(layer->GetSpatialRef(), nullptr);
+    EXPECT_TRUE(layer->GetSpatialRef()->IsSame(dictionary->GetSpatialRef())) << "the CRS is kept";
+    bool found = false;
+    for (auto& f : *layer) {
+      if (f->GetFieldAsInteger64("word_id") != 3) continue;
+      found = true;
+      EXPECT_EQ(f->GetFieldAsInteger64(c.members_field), members);
+      EXPECT_NEAR(f->GetFieldAsDouble("area_m2"), area, 1e-6 * area);
+      ASSERT_NE(f->GetGeometryRef(), nullptr);
+      EXPECT_NEAR(f->GetGeometryRef()->toMultiPolygon()->get_Area(), third->GetGeometryRef()->toMultiPolygon()->get_Area(), 1e-3);
+    }
+    EXPECT_TRUE(found);
+  }
+  // The Shapefile's renamed fields are in the report, each at most 10 characters.
+  const auto shp = export_json("--result " + shell_quote(tenerife()) + " --format shapefile --layers all -o " + shell_quote(*dir + "/shp_all"));
+  EXPECT_EQ(shp["export"]["shapefile_fields"]["instances"]["building_error_m"], "bldg_err_m");
+  for (const auto& [layer, fields] : shp["export"]["shapefile_fields"].items())
+    for (const auto& [from, to] : fields.items()) EXPECT_LE(to.get<std::string>().size(), 10u) << layer << "." << from;
+  EXPECT_EQ(count(*dir + "/shp_all/instance_buildings.shp", nullptr), result.ds->GetLayerByName("instance_buildings")->GetFeatureCount());
+  EXPECT_EQ(count(*dir + "/shp_all/steps.dbf", nullptr), result.ds->GetLayerByName("steps")->GetFeatureCount());
+  // Every layer the build wrote, in one GeoPackage or one file each.
+  const auto all = export_json("--result " + shell_quote(tenerife()) + " --format gpkg --layers all -o " + shell_quote(*dir + "/all.gpkg"));
+  EXPECT_EQ(all["output"]["layers"].size(), 9u);
+  const auto csv = export_json("--result " + shell_quote(tenerife()) + " --format csv --layers all -o " + shell_quote(*dir + "/csv_all"));
+  EXPECT_EQ(count(*dir + "/csv_all/instances.csv", nullptr), result.ds->GetLayerByName("instances")->GetFeatureCount());
+  EXPECT_TRUE(fs::exists(*dir + "/csv_all/instances.prj"));
+  const auto geojson = export_json("--result " + shell_quote(tenerife()) + " --format geojson --layers all -o " + shell_quote(*dir + "/geojson_all"));
+  EXPECT_EQ(count(*dir + "/geojson_all/clusters.geojson", nullptr), result.ds->GetLayerByName("clusters")->GetFeatureCount());
+}
+
+TEST_F(Export, CityJsonAndGlbPlaceEveryBuildingOnItsInstanceBuildings) {
+  const auto node_path = run_command(shell_quote(tools("npm_tools.sh")));
+  ASSERT_EQ(node_path.exit_code, 0) << node_path.err;
+  const std::string modules = node_path.out.substr(0, node_path.out.find('\n'));
+  struct city {
+    std::string result;
+    std::string extra;
+    const char* crs;
+    bool from_result;
+  };
+  // Tenerife is in UTM 28N (kept); Bubeneč in Web Mercator (1.56 x ground metres): UTM 33N.
+  for (const auto& c : {city{tenerife(), "", "EPSG:32628", true}, city{bubenec(), " --default-height 9", "EPSG:32633", false}}) {
+    SCOPED_TRACE(c.result);
+    const std::string cj = c.result + ".city.json", glb = c.result + ".glb";
+    const auto a = export_json("--result " + shell_quote(c.result) + " --format cityjson -o " + shell_quote(cj) + c.extra);
+    const auto b = export_json("--result " + shell_quote(c.result) + " --format glb -o " + shell_quote(glb) + c.extra);
+    ASSERT_TRUE(a.contains("export") && b.contains("export"));
+    EXPECT_EQ(a["export"]["crs"]["authority"], c.crs);
+    EXPECT_EQ(a["export"]["crs"]["from_result"], c.from_result);
+    EXPECT_EQ(a["export"]["structures"], b["export"]["structures"]);
+    const auto& s = a["export"]["structures"];
+    EXPECT_EQ(s["exported"].get<int>() + s["skipped_no_buildings"].get<int>() + s["skipped_no_height"].get<int>(), s["in_result"].get<int>());
+    EXPECT_GT(s["exported"].get<int>(), 100);
+    const auto check = run_command("/usr/bin/python3 " + shell_quote(tools("check_export.py")) + " " + shell_quote(c.result) + " --cityjson " +
+                                   shell_quote(cj) + " --glb " + shell_quote(glb) + " --node-path " + shell_quote(modules) +
+                                   " --tolerance 0.01 --min-mirrored 10");
+    ASSERT_EQ(check.exit_code, 0) << check.err << check.out;
+    const auto summary = nlohmann::json::parse(check.out);
+    EXPECT_EQ(summary["cityjson"]["instances"], s["exported"]);
+    EXPECT_EQ(summary["glb"]["instances"], s["exported"]);
+    EXPECT_EQ(summary["glb"]["validator_errors"], 0);
+  }
+  // Without a default height, Bubeneč's words (no height field) are all left out, and counted.
+  const auto none = export_json("--result " + shell_quote(bubenec()) + " --format cityjson --overwrite -o " + shell_quote(bubenec() + ".city.json"));
+  EXPECT_EQ(none["export"]["structures"]["exported"], 0);
+  EXPECT_GT(none["export"]["structures"]["skipped_no_height"].get<int>(), 100);
+}
+
+TEST_F(Export, ConvergenceIsAccountedForInTheGrid) {
+  // Tenerife lies 1.4 degrees of longitude from UTM 28N's central meridian: a mirrored word's
+  // rotation in the grid differs from its local rotation by twice the convergence there.
+  const auto r = export_json("--result " + shell_quote(tenerife()) + " --format glb -o " + shell_quote(*dir + "/convergence.glb"));
+  EXPECT_GT(r["export"]["placement"]["max_grid_rotation_difference_deg"].get<double>(), 1.0);
+  EXPECT_LT(r["export"]["placement"]["max_residual_m"].get<double>(), 0.005);
+}
+
+TEST_F(Export, OutputsAreWholeOrAbsentAndTheSameEachTime) {
+  const std::string r = shell_quote(tenerife());
+  for (const auto& [format, file] : std::vector<std::pair<std::string, std::string>>{{"gpkg", "same.gpkg"}, {"cityjson", "same.city.json"}, {"glb", "same.glb"}, {"shapefile", "same.shp"}}) {
+    const std::string out = *dir + "/" + file;
+    export_json("--result " + r + " --format " + format + " -o " + shell_quote(out));
+    const std::string first = digest(out);
+    export_json("--result " + r + " --format " + format + " --overwrite -o " + shell_quote(out));
+    EXPECT_EQ(digest(out), first) << format;
+    // No overwrite: refused, the file untouched.
+    const auto again = run_command(cli("export -q --result " + r + " --format " + format + " -o " + shell_quote(out)));
+    EXPECT_NE(again.exit_code, 0);
+    EXPECT_NE(again.err.find("exists"), std::string::npos) << again.err;
+    EXPECT_EQ(digest(out), first);
+  }
+  // A wrong extension, the result itself, a missing directory: refused before anything is written.
+  const auto wrong = run_command(cli("export -q --result " + r + " --format glb -o " + shell_quote(*dir + "/city.gltf")));
+  EXPECT_NE(wrong.exit_code, 0);
+  EXPECT_NE(wrong.err.find(".glb"), std::string::npos) << wrong.err;
+  const auto self = run_command(cli("export -q --result " + r + " --format gpkg --overwrite -o " + r));
+  EXPECT_NE(self.exit_code, 0);
+  EXPECT_NE(self.err.find("one of the inputs"), std::string::npos) << self.err;
+  const auto nowhere = run_command(cli("export -q --result " + r + " --format csv -o " + shell_quote(*dir + "/no/such/dir.csv")));
+  EXPECT_NE(nowhere.exit_code, 0);
+  const auto not_result = run_command(cli("export -q --result " + shell_quote(sample_data("tenerife.gpkg")) + " --format glb -o " + shell_quote(*dir + "/x.glb")));
+  EXPECT_NE(not_result.exit_code, 0);
+  EXPECT_NE(not_result.err.find("dictionary"), std::string::npos) << not_result.err;
+  EXPECT_FALSE(fs::exists(*dir + "/x.glb"));
+  // Nothing half-written is left beside the outputs.
+  for (const auto& entry : fs::directory_iterator(*dir))
+    EXPECT_EQ(entry.path().filename().string().find(".partial-"), std::string::npos) << entry.path();
+}
+
+TEST_F(Export, ReportMatchesItsSchema) {
+  const std::string report = *dir + "/export_report.json";
+  const auto r = run_command(cli("export -q --json --result " + shell_quote(tenerife()) + " --format cityjson -o " + shell_quote(*dir + "/schema.city.json")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ofstream(report) << r.out;
+  const auto v = run_command("/usr/bin/python3 -c \"import json,sys,jsonschema; jsonschema.validate(json.load(open(sys.argv[1])), json.load(open(sys.argv[2])))\" " +
+                             shell_quote(report) + " " + shell_quote(std::string(URBANDICT_SCHEMAS) + "/report.schema.json"));
+  EXPECT_EQ(v.exit_code, 0) << v.err;
+}
+
+}  // namespace

@@ -1,0 +1,60 @@
+// Reads a .glb with two real readers: the Khronos glTF-Validator (zero errors wanted) and
+// three.js's GLTFLoader, which draws EXT_mesh_gpu_instancing as InstancedMesh. Prints JSON:
+// the validator's counts, and per instance (node extras: word_id, structure_ids) the world
+// positions of its mesh's ground vertices and the facing of its roof and floor triangles as
+// three.js renders them (front face flipped when the world matrix's determinant is negative).
+// Usage: node check_glb.mjs file.glb   (NODE_PATH: a node_modules with gltf-validator, three)
+import fs from 'node:fs';
+import { createRequire } from 'node:module';
+import path from 'node:path';
+
+const require = createRequire(import.meta.url);
+const modules = process.env.NODE_PATH.split(':')[0];
+const validator = require(path.join(modules, 'gltf-validator'));
+const THREE = await import(path.join(modules, 'three/build/three.module.js'));
+const { GLTFLoader } = await import(path.join(modules, 'three/examples/jsm/loaders/GLTFLoader.js'));
+
+const bytes = fs.readFileSync(process.argv[2]);
+const report = await validator.validateBytes(new Uint8Array(bytes));
+const buffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
+const gltf = await new Promise((resolve, reject) => new GLTFLoader().parse(buffer, '', resolve, reject));
+gltf.scene.updateMatrixWorld(true);
+
+const instances = [];
+let roofsUp = 0, roofsDown = 0, floorsDown = 0, floorsUp = 0;
+gltf.scene.traverse((object) => {
+  if (!object.isInstancedMesh) return;
+  const extras = object.userData.structure_ids ? object.userData : object.parent.userData;
+  const position = object.geometry.getAttribute('position');
+  const index = object.geometry.getIndex();
+  const height = extras.height_m;
+  const instanceMatrix = new THREE.Matrix4();
+  const world = new THREE.Matrix4();
+  const p = new THREE.Vector3();
+  for (let i = 0; i < object.count; ++i) {
+    object.getMatrixAt(i, instanceMatrix);
+    world.multiplyMatrices(object.matrixWorld, instanceMatrix);
+    const facing = Math.sign(world.determinant());
+    const ground = [];
+    for (let v = 0; v < position.count; ++v) {
+      if (Math.abs(position.getY(v)) > 1e-6) continue;
+      p.fromBufferAttribute(position, v).applyMatrix4(world);
+      ground.push([p.x, p.z]);
+    }
+    for (let t = 0; t < index.count; t += 3) {
+      const [a, b, c] = [0, 1, 2].map((k) => new THREE.Vector3().fromBufferAttribute(position, index.getX(t + k)));
+      const y = a.y;
+      if (Math.abs(b.y - y) > 1e-6 || Math.abs(c.y - y) > 1e-6) continue;  // a wall
+      [a, b, c].forEach((q) => q.applyMatrix4(world));
+      const up = new THREE.Vector3().subVectors(b, a).cross(new THREE.Vector3().subVectors(c, a)).y * facing;
+      if (Math.abs(y - height) < 1e-4) { if (up > 0) ++roofsUp; else ++roofsDown; }
+      else if (Math.abs(y) < 1e-6) { if (up < 0) ++floorsDown; else ++floorsUp; }
+    }
+    instances.push({ structure_id: extras.structure_ids[i], word_id: extras.word_id, ground });
+  }
+});
+console.log(JSON.stringify({
+  errors: report.issues.numErrors, warnings: report.issues.numWarnings,
+  messages: report.issues.messages.filter((m) => m.severity <= 1),
+  extras: gltf.parser.json.asset.extras, instances, roofsUp, roofsDown, floorsDown, floorsUp,
+}));
