@@ -86,9 +86,10 @@ product_spectrum& workspace(std::size_t half, int n) {
 double bin_weight(std::size_t f, int n) { return (f == 0 || 2 * f == static_cast<std::size_t>(n)) ? 1.0 : 2.0; }
 
 // A channel whose spectrum is zero on either side (its energy is a sum of squares of the
-// spectrum, so 0 only when every bin is exactly 0) contributes exact zeros to every sum.
-bool skips_building(const prepared& a, const prepared& b, const compare_options& o) {
-  return (a.building_energy == 0 || b.building_energy == 0) && std::isfinite(o.building_weight);
+// spectrum, so 0 only when every bin is exactly 0; such a spectrum is not even kept) contributes
+// exact zeros to every sum.
+bool skips_building(const prepared& a, const prepared& b, const compare_options&) {
+  return a.building_energy == 0 || b.building_energy == 0;
 }
 
 // The weighted sum over both channels of the products conj(A_f) B_f (A_f B_f mirrored), the
@@ -337,6 +338,10 @@ prepared prepare(const signature& sig) {
   for (const auto& v : p.building_spectrum) p.building_magnitude.push_back(static_cast<float>(std::abs(cpx(v))));
   p.parcel_energy = parseval_energy(p.parcel_spectrum, sig.samples);
   p.building_energy = parseval_energy(p.building_spectrum, sig.samples);
+  if (p.building_energy == 0) {
+    std::vector<std::complex<float>>().swap(p.building_spectrum);
+    std::vector<float>().swap(p.building_magnitude);
+  }
   return p;
 }
 
@@ -438,7 +443,7 @@ double spectral_lower_bound(const prepared& a, const prepared& b, const compare_
   for (std::size_t f = 0; f < a.parcel_spectrum.size(); ++f) {
     const bool edge = f == 0 || (n % 2 == 0 && static_cast<int>(f) == n / 2);
     const double dp = static_cast<double>(a.parcel_magnitude[f]) - b.parcel_magnitude[f];
-    const double db = static_cast<double>(a.building_magnitude[f]) - b.building_magnitude[f];
+    const double db = static_cast<double>(a.building_magnitude_at(f)) - b.building_magnitude_at(f);
     sum += (edge ? 1.0 : 2.0) * (o.parcel_weight * dp * dp + o.building_weight * db * db);
   }
   // The magnitudes are rounded to float, each by at most u |m| (u = 2^-24), so the distance

@@ -43,6 +43,11 @@ struct prepared {
   std::vector<float> building_magnitude;
   double parcel_energy = 0;    // sum of squares
   double building_energy = 0;
+
+  // A structure without buildings keeps no building spectrum or magnitudes (they would be all
+  // zeros: a third of its memory); these read its bins as the zeros they are.
+  std::complex<float> building_bin(std::size_t f) const { return building_spectrum.empty() ? std::complex<float>{} : building_spectrum[f]; }
+  float building_magnitude_at(std::size_t f) const { return building_magnitude.empty() ? 0.0f : building_magnitude[f]; }
 };
 
 prepared prepare(const signature& sig);

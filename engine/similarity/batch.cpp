@@ -16,7 +16,7 @@ double unseen_energy(const prepared& p, std::size_t bins, const compare_options&
   double seen = 0;
   for (std::size_t f = 0; f < bins; ++f) {
     const double power = o.parcel_weight * std::norm(std::complex<double>(p.parcel_spectrum[f])) +
-                          o.building_weight * std::norm(std::complex<double>(p.building_spectrum[f]));
+                          o.building_weight * std::norm(std::complex<double>(p.building_bin(f)));
     seen += (f == 0 ? 1.0 : 2.0) * power;
     if (f == bins - 1) seen -= power;  // one copy of bin K/2 is seen
   }
@@ -43,8 +43,8 @@ spectrum_batch make_batch(const std::vector<prepared>& all, const compare_option
     for (std::size_t f = 0; f < bins; ++f) {
       b.parcel_re[f * b.stride + m] = static_cast<float>(p.parcel_spectrum[f].real());
       b.parcel_im[f * b.stride + m] = static_cast<float>(p.parcel_spectrum[f].imag());
-      b.building_re[f * b.stride + m] = static_cast<float>(p.building_spectrum[f].real());
-      b.building_im[f * b.stride + m] = static_cast<float>(p.building_spectrum[f].imag());
+      b.building_re[f * b.stride + m] = p.building_bin(f).real();
+      b.building_im[f * b.stride + m] = p.building_bin(f).imag();
     }
     b.energy[m] = static_cast<float>(o.parcel_weight * p.parcel_energy + o.building_weight * p.building_energy);
     b.high_energy[m] = static_cast<float>(unseen_energy(p, bins, o));
@@ -85,8 +85,8 @@ void coarse_compare(const prepared& query, const spectrum_batch& b, std::size_t 
   for (std::size_t f = 0; f < bins; ++f) {
     qpr[f] = static_cast<float>(o.parcel_weight * query.parcel_spectrum[f].real());
     qpi[f] = static_cast<float>(o.parcel_weight * query.parcel_spectrum[f].imag());
-    qbr[f] = static_cast<float>(o.building_weight * query.building_spectrum[f].real());
-    qbi[f] = static_cast<float>(o.building_weight * query.building_spectrum[f].imag());
+    qbr[f] = static_cast<float>(o.building_weight * query.building_bin(f).real());
+    qbi[f] = static_cast<float>(o.building_weight * query.building_bin(f).imag());
   }
   const float query_energy = static_cast<float>(o.parcel_weight * query.parcel_energy + o.building_weight * query.building_energy);
   const float query_high = static_cast<float>(unseen_energy(query, bins, o));

@@ -96,7 +96,7 @@ void check_inputs(const std::vector<prepared>& all) {
     if (all[i].sig->samples != all.front().sig->samples || all[i].sig->angles != all.front().sig->angles)
       throw std::invalid_argument("signatures of different K or oversampling cannot be compared");
     if (all[i].parcel_spectrum.size() != all.front().parcel_spectrum.size() ||
-        all[i].building_spectrum.size() != all[i].parcel_spectrum.size())
+        (!all[i].building_spectrum.empty() && all[i].building_spectrum.size() != all[i].parcel_spectrum.size()))
       throw std::invalid_argument("structure " + std::to_string(i) + " is not prepared");
   }
 }
@@ -149,7 +149,7 @@ public:
         const bool edge = f == 0 || (n % 2 == 0 && f == static_cast<std::size_t>(n / 2));
         const double w = edge ? 1.0 : 2.0;
         const double parcel = std::sqrt(w * wp) * std::abs(std::complex<double>(all[i].parcel_spectrum[f])) / n;
-        const double building = std::sqrt(w * wb) * std::abs(std::complex<double>(all[i].building_spectrum[f])) / n;
+        const double building = std::sqrt(w * wb) * std::abs(std::complex<double>(all[i].building_bin(f))) / n;
         if (f < bins) {
           row[m_channels * f] = parcel;
           if (m_channels == 2) row[2 * f + 1] = building;

@@ -19,11 +19,13 @@ namespace {
 void residual_channel(const std::vector<std::complex<float>>& a, const std::vector<std::complex<float>>& b, int n, double alpha,
                       bool mirrored, std::vector<float>& out) {
   thread_local std::vector<kiss_fft_cpx> turned;
-  turned.resize(a.size());
-  for (std::size_t f = 0; f < a.size(); ++f) {
-    const std::complex<double> bin(a[f]);
+  // Either spectrum may be absent (a structure without buildings): its bins are zeros.
+  turned.resize(static_cast<std::size_t>(n / 2 + 1));
+  for (std::size_t f = 0; f < turned.size(); ++f) {
+    const std::complex<double> bin = a.empty() ? 0.0 : std::complex<double>(a[f]);
     const std::complex<double> s = mirrored ? std::conj(bin) : bin;
-    const std::complex<double> v = (std::complex<double>(b[f]) - s * std::polar(1.0, -static_cast<double>(f) * alpha)) / static_cast<double>(n);
+    const std::complex<double> own = b.empty() ? 0.0 : std::complex<double>(b[f]);
+    const std::complex<double> v = (own - s * std::polar(1.0, -static_cast<double>(f) * alpha)) / static_cast<double>(n);
     turned[f] = {static_cast<float>(v.real()), static_cast<float>(v.imag())};
   }
   out.resize(static_cast<std::size_t>(n));

@@ -66,7 +66,7 @@ void BM_ComparePlainSearch(benchmark::State& state) {
     for (std::size_t c = 0; c < s.all.size(); ++c) {
       const auto& b = s.all[c];
       for (std::size_t f = 0; f < bins; ++f) {
-        const std::complex<double> ap(a.parcel_spectrum[f]), ab(a.building_spectrum[f]), bp(b.parcel_spectrum[f]), bb(b.building_spectrum[f]);
+        const std::complex<double> ap(a.parcel_spectrum[f]), ab(a.building_bin(f)), bp(b.parcel_spectrum[f]), bb(b.building_bin(f));
         const auto p = std::conj(ap) * bp + std::conj(ab) * bb;
         product[f] = {static_cast<float>(p.real()), static_cast<float>(p.imag())};
       }

@@ -149,9 +149,10 @@ INSTANTIATE_TEST_SUITE_P(Tenerife, AlignRealParcels, ::testing::Values(0, 17, 40
 double reference_squared(const similarity::prepared& a, const similarity::prepared& b, bool mirrored, double alpha,
                          const similarity::compare_options& o) {
   const int n = a.sig->samples;
+  // A structure without buildings keeps no building spectrum: its bins are zeros.
   auto channel = [&](const std::vector<std::complex<float>>& x, const std::vector<std::complex<float>>& z, double ex, double ez) {
     double correlation = 0;
-    for (std::size_t f = 0; f < x.size(); ++f) {
+    for (std::size_t f = 0; f < (x.empty() || z.empty() ? 0 : x.size()); ++f) {
       const double w = (f == 0 || 2 * f == static_cast<std::size_t>(n)) ? 1.0 : 2.0;
       const std::complex<double> xf(x[f]), zf(z[f]);
       const std::complex<double> xa = mirrored ? xf : std::conj(xf);
