@@ -24,6 +24,7 @@ add_executable(urbandict_unit_tests
   unit/similarity/image_signature_test.cpp
   unit/similarity/neighbours_test.cpp
   unit/dictionary/discover_test.cpp
+  unit/export/export_test.cpp
   unit/dictionary/cut_test.cpp
   unit/capi/capi_test.cpp
   support/engine_support.cpp

@@ -11,8 +11,8 @@
 #include <ogrsf_frmts.h>
 
 #include "core/error.hpp"
-#include "export/result_layers.hpp"
 #include "io/gdal_errors.hpp"
+#include "io/result_source.hpp"
 
 namespace urbandict::exporting {
 namespace {
@@ -149,32 +149,16 @@ geom::point centroid_of(const OGRGeometry& g) {
   return {c.getX(), c.getY()};
 }
 
-std::optional<double> real_field(const OGRFeature& f, const char* name) {
-  const int i = f.GetFieldIndex(name);
-  if (i < 0 || !f.IsFieldSetAndNotNull(i)) return std::nullopt;
-  return f.GetFieldAsDouble(i);
-}
-
-std::int64_t integer_field(const OGRFeature& f, const char* name, const std::string& where) {
-  const int i = f.GetFieldIndex(name);
-  if (i < 0 || !f.IsFieldSetAndNotNull(i)) throw error(status::input_invalid, where + ": has no " + name);
-  return f.GetFieldAsInteger64(i);
-}
-
-OGRLayer& layer_of(GDALDataset& ds, const char* name, const std::string& path) {
-  OGRLayer* layer = ds.GetLayerByName(name);
-  if (layer == nullptr) throw error(status::input_invalid, "result '" + path + "': has no '" + name + "' layer; give the output of urbandict build");
-  return *layer;
-}
-
-// The feature's geometry in the export CRS, or an error naming it.
-std::unique_ptr<OGRGeometry> geometry_in(const OGRFeature& f, OGRCoordinateTransformation* to_export, const std::string& where) {
-  const OGRGeometry* g = f.GetGeometryRef();
-  if (g == nullptr || g->IsEmpty()) throw error(status::input_invalid, where + ": has no geometry");
-  std::unique_ptr<OGRGeometry> copy(g->clone());
-  if (to_export != nullptr && copy->transform(to_export) != OGRERR_NONE)
+// A geometry of the result (WKB in the layers' CRS) in the export CRS, or an error naming it.
+std::unique_ptr<OGRGeometry> geometry_in(const io::wkb_bytes& wkb, OGRCoordinateTransformation* to_export, const std::string& where) {
+  OGRGeometry* parsed = nullptr;
+  if (wkb.empty() || OGRGeometryFactory::createFromWkb(wkb.data(), nullptr, &parsed, wkb.size()) != OGRERR_NONE || parsed == nullptr)
+    throw error(status::input_invalid, where + ": has no readable geometry");
+  std::unique_ptr<OGRGeometry> g(parsed);
+  if (g->IsEmpty()) throw error(status::input_invalid, where + ": has an empty geometry");
+  if (to_export != nullptr && g->transform(to_export) != OGRERR_NONE)
     throw error(status::input_invalid, where + ": PROJ cannot take it into the export CRS");
-  return copy;
+  return g;
 }
 
 }  // namespace
@@ -241,80 +225,71 @@ export_crs choose_export_crs(const std::string& layer_wkt, geom::point centre) {
 
 city_model read_city_model(const std::string& result_path, double default_height_m, const progress& progress) {
   io::gdal_error_capture gdal_errors;
-  const dataset_ptr ds = open_result(result_path);
-  OGRLayer& dictionary = layer_of(*ds, "dictionary", result_path);
-  OGRLayer& instances = layer_of(*ds, "instances", result_path);
-  OGRLayer& buildings = layer_of(*ds, "instance_buildings", result_path);
-  const OGRSpatialReference* layer_srs = dictionary.GetSpatialRef();
-  if (layer_srs == nullptr) throw error(status::input_invalid, "result '" + result_path + "': its dictionary layer has no CRS");
+  const io::result_dataset result = io::read_result(result_path);
+  progress.report(0.3, "3D: result read");
+  const std::string where = "result '" + result_path + "'";
+  if (result.instances.empty()) throw error(status::input_invalid, where + ": its instances layer is empty");
+  // The centre of the instances decides the export CRS (and its UTM zone).
   OGREnvelope extent;
-  if (instances.GetExtent(&extent, TRUE) != OGRERR_NONE) throw error(status::input_invalid, "result '" + result_path + "': its instances layer is empty");
+  for (const auto& inst : result.instances) {
+    const auto g = geometry_in(inst.geometry, nullptr, where + ", layer instances, feature " + std::to_string(inst.fid));
+    OGREnvelope e;
+    g->getEnvelope(&e);
+    extent.Merge(e);
+  }
   city_model model;
-  model.crs = choose_export_crs(wkt_of(*layer_srs), {0.5 * (extent.MinX + extent.MaxX), 0.5 * (extent.MinY + extent.MaxY)});
-  OGRSpatialReference source = *layer_srs;
-  source.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
-  const OGRSpatialReference target = srs_from_wkt(model.crs.wkt);
+  model.crs = choose_export_crs(result.crs_wkt, {0.5 * (extent.MinX + extent.MaxX), 0.5 * (extent.MinY + extent.MaxY)});
+  const OGRSpatialReference source = srs_from_wkt(result.crs_wkt), target = srs_from_wkt(model.crs.wkt);
   transform_ptr to_export;
   if (!model.crs.from_result) {
     to_export.reset(OGRCreateCoordinateTransformation(&source, &target));
-    if (!to_export) throw error(status::input_invalid, "result '" + result_path + "': PROJ cannot relate its CRS to " + model.crs.authority + io::gdal_says(gdal_errors));
+    if (!to_export) throw error(status::input_invalid, where + ": PROJ cannot relate its CRS to " + model.crs.authority + io::gdal_says(gdal_errors));
   }
-  const std::string where = "result '" + result_path + "'";
 
-  // The words: their parcels (for the fit) and heights.
+  // The words: their parcels (for the fit), heights and own buildings.
   struct word_row {
-    std::int64_t structure_id = 0;
-    std::optional<double> height;
+    const io::result_word* row = nullptr;
     std::vector<geom::point> parcel;   // vertices, relative to the origin
     geom::point origin;
-    std::unique_ptr<OGRGeometry> buildings;  // a MultiPolygon of the word's own buildings
+    OGRMultiPolygon buildings;         // the word's own buildings, in the export CRS
     std::vector<std::int64_t> building_fids;
   };
   std::map<std::int64_t, word_row> words;
   std::map<std::int64_t, std::int64_t> word_of_structure;
-  dictionary.ResetReading();
-  for (auto& f : dictionary) {
-    const std::string at = where + ", layer dictionary, feature " + std::to_string(f->GetFID());
+  for (const auto& row : result.words) {
     word_row w;
-    const std::int64_t id = integer_field(*f, "word_id", at);
-    w.structure_id = integer_field(*f, "structure_id", at);
-    w.height = real_field(*f, "height_m");
-    const auto g = geometry_in(*f, to_export.get(), at);
+    w.row = &row;
+    const auto g = geometry_in(row.geometry, to_export.get(), where + ", layer dictionary, feature " + std::to_string(row.fid));
     w.origin = centroid_of(*g);
     for (const auto& p : vertices_of(*g)) w.parcel.push_back({p.x - w.origin.x, p.y - w.origin.y});
-    w.buildings = std::make_unique<OGRMultiPolygon>();
-    word_of_structure[w.structure_id] = id;
-    words.emplace(id, std::move(w));
+    word_of_structure[row.structure_id] = row.word_id;
+    words.emplace(row.word_id, std::move(w));
   }
   model.words_in_result = static_cast<std::int64_t>(words.size());
-  progress.report(0.2, "3D: words");
   // A word's buildings: the instance_buildings rows of its own structure (the word laid on itself).
-  buildings.ResetReading();
-  for (auto& f : buildings) {
-    const std::string at = where + ", layer instance_buildings, feature " + std::to_string(f->GetFID());
-    const std::int64_t structure = integer_field(*f, "structure_id", at);
-    const auto own = word_of_structure.find(structure);
-    if (own == word_of_structure.end() || own->second != integer_field(*f, "word_id", at)) continue;
+  for (const auto& row : result.instance_buildings) {
+    const auto own = word_of_structure.find(row.structure_id);
+    if (own == word_of_structure.end() || own->second != row.word_id) continue;
     auto& w = words.at(own->second);
-    const auto g = geometry_in(*f, to_export.get(), at);
+    const auto g = geometry_in(row.geometry, to_export.get(), where + ", layer instance_buildings, feature " + std::to_string(row.fid));
     if (wkbFlatten(g->getGeometryType()) == wkbMultiPolygon) {
-      for (const OGRPolygon* p : *g->toMultiPolygon()) w.buildings->toMultiPolygon()->addGeometry(p);
+      for (const OGRPolygon* p : *g->toMultiPolygon()) w.buildings.addGeometry(p);
     } else {
-      w.buildings->toMultiPolygon()->addGeometry(g.get());
+      w.buildings.addGeometry(g.get());
     }
-    w.building_fids.push_back(integer_field(*f, "word_building_fid", at));
+    w.building_fids.push_back(row.word_building_fid);
   }
-  progress.report(0.4, "3D: templates");
+  progress.report(0.5, "3D: templates");
   std::map<std::int64_t, std::size_t> template_of;
   for (auto& [id, w] : words) {
     word_template t;
     t.word_id = id;
-    t.structure_id = w.structure_id;
+    t.structure_id = w.row->structure_id;
     t.origin = w.origin;
-    t.buildings = footprints_of(*w.buildings, w.origin);
+    t.buildings = footprints_of(w.buildings, w.origin);
     t.building_fids = w.building_fids;
-    if (w.height && *w.height > 0) {
-      t.height_m = *w.height;
+    if (w.row->height_m && *w.row->height_m > 0) {
+      t.height_m = *w.row->height_m;
     } else if (default_height_m > 0) {
       t.height_m = default_height_m;
       t.height_defaulted = true;
@@ -325,39 +300,33 @@ city_model read_city_model(const std::string& result_path, double default_height
     model.words.push_back(std::move(t));
   }
   // The placements, fitted in the export CRS.
-  instances.ResetReading();
-  const GIntBig total = instances.GetFeatureCount();
-  for (auto& f : instances) {
-    const std::string at = where + ", layer instances, feature " + std::to_string(f->GetFID());
+  for (const auto& row : result.instances) {
+    const std::string at = where + ", layer instances, feature " + std::to_string(row.fid);
+    progress.check();
     ++model.structures;
-    const std::int64_t word_id = integer_field(*f, "word_id", at);
-    const auto w = words.find(word_id);
-    if (w == words.end()) throw error(status::input_invalid, at + ": word " + std::to_string(word_id) + " is not in the dictionary layer");
-    const auto t = template_of.find(word_id);
+    const auto w = words.find(row.word_id);
+    if (w == words.end()) throw error(status::input_invalid, at + ": word " + std::to_string(row.word_id) + " is not in the dictionary layer");
+    const auto t = template_of.find(row.word_id);
     if (t == template_of.end()) {
-      const bool no_buildings = w->second.buildings->IsEmpty();
-      (no_buildings ? model.skipped_no_buildings : model.skipped_no_height) += 1;
+      (w->second.buildings.IsEmpty() ? model.skipped_no_buildings : model.skipped_no_height) += 1;
       continue;
     }
-    const auto g = geometry_in(*f, to_export.get(), at);
-    const auto placed = vertices_of(*g);
+    const auto placed = vertices_of(*geometry_in(row.geometry, to_export.get(), at));
     if (placed.size() != w->second.parcel.size() || placed.size() < 2)
       throw error(status::input_invalid, at + ": its geometry has " + std::to_string(placed.size()) + " vertices, its word's " +
                                              std::to_string(w->second.parcel.size()) + "; an instance is its word laid vertex for vertex (was the layer edited?)");
     placed_instance p;
-    p.structure_id = integer_field(*f, "structure_id", at);
-    p.word_id = word_id;
+    p.structure_id = row.structure_id;
+    p.word_id = row.word_id;
     p.word = t->second;
-    p.transform = fit_similarity(w->second.parcel, placed, integer_field(*f, "mirrored", at) != 0, p.residual_m);
+    p.transform = fit_similarity(w->second.parcel, placed, row.mirrored, p.residual_m);
     model.max_residual_m = std::max(model.max_residual_m, p.residual_m);
     model.max_scale_deviation = std::max(model.max_scale_deviation, std::abs(p.transform.scale() - 1.0));
-    if (const auto local = real_field(*f, "rotation_deg")) {
-      const double difference = std::remainder(p.transform.rotation_deg() - *local, 360.0);
-      model.max_grid_rotation_difference_deg = std::max(model.max_grid_rotation_difference_deg, std::abs(difference));
-    }
+    const double difference = std::remainder(p.transform.rotation_deg() - row.rotation_deg, 360.0);
+    model.max_grid_rotation_difference_deg = std::max(model.max_grid_rotation_difference_deg, std::abs(difference));
     model.instances.push_back(p);
-    if (model.structures % 512 == 0 && total > 0) progress.report(0.4 + 0.6 * static_cast<double>(model.structures) / static_cast<double>(total), "3D: placements");
   }
+  progress.report(1.0, "3D: placements");
   return model;
 }
 
