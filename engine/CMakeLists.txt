@@ -11,6 +11,7 @@ add_library(urbandict_engine STATIC
   io/gdal_errors.cpp
   io/layer_writer.cpp
   io/layer_styles.cpp
+  io/file_output.cpp
   io/raster_source.cpp
   io/result_source.cpp
   io/vector_source.cpp
@@ -38,7 +39,9 @@ add_library(urbandict_engine STATIC
   run/similarity_run.cpp
   run/dictionary_run.cpp
   run/cut_run.cpp
-  run/export_run.cpp)
+  run/export_run.cpp
+  run/report_run.cpp
+  report/html_report.cpp)
 add_library(urbandict::engine ALIAS urbandict_engine)
 # The default QGIS styles of the output layers: styles.json and the templates it names.
 file(GLOB layer_style_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schemas/v1/styles/*)

@@ -10,6 +10,7 @@ packages=(cmake make g++ pkg-config libgdal-dev gdal-bin libproj-dev proj-bin li
   python3-gdal python3-jsonschema
   clang libclang-rt-14-dev  # libFuzzer, for scripts/fuzz.sh (docs/fuzzing-and-sanitizers.md)
   nodejs npm  # the 3D export tests' readers (glTF-Validator, three.js) come from npm: tests/export/npm_tools.sh
+  chromium  # headless, renders the HTML report in its test
   qgis python3-qgis qgis-providers)  # QGIS 3.22, for the plugin's tests in the real QGIS (about 800 MB)
 
 missing=()

@@ -45,6 +45,17 @@ target_link_libraries(urbandict_e2e_tests PRIVATE urbandict::engine GTest::gtest
 add_dependencies(urbandict_e2e_tests urbandict_cli)
 gtest_discover_tests(urbandict_e2e_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300)
 
+# The HTML report through the CLI, rendered by headless Chromium; the screenshot is kept in
+# tests/artifacts of the build directory.
+find_program(URBANDICT_CHROMIUM chromium)
+if(URBANDICT_CHROMIUM)
+  add_test(NAME report.html COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/report_html_test.py)
+  set_tests_properties(report.html PROPERTIES TIMEOUT 300 ENVIRONMENT
+    "URBANDICT_CLI=$<TARGET_FILE:urbandict_cli>;URBANDICT_SAMPLE_DATA=${URBANDICT_SAMPLE_DATA};URBANDICT_ARTIFACTS=${CMAKE_CURRENT_BINARY_DIR}/artifacts;URBANDICT_CHROMIUM=${URBANDICT_CHROMIUM}")
+else()
+  message(WARNING "chromium is not installed: the HTML report's rendering test is not registered. Run scripts/setup.sh.")
+endif()
+
 # Google Benchmark kernels (not run by CTest: timings are not tests).
 if(URBANDICT_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

@@ -14,6 +14,7 @@
 #include <ogrsf_frmts.h>
 
 #include "core/error.hpp"
+#include "io/file_output.hpp"
 #include "io/gdal_errors.hpp"
 #include "io/layer_styles.hpp"
 #include "request/schemas.hpp"
@@ -70,19 +71,8 @@ void sync_file(const std::string& path) {
 }
 
 void check_output_target(const std::string& target, bool overwrite, const std::vector<std::string>& input_files) {
-  const fs::path path(target);
-  format_for(path);
-  std::error_code ec;
-  const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  if (!fs::is_directory(parent, ec)) throw error(status::output, "output '" + target + "': the directory '" + parent.string() + "' does not exist");
-  for (const auto& input : input_files) {
-    if (fs::weakly_canonical(path, ec) == fs::weakly_canonical(input, ec) || (fs::exists(path, ec) && fs::equivalent(path, input, ec)))
-      throw error(status::output, "output '" + target + "' is one of the inputs; urbandict never writes over its inputs");
-  }
-  if (fs::is_directory(path, ec)) throw error(status::output, "output '" + target + "' is a directory");
-  if (fs::exists(path, ec) && !overwrite)
-    throw error(status::output, "output '" + target + "' exists; give overwrite (--overwrite) to replace it");
-  if (::access(parent.c_str(), W_OK) != 0) throw error(status::output, "output '" + target + "': no permission to write in '" + parent.string() + "'");
+  format_for(fs::path(target));
+  check_file_target(target, overwrite, input_files);
 }
 
 output_dataset::output_dataset(const std::string& target, bool overwrite, const std::vector<std::string>& input_files,

@@ -16,7 +16,9 @@
 #include "geom/geos.hpp"
 #include "geom/metric_frame.hpp"
 #include "geom/structures.hpp"
+#include "io/file_output.hpp"
 #include "io/gdal_errors.hpp"
+#include "io/result_source.hpp"
 #include "io/layer_writer.hpp"
 #include "io/raster_source.hpp"
 #include "io/vector_source.hpp"
@@ -24,6 +26,7 @@
 #include "run/cut_run.hpp"
 #include "run/dictionary_run.hpp"
 #include "run/export_run.hpp"
+#include "run/report_run.hpp"
 #include "run/rows.hpp"
 #include "run/similarity_run.hpp"
 
@@ -185,6 +188,17 @@ std::string execute(const std::string& request_json, const progress& progress) {
     for (const auto& w : gdal_errors.warnings()) report["warnings"].push_back("GDAL: " + w);
     return report.dump(2);
   }
+  if (request.algorithm == "report") {
+    // Works on a result, not on parcels and buildings.
+    json report = report_algorithm(request.parameters, progress);
+    report["urbandict_version"] = version_string();
+    report["versions"] = versions_json();
+    report["warnings"] = warnings;
+    for (const auto& w : gdal_errors.warnings()) report["warnings"].push_back("GDAL: " + w);
+    progress.report(1.0, "done");
+    return report.dump(2);
+  }
+  const std::string report_html = request.parameters.value("report_html", std::string());
 
   if (request.algorithm == "build") {
     // Fail at once on a target that cannot be written, not after the whole computation; the
@@ -195,6 +209,10 @@ std::string execute(const std::string& request_json, const progress& progress) {
     if (!in.raster.empty()) given.push_back(in.raster);
     if (cut) given.push_back(cut->source.path);
     io::check_output_target(request.output, request.overwrite, given);
+    if (!report_html.empty()) {
+      given.push_back(request.output);
+      io::check_file_target(report_html, request.overwrite, given);
+    }
   }
   if (!in.assume_crs.empty()) io::check_crs_definition(in.assume_crs, "parameters.assume_crs");
 
@@ -313,6 +331,9 @@ std::string execute(const std::string& request_json, const progress& progress) {
     // and once the output is published no callback can ask to take it back.
     progress.report(1.0, "done");
     output.commit();
+    // Read back from the file just published, so the report shows exactly what it holds. The
+    // output is out already: nothing may cancel now.
+    if (!report_html.empty()) report["report"] = write_html_report(io::read_result(request.output), report_html, urbandict::progress());
   } else {
     progress.report(1.0, "done");
   }

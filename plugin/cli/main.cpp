@@ -91,7 +91,18 @@ void print_vector_input(const char* label, const json& in) {
     std::printf("%-11s%lld buildings lie on no parcel (listed in rejected)\n", "", in["on_no_parcel"].get<long long>());
 }
 
+// The report algorithm reads a result, not parcels: its figures and the file written.
+void print_report_summary(const json& report) {
+  const json& h = report["report"];
+  std::printf("%-11s%s: %lld structures, %lld words, %lld word sites\n", "result", report["inputs"]["result"]["path"].get<std::string>().c_str(),
+              h["structures"].get<long long>(), h["words"].get<long long>(), h["word_sites"].get<long long>());
+  for (const auto& w : report.value("warnings", json::array())) std::printf("%-11s%s\n", "warning", w.get<std::string>().c_str());
+  std::printf("%-11s%s (%lld bytes): %lld metrics, %lld steps plotted, %lld words pictured\n", "report", h["path"].get<std::string>().c_str(),
+              h["bytes"].get<long long>(), h["metrics"].get<long long>(), h["steps"].get<long long>(), h["thumbnails"].get<long long>());
+}
+
 void print_summary(const json& report) {
+  if (report["algorithm"] == "report") return print_report_summary(report);
   const json& inputs = report["inputs"];
   if (inputs.contains("parcels")) print_vector_input("parcels", inputs["parcels"]);
   if (inputs.contains("buildings")) print_vector_input("buildings", inputs["buildings"]);
@@ -186,6 +197,8 @@ void print_summary(const json& report) {
     for (const auto& l : o["layers"]) std::printf(" %s %lld", l["name"].get<std::string>().c_str(), l["features"].get<long long>());
     std::printf("\n");
   }
+  if (report.contains("report"))
+    std::printf("%-11s%s (%lld bytes)\n", "report", report["report"]["path"].get<std::string>().c_str(), report["report"]["bytes"].get<long long>());
 }
 
 // One subcommand's parameters as given on the command line, kept as text until they are

@@ -366,6 +366,49 @@ TEST_F(Cli, JsonReportMatchesItsSchema) {
   EXPECT_EQ(vn.exit_code, 0) << vn.err;
 }
 
+TEST_F(Cli, ReportOfAResultIsOneHtmlFileAndClearErrors) {
+  const std::string result = dir + "/r.gpkg", page = dir + "/r.html";
+  ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(result))).exit_code, 0);
+  const auto r = run_command(cli("report -q --result " + shell_quote(result) + " --html " + shell_quote(page)));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("report     " + page + " ("), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("406 structures, 277 words, 36 word sites"), std::string::npos) << r.out;
+  ASSERT_TRUE(fs::exists(page));
+  // Nothing but the page, no temporary file left beside it.
+  std::size_t files = 0;
+  for (const auto& entry : fs::directory_iterator(dir)) files += entry.is_regular_file() ? 1 : 0;
+  EXPECT_EQ(files, 2u);
+  // The JSON report matches its schema.
+  const auto j = run_command(cli("report -q --json --overwrite --result " + shell_quote(result) + " --html " + shell_quote(page)));
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  const auto report = nlohmann::json::parse(j.out);
+  EXPECT_EQ(report["report"]["words"], 277);
+  EXPECT_EQ(report["report"]["bytes"], static_cast<std::int64_t>(fs::file_size(page)));
+  EXPECT_EQ(report["inputs"]["result"]["files"][0]["sha256"], urbandict::test::digest(result));
+  std::ofstream(dir + "/report.json") << j.out;
+  const auto v = run_command("/usr/bin/python3 -c \"import json,sys,jsonschema; jsonschema.validate(json.load(open(sys.argv[1])), json.load(open(sys.argv[2])))\" " +
+                             shell_quote(dir + "/report.json") + " " + shell_quote(std::string(URBANDICT_SCHEMAS) + "/report.schema.json"));
+  EXPECT_EQ(v.exit_code, 0) << v.err;
+  fs::remove(dir + "/report.json");
+  // An existing page is kept without --overwrite; the result is never written over; a file
+  // that is not a result says so and leaves no page.
+  const auto exists = run_command(cli("report -q --result " + shell_quote(result) + " --html " + shell_quote(page)));
+  EXPECT_EQ(exists.exit_code, 1);
+  EXPECT_NE(exists.err.find("exists; give overwrite (--overwrite)"), std::string::npos) << exists.err;
+  const auto over_input = run_command(cli("report -q --overwrite --result " + shell_quote(result) + " --html " + shell_quote(result)));
+  EXPECT_EQ(over_input.exit_code, 1);
+  EXPECT_NE(over_input.err.find("is one of the inputs"), std::string::npos) << over_input.err;
+  const std::string other = dir + "/other.html";
+  const auto not_result = run_command(cli("report -q --result " + shell_quote(sample_data("bubenec.gpkg")) + " --html " + shell_quote(other)));
+  EXPECT_EQ(not_result.exit_code, 1);
+  EXPECT_NE(not_result.err.find("is not a urbandict result"), std::string::npos) << not_result.err;
+  EXPECT_FALSE(fs::exists(other));
+  // build --html checks the page's target before any work, and never takes the output's name.
+  const auto same = run_command(cli("build " + bubenec_inputs() + " --eps 1 -q --overwrite -o " + shell_quote(result) + " --html " + shell_quote(result)));
+  EXPECT_EQ(same.exit_code, 1);
+  EXPECT_NE(same.err.find("is one of the inputs"), std::string::npos) << same.err;
+}
+
 TEST_F(Cli, LibraryExportsOnlyTheCApi) {
   const auto r = run_command("nm -D --defined-only " + shell_quote(URBANDICT_LIBRARY) + " | awk '{print $3}' | grep -v '^ud_' | grep -v '^$'");
   EXPECT_EQ(r.out, "") << "symbols other than ud_* are exported";

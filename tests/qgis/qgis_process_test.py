@@ -122,6 +122,38 @@ class QgisProcessTest(unittest.TestCase):
         self.assertEqual(with_buildings, report["structures"]["with_buildings"])
         ds = None
 
+    def test_report_of_a_build_and_build_with_its_report(self):
+        # On a copy: the result is read by the engine only, but the inputs are QGIS's to open.
+        copy = os.path.join(self.dir, "bubenec-copy.gpkg")
+        shutil.copy(BUBENEC, copy)
+        out = os.path.join(self.dir, "bubenec.gpkg")
+        built_page = os.path.join(self.dir, "from-build.html")
+        code, result, log = self.qgis.run_json(
+            "urbandict:build", PARCELS=copy + "|layername=plots",
+            BUILDINGS=copy + "|layername=buildings", EPS=1.0, OUTPUT=out, REPORT_HTML=built_page)
+        self.assertEqual(code, 0, log)
+        self.assertEqual(result["results"]["REPORT_HTML"], built_page)
+        page = os.path.join(self.dir, "bubenec.html")
+        code, result, log = self.qgis.run_json("urbandict:report", RESULT=out, REPORT_HTML=page)
+        self.assertEqual(code, 0, log)
+        # The page is returned by its path, and it is the page build wrote for the same file.
+        self.assertEqual(result["results"]["REPORT_HTML"], page)
+        report = json.loads(result["results"]["REPORT"])
+        self.assertEqual(report["algorithm"], "report")
+        self.assertEqual(report["report"]["words"], layers_of(out)["dictionary"])
+        self.assertEqual(report["report"]["bytes"], os.path.getsize(page))
+        with open(page, "rb") as a, open(built_page, "rb") as b:
+            text = a.read()
+            self.assertEqual(text, b.read())
+        self.assertIn(b"<svg", text)
+        self.assertNotIn(b"<script", text)
+        # A file that is not a result: a clear QGIS error, no page.
+        other = os.path.join(self.dir, "other.html")
+        code, _, log = self.qgis.run_json("urbandict:report", RESULT=copy, REPORT_HTML=other)
+        self.assertNotEqual(code, 0)
+        self.assertIn("is not a urbandict result", log)
+        self.assertFalse(os.path.exists(other))
+
     def test_build_on_a_shapefile_with_heights(self):
         # Buildings alone (each its own structure), in US survey feet, heights from HEIGHT.
         out = os.path.join(self.dir, "alexandria.gpkg")

@@ -23,6 +23,7 @@ _DISPLAY_NAMES = {
     "cut": "Cut dictionary",
     "compare": "Compare two structures",
     "neighbours": "Nearest structures",
+    "report": "Report for planners (HTML)",
 }
 
 # How often the cancel watcher looks at the feedback, in seconds: the bound on how long a

@@ -1,0 +1,197 @@
+#include "run/report_run.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <map>
+
+#include "core/error.hpp"
+#include "geom/geos.hpp"
+#include "geom/metric_frame.hpp"
+#include "io/file_output.hpp"
+#include "io/fingerprint.hpp"
+#include "report/html_report.hpp"
+
+namespace urbandict::run {
+namespace {
+
+using nlohmann::json;
+
+// The words drawn one by one: the most used first. A city of thousands of words keeps a page
+// that opens at once; the map still shows every word.
+constexpr std::size_t thumbnails_shown = 60;
+
+// The metrics in reading order; a key not listed follows under its own name.
+const std::vector<std::pair<std::string, std::string>>& metric_labels() {
+  static const std::vector<std::pair<std::string, std::string>> labels = {
+      {"metric.structures", "Structures"},
+      {"metric.words", "Words"},
+      {"metric.words_per_structure", "Words per structure"},
+      {"metric.eps", "Error bound \xCE\xB5"},
+      {"metric.units", "Error units"},
+      {"metric.norm", "Error norm"},
+      {"metric.lambda", "\xCE\xBB (0: fewest words, towards 1: compact word sites)"},
+      {"metric.error.mean", "Mean aligned error"},
+      {"metric.error.max", "Largest aligned error"},
+      {"metric.iou.area_weighted_mean", "Area-weighted IoU of the instances"},
+      {"metric.iou.min", "Smallest IoU"},
+      {"metric.iou.measured", "Instances with an IoU"},
+      {"metric.iou.not_measured", "Instances GEOS could not overlay"},
+      {"metric.hausdorff_m.mean", "Mean Hausdorff distance (m)"},
+      {"metric.hausdorff_m.max", "Largest Hausdorff distance (m)"},
+      {"metric.geometry_bytes.before", "Geometry bytes of the structures"},
+      {"metric.geometry_bytes.after", "Geometry bytes of the words and transforms"},
+      {"metric.geometry_bytes.ratio", "Geometry kept (after / before)"},
+      {"metric.word_sites.count", "Word sites (clusters holding words)"},
+      {"metric.word_sites.mean_radius_m", "Mean word-site radius (m)"},
+      {"metric.word_sites.clusters", "Clusters"},
+  };
+  return labels;
+}
+
+std::string run_value(const io::result_dataset& r, const std::string& key) {
+  const auto found = r.run.find(key);
+  return found == r.run.end() ? std::string() : found->second;
+}
+
+// Shapes of the result in the metres of one azimuthal-equidistant frame.
+class metre_layout {
+public:
+  metre_layout(const geom::geos_context& geos, const geom::metric_frame& frame) : m_geos(geos), m_frame(frame) {}
+
+  geom::local_shape shape(const io::wkb_bytes& wkb, const geom::point& centre_lonlat) const {
+    if (wkb.empty()) return {};
+    const auto g = geom::from_wkb(m_geos, wkb.data(), wkb.size());
+    std::vector<geom::lonlat_ring> rings;
+    if (!g || !m_frame.rings_lonlat(m_geos, g.get(), rings)) return {};
+    return geom::to_local(m_frame, rings, centre_lonlat.x, centre_lonlat.y);
+  }
+
+  // The longitude/latitude of the middle of the geometries' extent (layer CRS); NaN if none.
+  geom::point centre(const std::vector<const io::wkb_bytes*>& geometries) const {
+    double min_x = std::numeric_limits<double>::infinity(), min_y = min_x, max_x = -min_x, max_y = -min_x;
+    for (const auto* wkb : geometries) {
+      if (wkb->empty()) continue;
+      const auto g = geom::from_wkb(m_geos, wkb->data(), wkb->size());
+      if (!g) continue;
+      double x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+      if (GEOSGeom_getExtent_r(m_geos.handle(), g.get(), &x0, &y0, &x1, &y1) == 0) continue;
+      min_x = std::min(min_x, x0), min_y = std::min(min_y, y0), max_x = std::max(max_x, x1), max_y = std::max(max_y, y1);
+    }
+    if (!(max_x >= min_x)) return {NAN, NAN};
+    return m_frame.to_lonlat((min_x + max_x) / 2, (min_y + max_y) / 2);
+  }
+
+private:
+  const geom::geos_context& m_geos;
+  const geom::metric_frame& m_frame;
+};
+
+std::vector<std::pair<std::string, std::string>> facts_of(const io::result_dataset& r) {
+  std::vector<std::pair<std::string, std::string>> facts;
+  auto add = [&](const std::string& label, const std::string& text) {
+    if (!text.empty()) facts.emplace_back(label, text);
+  };
+  add("Result", r.path);
+  add("Written by", "urbandict " + run_value(r, "version.urbandict") + " " + r.request.value("algorithm", std::string()));
+  for (const auto& [role, label] : std::vector<std::pair<std::string, std::string>>{{"parcels", "Parcels"}, {"buildings", "Buildings"}, {"raster", "Raster"}}) {
+    const std::string path = run_value(r, "input." + role + ".path"), layer = run_value(r, "input." + role + ".layer");
+    add(label, path.empty() ? "" : path + (layer.empty() ? "" : " (layer " + layer + ")"));
+  }
+  add("Structures", run_value(r, "count.structures"));
+  add("Rejected features", run_value(r, "count.rejected"));
+  const json& p = r.build_parameters;
+  std::string parameters;
+  for (const char* name : {"eps", "error_units", "error_norm", "lambda", "mirror", "k", "cluster_radius_max_m", "adjacency_gap_m", "min_iou", "local_search"})
+    if (p.contains(name)) parameters += (parameters.empty() ? "" : ", ") + std::string(name) + " " + (p[name].is_string() ? p[name].get<std::string>() : p[name].dump());
+  add("Parameters", parameters);
+  add("Libraries", "GDAL " + run_value(r, "version.gdal") + ", GEOS " + run_value(r, "version.geos") + ", PROJ " + run_value(r, "version.proj"));
+  return facts;
+}
+
+}  // namespace
+
+json write_html_report(const io::result_dataset& r, const std::string& html_path, const progress& progress) {
+  progress.report(0.0, "report");
+  geom::proj_context proj;
+  geom::geos_context geos;
+  const geom::metric_frame frame(proj, r.crs_wkt, "result '" + r.path + "'");
+  const metre_layout layout(geos, frame);
+
+  report::content c;
+  c.title = std::filesystem::path(r.path).filename().string();
+  c.facts = facts_of(r);
+  for (const auto& [key, label] : metric_labels())
+    if (r.run.count(key)) c.metrics.push_back({key, label, r.run.at(key)});
+  for (const auto& [key, value] : r.run) {
+    const bool listed = std::any_of(metric_labels().begin(), metric_labels().end(), [&](const auto& l) { return l.first == key; });
+    if (key.rfind("metric.", 0) == 0 && !listed) c.metrics.push_back({key, key.substr(7), value});
+  }
+  c.error_unit = run_value(r, "metric.units") == "relative" ? "" : "m";
+  c.eps = r.build_parameters.value("eps", 0.0);
+  c.structures = static_cast<std::int64_t>(r.structures.size());
+  c.words = static_cast<std::int64_t>(r.words.size());
+  for (const auto& s : r.steps)
+    c.steps.push_back({s.step, s.kind, s.cost, s.words, s.word_sites, s.mean_site_radius_m, s.instancing_benefit, s.clustering_benefit});
+  progress.report(0.1, "report: map");
+
+  std::vector<const io::wkb_bytes*> mapped;
+  for (const auto& s : r.clusters) mapped.push_back(&s.geometry);
+  for (const auto& w : r.words) mapped.push_back(&w.geometry);
+  const geom::point centre = layout.centre(mapped);
+  if (std::isfinite(centre.x)) {
+    for (const auto& s : r.clusters) c.sites.push_back({s.cluster_id, layout.shape(s.geometry, centre)});
+    for (const auto& w : r.words) c.word_places.push_back({w.word_id, layout.shape(w.geometry, centre)});
+  }
+  progress.report(0.5, "report: words");
+
+  // The words by use; each drawn about its own centroid, with the buildings it carries (its
+  // own instance's buildings: the word laid onto itself).
+  std::vector<const io::result_word*> by_use;
+  for (const auto& w : r.words) by_use.push_back(&w);
+  std::stable_sort(by_use.begin(), by_use.end(), [](const auto* a, const auto* b) { return a->member_count > b->member_count; });
+  if (by_use.size() > thumbnails_shown) by_use.resize(thumbnails_shown);
+  std::map<std::int64_t, std::vector<const io::wkb_bytes*>> buildings_on;
+  for (const auto& b : r.instance_buildings) buildings_on[b.structure_id].push_back(&b.geometry);
+  for (const auto* w : by_use) {
+    progress.check();
+    const geom::point own_centre = layout.centre({&w->geometry});
+    if (!std::isfinite(own_centre.x)) continue;
+    report::word_sketch sketch{w->word_id, w->member_count, w->max_error_m, w->mean_error_m, w->area_m2, layout.shape(w->geometry, own_centre), {}};
+    for (const auto* b : buildings_on[w->structure_id]) sketch.buildings.push_back(layout.shape(*b, own_centre));
+    c.thumbnails.push_back(std::move(sketch));
+  }
+  const std::string page = report::html(c);
+  progress.report(0.95, "report: writing");
+  io::write_file(html_path, page);
+  return {{"path", html_path},
+          {"bytes", page.size()},
+          {"structures", c.structures},
+          {"words", c.words},
+          {"word_sites", c.sites.size()},
+          {"thumbnails", c.thumbnails.size()},
+          {"steps", c.steps.size()},
+          {"metrics", c.metrics.size()}};
+}
+
+json report_algorithm(const json& p, const progress& progress) {
+  const std::string result_path = p["result"], html_path = p["report_html"];
+  io::check_file_target(html_path, p.value("overwrite", false), {result_path});
+  const io::result_dataset r = io::read_result(result_path);
+  progress.report(0.3, "result read");
+  json by_reason = json::object();
+  for (const auto& [key, value] : r.run)
+    if (key.rfind("count.rejected.", 0) == 0) by_reason[key.substr(15)] = std::stoll(value);
+  const std::string rejected = run_value(r, "count.rejected");
+  const auto file = io::fingerprint_file(result_path);
+  json report = {{"algorithm", "report"},
+                 {"parameters", p},
+                 {"inputs", {{"result", {{"path", result_path}, {"files", json::array({{{"path", file.path}, {"bytes", file.bytes}, {"sha256", file.sha256}}})}}}}},
+                 {"structures", {{"count", r.structures.size()}}},
+                 {"rejected", {{"count", rejected.empty() ? 0 : std::stoll(rejected)}, {"by_reason", by_reason}}}};
+  report["report"] = write_html_report(r, html_path, progress.sub(0.3, 1.0));
+  return report;
+}
+
+}  // namespace urbandict::run

@@ -1,0 +1,22 @@
+#pragma once
+// The planners' report of a result of build (or cut): the result read back (io/result_source),
+// its shapes laid out in ground metres, and report/html_report's self-contained HTML written
+// whole or not at all.
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/progress.hpp"
+#include "io/result_source.hpp"
+
+namespace urbandict::run {
+
+// Writes the HTML report of `result` to `html_path` (already checked as a target) and returns
+// the JSON report's "report" section: what the page shows, in figures.
+nlohmann::json write_html_report(const io::result_dataset& result, const std::string& html_path, const progress& progress);
+
+// The report algorithm on validated parameters (result, report_html, overwrite): the JSON
+// report without the versions and GDAL's warnings, which execute() adds.
+nlohmann::json report_algorithm(const nlohmann::json& parameters, const progress& progress);
+
+}  // namespace urbandict::run
