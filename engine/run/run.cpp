@@ -177,9 +177,9 @@ std::string execute(const std::string& request_json, const progress& progress) {
   geom::geos_context geos;
   json warnings = json::array();
 
-  if (request.algorithm == "export") {
-    // Reads a result, not parcels and buildings: its own path.
-    json report = export_result(request, progress);
+  // The algorithms that read a result, not parcels and buildings: their report, with what
+  // every report carries.
+  auto result_report = [&](json report) {
     report["urbandict_version"] = version_string();
     report["algorithm"] = request.algorithm;
     report["parameters"] = request.parameters;
@@ -187,16 +187,12 @@ std::string execute(const std::string& request_json, const progress& progress) {
     report["warnings"] = warnings;
     for (const auto& w : gdal_errors.warnings()) report["warnings"].push_back("GDAL: " + w);
     return report.dump(2);
-  }
+  };
+  if (request.algorithm == "export") return result_report(export_result(request, progress));
   if (request.algorithm == "report") {
-    // Works on a result, not on parcels and buildings.
-    json report = report_algorithm(request.parameters, progress);
-    report["urbandict_version"] = version_string();
-    report["versions"] = versions_json();
-    report["warnings"] = warnings;
-    for (const auto& w : gdal_errors.warnings()) report["warnings"].push_back("GDAL: " + w);
+    auto report = result_report(report_algorithm(request.parameters, progress));
     progress.report(1.0, "done");
-    return report.dump(2);
+    return report;
   }
   const std::string report_html = request.parameters.value("report_html", std::string());
 
