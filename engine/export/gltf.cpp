@@ -214,15 +214,7 @@ std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& 
       {"accessors", buffer.accessors()},
       {"bufferViews", buffer.views()},
       {"buffers", json::array({{{"byteLength", bytes.size()}}})}};
-  if (meshes.empty()) {
-    // A glTF without meshes has no use for buffers (the validator rejects an empty one).
-    document.erase("accessors");
-    document.erase("bufferViews");
-    document.erase("buffers");
-    document.erase("extensionsUsed");
-    document.erase("extensionsRequired");
-    bytes.clear();
-  }
+  if (meshes.empty()) throw error(status::internal, "glTF export: no mesh to write (the caller refuses an empty model)");
   std::string text = document.dump();
   while (text.size() % 4 != 0) text.push_back(' ');
   std::vector<std::uint8_t> out;

@@ -100,6 +100,13 @@ json export_result(const request::run_request& request, const progress& progress
     check_extension(target, format, cityjson ? std::vector<std::string>{".json"} : std::vector<std::string>{".glb"});
     exporting::staged_output out(target, false, request.overwrite, inputs);
     const exporting::city_model model = exporting::read_city_model(result, p["default_height_m"], progress.sub(0.0, 0.7));
+    // An empty model is refused rather than written: it is always a missing height or a
+    // dictionary of bare parcels, and the message says which.
+    if (model.instances.empty())
+      throw error(status::input_invalid, "result '" + result + "': nothing to draw in 3D: of its " + std::to_string(model.structures) + " structures, " +
+                                             std::to_string(model.skipped_no_buildings) + " have a word without buildings and " +
+                                             std::to_string(model.skipped_no_height) + " a word without a height" +
+                                             (model.skipped_no_height > 0 ? " (give default_height_m, --default-height)" : ""));
     const std::string title = "urbandict reconstruction of " + fs::path(result).filename().string();
     if (cityjson) {
       const std::string text = exporting::city_json(model, title).dump();

@@ -157,10 +157,15 @@ TEST_F(Export, CityJsonAndGlbPlaceEveryBuildingOnItsInstanceBuildings) {
     EXPECT_EQ(summary["glb"]["instances"], s["exported"]);
     EXPECT_EQ(summary["glb"]["validator_errors"], 0);
   }
-  // Without a default height, Bubeneč's words (no height field) are all left out, and counted.
-  const auto none = export_json("--result " + shell_quote(bubenec()) + " --format cityjson --overwrite -o " + shell_quote(bubenec() + ".city.json"));
-  EXPECT_EQ(none["export"]["structures"]["exported"], 0);
-  EXPECT_GT(none["export"]["structures"]["skipped_no_height"].get<int>(), 100);
+  // Without a default height, Bubeneč (no height field) has nothing to draw: refused, saying why.
+  for (const char* format : {"cityjson", "glb"}) {
+    const std::string out = *dir + "/nothing." + (std::string(format) == "glb" ? "glb" : "json");
+    const auto none = run_command(cli("export -q --result " + shell_quote(bubenec()) + " --format " + format + " -o " + shell_quote(out)));
+    EXPECT_EQ(none.exit_code, 1);
+    EXPECT_NE(none.err.find("nothing to draw in 3D"), std::string::npos) << none.err;
+    EXPECT_NE(none.err.find("--default-height"), std::string::npos) << none.err;
+    EXPECT_FALSE(fs::exists(out));
+  }
 }
 
 TEST_F(Export, ConvergenceIsAccountedForInTheGrid) {
