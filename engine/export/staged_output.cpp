@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "core/error.hpp"
+#include "io/file_output.hpp"
 #include "io/layer_writer.hpp"
 
 namespace urbandict::exporting {
@@ -17,16 +18,15 @@ staged_output::staged_output(const std::string& target, bool as_directory, bool 
   std::error_code ec;
   const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
   if (path.filename().empty()) throw error(status::output, "output '" + target + "': names no file");
-  if (!fs::is_directory(parent, ec)) throw error(status::output, "output '" + target + "': the directory '" + parent.string() + "' does not exist");
-  for (const auto& input : input_files)
-    if (fs::weakly_canonical(path, ec) == fs::weakly_canonical(input, ec) || (fs::exists(path, ec) && fs::equivalent(path, input, ec)))
-      throw error(status::output, "output '" + target + "' is one of the inputs; urbandict never writes over its inputs");
-  if (!as_directory && fs::is_directory(path, ec)) throw error(status::output, "output '" + target + "' is a directory");
-  if (as_directory && fs::exists(path, ec) && !fs::is_directory(path, ec))
-    throw error(status::output, "output '" + target + "' is a file; this export writes a directory of one file per layer");
-  if (fs::exists(path, ec) && !overwrite)
-    throw error(status::output, "output '" + target + "' exists; give overwrite (--overwrite) to replace it");
-  if (::access(parent.c_str(), W_OK) != 0) throw error(status::output, "output '" + target + "': no permission to write in '" + parent.string() + "'");
+  if (!as_directory) {
+    io::check_file_target(target, overwrite, input_files);
+  } else {
+    // A directory target: the file rules, but an existing directory is what is replaced.
+    if (fs::exists(path, ec) && !fs::is_directory(path, ec))
+      throw error(status::output, "output '" + target + "' is a file; this export writes a directory of one file per layer");
+    if (!fs::exists(path, ec)) io::check_file_target(target, overwrite, input_files);
+    else if (!overwrite) throw error(status::output, "output '" + target + "' exists; give overwrite (--overwrite) to replace it");
+  }
   m_staging = (parent / ("." + path.filename().string() + ".partial-" + std::to_string(::getpid()))).string();
   fs::remove_all(m_staging, ec);
   if (!fs::create_directory(m_staging, ec)) throw error(status::output, "output '" + target + "': cannot create '" + m_staging + "': " + ec.message());

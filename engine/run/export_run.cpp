@@ -1,7 +1,6 @@
 #include "run/export_run.hpp"
 
 #include <filesystem>
-#include <fstream>
 #include <map>
 
 #include <gdal_priv.h>
@@ -15,6 +14,7 @@
 #include "export/staged_output.hpp"
 #include "export/vector_export.hpp"
 #include "geom/geos.hpp"
+#include "io/file_output.hpp"
 #include "io/fingerprint.hpp"
 
 namespace urbandict::run {
@@ -40,13 +40,6 @@ void check_extension(const std::string& target, const std::string& format, const
   std::string list;
   for (const auto& e : allowed) list += (list.empty() ? "" : " or ") + e;
   throw error(status::bad_request, "parameters.export_output: '" + target + "' does not end in " + list + ", as format " + format + " writes");
-}
-
-void write_bytes(const std::string& path, const void* data, std::size_t size) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
-  out.close();
-  if (!out) throw error(status::output, "cannot write '" + path + "'");
 }
 
 // What the result holds, for the report's common sections.
@@ -98,7 +91,7 @@ json export_result(const request::run_request& request, const progress& progress
   } else {
     const bool cityjson = format == "cityjson";
     check_extension(target, format, cityjson ? std::vector<std::string>{".json"} : std::vector<std::string>{".glb"});
-    exporting::staged_output out(target, false, request.overwrite, inputs);
+    io::check_file_target(target, request.overwrite, inputs);
     const exporting::city_model model = exporting::read_city_model(result, p["default_height_m"], progress.sub(0.0, 0.7));
     // An empty model is refused rather than written: it is always a missing height or a
     // dictionary of bare parcels, and the message says which.
@@ -110,14 +103,14 @@ json export_result(const request::run_request& request, const progress& progress
     const std::string title = "urbandict reconstruction of " + fs::path(result).filename().string();
     if (cityjson) {
       const std::string text = exporting::city_json(model, title).dump();
-      write_bytes(out.staged_target(), text.data(), text.size());
+      progress.report(1.0, "done");
+      io::write_file(target, text);
     } else {
       geom::geos_context geos;
       const auto bytes = exporting::glb(geos, model, title);
-      write_bytes(out.staged_target(), bytes.data(), bytes.size());
+      progress.report(1.0, "done");
+      io::write_file(target, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
     }
-    progress.report(1.0, "done");
-    out.commit();
     section["crs"] = {{"name", model.crs.name}, {"authority", model.crs.authority}, {"from_result", model.crs.from_result}, {"reason", model.crs.reason}};
     section["default_height_m"] = p["default_height_m"];
     section["words"] = {{"in_result", model.words_in_result}, {"exported", model.words.size()}, {"default_height", model.words_defaulted}};
