@@ -81,6 +81,7 @@ struct series {
   std::string name, colour;
   std::vector<point> points;
   bool dots = false;  // points, not a line
+  bool dashed = false;
 };
 
 struct chart {
@@ -142,7 +143,7 @@ std::string svg_chart(const chart& c) {
       for (const auto& p : points) svg += "<circle cx=\"" + fixed(px(p.x), 1) + "\" cy=\"" + fixed(py(p.y), 1) + "\" r=\"1.6\"/>";
       svg += "</g>\n";
     } else if (!points.empty()) {
-      svg += "<polyline class=\"series\" stroke=\"" + s.colour + "\" points=\"";
+      svg += "<polyline class=\"series\" stroke=\"" + s.colour + (s.dashed ? "\" stroke-dasharray=\"5 3" : "") + "\" points=\"";
       for (std::size_t i = 0; i < points.size(); ++i) svg += (i ? " " : "") + fixed(px(points[i].x), 1) + "," + fixed(py(points[i].y), 1);
       svg += "\"/>\n";
     }
@@ -340,7 +341,12 @@ std::string html(const content& c) {
       retired.points.push_back({reached, static_cast<double>(s.words)});
     }
   }
-  words.lines = {staircase, retired};
+  series tree{"class tree cut at each \xCE\xB5 (cut)", "#1a9641", {{0, static_cast<double>(c.structures)}}, false, true};
+  for (const auto& p : c.words_at_level) {
+    tree.points.push_back({p.x, tree.points.back().y});
+    tree.points.push_back(p);
+  }
+  words.lines = {staircase, tree, retired};
 
   // The paper's Fig. 8: benefit and cost of both operations over the steps, each normalised
   // by its largest value so they share one axis.

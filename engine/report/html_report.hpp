@@ -49,6 +49,9 @@ struct content {
   double eps = 0;
   std::int64_t structures = 0, words = 0;
   std::vector<step> steps;
+  // The class tree cut at each of its levels: (level, words), the level ascending; what `cut`
+  // gives at that eps.
+  std::vector<geom::point> words_at_level;
   std::vector<placed_shape> sites;        // the map: clusters holding words (hulls)...
   std::vector<placed_shape> word_places;  // ...and the words' parcels, in the same metres
   std::vector<word_sketch> thumbnails;    // the words shown, most used first

@@ -7,6 +7,7 @@
 #include <map>
 
 #include "core/error.hpp"
+#include "dictionary/discover.hpp"
 #include "geom/geos.hpp"
 #include "geom/metric_frame.hpp"
 #include "io/file_output.hpp"
@@ -134,6 +135,17 @@ json write_html_report(const io::result_dataset& r, const std::string& html_path
   c.words = static_cast<std::int64_t>(r.words.size());
   for (const auto& s : r.steps)
     c.steps.push_back({s.step, s.kind, s.cost, s.words, s.word_sites, s.mean_site_radius_m, s.instancing_benefit, s.clustering_benefit});
+  // The words a cut of the class tree keeps at each level (dictionary::tree_levels): every
+  // merge node at or below the level is one class less.
+  std::vector<dictionary::tree_node> tree;
+  tree.reserve(r.class_tree.size());
+  for (const auto& t : r.class_tree) tree.push_back({t.node, t.parent, 0, static_cast<std::size_t>(t.members), t.formed_at_error_m, t.step});
+  const std::vector<double> levels = dictionary::tree_levels(tree);
+  std::vector<double> merge_levels;
+  for (std::size_t i = r.structures.size(); i < levels.size(); ++i) merge_levels.push_back(levels[i]);
+  std::sort(merge_levels.begin(), merge_levels.end());
+  for (std::size_t k = 0; k < merge_levels.size(); ++k)
+    c.words_at_level.push_back({merge_levels[k], static_cast<double>(r.structures.size() - k - 1)});
   progress.report(0.1, "report: map");
 
   std::vector<const io::wkb_bytes*> mapped;
