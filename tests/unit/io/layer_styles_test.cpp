@@ -7,10 +7,12 @@
 
 #include <map>
 
+#include <nlohmann/json.hpp>
 #include <ogr_geometry.h>
 
 #include "io/layer_styles.hpp"
 #include "io/layer_writer.hpp"
+#include "request/schemas.hpp"
 #include "support/test_support.hpp"
 
 namespace urbandict {
@@ -90,13 +92,20 @@ TEST(LayerStyles, OneDefaultPerStyledLayerInGeoPackageAndSpatiaLite) {
   }
 }
 
-TEST(LayerStyles, EveryOutputLayerStyleFillsItsTemplate) {
-  for (const char* name : {"structures", "rejected", "dictionary", "instances", "instance_buildings", "clusters"}) {
+TEST(LayerStyles, EverySpatialLayerOfLayersJsonHasAStyleThatFillsItsTemplate) {
+  // A new spatial output layer needs its entry in styles.json, or QGIS shows it in a random
+  // colour; attribute tables need none.
+  const auto layers = nlohmann::json::parse(request::embedded_schema("layers.json"))["layers"];
+  std::size_t spatial = 0;
+  for (const auto& [name, layer] : layers.items()) {
+    if (layer["geometry"] == "None") continue;
+    ++spatial;
     const auto style = io::default_style(name);
-    ASSERT_TRUE(style) << name;
+    ASSERT_TRUE(style) << "layer '" << name << "' of layers.json has no style: add it to schemas/v1/styles/styles.json";
     EXPECT_EQ(style->qml.find("{{"), std::string::npos) << name;
     EXPECT_EQ(style->sld.find("{{"), std::string::npos) << name;
   }
+  EXPECT_GE(spatial, 6u);
   EXPECT_FALSE(io::default_style("steps"));
 }
 
