@@ -1,6 +1,8 @@
 #include "export/vector_export.hpp"
 
 #include <algorithm>
+#include <filesystem>
+#include <fstream>
 #include <map>
 
 #include <cpl_conv.h>
@@ -117,6 +119,43 @@ std::unique_ptr<GDALDataset, dataset_deleter> create_dataset(vector_format forma
   return ds;
 }
 
+// The result's default QGIS styles go with the layers: in a GeoPackage as its layer_styles
+// rows (QGIS applies them on load); beside a file as <file>.qml, the default style QGIS
+// looks for next to any file layer. A result without styles exports without them.
+void copy_styles(GDALDataset& source, const std::vector<std::string>& layers, vector_format format, bool into_directory,
+                 const staged_output& out, GDALDataset* shared) {
+  OGRLayer* styles = source.GetLayerByName("layer_styles");
+  if (styles == nullptr) return;
+  io::gdal_error_capture gdal_errors;
+  std::string filter;
+  for (const auto& name : layers) filter += (filter.empty() ? "" : ",") + ("'" + name + "'");
+  if (styles->SetAttributeFilter(("f_table_name IN (" + filter + ") AND useAsDefault = 1").c_str()) != OGRERR_NONE)
+    throw error(status::input_invalid, "the result's layer_styles table cannot be read" + io::gdal_says(gdal_errors));
+  if (format == vector_format::gpkg) {
+    CPLStringList options;
+    options.SetNameValue("FID", "id");
+    OGRLayer* target = shared->CreateLayer("layer_styles", nullptr, wkbNone, options.List());
+    if (target == nullptr) throw error(status::output, "layer 'layer_styles': cannot be created" + io::gdal_says(gdal_errors));
+    OGRFeatureDefn* defn = styles->GetLayerDefn();
+    for (int i = 0; i < defn->GetFieldCount(); ++i)
+      if (target->CreateField(defn->GetFieldDefn(i), FALSE) != OGRERR_NONE)
+        throw error(status::output, "layer 'layer_styles': cannot create its fields" + io::gdal_says(gdal_errors));
+    for (auto& row : *styles) {
+      OGRFeature copy(target->GetLayerDefn());
+      copy.SetFrom(row.get(), FALSE);
+      if (target->CreateFeature(&copy) != OGRERR_NONE) throw error(status::output, "layer 'layer_styles': cannot be written" + io::gdal_says(gdal_errors));
+    }
+  } else {
+    for (auto& row : *styles) {
+      const std::string layer = row->GetFieldAsString("f_table_name");
+      const std::string file = into_directory ? out.staged(layer + ".qml")
+                                              : (std::filesystem::path(out.staged_target()).replace_extension(".qml")).string();
+      std::ofstream(file, std::ios::binary) << row->GetFieldAsString("styleQML");
+    }
+  }
+  styles->SetAttributeFilter(nullptr);
+}
+
 }  // namespace
 
 std::string shapefile_field_name(const std::string& name, const std::vector<std::string>& taken) {
@@ -183,6 +222,7 @@ nlohmann::json export_vector_layers(const std::string& result_path, const std::v
     }
     written.push_back({{"name", name}, {"features", count}});
   }
+  copy_styles(*source, layers, format, into_directory, out, shared.get());
   shared.reset();
   return written;
 }

@@ -115,6 +115,11 @@ TEST_F(Export, TwoDimensionalFormatsReadBackWithOgrKeepingCrsAndFields) {
     for (const auto& [from, to] : fields.items()) EXPECT_LE(to.get<std::string>().size(), 10u) << layer << "." << from;
   EXPECT_EQ(count(*dir + "/shp_all/instance_buildings.shp", nullptr), result.ds->GetLayerByName("instance_buildings")->GetFeatureCount());
   EXPECT_EQ(count(*dir + "/shp_all/steps.dbf", nullptr), result.ds->GetLayerByName("steps")->GetFeatureCount());
+  // The default QGIS style of each spatial layer goes beside its file (and into a GeoPackage's layer_styles).
+  EXPECT_TRUE(fs::exists(*dir + "/d.qml"));
+  EXPECT_TRUE(fs::exists(*dir + "/shp_all/instances.qml"));
+  EXPECT_FALSE(fs::exists(*dir + "/shp_all/steps.qml"));
+  EXPECT_EQ(count(*dir + "/d.gpkg", "layer_styles"), 1);
   // Every layer the build wrote, in one GeoPackage or one file each.
   const auto all = export_json("--result " + shell_quote(tenerife()) + " --format gpkg --layers all -o " + shell_quote(*dir + "/all.gpkg"));
   EXPECT_EQ(all["output"]["layers"].size(), 9u);

@@ -197,6 +197,26 @@ class ProviderTest(unittest.TestCase):
                     self.assertEqual(colour.hue(), int(key * 137.508) % 360, (extension, name))
                 del renderer, fill_layer
 
+    def test_exported_layers_keep_the_default_style(self):
+        # A GeoPackage export carries the layer_styles rows; a Shapefile or GeoJSON the .qml
+        # beside it, which QGIS loads as the default style of a file layer.
+        copy = os.path.join(self.dir, "bubenec-export.gpkg")
+        shutil.copy(BUBENEC, copy)
+        result = os.path.join(self.dir, "export-result.gpkg")
+        processing.run("urbandict:build", {"PARCELS": copy + "|layername=plots",
+                                           "BUILDINGS": copy + "|layername=buildings",
+                                           "EPS": 1.0, "OUTPUT": result})
+        word_colour = 'color_hsva(floor("word_id" * 137.508) % 360, 59, 82, 255)'
+        for format_, target, uri in (("gpkg", "words.gpkg", "words.gpkg|layername=dictionary"),
+                                     ("shapefile", "words.shp", "words.shp"),
+                                     ("geojson", "words.geojson", "words.geojson")):
+            out = processing.run("urbandict:export", {"RESULT": result, "FORMAT": format_,
+                                                      "EXPORT_OUTPUT": os.path.join(self.dir, target)})
+            self.assertEqual(out["EXPORT_OUTPUT"], os.path.join(self.dir, target))
+            layer = self.layer(os.path.join(self.dir, uri), "dictionary")
+            self.assertEqual(colour_expression(layer), word_colour, format_)
+            self.assertEqual(layer.featureCount(), self.layer(result + "|layername=dictionary", "words").featureCount())
+
     def test_shapefile_layer_input(self):
         shapefile = self.layer(SHAPEFILE, "alexandria")
         out = os.path.join(self.dir, "alexandria.gpkg")
