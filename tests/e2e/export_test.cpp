@@ -24,7 +24,8 @@ using urbandict::test::shell_quote;
 std::string cli(const std::string& args) { return shell_quote(URBANDICT_CLI) + " " + args; }
 std::string tools(const std::string& name) { return std::string(URBANDICT_SOURCE_DIR) + "/tests/export/" + name; }
 
-// Results built once for all tests (a build of Tenerife with floors, and Bubeneč without heights).
+// Results built once for all tests: Tenerife with floors (UTM), Bubeneč without heights (Web
+// Mercator), Alexandria's buildings alone with heights (longitude/latitude).
 class Export : public ::testing::Test {
 protected:
   static void SetUpTestSuite() {
@@ -37,6 +38,9 @@ protected:
     const auto bub = run_command(cli("build -q --parcels " + b + " --parcels-layer plots --buildings " + b +
                                      " --buildings-layer buildings --eps 3 --mirror -o " + shell_quote(bubenec())));
     ASSERT_EQ(bub.exit_code, 0) << bub.err;
+    const auto alex = run_command(cli("build -q --buildings " + shell_quote(sample_data("alexandria.gpkg")) +
+                                      " --height-field HEIGHT --eps 1 --mirror -o " + shell_quote(alexandria())));
+    ASSERT_EQ(alex.exit_code, 0) << alex.err;
   }
   static void TearDownTestSuite() {
     fs::remove_all(*dir);
@@ -44,6 +48,7 @@ protected:
   }
   static std::string tenerife() { return *dir + "/tenerife.gpkg"; }
   static std::string bubenec() { return *dir + "/bubenec.gpkg"; }
+  static std::string alexandria() { return *dir + "/alexandria.gpkg"; }
   static std::string* dir;
 
   static nlohmann::json export_json(const std::string& args) {
@@ -140,8 +145,10 @@ TEST_F(Export, CityJsonAndGlbPlaceEveryBuildingOnItsInstanceBuildings) {
     const char* crs;
     bool from_result;
   };
-  // Tenerife is in UTM 28N (kept); Bubeneč in Web Mercator (1.56 x ground metres): UTM 33N.
-  for (const auto& c : {city{tenerife(), "", "EPSG:32628", true}, city{bubenec(), " --default-height 9", "EPSG:32633", false}}) {
+  // Tenerife is in UTM 28N (kept); Bubeneč in Web Mercator (1.56 x ground metres): UTM 33N;
+  // Alexandria in degrees: UTM 18N (each building its own structure).
+  for (const auto& c : {city{tenerife(), "", "EPSG:32628", true}, city{bubenec(), " --default-height 9", "EPSG:32633", false},
+                        city{alexandria(), "", "EPSG:32618", false}}) {
     SCOPED_TRACE(c.result);
     const std::string cj = c.result + ".city.json", glb = c.result + ".glb";
     const auto a = export_json("--result " + shell_quote(c.result) + " --format cityjson -o " + shell_quote(cj) + c.extra);
@@ -152,7 +159,7 @@ TEST_F(Export, CityJsonAndGlbPlaceEveryBuildingOnItsInstanceBuildings) {
     EXPECT_EQ(a["export"]["structures"], b["export"]["structures"]);
     const auto& s = a["export"]["structures"];
     EXPECT_EQ(s["exported"].get<int>() + s["skipped_no_buildings"].get<int>() + s["skipped_no_height"].get<int>(), s["in_result"].get<int>());
-    EXPECT_GT(s["exported"].get<int>(), 100);
+    EXPECT_GT(s["exported"].get<int>(), 80);
     const auto check = run_command("/usr/bin/python3 " + shell_quote(tools("check_export.py")) + " " + shell_quote(c.result) + " --cityjson " +
                                    shell_quote(cj) + " --glb " + shell_quote(glb) + " --node-path " + shell_quote(modules) +
                                    " --tolerance 0.01 --min-mirrored 10");
