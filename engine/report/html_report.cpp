@@ -90,18 +90,20 @@ struct chart {
   std::optional<double> x_marker;
   std::string x_marker_label;
   std::optional<double> y_max;  // else the data's
+  bool log_y = false;           // a logarithmic y axis (values above 0)
 };
 
 std::string svg_chart(const chart& c) {
   // The legend sits between the title and the plot, one row per series, so it hides no curve.
   constexpr double width = 560, plot_h = 250, left = 64, right = 16, bottom = 48;
   const double top = 34 + 16.0 * static_cast<double>(c.lines.size()), height = top + plot_h + bottom;
-  double x_lo = std::numeric_limits<double>::infinity(), x_hi = -x_lo, y_hi = 0;
+  double x_lo = std::numeric_limits<double>::infinity(), x_hi = -x_lo, y_hi = 0, y_lo_positive = x_lo;
   for (const auto& s : c.lines)
     for (const auto& p : s.points) {
       x_lo = std::min(x_lo, p.x);
       x_hi = std::max(x_hi, p.x);
       y_hi = std::max(y_hi, p.y);
+      if (p.y > 0) y_lo_positive = std::min(y_lo_positive, p.y);
     }
   if (c.x_marker) {
     x_lo = std::min(x_lo, *c.x_marker);
@@ -114,7 +116,19 @@ std::string svg_chart(const chart& c) {
   if (y_hi <= 0) y_hi = 1;
   const double plot_w = width - left - right;
   auto px = [&](double x) { return left + (x - x_lo) / (x_hi - x_lo) * plot_w; };
-  auto py = [&](double y) { return top + plot_h - y / y_hi * plot_h; };
+  // Log axis: whole decades from the smallest value to the largest.
+  const double decade_lo = c.log_y && std::isfinite(y_lo_positive) ? std::floor(std::log10(y_lo_positive)) : 0;
+  const double decade_hi = c.log_y ? std::max(decade_lo + 1, std::ceil(std::log10(y_hi))) : 0;
+  auto py = [&](double y) {
+    if (!c.log_y) return top + plot_h - y / y_hi * plot_h;
+    const double at = (std::log10(std::max(y, std::pow(10.0, decade_lo))) - decade_lo) / (decade_hi - decade_lo);
+    return top + plot_h - at * plot_h;
+  };
+  std::vector<double> y_ticks;
+  if (c.log_y)
+    for (double d = decade_lo; d <= decade_hi; ++d) y_ticks.push_back(std::pow(10.0, d));
+  else
+    y_ticks = ticks(0, y_hi);
   std::string svg = "<svg xmlns=\"http://www.w3.org/2000/svg\" id=\"" + c.id + "\" class=\"chart\" width=\"" + fixed(width, 0) + "\" height=\"" +
                     fixed(height, 0) + "\" viewBox=\"0 0 " + fixed(width, 0) + " " + fixed(height, 0) + "\" role=\"img\">\n";
   svg += "<title>" + escaped(c.title) + "</title>\n";
@@ -123,7 +137,7 @@ std::string svg_chart(const chart& c) {
   for (const double t : ticks(x_lo, x_hi))
     svg += "<line class=\"grid\" x1=\"" + fixed(px(t), 1) + "\" y1=\"" + fixed(top, 1) + "\" x2=\"" + fixed(px(t), 1) + "\" y2=\"" + fixed(top + plot_h, 1) +
            "\"/><text class=\"tick\" x=\"" + fixed(px(t), 1) + "\" y=\"" + fixed(top + plot_h + 16, 1) + "\" text-anchor=\"middle\">" + figure(t) + "</text>\n";
-  for (const double t : ticks(0, y_hi))
+  for (const double t : y_ticks)
     svg += "<line class=\"grid\" x1=\"" + fixed(left, 1) + "\" y1=\"" + fixed(py(t), 1) + "\" x2=\"" + fixed(left + plot_w, 1) + "\" y2=\"" + fixed(py(t), 1) +
            "\"/><text class=\"tick\" x=\"" + fixed(left - 6, 1) + "\" y=\"" + fixed(py(t) + 4, 1) + "\" text-anchor=\"end\">" + figure(t) + "</text>\n";
   svg += "<rect class=\"frame\" x=\"" + fixed(left, 1) + "\" y=\"" + fixed(top, 1) + "\" width=\"" + fixed(plot_w, 1) + "\" height=\"" + fixed(plot_h, 1) + "\"/>\n";
@@ -347,6 +361,9 @@ std::string html(const content& c) {
     tree.points.push_back(p);
   }
   words.lines = {staircase, tree, retired};
+  // A city of many alike structures drops from N to a few words: a log axis shows the end.
+  words.log_y = c.words > 0 && static_cast<double>(c.structures) / static_cast<double>(c.words) > 20;
+  if (words.log_y) words.y_label = "words (log)";
 
   // The paper's Fig. 8: benefit and cost of both operations over the steps, each normalised
   // by its largest value so they share one axis.
