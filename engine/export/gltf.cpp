@@ -1,6 +1,7 @@
 #include "export/gltf.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
