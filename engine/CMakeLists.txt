@@ -28,6 +28,7 @@ add_library(urbandict_engine STATIC
   dictionary/sites.cpp
   dictionary/cover.cpp
   dictionary/discover.cpp
+  dictionary/acquisition.cpp
   reconstruct/placement.cpp
   export/staged_output.cpp
   export/result_layers.cpp

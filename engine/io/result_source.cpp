@@ -166,6 +166,17 @@ result_dataset read_result(const std::string& path) {
     });
   }
   {
+    layer_reader l(*ds, path, "acquisition_sites");
+    const int rank = l.field("rank"), cluster = l.field("cluster_id"), words = l.field("word_count"), served = l.field("structures_served"),
+              radius = l.field("radius_m"), per_m = l.field("served_per_m"), cumulative = l.field("cumulative_served"),
+              share = l.field("cumulative_share");
+    l.each(gdal_errors, [&](const OGRFeature& f) {
+      out.acquisition_sites.push_back({f.GetFID(), f.GetFieldAsInteger64(rank), f.GetFieldAsInteger64(cluster), f.GetFieldAsInteger64(words),
+                                       f.GetFieldAsInteger64(served), f.GetFieldAsInteger64(cumulative), f.GetFieldAsDouble(radius),
+                                       f.GetFieldAsDouble(share), optional_real(f, per_m), geometry_of(f)});
+    });
+  }
+  {
     layer_reader l(*ds, path, "class_tree");
     const int node = l.field("node"), parent = l.field("parent"), rep = l.field("representative"), rep_fid = l.field("representative_fid"),
               members = l.field("members"), formed = l.field("formed_at_error_m"), step = l.field("step");

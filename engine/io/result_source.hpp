@@ -53,6 +53,13 @@ struct result_cluster {
   wkb_bytes geometry;
 };
 
+struct result_acquisition_site {
+  std::int64_t fid = 0, rank = 0, cluster_id = 0, word_count = 0, structures_served = 0, cumulative_served = 0;
+  double radius_m = 0, cumulative_share = 0;
+  std::optional<double> served_per_m;
+  wkb_bytes geometry;
+};
+
 struct result_tree_node {
   std::int64_t node = 0;
   std::int64_t parent = 0;  // 0: a root (NULL in the layer)
@@ -79,6 +86,7 @@ struct result_dataset {
   std::vector<result_instance> instances;
   std::vector<result_instance_building> instance_buildings;
   std::vector<result_cluster> clusters;
+  std::vector<result_acquisition_site> acquisition_sites;  // by rank
   std::vector<result_tree_node> class_tree;
   std::vector<result_step> steps;
 };

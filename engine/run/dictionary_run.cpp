@@ -10,6 +10,7 @@
 
 #include "core/error.hpp"
 #include "core/parallel.hpp"
+#include "dictionary/acquisition.hpp"
 #include "dictionary/discover.hpp"
 #include "dictionary/sites.hpp"
 #include "reconstruct/placement.hpp"
@@ -203,6 +204,16 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
     site_radius_sum += site.radius_m;
   }
 
+  // The word sites again, in the order to survey them; each with its site's hull.
+  std::vector<io::output_row> acquisition_rows;
+  for (const auto& a : dictionary::rank_acquisition_sites(d.sites, n)) {
+    const auto& site = d.sites[a.site];
+    acquisition_rows.push_back({{a.rank, site.id, static_cast<std::int64_t>(site.words.size()), static_cast<std::int64_t>(site.served), site.radius_m,
+                                 std::isnan(a.served_per_m) ? io::field_value(std::monostate{}) : io::field_value(a.served_per_m),
+                                 static_cast<std::int64_t>(a.cumulative_served), a.cumulative_share},
+                                cluster_rows[a.site].wkb});
+  }
+
   std::vector<io::output_row> tree_rows;
   tree_rows.reserve(d.tree.size());
   for (const auto& t : d.tree)
@@ -223,6 +234,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   layers.push_back({{"name", "instances"}, {"features", output.write_layer("instances", instance_rows)}});
   layers.push_back({{"name", "instance_buildings"}, {"features", output.write_layer("instance_buildings", building_rows)}});
   layers.push_back({{"name", "clusters"}, {"features", output.write_layer("clusters", cluster_rows)}});
+  layers.push_back({{"name", "acquisition_sites"}, {"features", output.write_layer("acquisition_sites", acquisition_rows)}});
   layers.push_back({{"name", "class_tree"}, {"features", output.write_layer("class_tree", tree_rows)}});
   layers.push_back({{"name", "steps"}, {"features", output.write_layer("steps", step_rows)}});
   // Hosts follow these (GeoPackage related tables): an instance to its word, a word to its site.

@@ -196,6 +196,11 @@ class ProviderTest(unittest.TestCase):
                             str(key))).evaluate())
                     self.assertEqual(colour.hue(), int(key * 137.508) % 360, (extension, name))
                 del renderer, fill_layer
+            # The acquisition sites: reds by rank, the darkest to survey first.
+            sites = self.layer("%s|layername=acquisition_sites" % out, "acquisition_sites")
+            self.assertEqual(colour_expression(sites),
+                             "ramp_color('YlOrRd', 1 - (\"rank\" - 1) / max(1, maximum(\"rank\") - 1))")
+            del sites
 
     def test_exported_layers_keep_the_default_style(self):
         # A GeoPackage export carries the layer_styles rows; a Shapefile or GeoJSON the .qml
