@@ -165,7 +165,9 @@ result_dataset read_result(const std::string& path) {
                               f.GetFieldAsInteger64(served), f.GetFieldAsDouble(radius), f.GetFieldAsString(ids), geometry_of(f)});
     });
   }
-  {
+  // Derived from the clusters, and younger than the other layers: a result without it is read
+  // all the same, with no acquisition sites.
+  if (ds->GetLayerByName("acquisition_sites") != nullptr) {
     layer_reader l(*ds, path, "acquisition_sites");
     const int rank = l.field("rank"), cluster = l.field("cluster_id"), words = l.field("word_count"), served = l.field("structures_served"),
               radius = l.field("radius_m"), per_m = l.field("served_per_m"), cumulative = l.field("cumulative_served"),

@@ -86,7 +86,7 @@ struct result_dataset {
   std::vector<result_instance> instances;
   std::vector<result_instance_building> instance_buildings;
   std::vector<result_cluster> clusters;
-  std::vector<result_acquisition_site> acquisition_sites;  // by rank
+  std::vector<result_acquisition_site> acquisition_sites;  // by rank; empty in results written before the layer existed
   std::vector<result_tree_node> class_tree;
   std::vector<result_step> steps;
 };
