@@ -127,7 +127,12 @@ TEST_F(Export, TwoDimensionalFormatsReadBackWithOgrKeepingCrsAndFields) {
   EXPECT_EQ(count(*dir + "/d.gpkg", "layer_styles"), 1);
   // Every layer the build wrote, in one GeoPackage or one file each.
   const auto all = export_json("--result " + shell_quote(tenerife()) + " --format gpkg --layers all -o " + shell_quote(*dir + "/all.gpkg"));
-  EXPECT_EQ(all["output"]["layers"].size(), 9u);
+  std::ifstream algorithms_file(std::string(URBANDICT_SCHEMAS) + "/algorithms.json");
+  const auto algorithms = nlohmann::json::parse(algorithms_file);
+  std::size_t build_layers = 0;
+  for (const auto& a : algorithms["algorithms"])
+    if (a["id"] == "build") build_layers = a["outputs"].size();
+  EXPECT_EQ(all["output"]["layers"].size(), build_layers);
   const auto csv = export_json("--result " + shell_quote(tenerife()) + " --format csv --layers all -o " + shell_quote(*dir + "/csv_all"));
   EXPECT_EQ(count(*dir + "/csv_all/instances.csv", nullptr), result.ds->GetLayerByName("instances")->GetFeatureCount());
   EXPECT_TRUE(fs::exists(*dir + "/csv_all/instances.prj"));
