@@ -57,6 +57,18 @@ else()
   message(WARNING "chromium is not installed: the HTML report's rendering test is not registered. Run scripts/setup.sh.")
 endif()
 
+# The bad-input corpus and the fault tests (docs/robustness.md): the CLI as a separate process
+# (signals and hangs are seen, not suffered) and the C ABI in process.
+add_executable(urbandict_robustness_tests e2e/bad_inputs_test.cpp e2e/faults_test.cpp support/process.cpp support/test_support.cpp)
+target_include_directories(urbandict_robustness_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(urbandict_robustness_tests PRIVATE
+  URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}"
+  URBANDICT_CLI="$<TARGET_FILE:urbandict_cli>" URBANDICT_SCHEMAS="${PROJECT_SOURCE_DIR}/schemas/v1"
+  URBANDICT_BAD_CASES="${CMAKE_CURRENT_SOURCE_DIR}/e2e/bad_input_cases.json")
+target_link_libraries(urbandict_robustness_tests PRIVATE urbandict::engine urbandict::urbandict GTest::gtest GTest::gtest_main urbandict_warnings)
+add_dependencies(urbandict_robustness_tests urbandict_cli)
+gtest_discover_tests(urbandict_robustness_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 120 LABELS robustness)
+
 # Google Benchmark kernels (not run by CTest: timings are not tests).
 if(URBANDICT_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

@@ -24,6 +24,9 @@ GeographicLib::Geodesic ellipsoid_of(PJ_CONTEXT* ctx, PJ* crs) {
 proj_context::proj_context() : m_ctx(proj_context_create()) {
   // Network grids are never fetched: a run must not depend on a connection.
   proj_context_set_enable_network(m_ctx, 0);
+  // PROJ would print its complaints to stderr; every failure reaches the user as an error
+  // naming the layer instead.
+  proj_log_func(m_ctx, nullptr, [](void*, int, const char*) {});
 }
 
 proj_context::~proj_context() { proj_context_destroy(m_ctx); }
@@ -47,6 +50,7 @@ metric_frame::metric_frame(const proj_context& ctx, const std::string& crs_wkt, 
   pj_ptr raw(proj_create_crs_to_crs_from_pj(m_ctx, m_crs.get(), geodetic.get(), nullptr, nullptr));
   if (raw) m_to_lonlat.reset(proj_normalize_for_visualization(m_ctx, raw.get()));
   if (!m_to_lonlat) throw error(status::input_invalid, what + ": PROJ cannot convert its CRS to longitude/latitude");
+  m_has_inverse = proj_pj_info(m_to_lonlat.get()).has_inverse != 0;
 }
 
 point metric_frame::to_lonlat(double x, double y) const {
@@ -70,9 +74,20 @@ bool metric_frame::rings_lonlat(const geos_context& geos, const GEOSGeometry* g,
     ring.lon.resize(n);
     ring.lat.resize(n);
     for (unsigned int i = 0; i < n; ++i) GEOSCoordSeq_getXY_r(geos.handle(), seq, i, &ring.lon[i], &ring.lat[i]);
+    const std::vector<double> x = ring.lon, y = ring.lat;
     proj_trans_generic(m_to_lonlat.get(), PJ_FWD, ring.lon.data(), sizeof(double), n, ring.lat.data(), sizeof(double), n,
                        nullptr, 0, 0, nullptr, 0, 0);
-    for (unsigned int i = 0; i < n && ok; ++i) ok = std::isfinite(ring.lon[i]) && std::isfinite(ring.lat[i]) && std::abs(ring.lat[i]) <= 90.0;
+    for (unsigned int i = 0; i < n && ok; ++i)
+      ok = std::isfinite(ring.lon[i]) && std::isfinite(ring.lat[i]) && std::abs(ring.lat[i]) <= 90.0 && std::abs(ring.lon[i]) <= 540.0;
+    // Outside a projection's domain PROJ may still answer, with a point that maps back elsewhere
+    // (Web Mercator folds any northing beyond 2e7 onto the pole, and wraps eastings): only
+    // coordinates that come back from longitude/latitude as they were are a place on the body.
+    if (ok && m_has_inverse) {
+      std::vector<double> bx = ring.lon, by = ring.lat;
+      proj_trans_generic(m_to_lonlat.get(), PJ_INV, bx.data(), sizeof(double), n, by.data(), sizeof(double), n, nullptr, 0, 0, nullptr, 0, 0);
+      for (unsigned int i = 0; i < n && ok; ++i)
+        ok = std::abs(bx[i] - x[i]) <= 1e-3 + 1e-7 * std::abs(x[i]) && std::abs(by[i] - y[i]) <= 1e-3 + 1e-7 * std::abs(y[i]);
+    }
     out.push_back(std::move(ring));
   });
   return ok;

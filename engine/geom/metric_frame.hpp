@@ -86,6 +86,7 @@ private:
   PJ_CONTEXT* m_ctx;
   pj_ptr m_crs;
   pj_ptr m_to_lonlat;
+  bool m_has_inverse = false;
   double m_unit_to_metre = 1.0;
   bool m_geographic = false;
   GeographicLib::Geodesic m_geodesic;

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <numeric>
 #include <sstream>
+#include <string_view>
 
 #include "core/error.hpp"
 #include "geom/repair.hpp"
@@ -43,7 +45,7 @@ std::optional<usable> accept(const geos_context& geos, const metric_frame& frame
   u.fid = f.fid;
   u.source = &f;
   if (!frame.rings_lonlat(geos, r.geometry.get(), u.rings))
-    return reject("transform_failed", "its coordinates are outside the area its CRS can place on the Earth");
+    return reject("transform_failed", "its coordinates are outside the domain of its CRS (they do not map to a longitude and latitude and back)");
   u.measure = measure(frame, u.rings);
   if (!(u.measure.area_m2 >= options.min_area_m2))
     return reject(u.measure.area_m2 > 0 ? "below_min_area" : "zero_area",
@@ -52,6 +54,38 @@ std::optional<usable> accept(const geos_context& geos, const metric_frame& frame
   u.geometry = std::move(r.geometry);
   if (f.value && std::isfinite(*f.value) && *f.value >= 0) u.height_m = *f.value * options.height_per_unit;
   return u;
+}
+
+// A feature whose geometry is byte for byte that of an earlier one (a layer loaded twice, a
+// copy pasted back) would count twice as a structure: the first is kept, the others rejected.
+// Sorting (hash, position) pairs costs 16 bytes a feature, not a second copy of the geometries.
+void reject_duplicates(std::vector<usable>& list, const std::string& source, assembly& out) {
+  std::vector<std::pair<std::size_t, std::size_t>> keyed(list.size());
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const auto& wkb = list[i].source->wkb;
+    keyed[i] = {std::hash<std::string_view>{}(std::string_view(reinterpret_cast<const char*>(wkb.data()), wkb.size())), i};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<bool> duplicate(list.size(), false);
+  for (std::size_t a = 0; a < keyed.size(); ++a) {
+    if (duplicate[keyed[a].second]) continue;
+    for (std::size_t b = a + 1; b < keyed.size() && keyed[b].first == keyed[a].first; ++b) {
+      const usable& kept = list[keyed[a].second];
+      const usable& copy = list[keyed[b].second];
+      if (duplicate[keyed[b].second] || copy.source->wkb != kept.source->wkb) continue;
+      duplicate[keyed[b].second] = true;
+      out.rejected.push_back(rejected_feature{source, copy.fid, "duplicate_geometry",
+                                              "the same geometry as " + source + " feature " + std::to_string(kept.fid) + ", which is kept",
+                                              copy.source->wkb});
+    }
+  }
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    if (duplicate[i]) continue;
+    if (i != kept) list[kept] = std::move(list[i]);  // a vector moved onto itself is left empty
+    ++kept;
+  }
+  list.resize(kept);
 }
 
 struct union_find {
@@ -130,12 +164,12 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
   std::vector<usable> building_list;
   if (buildings != nullptr) {
     for (const auto& f : buildings->features) {
-      if (auto u = accept(geos, frame, f, "buildings", options, out, out.buildings_repaired)) {
-        (u->height_m ? out.heights_with_value : out.heights_missing) += 1;
-        building_list.push_back(std::move(*u));
-      }
+      if (auto u = accept(geos, frame, f, "buildings", options, out, out.buildings_repaired)) building_list.push_back(std::move(*u));
       progress.check();
     }
+    reject_duplicates(building_list, "buildings", out);
+    out.heights_with_value = out.heights_missing = 0;
+    for (const auto& b : building_list) (b.height_m ? out.heights_with_value : out.heights_missing) += 1;
     out.buildings_accepted = static_cast<std::int64_t>(building_list.size());
   }
   if (buildings != nullptr) progress.report(0.3, "repaired buildings");
@@ -158,6 +192,7 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
       if (auto u = accept(geos, frame, f, "parcels", options, out, out.parcels_repaired)) parcel_list.push_back(std::move(*u));
       progress.check();
     }
+    reject_duplicates(parcel_list, "parcels", out);
     out.parcels_accepted = static_cast<std::int64_t>(parcel_list.size());
     progress.report(0.6, "repaired parcels");
 

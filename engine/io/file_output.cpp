@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <filesystem>
 
@@ -23,7 +24,10 @@ void check_file_target(const std::string& target, bool overwrite, const std::vec
   if (fs::is_directory(path, ec)) throw error(status::output, "output '" + target + "' is a directory");
   if (fs::exists(path, ec) && !overwrite)
     throw error(status::output, "output '" + target + "' exists; give overwrite (--overwrite) to replace it");
-  if (::access(parent.c_str(), W_OK) != 0) throw error(status::output, "output '" + target + "': no permission to write in '" + parent.string() + "'");
+  if (::access(parent.c_str(), W_OK) != 0)
+    throw error(status::output, "output '" + target + "': " +
+                                    (errno == EROFS ? "the directory '" + parent.string() + "' is on a read-only file system"
+                                                    : "no permission to write in '" + parent.string() + "'"));
 }
 
 void write_file(const std::string& target, std::string_view bytes) {

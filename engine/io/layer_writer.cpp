@@ -97,7 +97,9 @@ output_dataset::output_dataset(const std::string& target, bool overwrite, const 
   if (const char* previous = CPLGetThreadLocalConfigOption("OGR_CURRENT_DATE", nullptr)) m_previous_current_date = previous;
   CPLSetThreadLocalConfigOption("OGR_CURRENT_DATE", "2000-01-01T00:00:00.000Z");
   m_ds = driver->Create(m_temporary.c_str(), 0, 0, 0, GDT_Unknown, options.List());
-  if (m_ds == nullptr) {
+  // GDAL hands back a dataset even when writing its first tables failed (a full disk): that
+  // error, not a later "no such table", is the one to report.
+  if (m_ds == nullptr || !gdal_errors.last_error().empty()) {
     CPLSetThreadLocalConfigOption("OGR_CURRENT_DATE", m_previous_current_date.empty() ? nullptr : m_previous_current_date.c_str());
     discard();
     throw error(status::output, "cannot create output '" + target + "'" + gdal_says(gdal_errors));

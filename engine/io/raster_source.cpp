@@ -23,7 +23,9 @@ std::optional<double> ground_distance(const OGRSpatialReference& srs, double x0,
   if (!ct) return std::nullopt;
   double xs[2] = {x0, x1}, ys[2] = {y0, y1};
   if (!ct->Transform(2, xs, ys)) return std::nullopt;
-  const GeographicLib::Geodesic geodesic(geographic->GetSemiMajor(), 1.0 / std::max(geographic->GetInvFlattening(), 1e-300));
+  // An inverse flattening of 0 means a sphere (flattening 0), as on Mars in IAU_2015.
+  const double inverse_flattening = geographic->GetInvFlattening();
+  const GeographicLib::Geodesic geodesic(geographic->GetSemiMajor(), inverse_flattening > 0 ? 1.0 / inverse_flattening : 0.0);
   double s12 = 0;
   geodesic.Inverse(ys[0], xs[0], ys[1], xs[1], s12);
   return s12;
@@ -115,6 +117,7 @@ std::vector<std::optional<double>> raster_source::sample(const std::vector<doubl
       if (band->GetOverview(i)->GetXSize() == wanted.width) { band = band->GetOverview(i); break; }
   }
   const int w = band->GetXSize(), h = band->GetYSize();
+  gdal_error_capture gdal_errors;
   double inverse[6];
   if (!GDALInvGeoTransform(const_cast<double*>(m_info.geotransform), inverse)) return values;
   const double sx = static_cast<double>(w) / m_info.width, sy = static_cast<double>(h) / m_info.height;
@@ -130,7 +133,11 @@ std::vector<std::optional<double>> raster_source::sample(const std::vector<doubl
     // Laid out as [row][column] with a row stride of 2 whatever nx and ny are, so a one-pixel
     // wide raster only needs its missing neighbour duplicated.
     double window[4] = {0, 0, 0, 0};
-    if (band->RasterIO(GF_Read, i0, j0, nx, ny, window, nx, ny, GDT_Float64, sizeof(double), 2 * sizeof(double), nullptr) != CE_None) continue;
+    // A read that fails is a broken file (truncated, corrupt), not nodata: stop rather than
+    // treat the pixels it lost as uncovered.
+    if (band->RasterIO(GF_Read, i0, j0, nx, ny, window, nx, ny, GDT_Float64, sizeof(double), 2 * sizeof(double), nullptr) != CE_None)
+      throw error(status::input_invalid, "raster '" + m_info.path + "' cannot be read (band " + std::to_string(band_index) + ", pixel " +
+                                             std::to_string(i0) + ", " + std::to_string(j0) + ")" + gdal_says(gdal_errors));
     if (nx == 1) { window[1] = window[0]; window[3] = window[2]; }
     if (ny == 1) { window[2] = window[0]; window[3] = window[1]; }
     bool masked = false;

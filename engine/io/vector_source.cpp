@@ -122,6 +122,9 @@ vector_layer read_vector_layer(const std::string& role, const request::vector_so
     if (field >= 0 && feature->IsFieldSetAndNotNull(field)) f.value = feature->GetFieldAsDouble(field);
     if (const OGRGeometry* g = feature->GetGeometryRef(); g != nullptr) {
       std::unique_ptr<OGRGeometry> linear(g->hasCurveGeometry() ? g->getLinearGeometry() : g->clone());
+      // GEOS reads no polyhedral surfaces, TINs or triangles: their faces are polygons.
+      if (const auto flat = wkbFlatten(linear->getGeometryType()); flat == wkbPolyhedralSurface || flat == wkbTIN || flat == wkbTriangle)
+        linear.reset(OGRGeometryFactory::forceTo(linear.release(), wkbMultiPolygon));
       if (linear->Is3D() || linear->IsMeasured() || g->hasCurveGeometry()) out.curved_or_3d_flattened = true;
       linear->flattenTo2D();
       if (to_target && linear->transform(to_target.get()) != OGRERR_NONE) {

@@ -1,6 +1,7 @@
 #include "request/json_check.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <sstream>
 
 #include "core/error.hpp"
@@ -23,14 +24,33 @@ bool has_type(const nlohmann::json& v, const std::string& type) {
   if (type == "boolean") return v.is_boolean();
   if (type == "integer") {
     if (v.is_number_integer() || v.is_number_unsigned()) return true;
-    // 3.0 is an integer for JSON Schema.
-    return v.is_number_float() && v.get<double>() == static_cast<double>(static_cast<long long>(v.get<double>()));
+    // 3.0 is an integer for JSON Schema, and so is 1e30 (its range is checked apart).
+    const double d = v.is_number_float() ? v.get<double>() : 0.5;
+    return std::isfinite(d) && std::floor(d) == d;
   }
   if (type == "number") return v.is_number();
   if (type == "string") return v.is_string();
   if (type == "array") return v.is_array();
   if (type == "object") return v.is_object();
   return false;
+}
+
+// -1, 0 or 1 as a < b, a == b, a > b: exact between integers, where doubles would make
+// 2^63 - 1 and 2^63 the same number.
+int compare_numbers(const nlohmann::json& a, const nlohmann::json& b) {
+  if (a.is_number_integer() && b.is_number_integer()) {
+    const bool a_negative = !a.is_number_unsigned() && a.get<std::int64_t>() < 0;
+    const bool b_negative = !b.is_number_unsigned() && b.get<std::int64_t>() < 0;
+    if (a_negative != b_negative) return a_negative ? -1 : 1;
+    if (a_negative) {
+      const auto x = a.get<std::int64_t>(), y = b.get<std::int64_t>();
+      return (x > y) - (x < y);
+    }
+    const auto x = a.get<std::uint64_t>(), y = b.get<std::uint64_t>();
+    return (x > y) - (x < y);
+  }
+  const double x = a.get<double>(), y = b.get<double>();
+  return (x > y) - (x < y);
 }
 
 std::string shown(const nlohmann::json& v) {
@@ -55,7 +75,8 @@ std::optional<std::string> first_violation(const nlohmann::json& value, const nl
       wanted = it->get<std::string>();
       ok = has_type(value, wanted);
     }
-    if (!ok) return path + ": must be " + (wanted == "integer" ? "an " : "a ") + wanted + ", not " + json_type_name(value) + " " + shown(value);
+    const bool vowel = wanted == "integer" || wanted == "object" || wanted == "array";
+    if (!ok) return path + ": must be " + (vowel ? "an " : "a ") + wanted + ", not " + json_type_name(value) + " " + shown(value);
   }
   if (auto it = schema.find("enum"); it != schema.end()) {
     bool found = false;
@@ -64,16 +85,20 @@ std::optional<std::string> first_violation(const nlohmann::json& value, const nl
   }
   if (value.is_number()) {
     const double x = value.get<double>();
-    if (auto it = schema.find("minimum"); it != schema.end() && x < it->get<double>())
+    if (auto it = schema.find("minimum"); it != schema.end() && compare_numbers(value, *it) < 0)
       return path + ": must be at least " + it->dump() + ", not " + shown(value);
-    if (auto it = schema.find("maximum"); it != schema.end() && x > it->get<double>())
+    if (auto it = schema.find("maximum"); it != schema.end() && compare_numbers(value, *it) > 0)
       return path + ": must be at most " + it->dump() + ", not " + shown(value);
-    if (auto it = schema.find("exclusiveMinimum"); it != schema.end() && x <= it->get<double>())
+    if (auto it = schema.find("exclusiveMinimum"); it != schema.end() && compare_numbers(value, *it) <= 0)
       return path + ": must be greater than " + it->dump() + ", not " + shown(value);
-    if (auto it = schema.find("exclusiveMaximum"); it != schema.end() && x >= it->get<double>())
+    if (auto it = schema.find("exclusiveMaximum"); it != schema.end() && compare_numbers(value, *it) >= 0)
       return path + ": must be less than " + it->dump() + ", not " + shown(value);
     if (auto it = schema.find("multipleOf"); it != schema.end() && std::fmod(x, it->get<double>()) != 0)
       return path + ": must be a multiple of " + it->dump() + ", not " + shown(value);
+    // An integer written as a float is read back as an int64: 2^63 itself passes a maximum of
+    // 2^63 - 1 compared in doubles, and would overflow.
+    if (value.is_number_float() && std::abs(x) >= 9223372036854775808.0 && schema.contains("type") && schema["type"] == "integer")
+      return path + ": must fit in 64 bits, not " + shown(value);
   }
   if (value.is_string()) {
     const auto length = value.get_ref<const std::string&>().size();

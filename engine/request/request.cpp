@@ -36,6 +36,9 @@ void check_parameters(const nlohmann::json& algorithm, nlohmann::json& parameter
                                            "' (it takes: " + joined_ids(accepted) + ")");
     if (auto violation = first_violation(value, declared[name], "parameters." + name))
       throw error(status::bad_request, *violation);
+    // A path or a name with a NUL in it would be cut there by every C library below.
+    if (value.is_string() && value.get_ref<const std::string&>().find('\0') != std::string::npos)
+      throw error(status::bad_request, "parameters." + name + ": holds a NUL character");
   }
   for (const auto& name : algorithm["required"])
     if (!parameters.contains(name.get<std::string>()))

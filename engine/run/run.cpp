@@ -236,9 +236,19 @@ std::string execute(const std::string& request_json, const progress& progress) {
   assembly_options.height_per_unit = in.floors_field.empty() ? 1.0 : in.storey_height_m;
   const geom::assembly built = geom::assemble(geos, frame, read.parcels ? &*read.parcels : nullptr,
                                               read.buildings ? &*read.buildings : nullptr, assembly_options, progress.sub(0.35, 0.75));
-  if (read.parcels && built.structures.empty())
-    throw error(status::input_invalid, frame_what + ": none of its " + std::to_string(read.parcels->features.size()) +
-                                           " features is a usable polygon (see the rejected reasons with inspect)");
+  if (built.structures.empty()) {
+    if (frame_layer.features.empty()) throw error(status::input_invalid, frame_what + " has no features");
+    // The run stops here, inspect included, so the message itself says why each was refused.
+    std::map<std::string, std::int64_t> reasons;
+    for (const auto& r : built.rejected)
+      if (r.source == frame_layer.role) ++reasons[r.reason];
+    std::string why;
+    for (const auto& [reason, n] : reasons) why += (why.empty() ? "" : ", ") + reason + " " + std::to_string(n);
+    const auto first = std::find_if(built.rejected.begin(), built.rejected.end(), [&](const auto& r) { return r.source == frame_layer.role; });
+    if (first != built.rejected.end()) why += "; the first, fid " + std::to_string(first->fid) + ": " + first->detail;
+    throw error(status::input_invalid, frame_what + ": none of its " + std::to_string(frame_layer.features.size()) +
+                                           " features is a usable polygon (" + why + ")");
+  }
 
   json report;
   report["urbandict_version"] = version_string();

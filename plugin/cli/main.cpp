@@ -4,6 +4,7 @@
 //
 // Exit status: 0 success, 1 the run failed, 2 a bad command line or request.
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -224,6 +225,19 @@ std::string option_help(const json& p) {
   return help;
 }
 
+// Whether text is well-formed UTF-8 (the request is JSON, which holds nothing else).
+bool is_utf8(const std::string& text) {
+  for (std::size_t i = 0; i < text.size();) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    const std::size_t length = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+    if (length == 0 || i + length > text.size()) return false;
+    for (std::size_t k = 1; k < length; ++k)
+      if ((static_cast<unsigned char>(text[i + k]) >> 6) != 0x2) return false;
+    i += length;
+  }
+  return true;
+}
+
 // The JSON value of a parameter given as text, typed by its schema; bad text is a usage error.
 json typed_value(const json& p, const std::string& text) {
   const std::string type = p["type"];
@@ -235,10 +249,18 @@ json typed_value(const json& p, const std::string& text) {
       throw CLI::ValidationError(option, "'" + text + "' is not a number");
     if (type == "integer") {
       if (v != std::floor(v)) throw CLI::ValidationError(option, "'" + text + "' is not an integer");
-      return static_cast<long long>(v);
+      // Digits that fit in 64 bits are taken exactly (a double would round FIDs near 2^63);
+      // anything larger stays a number for the schema to refuse by its range.
+      errno = 0;
+      const long long exact = std::strtoll(text.c_str(), &end, 10);
+      if (errno == 0 && *end == '\0') return exact;
+      errno = 0;
+      const unsigned long long beyond = std::strtoull(text.c_str(), &end, 10);
+      if (errno == 0 && *end == '\0' && text[0] != '-') return beyond;
     }
     return v;
   }
+  if (!is_utf8(text)) throw CLI::ValidationError(option, "the value is not valid UTF-8 (give paths and names in UTF-8)");
   return text;
 }
 
@@ -288,6 +310,14 @@ int main(int argc, char** argv) {
     sub->add_flag("-q,--quiet", quiet, "Do not print progress");
   }
 
+  // CLI11 would answer a mistyped command with "A subcommand is required": name it instead.
+  if (argc > 1 && argv[1][0] != '-' && subcommands.count(argv[1]) == 0) {
+    std::string known;
+    for (const auto& [id, sub] : subcommands) known += (known.empty() ? "" : ", ") + id;
+    std::fprintf(stderr, "urbandict: error: '%s' is not a command (the commands: %s; see --help)\n", argv[1], known.c_str());
+    return exit_usage;
+  }
+
   std::string chosen;
   json parameters = json::object();
   try {
@@ -328,7 +358,14 @@ int main(int argc, char** argv) {
   if (as_json) {
     std::cout << report.dump(2) << "\n";
   } else {
-    print_summary(report);
+    // The run succeeded and its output is written: a report the summary does not expect (a
+    // null where it reads a number) must not turn that into a crash.
+    try {
+      print_summary(report);
+    } catch (const json::exception& e) {
+      std::fprintf(stderr, "urbandict %s: warning: the summary cannot be printed (%s); the JSON report follows\n", chosen.c_str(), e.what());
+      std::cout << report.dump(2) << "\n";
+    }
   }
   return 0;
 }

@@ -327,6 +327,222 @@ for p in PLOTS[:5]:
     put(lyr, p["geom"], **{"src_fid": p["fid"], ODD_FIELD: 10.0})
 ds = None
 
+# ================================================ the bad-input corpus of tests/e2e (issue 7)
+# One layer per geometry problem, each holding four good plots (so the run can complete) and
+# the problem feature(s), `case` naming them; see tests/e2e/bad_input_cases.json for what each
+# must give.
+GOOD4 = PLOTS[:4]
+CASE_FIELDS = [("src_fid", ogr.OFTInteger), ("case", ogr.OFTString)]
+problem_pool = iter(PLOTS[40:])
+
+
+def another_plot(ok=lambda p: True):
+    for p in problem_pool:
+        if p["geom"].GetGeometryCount() == 1 and ok(p):
+            return p
+    raise RuntimeError("no suitable plot")
+
+
+def moved(geom, fx, fy=None):
+    """A copy of a polygon with every vertex mapped through (fx(x), fy(y))."""
+    g = geom.Clone()
+    fy = fy or (lambda y: y)
+    for k in range(g.GetGeometryCount()):
+        r = g.GetGeometryRef(k)
+        for i in range(r.GetPointCount()):
+            r.SetPoint_2D(i, fx(r.GetX(i)), fy(r.GetY(i)))
+    return g
+
+
+def with_measure(geom, z=None):
+    """A copy of a 2D polygon with M (= vertex index) on each vertex, and Z if given."""
+    g = ogr.Geometry(ogr.wkbPolygonZM if z is not None else ogr.wkbPolygonM)
+    for k in range(geom.GetGeometryCount()):
+        src = geom.GetGeometryRef(k)
+        r = ogr.Geometry(ogr.wkbLinearRing)
+        for i in range(src.GetPointCount()):
+            if z is None:
+                r.AddPointM(src.GetX(i), src.GetY(i), float(i))
+            else:
+                r.AddPointZM(src.GetX(i), src.GetY(i), z, float(i))
+        g.AddGeometry(r)
+    return g
+
+
+def case_layer(ds, name, geom_type, problems, good=GOOD4):
+    """A layer of `good` plots (case 'ok') followed by `problems`: (case, geometry, src_fid)."""
+    lyr = ds.CreateLayer(name, SRS, geom_type)
+    add_fields(lyr, CASE_FIELDS)
+    for p in good:
+        put(lyr, p["geom"], src_fid=p["fid"], case="ok")
+    for case, geom, src_fid in problems:
+        put(lyr, geom, src_fid=src_fid, case=case)
+    return lyr
+
+
+ds = create(os.path.join(OUT, "geometry_cases.gpkg"))
+p = another_plot(lambda p: bowtie_of(p) is not None)
+case_layer(ds, "self_intersecting", ogr.wkbPolygon, [("bowtie", bowtie_of(p), p["fid"])])
+case_layer(ds, "empty", ogr.wkbPolygon, [("empty", ogr.CreateGeometryFromWkt("POLYGON EMPTY"), None)])
+case_layer(ds, "null", ogr.wkbPolygon, [("null", None, None)])
+p = another_plot()
+(ax, ay), (bx, by) = ring_pts(p["geom"])[:2]
+case_layer(ds, "zero_area", ogr.wkbPolygon, [
+    ("collinear", polygon([(ax, ay), (bx, by), (2 * bx - ax, 2 * by - ay), (ax, ay)]), p["fid"]),
+    ("one_point", polygon([(ax, ay)] * 4), p["fid"])])
+p = another_plot()
+pts = ring_pts(p["geom"])
+cx = 0.5 * (min(x for x, _ in pts) + max(x for x, _ in pts))
+k = 0.01 / (max(x for x, _ in pts) - min(x for x, _ in pts))
+case_layer(ds, "sliver", ogr.wkbPolygon, [("sliver", polygon([(cx + (x - cx) * k, y) for x, y in pts]), p["fid"])])
+# Huge coordinates: a plot moved 1e10 units north (far outside Web Mercator's +-2.0e7), and a
+# plot scaled by 1e300 about the origin (ordinates ~1e306: areas overflow to infinity).
+p, q = another_plot(), another_plot()
+case_layer(ds, "huge_coordinate", ogr.wkbPolygon, [
+    ("moved_1e10_north", moved(p["geom"], lambda x: x, lambda y: y + 1e10), p["fid"]),
+    ("scaled_1e300", moved(q["geom"], lambda x: x * 1e300, lambda y: y * 1e300), q["fid"])])
+p, q = another_plot(), another_plot()
+pts_nan, pts_inf = ring_pts(p["geom"]), ring_pts(q["geom"])
+pts_nan[2] = (float("nan"), pts_nan[2][1])
+pts_inf[1] = (pts_inf[1][0], float("inf"))
+case_layer(ds, "nan", ogr.wkbPolygon, [("nan", polygon(pts_nan), p["fid"]), ("infinite", polygon(pts_inf), q["fid"])])
+# Duplicated features: plot 1 again (geometry and attributes), plot 2's geometry again.
+case_layer(ds, "duplicated", ogr.wkbPolygon, [("duplicate_of_1", GOOD4[0]["geom"], GOOD4[0]["fid"]),
+                                               ("duplicate_of_2", GOOD4[1]["geom"], GOOD4[1]["fid"])])
+# Points and lines where parcels (polygons) are expected.
+lyr = ds.CreateLayer("lines", SRS, ogr.wkbLineString)
+add_fields(lyr, CASE_FIELDS)
+for p in GOOD4:
+    line = ogr.Geometry(ogr.wkbLineString)
+    for x, y in ring_pts(p["geom"]):
+        line.AddPoint_2D(x, y)
+    put(lyr, line, src_fid=p["fid"], case="plot boundary")
+lyr = ds.CreateLayer("points", SRS, ogr.wkbMultiPoint)
+add_fields(lyr, CASE_FIELDS)
+for p in GOOD4:
+    mp = ogr.Geometry(ogr.wkbMultiPoint)
+    mp.AddGeometry(p["geom"].Centroid())
+    put(lyr, mp, src_fid=p["fid"], case="plot centroid")
+# A generic layer: a collection holding a plot and its centroid, and a polyhedral surface.
+p, q = another_plot(), another_plot()
+gc = ogr.Geometry(ogr.wkbGeometryCollection)
+gc.AddGeometry(p["geom"])
+gc.AddGeometry(p["geom"].Centroid())
+ps = ogr.CreateGeometryFromWkt("POLYHEDRALSURFACE(" + q["geom"].ExportToWkt()[len("POLYGON "):] + ")")
+case_layer(ds, "collections", ogr.wkbUnknown, [("collection_polygon_point", gc, p["fid"]),
+                                                ("polyhedral_surface", ps, q["fid"])])
+# Measured geometries (M = vertex index), with and without Z.
+lyr = ds.CreateLayer("plots_m", SRS, ogr.wkbPolygonM)
+add_fields(lyr, CASE_FIELDS)
+for p in GOOD4:
+    put(lyr, with_measure(p["geom"]), src_fid=p["fid"], case="M")
+lyr = ds.CreateLayer("plots_zm", SRS, ogr.wkbPolygonZM)
+add_fields(lyr, CASE_FIELDS)
+for p in GOOD4:
+    put(lyr, with_measure(p["geom"], z=200.0), src_fid=p["fid"], case="ZM")
+# No features at all; and only unusable ones.
+lyr = ds.CreateLayer("no_features", SRS, ogr.wkbPolygon)
+add_fields(lyr, CASE_FIELDS)
+case_layer(ds, "all_unusable", ogr.wkbPolygon, [("empty", ogr.CreateGeometryFromWkt("POLYGON EMPTY"), None),
+                                                 ("null", None, None), ("nan", polygon(pts_nan), None)], good=[])
+ds = None
+
+# ------------------------------------------------ CRS cases
+# Plots in a CRS of Mars (IAU_2015:49910, equirectangular on the Mars sphere: PROJ relates it
+# to no Earth CRS), and in a local engineering CRS (no datum: nowhere on any body).
+MARS = osr.SpatialReference()
+MARS.ImportFromWkt(osr.SpatialReference(wkt=gdal.Info(gdal.Translate("/vsimem/m.tif", gdal.Open(
+    os.path.join(SRC_DIR, "opengeos-alexandria-buildings-dsm", "hag.tif")), srcWin=[0, 0, 1, 1],
+    outputSRS="IAU_2015:49910"), format="json")["coordinateSystem"]["wkt"]).ExportToWkt())
+gdal.Unlink("/vsimem/m.tif")
+MARS.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)
+LOCAL = osr.SpatialReference()
+LOCAL.SetLocalCS("site grid (no datum)")
+LOCAL.SetLinearUnits("metre", 1.0)
+# The plots keep their shapes and are moved so that plot 1's centroid is at (0, 0): on Mars
+# near the origin of the map, where the coordinates are a place on that body.
+C1 = PLOTS[0]["geom"].Centroid()
+for fname, srs in (("plots_mars.gpkg", MARS), ("plots_engineering.gpkg", LOCAL)):
+    ds = create(os.path.join(OUT, fname))
+    lyr = ds.CreateLayer("plots", srs, ogr.wkbPolygon)
+    add_fields(lyr, [("src_fid", ogr.OFTInteger)])
+    for p in PLOTS[:5]:
+        put(lyr, moved(p["geom"], lambda x: x - C1.GetX(), lambda y: y - C1.GetY()), src_fid=p["fid"])
+    ds = None
+
+# ------------------------------------------------ broken files
+# A GeoPackage of 60 plots cut after half its bytes.
+ds = create("/vsimem/plots60.gpkg")
+lyr = ds.CreateLayer("plots", SRS, ogr.wkbPolygon)
+add_fields(lyr, [("src_fid", ogr.OFTInteger)] + PLOT_FIELDS)
+for p in PLOTS[:60]:
+    put(lyr, p["geom"], src_fid=p["fid"], **plot_values(p))
+ds = None
+f = gdal.VSIFOpenL("/vsimem/plots60.gpkg", "rb")
+whole = gdal.VSIFReadL(1, 10 ** 7, f)
+gdal.VSIFCloseL(f)
+gdal.Unlink("/vsimem/plots60.gpkg")
+with open(os.path.join(OUT, "truncated.gpkg"), "wb") as fh:
+    fh.write(whole[:len(whole) // 2])
+
+# Shapefiles (EPSG:3857, with a .prj) missing their .shx or their .dbf.
+for stem, missing in (("plots_noshx", ".shx"), ("plots_nodbf", ".dbf")):
+    ds = create(os.path.join(OUT, stem + ".shp"), "ESRI Shapefile")
+    lyr = ds.CreateLayer(stem, SRS, ogr.wkbPolygon)
+    add_fields(lyr, [("src_fid", ogr.OFTInteger)])
+    for p in FIRST20:
+        put(lyr, p["geom"], src_fid=p["fid"])
+    ds = None
+    os.remove(os.path.join(OUT, stem + missing))
+
+# GeoTIFFs cut from the Alexandria height-above-ground raster (EPSG:26918, 2 m): a 128 x 128
+# window over the buildings of sample_gpkg/alexandria.gpkg, uncompressed Float32 (64 KiB of
+# pixels after a header of a few hundred bytes).
+HAG = gdal.Open(os.path.join(SRC_DIR, "opengeos-alexandria-buildings-dsm", "hag.tif"))
+WIN = [HAG.RasterXSize // 2 - 64, HAG.RasterYSize // 2 - 64, 128, 128]
+
+
+def hag_crop(path, **kw):
+    gdal.Translate(path, HAG, srcWin=WIN, format="GTiff", creationOptions=["TILED=NO"], **kw)
+
+
+hag_crop("/vsimem/crop.tif")
+f = gdal.VSIFOpenL("/vsimem/crop.tif", "rb")
+crop = bytearray(gdal.VSIFReadL(1, 10 ** 7, f))
+gdal.VSIFCloseL(f)
+gdal.Unlink("/vsimem/crop.tif")
+assert crop[:4] == b"II*\x00"
+# broken header: the offset of the first IFD points past the end of the file
+broken = bytearray(crop)
+broken[4:8] = (len(crop) + 4096).to_bytes(4, "little")
+with open(os.path.join(OUT, "raster_broken_header.tif"), "wb") as fh:
+    fh.write(broken)
+# truncated: the header (IFD at the start, as GDAL writes it) intact, half the pixels gone
+ifd = int.from_bytes(crop[4:8], "little")
+assert ifd < 4096, "GDAL wrote the IFD at the end: the truncated case would lose its header"
+with open(os.path.join(OUT, "raster_truncated.tif"), "wb") as fh:
+    fh.write(crop[:len(crop) // 2])
+# the same pixels in the Mars CRS (same numbers, another body)
+hag_crop(os.path.join(OUT, "raster_mars.tif"), outputSRS="IAU_2015:49910")
+# the same pixels without any georeferencing
+band = HAG.GetRasterBand(1)
+ng = gdal.GetDriverByName("GTiff").Create(os.path.join(OUT, "raster_no_georef.tif"), 128, 128, 1, band.DataType)
+ng.GetRasterBand(1).WriteRaster(0, 0, 128, 128, band.ReadRaster(*WIN))
+ng = None
+HAG = None
+
+# ------------------------------------------------ odd field and layer names (buildings)
+ODD2_LAYER = "bâtiments 'single' \"double\" -- ; DELETE FROM gpkg_contents"
+ODD2_FIELDS = ["étages 'n'", "h\"; DROP TABLE gpkg_contents; --", "label text"]
+ds = create(os.path.join(OUT, "odd_fields.gpkg"))
+lyr = ds.CreateLayer(ODD2_LAYER, SRS, ogr.wkbPolygon)
+add_fields(lyr, [("src_fid", ogr.OFTInteger), (ODD2_FIELDS[0], ogr.OFTInteger),
+                 (ODD2_FIELDS[1], ogr.OFTReal), (ODD2_FIELDS[2], ogr.OFTString)])
+for j, b in enumerate(BUILDINGS[:6]):
+    put(lyr, b["geom"], **{"src_fid": b["fid"], ODD2_FIELDS[0]: 2 + j % 3, ODD2_FIELDS[1]: 7.5 + j,
+                           ODD2_FIELDS[2]: "tall"})
+ds = None
+
 # ------------------------------------------------ checks
 gdal.PushErrorHandler("CPLQuietErrorHandler")
 try:

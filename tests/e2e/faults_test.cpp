@@ -1,0 +1,259 @@
+// Faults during a build on real data: a cancel at every progress point, SIGKILL at many
+// moments, a full disk and an output directory that cannot be written. In every case the
+// target is absent or a complete GeoPackage, and a failure says what happened.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/mount.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+#include <ogrsf_frmts.h>
+
+#include "support/process.hpp"
+#include "support/test_support.hpp"
+#include "urbandict.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using urbandict::test::sample_data;
+using urbandict::test::test_data;
+using namespace std::chrono_literals;
+
+std::vector<std::string> directory_entries(const std::string& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// The layers a build writes, as algorithms.json declares them.
+std::vector<std::string> build_layers() {
+  std::ifstream in(std::string(URBANDICT_SCHEMAS) + "/algorithms.json");
+  for (const auto& a : json::parse(in)["algorithms"])
+    if (a["id"] == "build") return a["outputs"].get<std::vector<std::string>>();
+  return {};
+}
+
+// Whether `path` is a complete build output: GDAL opens it, every layer is there and
+// readable to its last feature, and the run table (written last) is not empty.
+::testing::AssertionResult complete_output(const std::string& path) {
+  GDALAllRegister();
+  CPLPushErrorHandler(CPLQuietErrorHandler);
+  GDALDataset* ds = GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  CPLPopErrorHandler();
+  if (ds == nullptr) return ::testing::AssertionFailure() << path << " does not open as a GeoPackage";
+  std::string missing;
+  for (const auto& name : build_layers()) {
+    OGRLayer* layer = ds->GetLayerByName(name.c_str());
+    if (layer == nullptr) {
+      missing += " " + name;
+      continue;
+    }
+    GIntBig read = 0;
+    for (auto& f : *layer) read += f ? 1 : 0;
+    if (read != layer->GetFeatureCount()) missing += " " + name + "(unreadable)";
+    if (name == "run" && read == 0) missing += " run(empty)";
+  }
+  GDALClose(ds);
+  if (!missing.empty()) return ::testing::AssertionFailure() << path << " lacks layers:" << missing;
+  return ::testing::AssertionSuccess();
+}
+
+// --------------------------------------------------------------------- cancel at every point
+
+struct cancel_at {
+  int calls = 0;
+  int stop_at = 0;  // 0: never
+};
+
+int count_and_maybe_cancel(double, const char*, void* user_data) {
+  auto* c = static_cast<cancel_at*>(user_data);
+  ++c->calls;
+  return c->stop_at != 0 && c->calls >= c->stop_at ? 0 : 1;
+}
+
+std::string small_build_request(const std::string& output) {
+  // 20 real plots with every kind of geometry problem, and 20 buildings: every stage runs.
+  return json({{"algorithm", "build"},
+               {"parameters",
+                {{"parcels", test_data("bad/geometry_problems.gpkg")}, {"buildings", sample_data("bubenec.gpkg")},
+                 {"buildings_layer", "buildings"}, {"eps", 1.0}, {"lambda", 0.5}, {"output", output}}}})
+      .dump();
+}
+
+TEST(Faults, CancelAtEveryProgressPointLeavesNothing) {
+  const std::string dir = urbandict::test::scratch_dir("cancel");
+  const std::string output = dir + "/city.gpkg";
+  ud_context* ctx = nullptr;
+  ASSERT_EQ(ud_context_new(&ctx), UD_OK);
+  cancel_at counting;
+  char* report = nullptr;
+  ASSERT_EQ(ud_run(ctx, small_build_request(output).c_str(), &count_and_maybe_cancel, &counting, &report), UD_OK) << ud_errmsg(ctx);
+  ud_free(report);
+  ASSERT_TRUE(complete_output(output));
+  const int points = counting.calls;
+  ASSERT_GT(points, 5) << "too few progress points to test";
+  fs::remove(output);
+  for (int n = 1; n <= points; ++n) {
+    cancel_at stopping{0, n};
+    report = reinterpret_cast<char*>(1);
+    const int status = ud_run(ctx, small_build_request(output).c_str(), &count_and_maybe_cancel, &stopping, &report);
+    EXPECT_EQ(status, UD_INTERRUPTED) << "cancelled at progress call " << n << " of " << points << ": " << ud_errmsg(ctx);
+    EXPECT_EQ(report, nullptr);
+    EXPECT_EQ(stopping.calls, n) << "the run went on calling back after a cancel at call " << n;
+    EXPECT_NE(std::string(ud_errmsg(ctx)).find("cancelled and left no output"), std::string::npos) << ud_errmsg(ctx);
+    EXPECT_TRUE(directory_entries(dir).empty()) << "cancel at call " << n << " of " << points << " left " << directory_entries(dir).front();
+    if (status == UD_OK) fs::remove(output);
+  }
+  ud_context_free(ctx);
+  RecordProperty("progress_points", points);
+  std::printf("cancelled at each of %d progress points\n", points);
+  fs::remove_all(dir);
+}
+
+// --------------------------------------------------------------------- SIGKILL mid-build
+
+// The build of small_build_request() through the command line.
+std::vector<std::string> small_build(const std::string& output, bool overwrite) {
+  std::vector<std::string> argv = {URBANDICT_CLI, "build", "-q", "--parcels", test_data("bad/geometry_problems.gpkg"), "--buildings",
+                                   sample_data("bubenec.gpkg"), "--buildings-layer", "buildings", "--eps", "1", "--lambda", "0.5", "-o", output};
+  if (overwrite) argv.push_back("--overwrite");
+  return argv;
+}
+
+TEST(Faults, SigkillLeavesTheTargetAbsentOrComplete) {
+  const std::string dir = urbandict::test::scratch_dir("kill"), keep = urbandict::test::scratch_dir("kept");
+  const std::string output = dir + "/city.gpkg", earlier = keep + "/city.gpkg";
+  // How long a whole build takes here, to spread the kills over it; and the bytes of the two
+  // complete outputs (the request, --overwrite included, is recorded in the run table).
+  const auto whole = urbandict::test::run_bounded(small_build(output, false), 120s);
+  ASSERT_TRUE(whole.exited && whole.exit_code == 0) << whole.err;
+  ASSERT_TRUE(complete_output(output));
+  const std::string fresh_bytes = urbandict::test::digest(output);
+  fs::copy_file(output, earlier);
+  ASSERT_EQ(urbandict::test::run_bounded(small_build(output, true), 120s).exit_code, 0);
+  const std::string replaced_bytes = urbandict::test::digest(output);
+  fs::remove(output);
+  constexpr int moments = 10;
+  int absent = 0, complete = 0;
+  for (int i = 0; i < moments; ++i) {
+    // The last two moments fall after the run would have finished.
+    const auto at = std::chrono::duration<double>(whole.seconds * (i + 0.5) / (moments - 2));
+    // Every other kill is of a run that replaces a complete earlier output (--overwrite).
+    const bool replacing = i % 2 == 1;
+    if (replacing) fs::copy_file(earlier, output);
+    urbandict::test::child_process child(small_build(output, replacing));
+    std::this_thread::sleep_for(at);
+    ::kill(child.pid(), SIGKILL);
+    const auto r = child.wait(30s);
+    EXPECT_TRUE(r.signal == SIGKILL || (r.exited && r.exit_code == 0)) << "moment " << i << ": " << r.err;
+    if (fs::exists(output)) {
+      EXPECT_TRUE(complete_output(output)) << "killed at " << at.count() << " s";
+      const std::string bytes = urbandict::test::digest(output);
+      EXPECT_TRUE(bytes == fresh_bytes || (replacing && bytes == replaced_bytes)) << "killed at " << at.count() << " s: not the bytes of a whole run";
+      ++complete;
+    } else {
+      EXPECT_FALSE(replacing) << "killed at " << at.count() << " s: the earlier complete output was lost";
+      ++absent;
+    }
+    // A killed process cannot remove its temporary file; it is hidden (a dot name) and never
+    // the target. Clear everything for the next moment.
+    for (const auto& name : directory_entries(dir)) {
+      if (name != "city.gpkg") { EXPECT_EQ(name.rfind(".city.gpkg.partial-", 0), 0u) << name; }
+      fs::remove(dir + "/" + name);
+    }
+  }
+  std::printf("SIGKILL at %d moments over a %.2f s build: %d left no target, %d a complete one\n", moments, whole.seconds, absent, complete);
+  EXPECT_GT(absent, 0) << "no kill landed before the output was published: the moments are too late";
+  fs::remove_all(dir);
+  fs::remove_all(keep);
+}
+
+// --------------------------------------------------------------------- full disk, no permission
+
+// A tmpfs mounted for one test, unmounted after; empty when mounting is not permitted.
+class scratch_mount {
+public:
+  scratch_mount(unsigned long flags, const std::string& options) : m_dir(urbandict::test::scratch_dir("mnt")) {
+    if (::mount("tmpfs", m_dir.c_str(), "tmpfs", flags, options.c_str()) == 0) m_mounted = true;
+    else m_why = std::string("mounting a tmpfs (") + options + ") is not permitted here: " + std::strerror(errno);
+  }
+  ~scratch_mount() {
+    if (m_mounted) ::umount(m_dir.c_str());
+    std::error_code ec;
+    fs::remove_all(m_dir, ec);
+  }
+  bool mounted() const { return m_mounted; }
+  const std::string& why_not() const { return m_why; }
+  const std::string& dir() const { return m_dir; }
+
+private:
+  std::string m_dir;
+  bool m_mounted = false;
+  std::string m_why;
+};
+
+TEST(Faults, FullDiskGivesAClearErrorAndNoPartialOutput) {
+  scratch_mount disk(0, "size=2m");
+  if (!disk.mounted()) GTEST_SKIP() << disk.why_not();
+  // The output takes about 260 KiB. The disk is filled but for 32, 128 and 224 KiB, so that it
+  // runs out while the file is created, while layers are written, and near the end.
+  const std::string output = disk.dir() + "/city.gpkg";
+  for (const std::uintmax_t free_kib : {32, 128, 224}) {
+    fs::remove(disk.dir() + "/filler");
+    {
+      std::ofstream filler(disk.dir() + "/filler", std::ios::binary);
+      const std::string block(4096, 'x');
+      for (auto left = fs::space(disk.dir()).available; left > free_kib * 1024; left -= block.size()) filler << block;
+    }
+    const auto r = urbandict::test::run_bounded(small_build(output, false), 60s);
+    ASSERT_TRUE(r.exited) << "signal " << r.signal;
+    EXPECT_EQ(r.exit_code, 1) << free_kib << " KiB free: " << r.err;
+    EXPECT_NE(r.err.find("city.gpkg"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("disk is full"), std::string::npos) << free_kib << " KiB free: " << r.err;
+    EXPECT_EQ(directory_entries(disk.dir()), std::vector<std::string>{"filler"}) << "a partial output or temporary file was left";
+  }
+}
+
+TEST(Faults, ReadOnlyOutputDirectoryGivesAClearError) {
+  scratch_mount disk(MS_RDONLY, "size=1m");
+  if (!disk.mounted()) GTEST_SKIP() << disk.why_not();
+  const auto r = urbandict::test::run_bounded(small_build(disk.dir() + "/city.gpkg", false), 60s);
+  ASSERT_TRUE(r.exited) << "signal " << r.signal;
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("the directory '" + disk.dir() + "' is on a read-only file system"), std::string::npos) << r.err;
+  EXPECT_TRUE(directory_entries(disk.dir()).empty());
+}
+
+TEST(Faults, DirectoryWithoutWritePermissionGivesAClearError) {
+  // Root ignores permission bits, so the CLI runs as nobody (setpriv, util-linux).
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to run the CLI as another user";
+  if (!fs::exists("/usr/bin/setpriv")) GTEST_SKIP() << "setpriv (util-linux) is not installed";
+  // Everything on the way to the CLI and the inputs must be readable by nobody.
+  for (const std::string& path : {std::string(URBANDICT_CLI), sample_data("bubenec.gpkg")}) {
+    const auto r = urbandict::test::run_bounded({"/usr/bin/setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", "/usr/bin/test", "-r", path}, 10s);
+    if (r.exit_code != 0) GTEST_SKIP() << path << " is not readable by nobody here";
+  }
+  const std::string dir = urbandict::test::scratch_dir("ro");
+  fs::permissions(dir, fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec | fs::perms::others_read | fs::perms::others_exec);
+  auto argv = small_build(dir + "/city.gpkg", false);
+  argv.insert(argv.begin(), {"/usr/bin/setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"});
+  const auto r = urbandict::test::run_bounded(argv, 60s);
+  ASSERT_TRUE(r.exited) << "signal " << r.signal;
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("no permission to write in '" + dir + "'"), std::string::npos) << r.err;
+  EXPECT_TRUE(directory_entries(dir).empty());
+  fs::remove_all(dir);
+}
+
+}  // namespace
