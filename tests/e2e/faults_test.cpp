@@ -104,10 +104,21 @@ TEST(Faults, CancelAtEveryProgressPointLeavesNothing) {
   const int points = counting.calls;
   ASSERT_GT(points, 5) << "too few progress points to test";
   fs::remove(output);
+  // The parallel stages report as their chunks finish, so a run may call back a few times
+  // more or less than the counted one: a cancel is tried at every call the run reaches.
+  int cancelled = 0, fewer = 0;
   for (int n = 1; n <= points; ++n) {
     cancel_at stopping{0, n};
     report = reinterpret_cast<char*>(1);
     const int status = ud_run(ctx, small_build_request(output).c_str(), &count_and_maybe_cancel, &stopping, &report);
+    if (status == UD_OK && stopping.calls < n) {  // this run ended before its n-th call
+      ++fewer;
+      ud_free(report);
+      EXPECT_TRUE(complete_output(output));
+      fs::remove(output);
+      continue;
+    }
+    ++cancelled;
     EXPECT_EQ(status, UD_INTERRUPTED) << "cancelled at progress call " << n << " of " << points << ": " << ud_errmsg(ctx);
     EXPECT_EQ(report, nullptr);
     EXPECT_EQ(stopping.calls, n) << "the run went on calling back after a cancel at call " << n;
@@ -115,9 +126,10 @@ TEST(Faults, CancelAtEveryProgressPointLeavesNothing) {
     EXPECT_TRUE(directory_entries(dir).empty()) << "cancel at call " << n << " of " << points << " left " << directory_entries(dir).front();
     if (status == UD_OK) fs::remove(output);
   }
+  EXPECT_GE(cancelled, points / 2) << "most progress points must be reached";
   ud_context_free(ctx);
   RecordProperty("progress_points", points);
-  std::printf("cancelled at each of %d progress points\n", points);
+  std::printf("cancelled at %d progress points of %d (%d runs ended before their cancel point)\n", cancelled, points, fewer);
   fs::remove_all(dir);
 }
 
