@@ -9,7 +9,6 @@ import tempfile
 
 QGIS_PROCESS = "/usr/bin/qgis_process.bin"  # /usr/bin/qgis_process, Debian's wrapper, fails
 PLUGIN_DIR = os.environ["URBANDICT_QGIS_PLUGIN_DIR"]  # holds the staged urbandict/ of the zip
-SAMPLE = os.environ["URBANDICT_SAMPLE_DATA"]
 TESTDATA = os.environ["URBANDICT_TEST_DATA"]
 SCRATCH = os.environ["URBANDICT_SCRATCH"]
 
@@ -17,6 +16,11 @@ SCRATCH = os.environ["URBANDICT_SCRATCH"]
 def scratch_dir(hint):
     os.makedirs(SCRATCH, exist_ok=True)
     return tempfile.mkdtemp(prefix=hint + "-", dir=SCRATCH)
+
+
+# QGIS writes beside what it opens (a GeoPackage's header bytes, a raster's statistics in an
+# .aux.xml): the tests open a copy of the sample data, never the repository's own files.
+SAMPLE = shutil.copytree(os.environ["URBANDICT_SAMPLE_DATA"], os.path.join(scratch_dir("sample"), "sample_gpkg"))
 
 
 def qgis_environment(home):
