@@ -37,5 +37,7 @@ else
   # dictionary's discovery and the build pipeline (parallel_for), cancelling from another thread
   # and two contexts in two threads through the C ABI, and the CLI builds (which use every core).
   concurrency='^(Neighbours|Dictionary|CApi)\.|^Cli\.(Build|SameInputSameBytes|NeighboursOfOneStructure|CompareTwoStructures)'
-  ctest --test-dir "$build" --output-on-failure -j"$(nproc)" --timeout 1500 -R "$concurrency" "$@"
+  # TSan's fixed memory layout does not fit this kernel's address-space randomisation: without
+  # it (setarch -R, inherited by every test) TSan stops with "unexpected memory mapping".
+  setarch "$(uname -m)" -R ctest --test-dir "$build" --output-on-failure -j"$(nproc)" --timeout 1500 -R "$concurrency" "$@"
 fi

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "core/error.hpp"
+#include "core/utf8.hpp"
 
 namespace urbandict::request {
 namespace {
@@ -53,13 +54,17 @@ int compare_numbers(const nlohmann::json& a, const nlohmann::json& b) {
   return (x > y) - (x < y);
 }
 
-std::string shown(const nlohmann::json& v) {
-  std::string text = v.dump();
-  if (text.size() > 60) text = text.substr(0, 57) + "...";
-  return text;
-}
+std::string shown(const nlohmann::json& v) { return shortened(v.dump()); }
 
 }  // namespace
+
+std::string shortened(const std::string& text, std::size_t max_bytes) {
+  if (text.size() <= max_bytes) return text;
+  // Cut on a character boundary: the message must stay UTF-8.
+  std::size_t cut = max_bytes - 3;
+  while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;
+  return text.substr(0, cut) + "...";
+}
 
 std::optional<std::string> first_violation(const nlohmann::json& value, const nlohmann::json& schema,
                                            const std::string& path) {
@@ -115,7 +120,7 @@ std::optional<std::string> first_violation(const nlohmann::json& value, const nl
     const auto properties = schema.find("properties");
     const auto additional = schema.find("additionalProperties");
     for (const auto& [key, member] : value.items()) {
-      const std::string member_path = path + "." + key;
+      const std::string member_path = path + "." + shortened(key);
       if (properties != schema.end() && properties->contains(key)) {
         if (auto v = first_violation(member, (*properties)[key], member_path)) return v;
       } else if (additional != schema.end() && additional->is_boolean() && !additional->get<bool>()) {
@@ -137,7 +142,8 @@ nlohmann::json parse_bounded(const std::string& text, const std::string& what, i
     parsed = nlohmann::json::parse(text, limit_depth);
   } catch (const nlohmann::json::exception& e) {
     if (too_deep) throw error(status::bad_request, what + " nests deeper than " + std::to_string(max_depth) + " levels");
-    throw error(status::bad_request, what + " is not valid JSON: " + e.what());
+    // The parser's message quotes the bytes it last read, which may be anything.
+    throw error(status::bad_request, what + " is not valid JSON: " + as_utf8(e.what()));
   }
   if (too_deep) throw error(status::bad_request, what + " nests deeper than " + std::to_string(max_depth) + " levels");
   return parsed;

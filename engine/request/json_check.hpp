@@ -10,6 +10,10 @@
 
 namespace urbandict::request {
 
+// text, cut to at most max_bytes on a UTF-8 character boundary ("..." marks the cut): for
+// quoting a value or a field name of the request in a message.
+std::string shortened(const std::string& text, std::size_t max_bytes = 60);
+
 // The first violation of `schema` by `value`, as "<path>: <what is wrong>", or nothing.
 std::optional<std::string> first_violation(const nlohmann::json& value, const nlohmann::json& schema,
                                            const std::string& path);

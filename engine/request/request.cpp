@@ -32,7 +32,7 @@ void check_parameters(const nlohmann::json& algorithm, nlohmann::json& parameter
   const std::string id = algorithm["id"];
   for (const auto& [name, value] : parameters.items()) {
     if (std::find(accepted.begin(), accepted.end(), name) == accepted.end())
-      throw error(status::bad_request, "parameters." + name + ": is not a parameter of '" + id +
+      throw error(status::bad_request, "parameters." + shortened(name) + ": is not a parameter of '" + id +
                                            "' (it takes: " + joined_ids(accepted) + ")");
     if (auto violation = first_violation(value, declared[name], "parameters." + name))
       throw error(status::bad_request, *violation);

@@ -13,6 +13,7 @@
 
 #include "core/error.hpp"
 #include "core/progress.hpp"
+#include "core/utf8.hpp"
 #include "core/version.hpp"
 #include "request/request.hpp"
 #include "run/run.hpp"
@@ -46,7 +47,7 @@ void remember(ud_context* ctx, int code, const char* message) {
   if (ctx == nullptr) return;
   ctx->code = code;
   try {
-    ctx->message = message;
+    ctx->message = urbandict::as_utf8(message);  // the header promises UTF-8, whatever a message quotes
   } catch (...) {
     ctx->message.clear();
   }

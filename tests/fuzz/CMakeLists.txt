@@ -5,7 +5,6 @@ add_library(urbandict_fuzz_targets STATIC
   request_input.cpp
   geometry_input.cpp
   run_input.cpp
-  valid_utf8.cpp
   ../support/engine_support.cpp
   # The whole-run target goes through the C ABI; compiled in, as the engine is.
   ${PROJECT_SOURCE_DIR}/plugin/capi/urbandict.cpp)

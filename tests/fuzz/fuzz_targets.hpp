@@ -21,9 +21,6 @@ inline void require(bool holds, const std::string& what) {
   if (!holds) throw broken_promise(what);
 }
 
-// Whether text is well-formed UTF-8 (the C ABI's strings are UTF-8, error texts included).
-bool valid_utf8(const std::string& text);
-
 // Request JSON text -> request::parse() (the C ABI's request path up to validation, nothing run).
 void request_input(const std::uint8_t* data, std::size_t size);
 

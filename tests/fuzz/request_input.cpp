@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.hpp"
+#include "core/utf8.hpp"
 #include "fuzz_targets.hpp"
 #include "request/request.hpp"
 #include "run/similarity_run.hpp"
@@ -33,6 +34,7 @@ void read_as_the_algorithms_do(const request::run_request& parsed) {
     const std::string type = declaration.value("type", "");
     if (type == "integer") {
       const auto as_integer = value.get<std::int64_t>();
+      require(static_cast<double>(as_integer) == value.get<double>(), id + " = " + value.dump() + " does not fit a 64-bit integer");
       if (declaration.contains("minimum"))
         require(static_cast<double>(as_integer) >= declaration["minimum"].get<double>(), id + " below its minimum");
       if (declaration.contains("maximum"))
@@ -66,7 +68,7 @@ void request_input(const std::uint8_t* data, std::size_t size) {
     require(e.code() == status::bad_request, "a request error that is not bad_request: " + message);
     require(!message.empty(), "an empty error message");
     require(message.size() < 2048, "an error message of " + std::to_string(message.size()) + " bytes");
-    require(valid_utf8(message), "the error message is not UTF-8: " + message);
+    require(is_utf8(message), "the error message is not UTF-8: " + message);
   }
 }
 

@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 #include <ogrsf_frmts.h>
 
+#include "core/utf8.hpp"
 #include "fuzz_targets.hpp"
 #include "urbandict.h"
 
@@ -175,7 +176,7 @@ void run_input(const std::uint8_t* data, std::size_t size) {
     if (outcome.status != UD_OK) {
       // No usable polygon among the parcels is the one refusal these inputs may meet.
       require(outcome.status == UD_INPUT_INVALID, "status " + std::to_string(outcome.status) + ": " + outcome.message);
-      require(valid_utf8(outcome.message) && !outcome.message.empty(), "a bad error message: " + outcome.message);
+      require(is_utf8(outcome.message) && !outcome.message.empty(), "a bad error message: " + outcome.message);
       require(names_in(dir.path) == std::vector<std::string>{"city.gpkg"}, "a failed run left files behind");
       return;
     }
