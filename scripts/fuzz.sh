@@ -37,9 +37,6 @@ esac
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 # Leaks inside third-party libraries only, each with its reason (the file says which).
-# Whole allocation stacks (the slow unwinder): Debian's libraries have no frame pointers, and a
-# suppression can only match frames it sees.
-export ASAN_OPTIONS="fast_unwind_on_malloc=0:$ASAN_OPTIONS"
 export LSAN_OPTIONS="suppressions=$here/tests/sanitizers/lsan.supp:print_suppressions=0:${LSAN_OPTIONS:-}"
 cd "$work"  # libFuzzer writes fuzz-*.log files in the working directory
 "$build/tests/fuzz/fuzz_$target" "${options[@]}" "$@" "$work/corpus" "$here/tests/fuzz/corpus/$target"

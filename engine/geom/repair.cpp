@@ -88,6 +88,10 @@ repair_result repair_polygonal(const geos_context& ctx, const unsigned char* wkb
     if (!valid) return rejected("unrepairable", "GEOS could not repair it (" + invalid_because + "): " + ctx.last_error());
     polygonal = polygonal_part(ctx, valid.get());
     if (!polygonal) return rejected("zero_area", "nothing polygonal is left after repair (" + invalid_because + ")");
+    // GEOS's repair is not always valid itself: far-flung coordinates (1e184 beside 3e6, found
+    // by fuzzing) defeat its precision.
+    if (GEOSisValid_r(h, polygonal.get()) != 1)
+      return rejected("unrepairable", "GEOS could not repair it (" + invalid_because + "): its repair is still invalid");
     result.repaired = true;
     result.detail = "repaired: " + invalid_because;
   }
