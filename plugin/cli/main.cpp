@@ -169,6 +169,13 @@ void print_summary(const json& report) {
                   e["source_fid"].get<long long>(), figure(e["distance"].get<double>(), 3).c_str(), unit.c_str(),
                   figure(e["rotation_deg"].get<double>(), 2).c_str(), e["mirrored"].get<bool>() ? ", mirrored" : "");
   }
+  if (report.contains("cut")) {
+    const json& c = report["cut"];
+    const std::string target = c["words_target"].is_number() ? " (the smallest with at most " + std::to_string(c["words_target"].get<long long>()) + " words)" : "";
+    std::printf("%-11s%s cut at eps %s%s from its eps %s: %lld merges of its class tree kept\n", "cut", c["result"].get<std::string>().c_str(),
+                figure(c["eps"].get<double>(), 4).c_str(), target.c_str(), figure(c["from_eps"].get<double>(), 4).c_str(),
+                c["kept_merges"].get<long long>());
+  }
   if (report.contains("dictionary")) {
     const json& d = report["dictionary"];
     const std::string unit = d["units"] == "relative" ? "" : " m";

@@ -185,6 +185,9 @@ TEST_F(Cli, CutABuildAtASmallerEpsAndAtAWordsTarget) {
   const auto w = run_command(cli("cut --result " + shell_quote(built) + " --words 250 -o " + shell_quote(target) + " -q --json"));
   ASSERT_EQ(w.exit_code, 0) << w.err;
   EXPECT_LE(nlohmann::json::parse(w.out)["dictionary"]["words"].get<int>(), 250);
+  const auto summary = run_command(cli("cut --result " + shell_quote(built) + " --words 250 -o " + shell_quote(target) + " -q --overwrite"));
+  ASSERT_EQ(summary.exit_code, 0) << summary.err;
+  EXPECT_NE(summary.out.find("cut at eps 1.2949 (the smallest with at most 250 words) from its eps 2.0000"), std::string::npos) << summary.out;
 
   const auto both = run_command(cli("cut --result " + shell_quote(built) + " --words 250 --eps 1 -o " + shell_quote(dir + "/no.gpkg") + " -q"));
   EXPECT_EQ(both.exit_code, 2);
