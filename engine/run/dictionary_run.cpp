@@ -252,7 +252,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   lap("write_s");
   // The metrics.
   double area_sum = 0, iou_area_sum = 0, error_sum = 0, error_max = 0, iou_min = 1, hausdorff_sum = 0, hausdorff_max = 0;
-  std::size_t fitted = 0;
+  std::size_t fitted = 0, hausdorff_measured = 0;
   for (std::size_t s = 0; s < n; ++s) {
     error_sum += errors[s];
     error_max = std::max(error_max, errors[s]);
@@ -261,6 +261,9 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
     area_sum += structures[s].area_m2;
     iou_area_sum += ious[s] * structures[s].area_m2;
     iou_min = std::min(iou_min, ious[s]);
+    // A distance GEOS could not give (NaN) is left out, not averaged into a NaN (a null in JSON).
+    if (!std::isfinite(hausdorff[s])) continue;
+    ++hausdorff_measured;
     hausdorff_sum += hausdorff[s];
     hausdorff_max = std::max(hausdorff_max, hausdorff[s]);
   }
@@ -275,7 +278,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
           {"error", {{"mean", n > 0 ? error_sum / static_cast<double>(n) : 0.0}, {"max", error_max}}},
           {"iou", {{"area_weighted_mean", area_sum > 0 ? iou_area_sum / area_sum : 0.0}, {"min", fitted > 0 ? iou_min : 0.0},
                    {"measured", fitted}, {"not_measured", failed_fits}}},
-          {"hausdorff_m", {{"mean", fitted > 0 ? hausdorff_sum / static_cast<double>(fitted) : 0.0}, {"max", hausdorff_max}}},
+          {"hausdorff_m", {{"mean", hausdorff_measured > 0 ? hausdorff_sum / static_cast<double>(hausdorff_measured) : 0.0}, {"max", hausdorff_max}}},
           {"geometry_bytes", {{"before", bytes_before}, {"after", bytes_after},
                               {"ratio", bytes_before > 0 ? static_cast<double>(bytes_after) / static_cast<double>(bytes_before) : 0.0}}},
           {"word_sites", {{"count", d.sites.size()}, {"mean_radius_m", d.sites.empty() ? 0.0 : site_radius_sum / static_cast<double>(d.sites.size())},
