@@ -42,7 +42,9 @@ add_library(urbandict_engine STATIC
   run/cut_run.cpp
   run/export_run.cpp
   run/report_run.cpp
-  report/html_report.cpp)
+  report/html_report.cpp
+  run/synthesize_run.cpp
+  synthesize/synthesize.cpp)
 add_library(urbandict::engine ALIAS urbandict_engine)
 # The default QGIS styles of the output layers: styles.json and the templates it names.
 file(GLOB layer_style_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schemas/v1/styles/*)

@@ -27,6 +27,7 @@ add_executable(urbandict_unit_tests
   unit/export/export_test.cpp
   unit/dictionary/cut_test.cpp
   unit/dictionary/acquisition_sites_test.cpp
+  unit/synthesize/synthesize_test.cpp
   unit/capi/capi_test.cpp
   support/engine_support.cpp
   support/test_support.cpp)

@@ -288,4 +288,20 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
   return out;
 }
 
+std::optional<structure> structure_from(const geos_context& geos, const metric_frame& frame, geometry_ptr geometry,
+                                        const std::vector<const GEOSGeometry*>& buildings) {
+  structure s;
+  s.geometry = as_multipolygon(geos, std::move(geometry));
+  std::vector<lonlat_ring> rings;
+  if (!s.geometry || !frame.rings_lonlat(geos, s.geometry.get(), rings)) return std::nullopt;
+  place(geos, frame, s, rings, measure(frame, rings));
+  for (const GEOSGeometry* b : buildings) {
+    std::vector<lonlat_ring> building_rings;
+    if (!frame.rings_lonlat(geos, b, building_rings)) return std::nullopt;
+    s.building_area_m2 += measure(frame, building_rings).area_m2;
+    s.building_shapes.push_back(to_local(frame, building_rings, s.origin_lonlat.x, s.origin_lonlat.y));
+  }
+  return s;
+}
+
 }  // namespace urbandict::geom

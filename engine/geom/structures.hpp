@@ -60,4 +60,11 @@ struct assembly {
 assembly assemble(const geos_context& geos, const metric_frame& frame, const io::vector_layer* parcels,
                   const io::vector_layer* buildings, const assembly_options& options, const progress& progress);
 
+// One structure from geometries that are already usable (repaired polygons in the frame's CRS,
+// e.g. a word and its buildings read back from a result), laid out in metres exactly as
+// assemble() lays out a structure: same centroid, same local frame, buildings in the given
+// order. Null when PROJ cannot place a geometry on the Earth.
+std::optional<structure> structure_from(const geos_context& geos, const metric_frame& frame, geometry_ptr geometry,
+                                        const std::vector<const GEOSGeometry*>& buildings);
+
 }  // namespace urbandict::geom

@@ -29,6 +29,7 @@
 #include "run/report_run.hpp"
 #include "run/rows.hpp"
 #include "run/similarity_run.hpp"
+#include "run/synthesize_run.hpp"
 
 namespace urbandict::run {
 namespace {
@@ -124,7 +125,7 @@ std::vector<io::output_row> run_rows(const request::run_request& request, const 
   auto add = [&](const std::string& key, const std::string& value) { rows.push_back({{key, value}, {}}); };
   add("request", json({{"algorithm", request.algorithm}, {"parameters", request.parameters}}).dump());
   for (const auto& [name, version] : report["versions"].items()) add("version." + name, version.get<std::string>());
-  for (const char* role : {"parcels", "buildings", "raster"}) {
+  for (const char* role : {"parcels", "buildings", "raster", "result"}) {
     if (!report["inputs"].contains(role)) continue;
     const auto& input = report["inputs"][role];
     add(std::string("input.") + role + ".path", input["path"]);
@@ -146,6 +147,14 @@ std::vector<io::output_row> run_rows(const request::run_request& request, const 
       std::string key = pointer.substr(1);
       std::replace(key.begin(), key.end(), '/', '.');
       add("metric." + key, value.is_string() ? value.get<std::string>() : value.dump());
+    }
+  }
+  if (report.contains("synthesis")) {
+    const json flat = report["synthesis"].flatten();
+    for (const auto& [pointer, value] : flat.items()) {
+      std::string key = pointer.substr(1);
+      std::replace(key.begin(), key.end(), '/', '.');
+      add("synthesis." + key, value.is_string() ? value.get<std::string>() : value.dump());
     }
   }
   return rows;
@@ -196,7 +205,8 @@ std::string execute(const std::string& request_json, const progress& progress) {
   }
   const std::string report_html = request.parameters.value("report_html", std::string());
 
-  if (request.algorithm == "build") {
+  const bool writes = request.algorithm == "build" || request.algorithm == "synthesize";
+  if (writes) {
     // Fail at once on a target that cannot be written, not after the whole computation; the
     // files of each source are checked again when the output is created.
     std::vector<std::string> given;
@@ -204,12 +214,16 @@ std::string execute(const std::string& request_json, const progress& progress) {
       if (source) given.push_back(source->path);
     if (!in.raster.empty()) given.push_back(in.raster);
     if (cut) given.push_back(cut->source.path);
+    if (request.parameters.contains("result")) given.push_back(request.parameters["result"]);
     io::check_output_target(request.output, request.overwrite, given);
     if (!report_html.empty()) {
       given.push_back(request.output);
       io::check_file_target(report_html, request.overwrite, given);
     }
   }
+  // synthesize: the dictionary and the parameters it was built with, read before any work.
+  const std::optional<style> dictionary_style =
+      request.algorithm == "synthesize" ? std::optional<style>(read_style(request.parameters)) : std::nullopt;
   if (!in.assume_crs.empty()) io::check_crs_definition(in.assume_crs, "parameters.assume_crs");
 
   inputs_read read;
@@ -307,9 +321,13 @@ std::string execute(const std::string& request_json, const progress& progress) {
     }
   }
 
-  if (request.algorithm == "build") {
+  if (writes) {
+    if (request.algorithm == "synthesize") {
+      const std::string result = request.parameters["result"];
+      report["inputs"]["result"] = {{"path", result}, {"files", files_json({io::fingerprint_file(result)})}};
+    }
     std::vector<std::string> input_files;
-    for (const char* role : {"parcels", "buildings", "raster"})
+    for (const char* role : {"parcels", "buildings", "raster", "result"})
       if (report["inputs"].contains(role))
         for (const auto& f : report["inputs"][role]["files"]) input_files.push_back(f["path"]);
     if (cut) input_files.push_back(cut->source.path);
@@ -320,10 +338,15 @@ std::string execute(const std::string& request_json, const progress& progress) {
     }
     io::output_dataset output(request.output, request.overwrite, input_files, frame_layer.crs.wkt);
     json layers = json::array();
-    layers.push_back({{"name", "structures"}, {"features", output.write_layer("structures", structure_rows(geos, built))}});
-    progress.report(0.82, "wrote structures");
-    report["dictionary"] = build_dictionary(request.parameters, built, geos, frame, images ? &*images : nullptr, tree ? &*tree : nullptr,
-                                            output, layers, progress.sub(0.82, 0.98));
+    if (request.algorithm == "build") {
+      layers.push_back({{"name", "structures"}, {"features", output.write_layer("structures", structure_rows(geos, built))}});
+      progress.report(0.82, "wrote structures");
+      report["dictionary"] = build_dictionary(request.parameters, built, geos, frame, images ? &*images : nullptr, tree ? &*tree : nullptr,
+                                              output, layers, progress.sub(0.82, 0.98));
+    } else {
+      report["synthesis"] = synthesize_city(request.parameters, *dictionary_style, built, geos, proj, frame, output, layers, warnings,
+                                            progress.sub(0.8, 0.98));
+    }
     layers.push_back({{"name", "rejected"}, {"features", output.write_layer("rejected", rejected_rows(built))}});
     layers.push_back({{"name", "run"}, {"features", 0}});
     report["output"] = {{"path", request.output}, {"driver", output.driver()}, {"layers", layers}};

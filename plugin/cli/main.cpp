@@ -199,6 +199,21 @@ void print_summary(const json& report) {
     std::printf("%-11sskipped: %lld whose word has no buildings, %lld whose word has no height (give --default-height)\n", "",
                 e["structures"]["skipped_no_buildings"].get<long long>(), e["structures"]["skipped_no_height"].get<long long>());
   }
+  if (report.contains("synthesis")) {
+    const json& y = report["synthesis"];
+    const std::string unit = y["units"] == "relative" ? "" : " m";
+    std::printf("%-11s%lld of %lld parcels fitted with %lld of %lld words (eps %s%s, setback %s m), %lld buildings placed\n", "synthesis",
+                y["fitted"].get<long long>(), y["parcels"].get<long long>(), y["words_used"].get<long long>(), y["words"].get<long long>(),
+                figure(y["eps"].get<double>()).c_str(), unit.c_str(), figure(y["setback_m"].get<double>()).c_str(), y["buildings"].get<long long>());
+    std::printf("%-11s%lld", "unfitted", y["unfitted"].get<long long>());
+    const char* before_reason = ": ";
+    for (const auto& [reason, n] : y["unfitted_by_reason"].items()) {
+      std::printf("%s%s %lld", before_reason, reason.c_str(), n.get<long long>());
+      before_reason = ", ";
+    }
+    std::printf("\n%-11smean %s%s, max %s%s; area-weighted IoU %s\n", "error", figure(y["error"]["mean"].get<double>(), 3).c_str(), unit.c_str(),
+                figure(y["error"]["max"].get<double>(), 3).c_str(), unit.c_str(), figure(y["iou"]["area_weighted_mean"].get<double>(), 3).c_str());
+  }
   if (report.contains("output")) {
     const json& o = report["output"];
     std::printf("%-11s%s (%s):", "output", o["path"].get<std::string>().c_str(), o["driver"].get<std::string>().c_str());

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include <nlohmann/json.hpp>
 #include <ogrsf_frmts.h>
@@ -124,12 +125,20 @@ TEST_F(Cli, BuildWritesTheDictionaryLayersReadableByGdal) {
       {"--parcels " + t + " --parcels-layer parcels --buildings " + t + " --buildings-layer buildings --floors-field floors", "32628", 186}};
   std::ifstream schema_file(std::string(URBANDICT_SCHEMAS) + "/layers.json");
   const auto schema = nlohmann::json::parse(schema_file);
+  // The layers build declares (other algorithms write other layers of layers.json).
+  std::ifstream algorithms_file(std::string(URBANDICT_SCHEMAS) + "/algorithms.json");
+  const auto algorithms = nlohmann::json::parse(algorithms_file);
+  std::set<std::string> outputs;
+  for (const auto& a : algorithms["algorithms"])
+    if (a["id"] == "build") outputs = a["outputs"].get<std::set<std::string>>();
+  ASSERT_FALSE(outputs.empty());
   for (const auto& c : cases) {
     const std::string out = dir + "/dictionary.gpkg";
     const auto r = run_command(cli("build " + c.args + " --eps 1 -o " + shell_quote(out) + " --overwrite -q"));
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.out.find("words for"), std::string::npos) << r.out;
     for (const auto& [name, layer] : schema["layers"].items()) {
+      if (!outputs.count(name)) continue;
       const auto info = run_command("ogrinfo -ro -so " + shell_quote(out) + " " + name);
       EXPECT_EQ(info.exit_code, 0) << name << ": " << info.err;
       if (layer["geometry"] != "None") {
@@ -410,6 +419,71 @@ TEST_F(Cli, ReportOfAResultIsOneHtmlFileAndClearErrors) {
   const auto same = run_command(cli("build " + bubenec_inputs() + " --eps 1 -q --overwrite -o " + shell_quote(result) + " --html " + shell_quote(result)));
   EXPECT_EQ(same.exit_code, 1);
   EXPECT_NE(same.err.find("is one of the inputs"), std::string::npos) << same.err;
+}
+
+// synthesize through the command line: a build's result and Tenerife's parcels in, its layers
+// out (fields as layers.json declares them), a summary that adds up, a report its schema
+// accepts, the same bytes twice, and a clear refusal of what is not a result.
+TEST_F(Cli, SynthesizeWritesTheSyntheticCity) {
+  const std::string result = dir + "/style.gpkg";
+  ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(result))).exit_code, 0);
+  const std::string tenerife = "--parcels " + shell_quote(sample_data("tenerife.gpkg")) + " --parcels-layer parcels";
+  const std::string out = dir + "/synthetic.gpkg";
+  const auto r = run_command(cli("synthesize -q --result " + shell_quote(result) + " " + tenerife + " --eps 2 --setback 0.5 -o " + shell_quote(out)));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("of 186 parcels fitted with"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("setback 0.5 m"), std::string::npos) << r.out;
+  std::ifstream schema_file(std::string(URBANDICT_SCHEMAS) + "/layers.json");
+  const auto schema = nlohmann::json::parse(schema_file);
+  GDALAllRegister();
+  GDALDataset* ds = GDALDataset::Open(out.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  ASSERT_NE(ds, nullptr);
+  GIntBig parcels = 0;
+  for (const char* name : {"synthetic_parcels", "synthetic_buildings", "unfitted", "rejected", "run"}) {
+    OGRLayer* layer = ds->GetLayerByName(name);
+    ASSERT_NE(layer, nullptr) << name;
+    const auto& fields = schema["layers"][name]["fields"];
+    ASSERT_EQ(layer->GetLayerDefn()->GetFieldCount(), static_cast<int>(fields.size())) << name;
+    for (std::size_t i = 0; i < fields.size(); ++i)
+      EXPECT_EQ(layer->GetLayerDefn()->GetFieldDefn(static_cast<int>(i))->GetNameRef(), fields[i]["name"].get<std::string>()) << name;
+    if (layer->GetGeomType() != wkbNone) {
+      EXPECT_STREQ(layer->GetSpatialRef()->GetAuthorityCode(nullptr), "32628") << name;
+    }
+    if (std::string(name) == "synthetic_parcels" || std::string(name) == "unfitted") parcels += layer->GetFeatureCount();
+  }
+  EXPECT_EQ(parcels, 186);
+  EXPECT_GT(ds->GetLayerByName("synthetic_parcels")->GetFeatureCount(), 0);
+  EXPECT_GT(ds->GetLayerByName("unfitted")->GetFeatureCount(), 0);
+  GDALClose(ds);
+
+  const auto j = run_command(cli("synthesize -q --json --result " + shell_quote(result) + " " + tenerife + " --eps 2 --setback 0.5 -o " +
+                                 shell_quote(dir + "/again.gpkg")));
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  const std::string report = dir + "/synthesis.json";
+  std::ofstream(report) << j.out;
+  const auto v = run_command("/usr/bin/python3 -c \"import json,sys,jsonschema; jsonschema.validate(json.load(open(sys.argv[1])), json.load(open(sys.argv[2])))\" " +
+                             shell_quote(report) + " " + shell_quote(std::string(URBANDICT_SCHEMAS) + "/report.schema.json"));
+  EXPECT_EQ(v.exit_code, 0) << v.err;
+  const auto parsed = nlohmann::json::parse(j.out);
+  EXPECT_EQ(parsed["synthesis"]["fitted"].get<int>() + parsed["synthesis"]["unfitted"].get<int>(), 186);
+  EXPECT_EQ(parsed["inputs"]["result"]["path"], result);
+  // Same request, same bytes (the output path is in the run table: the same path again).
+  const std::string first = urbandict::test::digest(out);
+  fs::remove(out);
+  ASSERT_EQ(run_command(cli("synthesize -q --result " + shell_quote(result) + " " + tenerife + " --eps 2 --setback 0.5 -o " + shell_quote(out))).exit_code, 0);
+  EXPECT_EQ(urbandict::test::digest(out), first);
+
+  const auto not_result = run_command(cli("synthesize -q --result " + shell_quote(sample_data("tenerife.gpkg")) + " " + tenerife + " -o " +
+                                          shell_quote(dir + "/never.gpkg")));
+  EXPECT_EQ(not_result.exit_code, 1);
+  EXPECT_NE(not_result.err.find("tenerife.gpkg' is not a urbandict result"), std::string::npos) << not_result.err;
+  EXPECT_FALSE(fs::exists(dir + "/never.gpkg"));
+  const auto over_result = run_command(cli("synthesize -q --overwrite --result " + shell_quote(result) + " " + tenerife + " -o " + shell_quote(result)));
+  EXPECT_EQ(over_result.exit_code, 1);
+  EXPECT_NE(over_result.err.find("is one of the inputs"), std::string::npos) << over_result.err;
+  const auto no_result = run_command(cli("synthesize -q " + tenerife + " -o " + shell_quote(dir + "/never.gpkg")));
+  EXPECT_EQ(no_result.exit_code, 2);
+  EXPECT_NE(no_result.err.find("--result is required"), std::string::npos) << no_result.err;
 }
 
 TEST_F(Cli, LibraryExportsOnlyTheCApi) {

@@ -76,7 +76,7 @@ class PluginTest(unittest.TestCase):
         # The desktop's entry point registers the same provider again.
         plugin.initGui()
         self.assertEqual(sorted(a.name() for a in registry().providerById("urbandict").algorithms()),
-                         ["build", "compare", "cut", "export", "inspect", "neighbours", "report"])
+                         ["build", "compare", "cut", "export", "inspect", "neighbours", "report", "synthesize"])
 
 
 def colour_expression(layer):

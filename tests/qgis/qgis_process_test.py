@@ -1,6 +1,7 @@
 """The urbandict provider in the real QGIS, through qgis_process.bin headless: it lists the
 algorithms the library describes, builds from a GeoPackage and from a Shapefile (outputs
-checked with GDAL), cuts a build at a smaller eps and at a words target, inspects with a raster, and turns bad parameters into clear errors."""
+checked with GDAL), cuts a build at a smaller eps and at a words target, synthesizes another city in the style of a
+build, inspects with a raster, and turns bad parameters into clear errors."""
 
 import json
 import os
@@ -213,6 +214,56 @@ class QgisProcessTest(unittest.TestCase):
         code, _, log = self.qgis.run_json("urbandict:cut", RESULT=built, EPS=1.0, WORDS=250, OUTPUT=refused)
         self.assertNotEqual(code, 0)
         self.assertIn("give only one of eps, words", log)
+        self.assertFalse(os.path.exists(refused))
+
+    def test_synthesize_another_city_in_the_style_of_a_build(self):
+        # On copies of the samples (QGIS rewrites the header bytes of what it opens).
+        bubenec = os.path.join(self.dir, "bubenec-input.gpkg")
+        tenerife = os.path.join(self.dir, "tenerife-input.gpkg")
+        shutil.copyfile(BUBENEC, bubenec)
+        shutil.copyfile(os.path.join(qs.SAMPLE, "tenerife.gpkg"), tenerife)
+        built = os.path.join(self.dir, "style.gpkg")
+        code, result, log = self.qgis.run_json(
+            "urbandict:build", PARCELS=bubenec + "|layername=plots",
+            BUILDINGS=bubenec + "|layername=buildings", EPS=1.0, OUTPUT=built)
+        self.assertEqual(code, 0, log)
+        out = os.path.join(self.dir, "synthetic.gpkg")
+        code, result, log = self.qgis.run_json(
+            "urbandict:synthesize", RESULT=built, PARCELS=tenerife + "|layername=parcels",
+            EPS=2.0, SETBACK_M=0.5, OUTPUT=out)
+        self.assertEqual(code, 0, log)
+        report = json.loads(result["results"]["REPORT"])
+        self.assertEqual(report["algorithm"], "synthesize")
+        synthesis = report["synthesis"]
+        self.assertEqual(synthesis["eps"], 2.0)
+        self.assertEqual(synthesis["setback_m"], 0.5)
+        self.assertEqual(synthesis["parcels"], 186)
+        self.assertGreater(synthesis["fitted"], 0)
+        self.assertGreater(synthesis["unfitted"], 0)
+        written = {layer["name"]: layer["features"] for layer in report["output"]["layers"]}
+        self.assertEqual(sorted(written), sorted(self.descriptions["synthesize"]["outputs"]))
+        in_file = layers_of(out)
+        for name, count in written.items():
+            self.assertEqual(in_file[name], count, name)
+        self.assertEqual(written["synthetic_parcels"] + written["unfitted"], 186)
+        ds = ogr.Open(out)
+        self.assertLessEqual(max(f.GetField("error_m") for f in ds.GetLayerByName("synthetic_parcels")), 2.0)
+        reasons = {f.GetField("reason") for f in ds.GetLayerByName("unfitted")}
+        self.assertLessEqual(reasons, {"no_word_within_eps", "no_room"})
+        ds = None
+        # The eps left out: the dictionary's own (1 m), so no more parcels fit than at 2 m.
+        again = os.path.join(self.dir, "synthetic-1m.gpkg")
+        code, result, log = self.qgis.run_json(
+            "urbandict:synthesize", RESULT=built, PARCELS=tenerife + "|layername=parcels", OUTPUT=again)
+        self.assertEqual(code, 0, log)
+        self.assertEqual(json.loads(result["results"]["REPORT"])["synthesis"]["eps"], 1.0)
+        self.assertLessEqual(layers_of(again)["synthetic_parcels"], written["synthetic_parcels"])
+        # A plain GeoPackage is not a result: a clear error, nothing written.
+        refused = os.path.join(self.dir, "refused.gpkg")
+        code, _, log = self.qgis.run_json(
+            "urbandict:synthesize", RESULT=tenerife, PARCELS=tenerife + "|layername=parcels", OUTPUT=refused)
+        self.assertNotEqual(code, 0)
+        self.assertIn("is not a urbandict result", log)
         self.assertFalse(os.path.exists(refused))
 
     def test_inspect_with_a_raster(self):

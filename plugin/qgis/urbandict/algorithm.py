@@ -24,6 +24,7 @@ _DISPLAY_NAMES = {
     "compare": "Compare two structures",
     "neighbours": "Nearest structures",
     "report": "Report for planners (HTML)",
+    "synthesize": "Synthesize in the style of a dictionary",
 }
 
 # How often the cancel watcher looks at the feedback, in seconds: the bound on how long a
