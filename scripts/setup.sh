@@ -15,6 +15,9 @@ packages=(cmake make g++ pkg-config libgdal-dev gdal-bin libproj-dev proj-bin li
 
 missing=()
 for p in "${packages[@]}"; do
+  # A Node.js from elsewhere brings its own npm (NodeSource's nodejs package does, and Debian's
+  # npm package then conflicts with it): any working npm will do.
+  if [ "$p" = npm ] && command -v npm > /dev/null 2>&1; then continue; fi
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
 if [ ${#missing[@]} -gt 0 ]; then
