@@ -36,6 +36,14 @@ elseif(NOT URBANDICT_SANITIZER STREQUAL "")
   message(FATAL_ERROR "URBANDICT_SANITIZER must be empty, address, thread or fuzzer, not '${URBANDICT_SANITIZER}'")
 endif()
 
+# GCC 12 with the sanitizers' instrumentation reports -Wmaybe-uninitialized inside libstdc++'s
+# own <regex> (std::function in regex_automaton.h), which a warnings-as-errors build then
+# refuses; GCC documents that the sanitizers make this warning give false positives. The plain
+# build keeps the warning.
+if(URBANDICT_SANITIZER MATCHES "^(address|thread)$" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-Wno-maybe-uninitialized)
+endif()
+
 # The kernels' target_clones resolvers run during relocation, before a sanitizer's runtime is up:
 # sanitized builds keep one plain version (similarity/align.cpp, batch.cpp). GCC says so with
 # __SANITIZE_ADDRESS__ / __SANITIZE_THREAD__; clang 14 does not, so the fuzzer build says it.
