@@ -142,8 +142,10 @@ public:
     m_loss_full.resize(all.size());
     m_rms.resize(all.size());
     for (std::size_t i = 0; i < all.size(); ++i) {
-      double* row = &m_values[i * m_dims];
-      float* tail = &m_tails[i * m_tail];
+      // data() + offset, not &v[offset]: with every bin in the prefix the tails are empty, and
+      // indexing an empty vector is undefined (UBSan in the ASan build said so).
+      double* row = m_values.data() + i * m_dims;
+      float* tail = m_tails.data() + i * m_tail;
       double loss = 0;
       for (std::size_t f = 0; f < half; ++f) {
         const bool edge = f == 0 || (n % 2 == 0 && f == static_cast<std::size_t>(n / 2));
@@ -173,7 +175,7 @@ public:
 
   std::size_t dims() const { return m_dims; }
   std::size_t size() const { return m_all.size(); }
-  const double* row(std::size_t i) const { return &m_values[i * m_dims]; }
+  const double* row(std::size_t i) const { return m_values.data() + i * m_dims; }
   bool refinable() const { return m_usable && m_tail > 0; }
 
   // A lower bound of compare(all[q], all[c]).distance from the k-d tree's coordinates; with
@@ -192,8 +194,8 @@ public:
 
   // The same from pair()'s sum of squares.
   double refined(std::size_t q, std::size_t c, double limit, double prefix) const {
-    const float* a = &m_tails[q * m_tail];
-    const float* b = &m_tails[c * m_tail];
+    const float* a = m_tails.data() + q * m_tail;
+    const float* b = m_tails.data() + c * m_tail;
     const double loss = std::max(m_loss_full[q], m_loss_full[c]);
     double sum = prefix;
     constexpr std::size_t chunk = 64;
