@@ -109,7 +109,8 @@ TEST_F(Export, TwoDimensionalFormatsReadBackWithOgrKeepingCrsAndFields) {
       EXPECT_EQ(f->GetFieldAsInteger64(c.members_field), members);
       EXPECT_NEAR(f->GetFieldAsDouble("area_m2"), area, 1e-6 * area);
       ASSERT_NE(f->GetGeometryRef(), nullptr);
-      EXPECT_NEAR(f->GetGeometryRef()->toMultiPolygon()->get_Area(), third->GetGeometryRef()->toMultiPolygon()->get_Area(), 1e-3);
+      // OGR_G_Area, not toMultiPolygon(): a format may read a one-part MultiPolygon back as a Polygon.
+      EXPECT_NEAR(OGR_G_Area(OGRGeometry::ToHandle(f->GetGeometryRef())), OGR_G_Area(OGRGeometry::ToHandle(third->GetGeometryRef())), 1e-3);
     }
     EXPECT_TRUE(found);
   }

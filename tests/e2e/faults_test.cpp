@@ -39,7 +39,9 @@ std::vector<std::string> directory_entries(const std::string& dir) {
 // The layers a build writes, as algorithms.json declares them.
 std::vector<std::string> build_layers() {
   std::ifstream in(std::string(URBANDICT_SCHEMAS) + "/algorithms.json");
-  for (const auto& a : json::parse(in)["algorithms"])
+  // Held in a variable: a range-for over a member of the temporary would read freed memory.
+  const json declared = json::parse(in);
+  for (const auto& a : declared["algorithms"])
     if (a["id"] == "build") return a["outputs"].get<std::vector<std::string>>();
   return {};
 }
