@@ -2,6 +2,7 @@
 
 #include <memory>
 
+#include <cpl_conv.h>
 #include <cpl_vsi.h>
 #include <gdal_priv.h>
 #include <ogrsf_frmts.h>
@@ -143,6 +144,13 @@ vector_layer read_vector_layer(const std::string& role, const request::vector_so
 
   char** files = ds->GetFileList();
   for (char** f = files; f != nullptr && *f != nullptr; ++f) out.files.push_back(fingerprint_file(*f));
+  // OGR reads a Shapefile without its .dbf as geometries with no fields: usable as shapes,
+  // but worth a warning, since a lost .dbf is usually a copying mistake, not the intent.
+  if (out.driver == "ESRI Shapefile" && EQUAL(CPLGetExtension(source.path.c_str()), "shp")) {
+    bool dbf = false;
+    for (char** f = files; f != nullptr && *f != nullptr; ++f) dbf = dbf || EQUAL(CPLGetExtension(*f), "dbf");
+    out.shapefile_without_dbf = !dbf;
+  }
   CSLDestroy(files);
   progress.report(1.0, "read " + role);
   return out;

@@ -31,6 +31,7 @@ struct vector_layer {
   std::vector<file_fingerprint> files;
   std::vector<vector_feature> features;
   bool curved_or_3d_flattened = false;
+  bool shapefile_without_dbf = false;   // a Shapefile whose .dbf is missing: no attributes at all
 };
 
 struct read_options {

@@ -283,6 +283,9 @@ std::string execute(const std::string& request_json, const progress& progress) {
   for (const auto* layer : {read.parcels ? &*read.parcels : nullptr, read.buildings ? &*read.buildings : nullptr})
     if (layer != nullptr && layer->curved_or_3d_flattened)
       warnings.push_back(layer->role + ": curved, Z or M geometries were linearised and flattened to 2D");
+  for (const auto* layer : {read.parcels ? &*read.parcels : nullptr, read.buildings ? &*read.buildings : nullptr})
+    if (layer != nullptr && layer->shapefile_without_dbf)
+      warnings.push_back(layer->role + ": '" + layer->path + "' has no .dbf beside it: its features are read without attributes");
   // The raster is opened once: for its report here, and for image signatures below.
   std::optional<io::raster_source> raster;
   if (!in.raster.empty()) raster.emplace(in.raster);
