@@ -13,12 +13,19 @@ set_property(CACHE URBANDICT_SANITIZER PROPERTY STRINGS "" address thread fuzzer
 # liburbandict.so): the sanitizer runtime has to be loaded first, before the interpreter's own
 # allocations, or ASan refuses to start (and TSan misses them).
 set(URBANDICT_SANITIZER_TEST_ENV "")
+# ... and, under ASan, no leak check at their exit: LeakSanitizer then reports what Python,
+# PyQt, QGIS and even bash and mktemp leave allocated on purpose at exit (megabytes, none of it
+# ours), and turns their exit status into 1. Our code's leaks are checked by the C++ tests,
+# which link the engine and the library directly and run with detect_leaks=1.
+# (An ENVIRONMENT_MODIFICATION entry: it appends to the ASAN_OPTIONS scripts/test.sh sets.)
+set(URBANDICT_SANITIZER_HOST_ENV_MODIFICATION "")
 
 set(ud_undefined -fsanitize=undefined -fno-sanitize-recover=undefined)
 if(URBANDICT_SANITIZER STREQUAL "address")
   add_compile_options(-fsanitize=address ${ud_undefined} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address ${ud_undefined})
   set(ud_runtimes libasan.so libubsan.so)
+  set(URBANDICT_SANITIZER_HOST_ENV_MODIFICATION "ASAN_OPTIONS=string_append::detect_leaks=0")
 elseif(URBANDICT_SANITIZER STREQUAL "thread")
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
   add_link_options(-fsanitize=thread)

@@ -16,6 +16,7 @@ set(common_env
 
 add_test(NAME python.binding COMMAND ${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python_binding_test.py)
 set_tests_properties(python.binding PROPERTIES ENVIRONMENT "${common_env}" TIMEOUT 300)
+set(host_tests python.binding packaging.install)
 
 # The QGIS tests load the plugin folder staged by qgis_plugin_zip (plugin/qgis), which is
 # exactly what the zip holds; one of them unpacks the zip itself.
@@ -28,6 +29,7 @@ if(EXISTS /usr/bin/qgis_process.bin)
   # qgis.process starts QGIS once per case (some 15 cases, about 1.5 min on an idle machine);
   # on a loaded one it took 9 min: the limit leaves room for that, not for a hang.
   set_tests_properties(qgis.process qgis.pyqgis PROPERTIES ENVIRONMENT "${qgis_env}" TIMEOUT 1800)
+  list(APPEND host_tests qgis.process qgis.pyqgis)
 else()
   # setup.sh installs QGIS; without it these tests would only fail to start.
   message(WARNING "QGIS (qgis_process.bin) is not installed: the QGIS tests are not registered. "
@@ -39,3 +41,6 @@ endif()
 add_test(NAME packaging.install
   COMMAND ${PROJECT_SOURCE_DIR}/tests/unit/capi/install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${scratch})
 set_tests_properties(packaging.install PROPERTIES TIMEOUT 300 ENVIRONMENT "${URBANDICT_SANITIZER_TEST_ENV}")
+if(URBANDICT_SANITIZER_HOST_ENV_MODIFICATION)
+  set_tests_properties(${host_tests} PROPERTIES ENVIRONMENT_MODIFICATION "${URBANDICT_SANITIZER_HOST_ENV_MODIFICATION}")
+endif()

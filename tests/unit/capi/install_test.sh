@@ -4,6 +4,11 @@
 # and checks that the installed library exports only the C ABI.
 #   install_test.sh BUILD_DIR SOURCE_DIR SCRATCH_DIR
 set -euo pipefail
+# A sanitizer build preloads its runtime here (tests/qgis/CMakeLists.txt). Only the programs that
+# load our instrumented library get it: not cmake, make and the compiler, whose own code ASan's
+# strict string checks stop on (GNU make's strndup, in the first --asan run).
+preload="${LD_PRELOAD:-}"
+unset LD_PRELOAD
 build="$1"; source="$2"; scratch="$3"
 mkdir -p "$scratch"
 work="$(mktemp -d "$scratch/install-XXXXXX")"
@@ -28,7 +33,7 @@ others="$(nm -D --defined-only "$prefix/$libdir/liburbandict.so.1" | awk '$2 ~ /
 nm -D --defined-only "$prefix/$libdir/liburbandict.so.1" | grep -q ' T ud_run$' || fail "ud_run is not exported"
 
 # The installed CLI finds the installed library (its RUNPATH), with no variable set.
-env -u LD_LIBRARY_PATH "$prefix/bin/urbandict" inspect -q --parcels "$sample" --parcels-layer plots > "$work/cli.txt" \
+env -u LD_LIBRARY_PATH LD_PRELOAD="$preload" "$prefix/bin/urbandict" inspect -q --parcels "$sample" --parcels-layer plots > "$work/cli.txt" \
   || fail "installed CLI: $(cat "$work/cli.txt")"
 used="$(ldd "$prefix/bin/urbandict" | awk '$1 == "liburbandict.so.1" {print $3}')"
 [ "$(realpath "$used")" = "$(realpath "$prefix/$libdir/liburbandict.so.1")" ] \
@@ -38,7 +43,7 @@ used="$(ldd "$prefix/bin/urbandict" | awk '$1 == "liburbandict.so.1" {print $3}'
 cmake -S "$source/tests/unit/capi/consumer" -B "$work/consumer" -DCMAKE_PREFIX_PATH="$prefix" \
   -DCMAKE_BUILD_RPATH="$prefix/$libdir" > "$work/consumer.log" 2>&1 || { cat "$work/consumer.log"; fail "find_package consumer: configure"; }
 cmake --build "$work/consumer" > "$work/consumer-build.log" 2>&1 || { cat "$work/consumer-build.log"; fail "find_package consumer: build"; }
-out="$("$work/consumer/consumer" "$sample")" || fail "find_package consumer: run"
+out="$(LD_PRELOAD="$preload" "$work/consumer/consumer" "$sample")" || fail "find_package consumer: run"
 [ "$out" = "urbandict 0.1.0: report ok" ] || fail "find_package consumer printed '$out'"
 
 # pkg-config
@@ -47,11 +52,11 @@ export PKG_CONFIG_PATH="$(dirname "$pc")"
 # shellcheck disable=SC2046
 cc -std=c99 -Wall -Werror "$source/tests/unit/capi/consumer/consumer.c" $(pkg-config --cflags --libs urbandict) \
   -Wl,-rpath,"$prefix/$libdir" -o "$work/pc_consumer" || fail "pkg-config consumer: compile"
-out="$("$work/pc_consumer" "$sample")" || fail "pkg-config consumer: run"
+out="$(LD_PRELOAD="$preload" "$work/pc_consumer" "$sample")" || fail "pkg-config consumer: run"
 [ "$out" = "urbandict 0.1.0: report ok" ] || fail "pkg-config consumer printed '$out'"
 
 # The installed Python binding finds the installed library through the prefix written into it.
-out="$(cd "$work" && env -u URBANDICT_LIBRARY -u LD_LIBRARY_PATH PYTHONPATH="$prefix/lib/python3/dist-packages" \
+out="$(cd "$work" && env -u URBANDICT_LIBRARY -u LD_LIBRARY_PATH LD_PRELOAD="$preload" PYTHONPATH="$prefix/lib/python3/dist-packages" \
   /usr/bin/python3 -c 'import urbandict; print(urbandict.library_path()); print(urbandict.version())')" \
   || fail "installed Python binding"
 [ "$out" = "$prefix/$libdir/liburbandict.so.1
