@@ -9,6 +9,17 @@ set_target_properties(capi_c99_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED
 target_link_libraries(capi_c99_test PRIVATE urbandict::urbandict urbandict_warnings)
 add_test(NAME capi.c99_header COMMAND capi_c99_test)
 
+# Each test's time limit, scaled in the sanitizer builds, which make everything slower: under
+# TSan the search over 20 000 copies took more than 300 s (cmake/sanitizers.cmake).
+set(limit_scale 1)
+if(URBANDICT_SANITIZER STREQUAL "thread")
+  set(limit_scale 6)
+elseif(URBANDICT_SANITIZER)
+  set(limit_scale 3)
+endif()
+math(EXPR test_limit "300 * ${limit_scale}")
+math(EXPR robustness_limit "120 * ${limit_scale}")
+
 add_executable(urbandict_unit_tests
   unit/request/request_test.cpp
   unit/io/vector_source_test.cpp
@@ -35,7 +46,7 @@ target_include_directories(urbandict_unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_D
 target_compile_definitions(urbandict_unit_tests PRIVATE
   URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")
 target_link_libraries(urbandict_unit_tests PRIVATE urbandict::engine urbandict::urbandict SQLite::SQLite3 GTest::gtest GTest::gtest_main urbandict_warnings)
-gtest_discover_tests(urbandict_unit_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300)
+gtest_discover_tests(urbandict_unit_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT ${test_limit})
 
 add_executable(urbandict_e2e_tests e2e/cli_test.cpp e2e/export_test.cpp support/test_support.cpp)
 target_include_directories(urbandict_e2e_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -45,7 +56,7 @@ target_compile_definitions(urbandict_e2e_tests PRIVATE
   URBANDICT_SCHEMAS="${PROJECT_SOURCE_DIR}/schemas/v1" URBANDICT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(urbandict_e2e_tests PRIVATE urbandict::engine GTest::gtest GTest::gtest_main urbandict_warnings)
 add_dependencies(urbandict_e2e_tests urbandict_cli)
-gtest_discover_tests(urbandict_e2e_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 300)
+gtest_discover_tests(urbandict_e2e_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT ${test_limit})
 
 # The HTML report through the CLI, rendered by headless Chromium; the screenshot is kept in
 # tests/artifacts of the build directory.
@@ -68,7 +79,7 @@ target_compile_definitions(urbandict_robustness_tests PRIVATE
   URBANDICT_BAD_CASES="${CMAKE_CURRENT_SOURCE_DIR}/e2e/bad_input_cases.json")
 target_link_libraries(urbandict_robustness_tests PRIVATE urbandict::engine urbandict::urbandict GTest::gtest GTest::gtest_main urbandict_warnings)
 add_dependencies(urbandict_robustness_tests urbandict_cli)
-gtest_discover_tests(urbandict_robustness_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 120 LABELS robustness)
+gtest_discover_tests(urbandict_robustness_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT ${robustness_limit} LABELS robustness)
 
 # Google Benchmark kernels (not run by CTest: timings are not tests).
 if(URBANDICT_BUILD_BENCHMARKS)
