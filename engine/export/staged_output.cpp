@@ -1,7 +1,5 @@
 #include "export/staged_output.hpp"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <filesystem>
 
@@ -16,7 +14,6 @@ staged_output::staged_output(const std::string& target, bool as_directory, bool 
     : m_target(target), m_directory(as_directory) {
   const fs::path path(target);
   std::error_code ec;
-  const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
   if (path.filename().empty()) throw error(status::output, "output '" + target + "': names no file");
   if (!as_directory) {
     io::check_file_target(target, overwrite, input_files);
@@ -27,7 +24,8 @@ staged_output::staged_output(const std::string& target, bool as_directory, bool 
     if (!fs::exists(path, ec)) io::check_file_target(target, overwrite, input_files);
     else if (!overwrite) throw error(status::output, "output '" + target + "' exists; give overwrite (--overwrite) to replace it");
   }
-  m_staging = (parent / ("." + path.filename().string() + ".partial-" + std::to_string(::getpid()))).string();
+  io::remove_abandoned_partials(target);
+  m_staging = io::partial_path(target);
   fs::remove_all(m_staging, ec);
   if (!fs::create_directory(m_staging, ec)) throw error(status::output, "output '" + target + "': cannot create '" + m_staging + "': " + ec.message());
 }

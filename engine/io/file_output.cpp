@@ -1,6 +1,7 @@
 #include "io/file_output.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -30,10 +31,37 @@ void check_file_target(const std::string& target, bool overwrite, const std::vec
                                                     : "no permission to write in '" + parent.string() + "'"));
 }
 
-void write_file(const std::string& target, std::string_view bytes) {
+std::string partial_path(const std::string& target, const std::string& suffix) {
   const fs::path path(target);
   const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  const std::string temporary = (parent / ("." + path.filename().string() + ".partial-" + std::to_string(::getpid()))).string();
+  return (parent / ("." + path.filename().string() + ".partial-" + std::to_string(::getpid()) + suffix)).string();
+}
+
+void remove_abandoned_partials(const std::string& target) {
+  const fs::path path(target);
+  const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  const std::string prefix = "." + path.filename().string() + ".partial-";
+  std::error_code ec;
+  std::vector<fs::path> abandoned;
+  for (fs::directory_iterator it(parent, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.compare(0, prefix.size(), prefix) != 0) continue;
+    std::size_t digits = prefix.size();
+    while (digits < name.size() && name[digits] >= '0' && name[digits] <= '9') ++digits;
+    if (digits == prefix.size() || digits - prefix.size() > 9) continue;
+    // After the pid: nothing, an extension or a journal's "-wal": anything else is not ours.
+    if (digits < name.size() && name[digits] != '.' && name[digits] != '-') continue;
+    const auto pid = static_cast<pid_t>(std::stol(name.substr(prefix.size(), digits - prefix.size())));
+    // kill(pid, 0) sends nothing; ESRCH says no such process (EPERM: one that is not ours, alive).
+    if (pid == ::getpid() || pid <= 0 || ::kill(pid, 0) == 0 || errno != ESRCH) continue;
+    abandoned.push_back(it->path());
+  }
+  for (const auto& p : abandoned) fs::remove_all(p, ec);
+}
+
+void write_file(const std::string& target, std::string_view bytes) {
+  remove_abandoned_partials(target);
+  const std::string temporary = partial_path(target);
   const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw error(status::output, "cannot create output '" + target + "' (temporary file '" + temporary + "')");
   std::size_t written = 0;

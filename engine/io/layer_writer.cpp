@@ -83,9 +83,8 @@ output_dataset::output_dataset(const std::string& target, bool overwrite, const 
   const format_choice format = format_for(path);
   m_driver = format.driver;
   std::error_code ec;
-  const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
-
-  m_temporary = (parent / ("." + path.filename().string() + ".partial-" + std::to_string(::getpid()) + path.extension().string())).string();
+  remove_abandoned_partials(target);
+  m_temporary = partial_path(target, path.extension().string());
   fs::remove(m_temporary, ec);
   // GeoPackage records "now" in gpkg_contents; a fixed date keeps the same run's output the
   // same bytes (GDAL reads OGR_CURRENT_DATE for it). Thread-local, so other threads keep theirs.

@@ -160,6 +160,7 @@ TEST(Faults, SigkillLeavesTheTargetAbsentOrComplete) {
   fs::remove(output);
   constexpr int moments = 10;
   int absent = 0, complete = 0;
+  pid_t last_killed = 0;
   for (int i = 0; i < moments; ++i) {
     // The last two moments fall after the run would have finished.
     const auto at = std::chrono::duration<double>(whole.seconds * (i + 0.5) / (moments - 2));
@@ -168,6 +169,7 @@ TEST(Faults, SigkillLeavesTheTargetAbsentOrComplete) {
     if (replacing) fs::copy_file(earlier, output);
     urbandict::test::child_process child(small_build(output, replacing));
     std::this_thread::sleep_for(at);
+    last_killed = child.pid();
     ::kill(child.pid(), SIGKILL);
     const auto r = child.wait(30s);
     EXPECT_TRUE(r.signal == SIGKILL || (r.exited && r.exit_code == 0)) << "moment " << i << ": " << r.err;
@@ -181,14 +183,24 @@ TEST(Faults, SigkillLeavesTheTargetAbsentOrComplete) {
       ++absent;
     }
     // A killed process cannot remove its temporary file; it is hidden (a dot name) and never
-    // the target. Clear everything for the next moment.
+    // the target. The target goes for the next moment; what the killed runs left stays, for
+    // the next run to the same target to remove.
     for (const auto& name : directory_entries(dir)) {
       if (name != "city.gpkg") { EXPECT_EQ(name.rfind(".city.gpkg.partial-", 0), 0u) << name; }
-      fs::remove(dir + "/" + name);
+      if (name == "city.gpkg") fs::remove(dir + "/" + name);
     }
   }
   std::printf("SIGKILL at %d moments over a %.2f s build: %d left no target, %d a complete one\n", moments, whole.seconds, absent, complete);
   EXPECT_GT(absent, 0) << "no kill landed before the output was published: the moments are too late";
+  // One run to completion removes every partial of a process that is gone (the killed runs',
+  // and one planted under the last killed pid, now reaped) and keeps a live process's (this one's).
+  const std::string dead = dir + "/.city.gpkg.partial-" + std::to_string(last_killed) + ".gpkg";
+  const std::string live = ".city.gpkg.partial-" + std::to_string(::getpid()) + ".gpkg";
+  std::ofstream(dead) << "left by a killed run";
+  std::ofstream(dir + "/" + live) << "being written by a live run";
+  ASSERT_EQ(urbandict::test::run_bounded(small_build(output, true), 120s).exit_code, 0);
+  EXPECT_EQ(directory_entries(dir), (std::vector<std::string>{".city.gpkg.partial-" + std::to_string(::getpid()) + ".gpkg", "city.gpkg"}));
+  EXPECT_EQ(urbandict::test::digest(output), replaced_bytes);
   fs::remove_all(dir);
   fs::remove_all(keep);
 }
