@@ -9,27 +9,13 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.hpp"
+#include "core/markup.hpp"
 #include "request/schemas.hpp"
 
 namespace urbandict::io {
 namespace {
 
 using nlohmann::json;
-
-std::string xml_escaped(const std::string& text) {
-  std::string out;
-  for (const char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
 
 // The shortest text that reads back as `v` (0.3, not 0.299999...).
 std::string number_text(double v) {
@@ -65,7 +51,7 @@ std::string filled(std::string text, const json& values, const std::string& laye
     if (close == std::string::npos) break;
     const std::string key = text.substr(open + 2, close - open - 2);
     if (!values.contains(key)) throw error(status::internal, "style of layer '" + layer + "': no value for {{" + key + "}}");
-    out += text.substr(at, open - at) + xml_escaped(values[key].get<std::string>());
+    out += text.substr(at, open - at) + markup_escaped(values[key].get<std::string>());
     at = close + 2;
   }
   return out + text.substr(at);

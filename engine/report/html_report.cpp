@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "core/markup.hpp"
 #include "io/layer_styles.hpp"
 
 namespace urbandict::report {
@@ -34,20 +35,6 @@ std::string figure(double v) {
   if (magnitude >= 1000 || magnitude == 0) return fixed(v, 0);
   const int decimals = std::clamp(3 - static_cast<int>(std::floor(std::log10(magnitude))), 0, 9);
   return fixed(v, decimals);
-}
-
-std::string escaped(const std::string& text) {
-  std::string out;
-  for (const char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
-    }
-  }
-  return out;
 }
 
 // 1, 2 or 5 times a power of ten, at most `limit`: the lengths of scale bars and tick steps.
@@ -131,8 +118,8 @@ std::string svg_chart(const chart& c) {
     y_ticks = ticks(0, y_hi);
   std::string svg = "<svg xmlns=\"http://www.w3.org/2000/svg\" id=\"" + c.id + "\" class=\"chart\" width=\"" + fixed(width, 0) + "\" height=\"" +
                     fixed(height, 0) + "\" viewBox=\"0 0 " + fixed(width, 0) + " " + fixed(height, 0) + "\" role=\"img\">\n";
-  svg += "<title>" + escaped(c.title) + "</title>\n";
-  svg += "<text class=\"chart-title\" x=\"" + fixed(left, 0) + "\" y=\"20\">" + escaped(c.title) + "</text>\n";
+  svg += "<title>" + markup_escaped(c.title) + "</title>\n";
+  svg += "<text class=\"chart-title\" x=\"" + fixed(left, 0) + "\" y=\"20\">" + markup_escaped(c.title) + "</text>\n";
   svg += "<g class=\"axes\">\n";
   for (const double t : ticks(x_lo, x_hi))
     svg += "<line class=\"grid\" x1=\"" + fixed(px(t), 1) + "\" y1=\"" + fixed(top, 1) + "\" x2=\"" + fixed(px(t), 1) + "\" y2=\"" + fixed(top + plot_h, 1) +
@@ -141,13 +128,13 @@ std::string svg_chart(const chart& c) {
     svg += "<line class=\"grid\" x1=\"" + fixed(left, 1) + "\" y1=\"" + fixed(py(t), 1) + "\" x2=\"" + fixed(left + plot_w, 1) + "\" y2=\"" + fixed(py(t), 1) +
            "\"/><text class=\"tick\" x=\"" + fixed(left - 6, 1) + "\" y=\"" + fixed(py(t) + 4, 1) + "\" text-anchor=\"end\">" + figure(t) + "</text>\n";
   svg += "<rect class=\"frame\" x=\"" + fixed(left, 1) + "\" y=\"" + fixed(top, 1) + "\" width=\"" + fixed(plot_w, 1) + "\" height=\"" + fixed(plot_h, 1) + "\"/>\n";
-  svg += "<text class=\"label\" x=\"" + fixed(left + plot_w / 2, 1) + "\" y=\"" + fixed(height - 8, 1) + "\" text-anchor=\"middle\">" + escaped(c.x_label) + "</text>\n";
-  svg += "<text class=\"label\" transform=\"translate(14 " + fixed(top + plot_h / 2, 1) + ") rotate(-90)\" text-anchor=\"middle\">" + escaped(c.y_label) + "</text>\n";
+  svg += "<text class=\"label\" x=\"" + fixed(left + plot_w / 2, 1) + "\" y=\"" + fixed(height - 8, 1) + "\" text-anchor=\"middle\">" + markup_escaped(c.x_label) + "</text>\n";
+  svg += "<text class=\"label\" transform=\"translate(14 " + fixed(top + plot_h / 2, 1) + ") rotate(-90)\" text-anchor=\"middle\">" + markup_escaped(c.y_label) + "</text>\n";
   svg += "</g>\n";
   if (c.x_marker) {
     svg += "<line class=\"marker\" x1=\"" + fixed(px(*c.x_marker), 1) + "\" y1=\"" + fixed(top, 1) + "\" x2=\"" + fixed(px(*c.x_marker), 1) + "\" y2=\"" +
            fixed(top + plot_h, 1) + "\"/><text class=\"tick\" x=\"" + fixed(px(*c.x_marker) - 4, 1) + "\" y=\"" + fixed(top + 12, 1) +
-           "\" text-anchor=\"end\">" + escaped(c.x_marker_label) + "</text>\n";
+           "\" text-anchor=\"end\">" + markup_escaped(c.x_marker_label) + "</text>\n";
   }
   double legend_y = 40;
   for (const auto& s : c.lines) {
@@ -163,7 +150,7 @@ std::string svg_chart(const chart& c) {
     }
     const double lx = left;
     svg += "<g class=\"legend\"><rect x=\"" + fixed(lx, 1) + "\" y=\"" + fixed(legend_y - 6, 1) + "\" width=\"14\" height=\"" + (s.dots ? "4" : "3") +
-           "\" fill=\"" + s.colour + "\"/><text x=\"" + fixed(lx + 20, 1) + "\" y=\"" + fixed(legend_y, 1) + "\">" + escaped(s.name) + "</text></g>\n";
+           "\" fill=\"" + s.colour + "\"/><text x=\"" + fixed(lx + 20, 1) + "\" y=\"" + fixed(legend_y, 1) + "\">" + markup_escaped(s.name) + "</text></g>\n";
     legend_y += 16;
   }
   return svg + "</svg>\n";
@@ -299,11 +286,11 @@ svg.word .building { fill: #636363; stroke: #252525; stroke-width: 0.6; }
 
 std::string html(const content& c) {
   const std::string unit = c.error_unit.empty() ? "" : " " + c.error_unit;
-  std::string out = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>urbandict report: " + escaped(c.title) +
+  std::string out = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>urbandict report: " + markup_escaped(c.title) +
                     "</title>\n<style>" + style_sheet + "</style>\n</head>\n<body>\n";
-  out += "<h1>Urban dictionary: " + escaped(c.title) + "</h1>\n";
+  out += "<h1>Urban dictionary: " + markup_escaped(c.title) + "</h1>\n";
   out += "<p class=\"lead\">" + std::to_string(c.words) + " words re-instantiate all " + std::to_string(c.structures) +
-         " structures, each within the error bound &#949; = " + figure(c.eps) + escaped(unit) + ".</p>\n";
+         " structures, each within the error bound &#949; = " + figure(c.eps) + markup_escaped(unit) + ".</p>\n";
 
   // The headline figures, then every metric of the run table.
   struct card {
@@ -324,7 +311,7 @@ std::string html(const content& c) {
   for (const auto& k : cards) {
     const double v = number_of(c, k.key);
     if (!std::isfinite(v)) continue;
-    out += "<div class=\"card\" data-key=\"" + std::string(k.key) + "\"><div class=\"value\">" + figure(v * k.factor) + escaped(k.suffix) +
+    out += "<div class=\"card\" data-key=\"" + std::string(k.key) + "\"><div class=\"value\">" + figure(v * k.factor) + markup_escaped(k.suffix) +
            "</div><div class=\"name\">" + k.name + "</div></div>\n";
   }
   out += "</div>\n<div class=\"tables\">\n<section>\n<h2>Metrics</h2>\n<table class=\"metrics\">\n";
@@ -332,11 +319,11 @@ std::string html(const content& c) {
     double v = NAN;
     const auto parsed = std::from_chars(m.value.data(), m.value.data() + m.value.size(), v);
     const bool numeric = parsed.ec == std::errc() && parsed.ptr == m.value.data() + m.value.size();
-    out += "<tr data-key=\"" + escaped(m.key) + "\" data-value=\"" + escaped(m.value) + "\"><th>" + escaped(m.label) + "</th><td" +
-           (numeric ? " class=\"number\">" + figure(v) : ">" + escaped(m.value)) + "</td></tr>\n";
+    out += "<tr data-key=\"" + markup_escaped(m.key) + "\" data-value=\"" + markup_escaped(m.value) + "\"><th>" + markup_escaped(m.label) + "</th><td" +
+           (numeric ? " class=\"number\">" + figure(v) : ">" + markup_escaped(m.value)) + "</td></tr>\n";
   }
   out += "</table>\n</section>\n<section>\n<h2>Run</h2>\n<table class=\"facts\">\n";
-  for (const auto& [label, text] : c.facts) out += "<tr><th>" + escaped(label) + "</th><td>" + escaped(text) + "</td></tr>\n";
+  for (const auto& [label, text] : c.facts) out += "<tr><th>" + markup_escaped(label) + "</th><td>" + markup_escaped(text) + "</td></tr>\n";
   out += "</table>\n</section>\n</div>\n";
 
   // Words against error: the queue's merges in order, each needing the largest error so far;
@@ -416,7 +403,7 @@ std::string html(const content& c) {
   for (const auto& w : c.thumbnails)
     out += "<figure data-word=\"" + std::to_string(w.word_id) + "\" data-members=\"" + std::to_string(w.members) + "\">" + svg_thumbnail(w) +
            "<figcaption>word " + std::to_string(w.word_id) + ": " + std::to_string(w.members) + (w.members == 1 ? " member" : " members") +
-           "<br>error max " + figure(w.max_error) + escaped(unit) + ", mean " + figure(w.mean_error) + escaped(unit) + "<br>" + figure(w.area_m2) +
+           "<br>error max " + figure(w.max_error) + markup_escaped(unit) + ", mean " + figure(w.mean_error) + markup_escaped(unit) + "<br>" + figure(w.area_m2) +
            " m&#178;</figcaption></figure>\n";
   out += "</div>\n</body>\n</html>\n";
   return out;
