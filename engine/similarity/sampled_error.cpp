@@ -18,17 +18,29 @@ namespace {
 // B_f - A_f e^{-i f alpha} (conj(A_f) when mirrored), scaled by 1 / n for KISS FFT's inverse.
 void residual_channel(const std::vector<std::complex<float>>& a, const std::vector<std::complex<float>>& b, int n, double alpha,
                       bool mirrored, std::vector<float>& out) {
+  out.resize(static_cast<std::size_t>(n));
+  // Both absent (two structures without buildings): the residual is zero, no transform needed.
+  if (a.empty() && b.empty()) {
+    std::fill(out.begin(), out.end(), 0.0f);
+    return;
+  }
   thread_local std::vector<kiss_fft_cpx> turned;
   // Either spectrum may be absent (a structure without buildings): its bins are zeros.
   turned.resize(static_cast<std::size_t>(n / 2 + 1));
+  // e^{-i f alpha} by a rotor, exact (sincos) every 16 bins: one sincos per bin was an eighth
+  // of a city build; the recurrence drifts by about 1e-15 in 16 steps, far below the float bins.
+  constexpr std::size_t exact_every = 16;
+  const std::complex<double> step = std::polar(1.0, -alpha);
+  std::complex<double> turn = 1.0;
   for (std::size_t f = 0; f < turned.size(); ++f) {
+    if (f % exact_every == 0) turn = std::polar(1.0, -static_cast<double>(f) * alpha);
     const std::complex<double> bin = a.empty() ? 0.0 : std::complex<double>(a[f]);
     const std::complex<double> s = mirrored ? std::conj(bin) : bin;
     const std::complex<double> own = b.empty() ? 0.0 : std::complex<double>(b[f]);
-    const std::complex<double> v = (own - s * std::polar(1.0, -static_cast<double>(f) * alpha)) / static_cast<double>(n);
+    const std::complex<double> v = (own - s * turn) / static_cast<double>(n);
     turned[f] = {static_cast<float>(v.real()), static_cast<float>(v.imag())};
+    turn *= step;
   }
-  out.resize(static_cast<std::size_t>(n));
   kiss_fftri(fft_plan(n, true), turned.data(), out.data());
 }
 
@@ -48,7 +60,8 @@ double sampled_error(const prepared& a, const prepared& b, const comparison& c, 
   const int oversample = n / k;
   thread_local std::vector<float> parcel, building;
   residual_rays(a, b, c.rotation_deg * M_PI / 180.0, c.mirrored, parcel, building);
-  std::vector<double> grid(static_cast<std::size_t>(oversample), 0.0);
+  thread_local std::vector<double> grid;
+  grid.assign(static_cast<std::size_t>(oversample), 0.0);
   double all = 0;
   for (int j = 0; j < n; ++j) {
     const double dp = parcel[static_cast<std::size_t>(j)];
