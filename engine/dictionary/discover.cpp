@@ -10,7 +10,6 @@
 #include <mutex>
 #include <numeric>
 #include <optional>
-#include <queue>
 #include <stdexcept>
 #include <thread>
 #include <unordered_map>
@@ -70,6 +69,61 @@ struct later {
     if (x.a != y.a) return x.a > y.a;
     return x.b > y.b;
   }
+};
+
+// The queue's heap: four children a node, not two. At city scale it holds millions of entries
+// (2.6 M at 100 000 structures, most of them stale by the time they come up), and a binary
+// heap's pop walks some 21 levels of it, nearly each a cache miss; four children to a node
+// halve the levels, and the four sit in two cache lines. Pops come out in the same order as
+// from std::priority_queue with the same `Later`: the order is total on every live entry.
+template <class T, class Later>
+class four_ary_heap {
+public:
+  bool empty() const { return m_items.empty(); }
+  const T& top() const { return m_items.front(); }
+  void push(const T& x) {
+    m_items.push_back(x);
+    sift_up(m_items.size() - 1);
+  }
+  void pop() {
+    const T last = m_items.back();
+    m_items.pop_back();
+    if (!m_items.empty()) sift_down(0, last);
+  }
+  // Adds many at once, then restores the heap bottom-up (linear, where pushing each is n log n).
+  void push_all(const std::vector<T>& xs) {
+    m_items.insert(m_items.end(), xs.begin(), xs.end());
+    if (m_items.size() < 2) return;
+    for (std::size_t i = (m_items.size() - 2) / 4 + 1; i-- > 0;) sift_down(i, m_items[i]);
+  }
+
+private:
+  void sift_up(std::size_t i) {
+    const T x = m_items[i];
+    while (i > 0) {
+      const std::size_t parent = (i - 1) / 4;
+      if (!Later()(m_items[parent], x)) break;
+      m_items[i] = m_items[parent];
+      i = parent;
+    }
+    m_items[i] = x;
+  }
+  void sift_down(std::size_t i, const T x) {
+    const std::size_t n = m_items.size();
+    for (;;) {
+      const std::size_t first = 4 * i + 1;
+      if (first >= n) break;
+      std::size_t best = first;
+      for (std::size_t c = first + 1; c < std::min(first + 4, n); ++c)
+        if (Later()(m_items[best], m_items[c])) best = c;
+      if (!Later()(x, m_items[best])) break;
+      m_items[i] = m_items[best];
+      i = best;
+    }
+    m_items[i] = x;
+  }
+
+  std::vector<T> m_items;
 };
 
 class queue_run {
@@ -542,7 +596,7 @@ private:
   }
 
   void drain(discovery& out) {
-    for (const auto& op : m_initial) m_queue.push(op);
+    m_queue.push_all(m_initial);
     m_initial.clear();
     m_initial.shrink_to_fit();
     const double start = static_cast<double>(m_live_classes);
@@ -800,7 +854,7 @@ private:
   std::vector<klass> m_classes;
   std::vector<cluster> m_clusters;
   std::vector<std::uint32_t> m_class_parent, m_cluster_parent, m_cluster_of;
-  std::priority_queue<operation, std::vector<operation>, later> m_queue;
+  four_ary_heap<operation, later> m_queue;
   std::vector<operation> m_initial;
   std::size_t m_live_classes = 0, m_live_clusters = 0;
   std::int64_t m_word_sites = 0;
