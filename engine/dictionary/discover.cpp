@@ -90,14 +90,24 @@ public:
     m_items.pop_back();
     if (!m_items.empty()) sift_down(0, last);
   }
+  std::size_t size() const { return m_items.size(); }
   // Adds many at once, then restores the heap bottom-up (linear, where pushing each is n log n).
   void push_all(const std::vector<T>& xs) {
     m_items.insert(m_items.end(), xs.begin(), xs.end());
-    if (m_items.size() < 2) return;
-    for (std::size_t i = (m_items.size() - 2) / 4 + 1; i-- > 0;) sift_down(i, m_items[i]);
+    heapify();
+  }
+  // Drops every entry `gone` says is (linear); the others keep their order.
+  template <class Gone>
+  void remove_if(Gone&& gone) {
+    m_items.erase(std::remove_if(m_items.begin(), m_items.end(), gone), m_items.end());
+    heapify();
   }
 
 private:
+  void heapify() {
+    if (m_items.size() < 2) return;
+    for (std::size_t i = (m_items.size() - 2) / 4 + 1; i-- > 0;) sift_down(i, m_items[i]);
+  }
   void sift_up(std::size_t i) {
     const T x = m_items[i];
     while (i > 0) {
@@ -224,7 +234,7 @@ private:
     while (!m_queue.empty()) {
       const operation op = m_queue.top();
       m_queue.pop();
-      if (!m_clusters[op.a].alive || !m_clusters[op.b].alive || m_clusters[op.a].version != op.va || m_clusters[op.b].version != op.vb) continue;
+      if (stale(op)) continue;
       execute_join(out, op.a, op.b, op.key);
       return true;
     }
@@ -595,26 +605,41 @@ private:
     for (const std::uint32_t nb : A.neighbours) offer_join(a, nb);
   }
 
+  // An entry whose slots have merged or joined since it was made: merges and joins hold
+  // slots as they were, and a merged slot has a new version and its own entries.
+  bool stale(const operation& op) const {
+    if (op.join)
+      return !m_clusters[op.a].alive || !m_clusters[op.b].alive || m_clusters[op.a].version != op.va || m_clusters[op.b].version != op.vb;
+    return !m_classes[op.a].alive || !m_classes[op.b].alive || m_classes[op.a].version != op.va || m_classes[op.b].version != op.vb;
+  }
+
   void drain(discovery& out) {
     m_queue.push_all(m_initial);
     m_initial.clear();
     m_initial.shrink_to_fit();
     const double start = static_cast<double>(m_live_classes);
     std::size_t popped = 0;
+    // Each merge or join leaves the entries of its two old slots in the queue, to be skipped
+    // when they come up; at city scale they are most of it. When the queue has doubled since
+    // it was last cleared, they go at once (linear in its size, so no more than a constant per
+    // push overall), which keeps it small enough for its top levels to stay in the cache.
+    std::size_t clear_at = std::max<std::size_t>(2 * m_queue.size(), std::size_t{1} << 20);
     while (!m_queue.empty()) {
+      if (m_queue.size() > clear_at) {
+        m_queue.remove_if([&](const operation& x) { return stale(x); });
+        clear_at = std::max<std::size_t>(2 * m_queue.size(), std::size_t{1} << 20);
+      }
       operation op = m_queue.top();
       m_queue.pop();
       if (++popped % check_every == 0) {
         m_p.check();
         m_p.report(0.5 + 0.3 * (1.0 - static_cast<double>(m_live_classes) / start), "queue");
       }
+      if (stale(op)) continue;
       if (op.join) {
-        if (!m_clusters[op.a].alive || !m_clusters[op.b].alive || m_clusters[op.a].version != op.va || m_clusters[op.b].version != op.vb) continue;
         execute_join(out, op.a, op.b, op.key);
         continue;
       }
-      // Merges hold class slots as they were; a merged slot has a new version and its own entries.
-      if (!m_classes[op.a].alive || !m_classes[op.b].alive || m_classes[op.a].version != op.va || m_classes[op.b].version != op.vb) continue;
       // A large union's cost is at least its representatives' error one under the other: that
       // one comparison first, and the entry goes back if it no longer leads, before the
       // union's comparisons are made.
