@@ -89,3 +89,41 @@ void move_rings(OGRGeometry* g, double angle, double cx, double cy, double dx, d
 #include <gdal.h>
 // Engine-level tests call the stages directly, without the C ABI that registers the drivers.
 static const bool drivers_registered = (GDALAllRegister(), true);
+
+#include <ogrsf_frmts.h>
+
+namespace urbandict::test {
+
+std::vector<layer_row> read_layer_rows(GDALDataset& ds, const std::string& layer_name) {
+  OGRLayer* layer = ds.GetLayerByName(layer_name.c_str());
+  if (layer == nullptr) throw std::runtime_error("no layer " + layer_name + " in " + ds.GetDescription());
+  std::vector<layer_row> rows;
+  for (auto& f : *layer) {
+    layer_row r;
+    r.fid = f->GetFID();
+    for (int i = 0; i < f->GetFieldCount(); ++i) {
+      const OGRFieldDefn* defn = f->GetFieldDefnRef(i);
+      if (!f->IsFieldSetAndNotNull(i)) continue;
+      if (defn->GetType() == OFTString) r.text[defn->GetNameRef()] = f->GetFieldAsString(i);
+      else r.number[defn->GetNameRef()] = f->GetFieldAsDouble(i);
+    }
+    if (f->GetGeometryRef() != nullptr) r.geometry.reset(f->GetGeometryRef()->clone());
+    rows.push_back(std::move(r));
+  }
+  return rows;
+}
+
+std::vector<layer_row> read_layer_rows(const std::string& path, const std::string& layer_name) {
+  GDALDataset* ds = GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  if (ds == nullptr) throw std::runtime_error("cannot open " + path);
+  try {
+    auto rows = read_layer_rows(*ds, layer_name);
+    GDALClose(ds);
+    return rows;
+  } catch (...) {
+    GDALClose(ds);
+    throw;
+  }
+}
+
+}  // namespace urbandict::test

@@ -1,10 +1,15 @@
 #pragma once
 // Helpers shared by the tests: paths of the real data, scratch directories, file digests, and
 // running the CLI as a user would.
+#include <cstdint>
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
-class OGRGeometry;
+#include <ogr_geometry.h>
+
+class GDALDataset;
 
 namespace urbandict::test {
 
@@ -33,5 +38,19 @@ std::string shell_quote(const std::string& arg);
 // need: about (cx, cy) it is first scaled and, if `mirror`, reflected (y -> -y), then rotated
 // counter-clockwise by `angle` radians, then translated by (dx, dy).
 void move_rings(OGRGeometry* g, double angle, double cx, double cy, double dx, double dy, bool mirror = false, double scale = 1.0);
+
+// A feature read back from a written layer: its FID, its set fields (strings as text, every
+// other type as a number) and a copy of its geometry.
+struct layer_row {
+  std::int64_t fid = 0;
+  std::map<std::string, double> number;
+  std::map<std::string, std::string> text;
+  std::unique_ptr<OGRGeometry> geometry;
+};
+
+// Every feature of a layer, in OGR's order. Throws std::runtime_error when the file cannot be
+// opened or has no such layer.
+std::vector<layer_row> read_layer_rows(GDALDataset& ds, const std::string& layer_name);
+std::vector<layer_row> read_layer_rows(const std::string& path, const std::string& layer_name);
 
 }  // namespace urbandict::test

@@ -35,33 +35,10 @@ json build(json parameters) {
   return json::parse(run::execute(json({{"algorithm", "build"}, {"parameters", parameters}}).dump(), progress()));
 }
 
-struct row {
-  std::int64_t fid = 0;
-  std::map<std::string, double> number;
-  std::map<std::string, std::string> text;
-  std::unique_ptr<OGRGeometry> geometry;
-};
+using row = urbandict::test::layer_row;
 
 std::vector<row> read_layer(const std::string& path, const std::string& layer_name) {
-  GDALDataset* ds = GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
-  if (ds == nullptr) throw std::runtime_error("cannot open " + path);
-  OGRLayer* layer = ds->GetLayerByName(layer_name.c_str());
-  if (layer == nullptr) throw std::runtime_error("no layer " + layer_name + " in " + path);
-  std::vector<row> rows;
-  for (auto& f : *layer) {
-    row r;
-    r.fid = f->GetFID();
-    for (int i = 0; i < f->GetFieldCount(); ++i) {
-      const OGRFieldDefn* defn = f->GetFieldDefnRef(i);
-      if (!f->IsFieldSetAndNotNull(i)) continue;
-      if (defn->GetType() == OFTString) r.text[defn->GetNameRef()] = f->GetFieldAsString(i);
-      else r.number[defn->GetNameRef()] = f->GetFieldAsDouble(i);
-    }
-    if (f->GetGeometryRef() != nullptr) r.geometry.reset(f->GetGeometryRef()->clone());
-    rows.push_back(std::move(r));
-  }
-  GDALClose(ds);
-  return rows;
+  return urbandict::test::read_layer_rows(path, layer_name);
 }
 
 // A city of `copies` rotated (and, for odd copies, mirrored) copies of each of `shapes`, with

@@ -44,28 +44,15 @@ dataset_ptr open(const std::string& path) {
   return ds;
 }
 
-struct row {
-  std::map<std::string, double> number;
-  std::map<std::string, std::string> text;
-  std::unique_ptr<OGRGeometry> geometry;
-};
+using row = urbandict::test::layer_row;
 
 // Every row of a layer, keyed by one integer field (several rows per key for buildings).
 std::multimap<std::int64_t, row> rows(GDALDataset& ds, const char* layer_name, const char* key) {
   std::multimap<std::int64_t, row> out;
-  OGRLayer* layer = ds.GetLayerByName(layer_name);
-  EXPECT_NE(layer, nullptr) << layer_name;
-  if (layer == nullptr) return out;
-  for (auto& f : *layer) {
-    row r;
-    for (int i = 0; i < f->GetFieldCount(); ++i) {
-      const auto* defn = f->GetFieldDefnRef(i);
-      if (!f->IsFieldSetAndNotNull(i)) continue;
-      if (defn->GetType() == OFTString) r.text[defn->GetNameRef()] = f->GetFieldAsString(i);
-      else r.number[defn->GetNameRef()] = f->GetFieldAsDouble(i);
-    }
-    if (f->GetGeometryRef() != nullptr) r.geometry.reset(f->GetGeometryRef()->clone());
-    out.emplace(f->GetFieldAsInteger64(key), std::move(r));
+  for (auto& r : urbandict::test::read_layer_rows(ds, layer_name)) {
+    const auto k = r.number.find(key);
+    const std::int64_t at = k == r.number.end() ? 0 : static_cast<std::int64_t>(k->second);
+    out.emplace(at, std::move(r));
   }
   return out;
 }
