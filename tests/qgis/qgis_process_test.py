@@ -47,6 +47,18 @@ class QgisProcessTest(unittest.TestCase):
     def tearDown(self):
         shutil.rmtree(self.dir, ignore_errors=True)
 
+    def build_bubenec(self, eps, output, **extra):
+        """urbandict:build on a copy of the Bubeneč sample (QGIS rewrites the header bytes of a
+        GeoPackage it opens), plots with their buildings; returns the run's JSON result."""
+        copy = os.path.join(self.dir, "bubenec-input.gpkg")
+        if not os.path.exists(copy):
+            shutil.copyfile(BUBENEC, copy)
+        code, result, log = self.qgis.run_json(
+            "urbandict:build", PARCELS=copy + "|layername=plots",
+            BUILDINGS=copy + "|layername=buildings", EPS=eps, OUTPUT=output, **extra)
+        self.assertEqual(code, 0, log)
+        return result
+
     def test_lists_every_algorithm_of_the_library(self):
         r = self.qgis("list")
         # qgis_process exits 0 even when a plugin fails to load: the listing is the proof.
@@ -124,15 +136,9 @@ class QgisProcessTest(unittest.TestCase):
         ds = None
 
     def test_report_of_a_build_and_build_with_its_report(self):
-        # On a copy: the result is read by the engine only, but the inputs are QGIS's to open.
-        copy = os.path.join(self.dir, "bubenec-copy.gpkg")
-        shutil.copy(BUBENEC, copy)
         out = os.path.join(self.dir, "bubenec.gpkg")
         built_page = os.path.join(self.dir, "from-build.html")
-        code, result, log = self.qgis.run_json(
-            "urbandict:build", PARCELS=copy + "|layername=plots",
-            BUILDINGS=copy + "|layername=buildings", EPS=1.0, OUTPUT=out, REPORT_HTML=built_page)
-        self.assertEqual(code, 0, log)
+        result = self.build_bubenec(1.0, out, REPORT_HTML=built_page)
         self.assertEqual(result["results"]["REPORT_HTML"], built_page)
         page = os.path.join(self.dir, "bubenec.html")
         code, result, log = self.qgis.run_json("urbandict:report", RESULT=out, REPORT_HTML=page)
@@ -148,9 +154,10 @@ class QgisProcessTest(unittest.TestCase):
             self.assertEqual(text, b.read())
         self.assertIn(b"<svg", text)
         self.assertNotIn(b"<script", text)
-        # A file that is not a result: a clear QGIS error, no page.
+        # A file that is not a result (the build's input): a clear QGIS error, no page.
         other = os.path.join(self.dir, "other.html")
-        code, _, log = self.qgis.run_json("urbandict:report", RESULT=copy, REPORT_HTML=other)
+        not_a_result = os.path.join(self.dir, "bubenec-input.gpkg")
+        code, _, log = self.qgis.run_json("urbandict:report", RESULT=not_a_result, REPORT_HTML=other)
         self.assertNotEqual(code, 0)
         self.assertIn("is not a urbandict result", log)
         self.assertFalse(os.path.exists(other))
@@ -180,14 +187,8 @@ class QgisProcessTest(unittest.TestCase):
         ds = None
 
     def test_cut_a_build_at_a_smaller_eps_and_at_a_words_target(self):
-        # On a copy of the sample (QGIS rewrites the header bytes of what it opens).
-        copy = os.path.join(self.dir, "bubenec-input.gpkg")
-        shutil.copyfile(BUBENEC, copy)
         built = os.path.join(self.dir, "eps2.gpkg")
-        code, result, log = self.qgis.run_json(
-            "urbandict:build", PARCELS=copy + "|layername=plots",
-            BUILDINGS=copy + "|layername=buildings", EPS=2.0, OUTPUT=built)
-        self.assertEqual(code, 0, log)
+        self.build_bubenec(2.0, built)
         cut = os.path.join(self.dir, "cut1.gpkg")
         code, result, log = self.qgis.run_json("urbandict:cut", RESULT=built, EPS=1.0, OUTPUT=cut)
         self.assertEqual(code, 0, log)
@@ -217,16 +218,11 @@ class QgisProcessTest(unittest.TestCase):
         self.assertFalse(os.path.exists(refused))
 
     def test_synthesize_another_city_in_the_style_of_a_build(self):
-        # On copies of the samples (QGIS rewrites the header bytes of what it opens).
-        bubenec = os.path.join(self.dir, "bubenec-input.gpkg")
+        # On a copy of the sample (QGIS rewrites the header bytes of what it opens).
         tenerife = os.path.join(self.dir, "tenerife-input.gpkg")
-        shutil.copyfile(BUBENEC, bubenec)
         shutil.copyfile(os.path.join(qs.SAMPLE, "tenerife.gpkg"), tenerife)
         built = os.path.join(self.dir, "style.gpkg")
-        code, result, log = self.qgis.run_json(
-            "urbandict:build", PARCELS=bubenec + "|layername=plots",
-            BUILDINGS=bubenec + "|layername=buildings", EPS=1.0, OUTPUT=built)
-        self.assertEqual(code, 0, log)
+        self.build_bubenec(1.0, built)
         out = os.path.join(self.dir, "synthetic.gpkg")
         code, result, log = self.qgis.run_json(
             "urbandict:synthesize", RESULT=built, PARCELS=tenerife + "|layername=parcels",
