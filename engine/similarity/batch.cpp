@@ -208,6 +208,16 @@ URBANDICT_KERNEL_CLONES
 double squared_difference(const double* a, const double* b, std::size_t n) { return squared_difference_of(a, b, n); }
 
 URBANDICT_KERNEL_CLONES
+void leaf_squared_differences(const double* query_prefix, const float* query_tail, const double* prefixes, const float* tails,
+                              std::size_t count, std::size_t prefix_n, std::size_t prefix_stride, std::size_t tail_n, double* prefix_sums,
+                              double* full_sums) {
+  for (std::size_t c = 0; c < count; ++c) {
+    prefix_sums[c] = squared_difference_of(query_prefix, prefixes + c * prefix_stride, prefix_n);
+    full_sums[c] = prefix_sums[c] + squared_difference_of(query_tail, tails + c * tail_n, tail_n);
+  }
+}
+
+URBANDICT_KERNEL_CLONES
 double squared_distance_to_box(const double* q, const double* lo, const double* hi, std::size_t n) {
   double acc[lanes] = {};
   std::size_t i = 0;

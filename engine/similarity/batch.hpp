@@ -47,6 +47,13 @@ void coarse_compare(const prepared& query, const spectrum_batch& batch, std::siz
 // machine, on every run).
 double squared_difference(const float* a, const float* b, std::size_t n);
 double squared_difference(const double* a, const double* b, std::size_t n);
+// The same for `count` candidates stored one after another (their prefixes, `prefix_n`
+// doubles every `prefix_stride`, and their tails, `tail_n` floats each) against one query: each candidate's
+// sum over the prefix, and over prefix and tail. One call per k-d tree leaf, in place of two
+// or more calls per candidate.
+void leaf_squared_differences(const double* query_prefix, const float* query_tail, const double* prefixes, const float* tails,
+                              std::size_t count, std::size_t prefix_n, std::size_t prefix_stride, std::size_t tail_n, double* prefix_sums,
+                              double* full_sums);
 // The squared Euclidean distance from q to the box [lo, hi], coordinate by coordinate.
 double squared_distance_to_box(const double* q, const double* lo, const double* hi, std::size_t n);
 

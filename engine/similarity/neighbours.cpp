@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <type_traits>
 
 #include "similarity/batch.hpp"
 
@@ -173,9 +174,32 @@ public:
     }
   }
 
+  // The bounds address structures by slot: at first a slot is the structure's index; after
+  // arrange(), its place in the k-d tree's leaf order.
   std::size_t dims() const { return m_dims; }
   std::size_t size() const { return m_all.size(); }
-  const double* row(std::size_t i) const { return m_values.data() + i * m_dims; }
+  const double* row(std::size_t slot) const { return m_values.data() + slot * m_dims; }
+  std::size_t slot_of(std::size_t structure) const { return m_slot.empty() ? structure : m_slot[structure]; }
+
+  // Moves every per-structure array into `order` (order[slot] = the structure there), the
+  // tree's leaf order: a leaf's candidates are then read from consecutive memory, where in
+  // input order each one was a cache miss per array (its features, tail, loss and radius).
+  void arrange(const std::vector<std::uint32_t>& order) {
+    auto permuted = [&](auto& v, std::size_t width) {
+      std::remove_reference_t<decltype(v)> out(v.size());
+      for (std::size_t slot = 0; slot < order.size(); ++slot)
+        std::copy_n(v.begin() + static_cast<std::ptrdiff_t>(order[slot] * width), width, out.begin() + static_cast<std::ptrdiff_t>(slot * width));
+      v.swap(out);
+    };
+    permuted(m_values, m_dims);
+    permuted(m_tails, m_tail);
+    permuted(m_loss_prefix, 1);
+    permuted(m_loss_full, 1);
+    permuted(m_rms, 1);
+    m_structure.assign(order.begin(), order.end());
+    m_slot.assign(order.size(), 0);
+    for (std::size_t slot = 0; slot < order.size(); ++slot) m_slot[order[slot]] = static_cast<std::uint32_t>(slot);
+  }
   bool refinable() const { return m_usable && m_tail > 0; }
 
   // A lower bound of compare(all[q], all[c]).distance from the k-d tree's coordinates; with
@@ -210,6 +234,21 @@ public:
 
   bool refined_above(std::size_t q, std::size_t c, double limit) const { return refined(q, c, limit) > limit; }
 
+  // pair() and refined() (without its early exit) of q against the consecutive slots
+  // [first, first + count), from one pass over their features (arrange() makes a leaf's
+  // slots consecutive). `prefix` and `full` receive the bounds, `count` <= leaf_capacity.
+  static constexpr std::size_t leaf_capacity = 64;
+  void leaf(std::size_t q, std::size_t first, std::size_t count, double* prefix, double* full) const {
+    double prefix_sum[leaf_capacity], full_sum[leaf_capacity];
+    leaf_squared_differences(row(q), m_tails.data() + q * m_tail, row(first), m_tails.data() + first * m_tail, count, m_spectral, m_dims, m_tail,
+                             prefix_sum, full_sum);
+    for (std::size_t i = 0; i < count; ++i) {
+      const std::size_t c = first + i;
+      prefix[i] = from(q, c, prefix_sum[i], std::max(m_loss_prefix[q], m_loss_prefix[c]));
+      full[i] = refinable() ? from(q, c, full_sum[i], std::max(m_loss_full[q], m_loss_full[c])) : prefix[i];
+    }
+  }
+
   // A lower bound of compare(all[q], all[c]).distance for every c whose tree coordinates are
   // at least sqrt(e2) from q's.
   double cell(std::size_t q, double e2) const {
@@ -238,14 +277,16 @@ private:
     // Metres and no height term: nothing more to read (the signatures are elsewhere in
     // memory, one cache miss per candidate).
     if (m_plain) return std::max(0.0, geometric);
-    const signature& sa = *m_all[q].sig;
-    const signature& sb = *m_all[c].sig;
+    const signature& sa = *m_all[structure(q)].sig;
+    const signature& sb = *m_all[structure(c)].sig;
     return std::max(0.0, geometric) * pair_scale(sa, sb, m_o) + height_term(sa, sb, m_o);
   }
 
+  std::size_t structure(std::size_t slot) const { return m_structure.empty() ? slot : m_structure[slot]; }
+
   double cell_scale(std::size_t q, double p) const {
     if (m_o.units == error_units::metres) return 1.0;
-    const double r = m_all[q].sig->mean_radius;
+    const double r = m_all[structure(q)].sig->mean_radius;
     if (!(r > 0) || !(m_sqrt_wp > 0)) return 0.0;
     return 2.0 / (radius_slack * (2 * r + p / m_sqrt_wp));
   }
@@ -262,6 +303,7 @@ private:
   std::vector<float> m_tails;                // n x m_tail: the other bins
   std::vector<double> m_loss_prefix, m_loss_full;  // max norm: the interpolation's loss on the prefix, on all bins
   std::vector<double> m_rms;                 // sqrt((w_p E_p + w_b E_b) / N)
+  std::vector<std::uint32_t> m_structure, m_slot;  // after arrange(): slot to structure, structure to slot
 };
 
 // A k-d tree of the feature vectors: cells split at the median of their widest coordinate.
@@ -280,6 +322,7 @@ public:
 
   const std::vector<node>& nodes() const { return m_nodes; }
   std::uint32_t point(std::size_t i) const { return m_order[i]; }
+  const std::vector<std::uint32_t>& order() const { return m_order; }
 
   // Squared Euclidean distance from a feature vector to a cell's box.
   double box_distance2(std::size_t n, const double* q) const {
@@ -333,11 +376,15 @@ struct entry {
 };
 
 // Min-heap order on the key; ties in a fixed order so the search is the same on every run.
-bool later(const entry& a, const entry& b) {
-  if (a.key != b.key) return a.key > b.key;
-  if (a.is_point != b.is_point) return !a.is_point;
-  return a.id > b.id;
-}
+// A function object, not a function: std::push_heap and pop_heap then inline it, where a
+// function pointer cost an indirect call per comparison (7 % of the search).
+struct later {
+  bool operator()(const entry& a, const entry& b) const {
+    if (a.key != b.key) return a.key > b.key;
+    if (a.is_point != b.is_point) return !a.is_point;
+    return a.id > b.id;
+  }
+};
 
 // A neighbour as the search keeps it: with the rotation of the pair in structure-id order (as
 // compare() aligns it before turning it to the caller's order), which a later query of the
@@ -417,7 +464,9 @@ found exact_found(std::size_t q, std::size_t j, const std::vector<prepared>& all
 class exact_search {
 public:
   exact_search(const std::vector<prepared>& all, const knn_options& options)
-      : m_all(all), m_o(options), m_bounds(all, options), m_tree(m_bounds) {}
+      : m_all(all), m_o(options), m_bounds(all, options), m_tree(m_bounds) {
+    m_bounds.arrange(m_tree.order());
+  }
 
   // The i-th structure in the tree's leaf order. Queries taken in this order come in runs of
   // alike structures (the same leaf, then its neighbouring cells), which visit mostly the same
@@ -469,10 +518,11 @@ private:
   void search(std::size_t q, std::size_t k, std::vector<found>& best, counters& c, const progress& p,
               const finished_queries* shared) const {
     std::vector<entry>& heap = c.heap;
-    const double* fq = m_bounds.row(q);
-    heap.push_back({m_bounds.cell(q, m_tree.box_distance2(0, fq)), 0, false});
+    const std::size_t qs = m_bounds.slot_of(q);
+    const double* fq = m_bounds.row(qs);
+    heap.push_back({m_bounds.cell(qs, m_tree.box_distance2(0, fq)), 0, false});
     while (!heap.empty()) {
-      std::pop_heap(heap.begin(), heap.end(), later);
+      std::pop_heap(heap.begin(), heap.end(), later{});
       const entry top = heap.back();
       heap.pop_back();
       const double kth = kth_distance(best, k);
@@ -484,27 +534,27 @@ private:
       }
       const kd_tree::node& n = m_tree.nodes()[top.id];
       if (n.left < 0) {
-        for (std::uint32_t i = n.begin; i < n.end; ++i) {
-          const std::uint32_t j = m_tree.point(i);
-          if (j == q) continue;
-          double prefix = 0;
-          double b = m_bounds.pair(q, j, &prefix);
-          if (b > kth) continue;
-          // The candidate goes into the queue under its bound with every bin: candidates are
-          // then compared in the order of the tighter bound, so the k-th distance falls sooner
-          // and fewer candidates are compared before the search ends.
-          if (m_bounds.refinable()) b = m_bounds.refined(q, j, kth, prefix);
-          if (b > kth) continue;
-          heap.push_back({b, j, true});
-          std::push_heap(heap.begin(), heap.end(), later);
+        // The candidate goes into the queue under its bound with every bin: candidates are
+        // then compared in the order of the tighter bound, so the k-th distance falls sooner
+        // and fewer candidates are compared before the search ends.
+        for (std::uint32_t first = n.begin; first < n.end; first += bounds::leaf_capacity) {
+          const std::size_t count = std::min<std::size_t>(bounds::leaf_capacity, n.end - first);
+          double prefix[bounds::leaf_capacity], full[bounds::leaf_capacity];
+          m_bounds.leaf(qs, first, count, prefix, full);
+          for (std::size_t i = 0; i < count; ++i) {
+            const std::uint32_t j = m_tree.point(first + i);
+            if (j == q || prefix[i] > kth || full[i] > kth) continue;
+            heap.push_back({full[i], j, true});
+            std::push_heap(heap.begin(), heap.end(), later{});
+          }
         }
         continue;
       }
       for (const std::int32_t child : {n.left, n.right}) {
-        const double b = m_bounds.cell(q, m_tree.box_distance2(static_cast<std::size_t>(child), fq));
+        const double b = m_bounds.cell(qs, m_tree.box_distance2(static_cast<std::size_t>(child), fq));
         if (b > kth) continue;
         heap.push_back({b, static_cast<std::uint32_t>(child), false});
-        std::push_heap(heap.begin(), heap.end(), later);
+        std::push_heap(heap.begin(), heap.end(), later{});
       }
     }
   }
