@@ -38,6 +38,8 @@ struct klass {
   std::vector<double> errors;           // members' distances to rep
   double max_error = 0, sum_error = 0;
   std::vector<std::uint32_t> neighbours;  // class slots (may be stale: resolve with find)
+  // Changes when the representative does: a merge entry rests on its two representatives (its
+  // key is their bound), so it stays good while they stay, however the classes grow.
   std::uint32_t version = 0;
   bool alive = true;
   std::int64_t node = 0;
@@ -523,6 +525,7 @@ private:
   void execute_merge(discovery& out, std::uint32_t a, std::uint32_t b, choice&& c, double key) {
     klass& A = m_classes[a];
     klass& B = m_classes[b];
+    const bool same_rep = c.rep == A.rep;
     site_words_change(find_cluster(m_cluster_of[A.rep]), -1);
     site_words_change(find_cluster(m_cluster_of[B.rep]), -1);
     site_words_change(find_cluster(m_cluster_of[c.rep]), +1);
@@ -551,7 +554,18 @@ private:
     A.max_error = c.max_error;
     A.sum_error = c.sum_error;
     A.node = node;
-    ++A.version;
+    if (!same_rep) ++A.version;
+    // A's entries stay good while its representative does; then only B's neighbours that A did
+    // not have are offered (A's own are still queued). A small union tries every member as the
+    // representative, so there each is offered again, as it is after any change of it.
+    const bool offer_new_only = same_rep && A.members.size() > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2));
+    std::vector<std::uint32_t> before;
+    if (offer_new_only) {
+      before = A.neighbours;
+      for (auto& nb : before) nb = find_class(nb);
+      std::sort(before.begin(), before.end());
+      before.erase(std::unique(before.begin(), before.end()), before.end());
+    }
     A.neighbours.insert(A.neighbours.end(), B.neighbours.begin(), B.neighbours.end());
     B.alive = false;
     B.members.clear();
@@ -569,7 +583,8 @@ private:
     std::sort(A.neighbours.begin(), A.neighbours.end());
     A.neighbours.erase(std::unique(A.neighbours.begin(), A.neighbours.end()), A.neighbours.end());
     A.neighbours.erase(std::remove(A.neighbours.begin(), A.neighbours.end(), a), A.neighbours.end());
-    for (const std::uint32_t nb : A.neighbours) offer_merge(a, nb);
+    for (const std::uint32_t nb : A.neighbours)
+      if (!offer_new_only || !std::binary_search(before.begin(), before.end(), nb)) offer_merge(a, nb);
   }
 
   void execute_join(discovery& out, std::uint32_t a, std::uint32_t b, double key) {
@@ -658,6 +673,9 @@ private:
       }
       auto c = evaluate_merge(op.a, op.b);
       if (!c) continue;
+      // Measured when the classes were smaller (an entry outlives growth that keeps the
+      // representatives): what it holds is no longer the merge's key, so it is looked at again.
+      if (op.evaluated && c->key != op.key) op.evaluated = false;
       // Lazy: the entry held a lower bound; taken only if its true key still leads the queue.
       if (!op.evaluated && !m_queue.empty() && later()(operation{c->key, false, op.a, op.b, 0, 0, false}, m_queue.top())) {
         op.key = c->key;

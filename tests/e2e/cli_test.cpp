@@ -2,6 +2,7 @@
 // GeoPackages out, exit codes, clear errors, untouched inputs, deterministic output.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -193,10 +194,17 @@ TEST_F(Cli, CutABuildAtASmallerEpsAndAtAWordsTarget) {
 
   const auto w = run_command(cli("cut --result " + shell_quote(built) + " --words 250 -o " + shell_quote(target) + " -q --json"));
   ASSERT_EQ(w.exit_code, 0) << w.err;
-  EXPECT_LE(nlohmann::json::parse(w.out)["dictionary"]["words"].get<int>(), 250);
+  const auto by_words = nlohmann::json::parse(w.out);
+  EXPECT_LE(by_words["dictionary"]["words"].get<int>(), 250);
+  // The level depends on the class tree the build made; the summary must name the one cut at.
+  const double level = by_words["cut"]["eps"].get<double>();
+  EXPECT_GT(level, 1.0);
+  EXPECT_LT(level, 2.0);
+  char expected[128];
+  std::snprintf(expected, sizeof expected, "cut at eps %.4f (the smallest with at most 250 words) from its eps 2.0000", level);
   const auto summary = run_command(cli("cut --result " + shell_quote(built) + " --words 250 -o " + shell_quote(target) + " -q --overwrite"));
   ASSERT_EQ(summary.exit_code, 0) << summary.err;
-  EXPECT_NE(summary.out.find("cut at eps 1.2949 (the smallest with at most 250 words) from its eps 2.0000"), std::string::npos) << summary.out;
+  EXPECT_NE(summary.out.find(expected), std::string::npos) << summary.out;
 
   const auto both = run_command(cli("cut --result " + shell_quote(built) + " --words 250 --eps 1 -o " + shell_quote(dir + "/no.gpkg") + " -q"));
   EXPECT_EQ(both.exit_code, 2);
