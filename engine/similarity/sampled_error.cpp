@@ -5,6 +5,7 @@
 #include <complex>
 #include <memory>
 #include <stdexcept>
+#include <type_traits>
 #include <vector>
 
 #include <kissfft/kiss_fftr.h>
@@ -14,9 +15,49 @@
 namespace urbandict::similarity {
 namespace {
 
+// e^{-i f alpha} for the bins f of a half spectrum, as e^{-i 16 k alpha} e^{-i j alpha} with
+// f = 16 k + j: two sincos and two short rotor runs (16 steps each, drifting by about 1e-15,
+// far below the float bins), then independent products the compiler vectorises. (A sincos
+// per bin was an eighth of a city build; a rotor along all the bins is one long chain of
+// dependent multiplications.) One table serves both channels.
+struct turn_table {
+  static constexpr std::size_t run = 16;
+  std::vector<double> re, im;                // e^{-i f alpha}, f = 0 .. (bins rounded up to a run)
+  std::vector<double> coarse_re, coarse_im;  // e^{-i run k alpha}
+  void fill(std::size_t bins, double alpha) {
+    const std::size_t coarse = (bins + run - 1) / run;
+    double fine_re[run], fine_im[run];  // e^{-i j alpha}, j < run
+    const double step_re = std::cos(alpha), step_im = -std::sin(alpha);
+    const double big_re = std::cos(static_cast<double>(run) * alpha), big_im = -std::sin(static_cast<double>(run) * alpha);
+    fine_re[0] = 1.0;
+    fine_im[0] = 0.0;
+    for (std::size_t j = 1; j < run; ++j) {
+      fine_re[j] = fine_re[j - 1] * step_re - fine_im[j - 1] * step_im;
+      fine_im[j] = fine_re[j - 1] * step_im + fine_im[j - 1] * step_re;
+    }
+    coarse_re.resize(coarse);
+    coarse_im.resize(coarse);
+    coarse_re[0] = 1.0;
+    coarse_im[0] = 0.0;
+    for (std::size_t k = 1; k < coarse; ++k) {
+      coarse_re[k] = coarse_re[k - 1] * big_re - coarse_im[k - 1] * big_im;
+      coarse_im[k] = coarse_re[k - 1] * big_im + coarse_im[k - 1] * big_re;
+    }
+    re.resize(coarse * run);
+    im.resize(coarse * run);
+    for (std::size_t k = 0; k < coarse; ++k)
+      for (std::size_t j = 0; j < run; ++j) {
+        re[k * run + j] = coarse_re[k] * fine_re[j] - coarse_im[k] * fine_im[j];
+        im[k * run + j] = coarse_re[k] * fine_im[j] + coarse_im[k] * fine_re[j];
+      }
+  }
+};
+
 // One channel of b minus a placed on it, at b's N angles: the inverse FFT of
 // B_f - A_f e^{-i f alpha} (conj(A_f) when mirrored), scaled by 1 / n for KISS FFT's inverse.
-void residual_channel(const std::vector<std::complex<float>>& a, const std::vector<std::complex<float>>& b, int n, double alpha,
+// In plain doubles: std::complex<double> products go through libgcc's __muldc3 (for its
+// infinity rules), which with the sincos of every bin made this loop most of sampled_error.
+void residual_channel(const std::vector<std::complex<float>>& a, const std::vector<std::complex<float>>& b, int n, const turn_table& turn,
                       bool mirrored, std::vector<float>& out) {
   out.resize(static_cast<std::size_t>(n));
   // Both absent (two structures without buildings): the residual is zero, no transform needed.
@@ -25,22 +66,32 @@ void residual_channel(const std::vector<std::complex<float>>& a, const std::vect
     return;
   }
   thread_local std::vector<kiss_fft_cpx> turned;
+  const std::size_t bins = static_cast<std::size_t>(n / 2 + 1);
+  turned.resize(bins);
   // Either spectrum may be absent (a structure without buildings): its bins are zeros.
-  turned.resize(static_cast<std::size_t>(n / 2 + 1));
-  // e^{-i f alpha} by a rotor, exact (sincos) every 16 bins: one sincos per bin was an eighth
-  // of a city build; the recurrence drifts by about 1e-15 in 16 steps, far below the float bins.
-  constexpr std::size_t exact_every = 16;
-  const std::complex<double> step = std::polar(1.0, -alpha);
-  std::complex<double> turn = 1.0;
-  for (std::size_t f = 0; f < turned.size(); ++f) {
-    if (f % exact_every == 0) turn = std::polar(1.0, -static_cast<double>(f) * alpha);
-    const std::complex<double> bin = a.empty() ? 0.0 : std::complex<double>(a[f]);
-    const std::complex<double> s = mirrored ? std::conj(bin) : bin;
-    const std::complex<double> own = b.empty() ? 0.0 : std::complex<double>(b[f]);
-    const std::complex<double> v = (own - s * turn) / static_cast<double>(n);
-    turned[f] = {static_cast<float>(v.real()), static_cast<float>(v.imag())};
-    turn *= step;
-  }
+  const float* ap = a.empty() ? nullptr : reinterpret_cast<const float*>(a.data());
+  const float* bp = b.empty() ? nullptr : reinterpret_cast<const float*>(b.data());
+  const double sign = mirrored ? -1.0 : 1.0;
+  const double scale = 1.0 / static_cast<double>(n);
+  // One loop per case of which spectra are there, so that none tests it per bin.
+  auto residual = [&](auto has_a, auto has_b) {
+    for (std::size_t f = 0; f < bins; ++f) {
+      double ar = 0, ai = 0, br = 0, bi = 0;
+      if constexpr (decltype(has_a)::value) {
+        ar = ap[2 * f];
+        ai = sign * ap[2 * f + 1];
+      }
+      if constexpr (decltype(has_b)::value) {
+        br = bp[2 * f];
+        bi = bp[2 * f + 1];
+      }
+      const double tr = turn.re[f], ti = turn.im[f];
+      turned[f] = {static_cast<float>((br - (ar * tr - ai * ti)) * scale), static_cast<float>((bi - (ar * ti + ai * tr)) * scale)};
+    }
+  };
+  if (ap != nullptr && bp != nullptr) residual(std::true_type{}, std::true_type{});
+  else if (ap != nullptr) residual(std::true_type{}, std::false_type{});
+  else residual(std::false_type{}, std::true_type{});
   kiss_fftri(fft_plan(n, true), turned.data(), out.data());
 }
 
@@ -48,8 +99,10 @@ void residual_channel(const std::vector<std::complex<float>>& a, const std::vect
 
 void residual_rays(const prepared& a, const prepared& b, double alpha, bool mirrored, std::vector<float>& parcel, std::vector<float>& building) {
   const int n = a.sig->samples;
-  residual_channel(a.parcel_spectrum, b.parcel_spectrum, n, alpha, mirrored, parcel);
-  residual_channel(a.building_spectrum, b.building_spectrum, n, alpha, mirrored, building);
+  thread_local turn_table turn;
+  turn.fill(static_cast<std::size_t>(n / 2 + 1), alpha);
+  residual_channel(a.parcel_spectrum, b.parcel_spectrum, n, turn, mirrored, parcel);
+  residual_channel(a.building_spectrum, b.building_spectrum, n, turn, mirrored, building);
 }
 
 double sampled_error(const prepared& a, const prepared& b, const comparison& c, const compare_options& o) {
@@ -62,14 +115,20 @@ double sampled_error(const prepared& a, const prepared& b, const comparison& c, 
   residual_rays(a, b, c.rotation_deg * M_PI / 180.0, c.mirrored, parcel, building);
   thread_local std::vector<double> grid;
   grid.assign(static_cast<std::size_t>(oversample), 0.0);
+  // Ray j belongs to grid j mod oversample; taken grid-row by grid-row, without a division per
+  // ray, and the sum over all rays is that of the grids' sums (one running sum over the 512
+  // rays was a chain of dependent additions as long as the rest of this function).
+  const bool buildings = !(a.building_spectrum.empty() && b.building_spectrum.empty());
+  for (int j0 = 0; j0 < n; j0 += oversample)
+    for (int r = 0; r < oversample; ++r) {
+      const auto j = static_cast<std::size_t>(j0 + r);
+      const double dp = parcel[j];
+      double sq = o.parcel_weight * dp * dp;
+      if (buildings) sq += o.building_weight * static_cast<double>(building[j]) * building[j];
+      grid[static_cast<std::size_t>(r)] += sq;
+    }
   double all = 0;
-  for (int j = 0; j < n; ++j) {
-    const double dp = parcel[static_cast<std::size_t>(j)];
-    const double db = building[static_cast<std::size_t>(j)];
-    const double sq = o.parcel_weight * dp * dp + o.building_weight * db * db;
-    all += sq;
-    grid[static_cast<std::size_t>(j % oversample)] += sq;
-  }
+  for (const double g : grid) all += g;
   double worst = std::sqrt(all / n);
   for (const double g : grid) worst = std::max(worst, std::sqrt(g / k));
   const double scale = o.units == error_units::relative && a.sig->mean_radius + b.sig->mean_radius > 0

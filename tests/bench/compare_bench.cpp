@@ -12,6 +12,7 @@
 #include "io/raster_source.hpp"
 #include "similarity/batch.hpp"
 #include "similarity/image_signature.hpp"
+#include "similarity/sampled_error.hpp"
 #include "support/engine_support.hpp"
 #include "support/test_support.hpp"
 
@@ -50,6 +51,27 @@ void BM_CompareRefined(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(s.all.size()));
 }
 BENCHMARK(BM_CompareRefined)->Unit(benchmark::kMicrosecond);
+
+// The error the dictionary holds a member to (sampled_error: one inverse real FFT per channel
+// of the residual spectrum, then the RMS over all rays and each K-ray grid), after compare().
+void BM_SampledError(benchmark::State& state) {
+  const auto& s = signatures();
+  similarity::compare_options o;
+  // The alignments of 16 structures against all, made once: only sampled_error is timed.
+  constexpr std::size_t queries = 16;
+  static const std::vector<similarity::comparison> aligned = [&] {
+    std::vector<similarity::comparison> out;
+    for (std::size_t q = 0; q < queries; ++q)
+      for (std::size_t c = 0; c < s.all.size(); ++c) out.push_back(similarity::compare(s.all[q], s.all[c], o));
+    return out;
+  }();
+  for (auto _ : state)
+    for (std::size_t q = 0; q < queries; ++q)
+      for (std::size_t c = 0; c < s.all.size(); ++c)
+        benchmark::DoNotOptimize(similarity::sampled_error(s.all[q], s.all[c], aligned[q * s.all.size() + c], o));
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(queries * s.all.size()));
+}
+BENCHMARK(BM_SampledError)->Unit(benchmark::kMicrosecond);
 
 // The plain loop, for reference: one pair at a time, the two channels' product spectra summed,
 // one inverse real K-point FFT (KISS FFT), the peak and its parabolic refinement.
