@@ -32,6 +32,7 @@ include(openssl)
 include(nlohmann_json)
 include(cli11)
 include(kissfft)
+include(robin_map)
 include(embed_schemas)
 
 include(GNUInstallDirs)

@@ -14,6 +14,8 @@
 #include <thread>
 #include <unordered_map>
 
+#include <tsl/robin_map.h>
+
 #include "core/parallel.hpp"
 #include "dictionary/cover.hpp"
 #include "similarity/neighbours.hpp"
@@ -161,8 +163,8 @@ public:
     offer_joins(adjacency);
     drain(out);
     // The queue's pair caches are done with; what comes next reuses their memory.
-    std::unordered_map<std::uint64_t, measured>().swap(m_measured);
-    std::unordered_map<std::uint64_t, alignment>().swap(m_aligned);
+    pair_cache<measured>().swap(m_measured);
+    pair_cache<alignment>().swap(m_aligned);
     lap(out.stats.queue_s);
     out.stats.words_after_queue = live_classes();
     m_p.report(0.8, "retiring words");
@@ -252,7 +254,7 @@ private:
   // The member's error under the word, or nothing if it is not within eps (or not admissible).
   std::optional<double> error_under(std::size_t word, std::size_t member) {
     if (word == member) return 0.0;
-    const measured& m = pair(word, member);
+    const measured m = pair(word, member);
     if (!m.within) return std::nullopt;
     return m.error;
   }
@@ -264,7 +266,8 @@ private:
     double error = 0;     // the sampled error held to eps
     bool within = false;  // error within eps and admissible
   };
-  const measured& pair(std::size_t word, std::size_t member) {
+  // By value: the cache is open-addressed, so an insertion may move what it holds.
+  measured pair(std::size_t word, std::size_t member) {
     const std::uint64_t key = (static_cast<std::uint64_t>(word) << 32) | static_cast<std::uint64_t>(member);
     const auto found = m_measured.find(key);
     if (found != m_measured.end()) return found->second;
@@ -295,7 +298,7 @@ private:
       const comparison full = measure(lo, hi);
       found = m_aligned.emplace(key, alignment{full.distance, full.rotation_deg, full.parcel_term, full.building_term, full.mirrored}).first;
     }
-    const alignment& k = found->second;
+    const alignment k = found->second;
     comparison c;
     c.distance = k.distance;
     c.rotation_deg = k.rotation_deg;
@@ -323,6 +326,10 @@ private:
   std::size_t live_classes() const { return m_live_classes; }
 
   void initialise(discovery& out) {
+    // Robin hood probing stays short when nine slots in ten are full; the default half-full
+    // table held a quarter of a GB more than std::unordered_map on 100 000 structures.
+    m_measured.max_load_factor(0.9f);
+    m_aligned.max_load_factor(0.9f);
     const std::size_t n = m_all.size();
     m_classes.resize(n);
     m_clusters.resize(n);
@@ -359,30 +366,29 @@ private:
     knn.compare = m_o.compare;
     knn.threads = m_o.threads;
     similarity::knn_statistics stats;
-    const auto found = similarity::nearest_neighbours(m_all, knn, m_p.sub(0.0, 0.5), &stats);
+    auto found = similarity::nearest_neighbours(m_all, knn, m_p.sub(0.0, 0.5), &stats);
     out.stats.neighbour_compares = stats.compares;
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
-    for (std::uint32_t i = 0; i < found.size(); ++i)
-      for (const auto& nb : found[i])
-        if (nb.distance <= m_o.eps) pairs.emplace_back(std::min<std::uint32_t>(i, static_cast<std::uint32_t>(nb.index)),
-                                                       std::max<std::uint32_t>(i, static_cast<std::uint32_t>(nb.index)));
-    std::sort(pairs.begin(), pairs.end());
-    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-    out.stats.candidate_pairs = pairs.size();
-    // One entry per pair, from whichever list holds it (a pair may be in one list only: the
-    // relation is not symmetric); both ends hold the same distance, compare being symmetric.
-    for (std::uint32_t i = 0; i < found.size(); ++i)
+    // One entry per pair within eps, from whichever list holds it (a pair may be in one list
+    // only: the relation is not symmetric); both ends hold the same distance, compare being
+    // symmetric. Each list is released once read: at city scale the lists (k neighbours of
+    // 32 bytes per structure) and the entries made from them were the build's peak together.
+    for (std::uint32_t i = 0; i < found.size(); ++i) {
       for (const auto& nb : found[i]) {
         if (!(nb.distance <= m_o.eps)) continue;
         const auto j = static_cast<std::uint32_t>(nb.index);
         m_initial.push_back({(1 - m_o.lambda) * nb.distance / m_o.eps, false, std::min(i, j), std::max(i, j), 0, 0, false});
       }
+      std::vector<similarity::neighbour>().swap(found[i]);
+    }
+    std::vector<std::vector<similarity::neighbour>>().swap(found);
     std::sort(m_initial.begin(), m_initial.end(), [](const operation& x, const operation& y) { return x.a < y.a || (x.a == y.a && x.b < y.b); });
     m_initial.erase(std::unique(m_initial.begin(), m_initial.end(), [](const operation& x, const operation& y) { return x.a == y.a && x.b == y.b; }),
                     m_initial.end());
-    for (const auto& [a, b] : pairs) {
-      m_classes[a].neighbours.push_back(b);
-      m_classes[b].neighbours.push_back(a);
+    m_initial.shrink_to_fit();
+    out.stats.candidate_pairs = m_initial.size();
+    for (const operation& op : m_initial) {
+      m_classes[op.a].neighbours.push_back(op.b);
+      m_classes[op.b].neighbours.push_back(op.a);
     }
   }
 
@@ -661,8 +667,8 @@ private:
       const klass& A = m_classes[op.a];
       const klass& B = m_classes[op.b];
       if (!op.evaluated && A.members.size() + B.members.size() > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) {
-        const measured& ab = pair(A.rep, B.rep);
-        const measured& ba = pair(B.rep, A.rep);
+        const measured ab = pair(A.rep, B.rep);
+        const measured ba = pair(B.rep, A.rep);
         if (!ab.within && !ba.within) continue;
         const double bound = (1 - m_o.lambda) * std::min(ab.within ? ab.error : m_o.eps, ba.within ? ba.error : m_o.eps) / m_o.eps;
         if (bound > op.key && !m_queue.empty() && later()(operation{bound, false, op.a, op.b, 0, 0, false}, m_queue.top())) {
@@ -903,8 +909,26 @@ private:
   std::int64_t m_word_sites = 0;
   double m_site_radius_sum = 0;
   std::size_t m_compares = 0;
-  std::unordered_map<std::uint64_t, measured> m_measured;
-  std::unordered_map<std::uint64_t, alignment> m_aligned;
+  // The pair caches, keyed by the two structure indices (first << 32 | second). Open addressing
+  // (robin hood hashing): a lookup is one probe into one array, where std::unordered_map's
+  // chained nodes made it a cache miss or two, a fifth of the queue's time at city scale.
+  // The keys' low bits are the second index alone, and the table takes its slot from the low
+  // bits, so the key is mixed first (MurmurHash3's finaliser): with std::hash, the identity,
+  // every pair of one member probed the same run of slots, and the table grew without end.
+  struct pair_hash {
+    std::size_t operator()(std::uint64_t k) const noexcept {
+      k ^= k >> 33;
+      k *= 0xff51afd7ed558ccdULL;
+      k ^= k >> 33;
+      k *= 0xc4ceb9fe1a85ec53ULL;
+      k ^= k >> 33;
+      return static_cast<std::size_t>(k);
+    }
+  };
+  template <class T>
+  using pair_cache = tsl::robin_map<std::uint64_t, T, pair_hash>;
+  pair_cache<measured> m_measured;
+  pair_cache<alignment> m_aligned;
 };
 
 }  // namespace
