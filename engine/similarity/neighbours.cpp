@@ -184,6 +184,7 @@ public:
   // Moves every per-structure array into `order` (order[slot] = the structure there), the
   // tree's leaf order: a leaf's candidates are then read from consecutive memory, where in
   // input order each one was a cache miss per array (its features, tail, loss and radius).
+  // One array at a time, so the copy held beside them is never more than the largest.
   void arrange(const std::vector<std::uint32_t>& order) {
     auto permuted = [&](auto& v, std::size_t width) {
       std::remove_reference_t<decltype(v)> out(v.size());
@@ -376,8 +377,8 @@ struct entry {
 };
 
 // Min-heap order on the key; ties in a fixed order so the search is the same on every run.
-// A function object, not a function: std::push_heap and pop_heap then inline it, where a
-// function pointer cost an indirect call per comparison (7 % of the search).
+// A function object, not a function, so that std::push_heap and pop_heap can inline it
+// instead of calling through a pointer.
 struct later {
   bool operator()(const entry& a, const entry& b) const {
     if (a.key != b.key) return a.key > b.key;
