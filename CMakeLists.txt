@@ -32,7 +32,6 @@ include(openssl)
 include(nlohmann_json)
 include(cli11)
 include(kissfft)
-include(robin_map)
 include(embed_schemas)
 
 include(GNUInstallDirs)

@@ -57,7 +57,7 @@ urbandict_embed_schemas(urbandict_engine
 target_include_directories(urbandict_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(urbandict_engine
   PUBLIC nlohmann_json::nlohmann_json GEOS::geos_c PROJ::proj GeographicLib::GeographicLib
-  PRIVATE GDAL::GDAL SQLite::SQLite3 OpenSSL::Crypto kissfft::kissfft tsl::robin_map urbandict_warnings)
+  PRIVATE GDAL::GDAL SQLite::SQLite3 OpenSSL::Crypto kissfft::kissfft urbandict_warnings)
 # The engine's tests use GDAL directly too.
 target_link_libraries(urbandict_engine INTERFACE GDAL::GDAL)
 

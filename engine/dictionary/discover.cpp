@@ -14,8 +14,6 @@
 #include <thread>
 #include <unordered_map>
 
-#include <tsl/robin_map.h>
-
 #include "core/parallel.hpp"
 #include "dictionary/cover.hpp"
 #include "similarity/neighbours.hpp"
@@ -266,7 +264,6 @@ private:
     double error = 0;     // the sampled error held to eps
     bool within = false;  // error within eps and admissible
   };
-  // By value: the cache is open-addressed, so an insertion may move what it holds.
   measured pair(std::size_t word, std::size_t member) {
     const std::uint64_t key = (static_cast<std::uint64_t>(word) << 32) | static_cast<std::uint64_t>(member);
     const auto found = m_measured.find(key);
@@ -326,10 +323,6 @@ private:
   std::size_t live_classes() const { return m_live_classes; }
 
   void initialise(discovery& out) {
-    // Robin hood probing stays short when nine slots in ten are full; the default half-full
-    // table held a quarter of a GB more than std::unordered_map on 100 000 structures.
-    m_measured.max_load_factor(0.9f);
-    m_aligned.max_load_factor(0.9f);
     const std::size_t n = m_all.size();
     m_classes.resize(n);
     m_clusters.resize(n);
@@ -909,24 +902,11 @@ private:
   std::int64_t m_word_sites = 0;
   double m_site_radius_sum = 0;
   std::size_t m_compares = 0;
-  // The pair caches, keyed by the two structure indices (first << 32 | second). Open addressing
-  // (robin hood hashing): a lookup is one probe into one array, where std::unordered_map's
-  // chained nodes made it a cache miss or two, a fifth of the queue's time at city scale.
-  // The keys' low bits are the second index alone, and the table takes its slot from the low
-  // bits, so the key is mixed first (MurmurHash3's finaliser): with std::hash, the identity,
-  // every pair of one member probed the same run of slots, and the table grew without end.
-  struct pair_hash {
-    std::size_t operator()(std::uint64_t k) const noexcept {
-      k ^= k >> 33;
-      k *= 0xff51afd7ed558ccdULL;
-      k ^= k >> 33;
-      k *= 0xc4ceb9fe1a85ec53ULL;
-      k ^= k >> 33;
-      return static_cast<std::size_t>(k);
-    }
-  };
+  // The pair caches, keyed by the two structure indices (first << 32 | second). (An open-
+  // addressing table, tsl::robin_map, made the queue about 12 % faster, but at 1 000 000
+  // structures its doubling left it half empty, and the build's peak grew from 12.3 to 14.1 GB.)
   template <class T>
-  using pair_cache = tsl::robin_map<std::uint64_t, T, pair_hash>;
+  using pair_cache = std::unordered_map<std::uint64_t, T>;
   pair_cache<measured> m_measured;
   pair_cache<alignment> m_aligned;
 };
