@@ -203,26 +203,18 @@ public:
   }
   bool refinable() const { return m_usable && m_tail > 0; }
 
-  // A lower bound of compare(all[q], all[c]).distance from the k-d tree's coordinates; with
-  // `sum`, the sum of squares it rests on (refined() starts from it).
-  double pair(std::size_t q, std::size_t c, double* sum = nullptr) const {
-    const double s = prefix_sum(q, c);
-    if (sum != nullptr) *sum = s;
-    return from(q, c, s, std::max(m_loss_prefix[q], m_loss_prefix[c]));
-  }
+  // A lower bound of compare(all[q], all[c]).distance from the k-d tree's coordinates.
+  double pair(std::size_t q, std::size_t c) const { return from(q, c, prefix_sum(q, c), std::max(m_loss_prefix[q], m_loss_prefix[c])); }
 
   // The same bound with every bin of the spectrum, tighter and dearer: the rest of the
   // spectrum is read in chunks, from the low frequencies up, and once the bins read so far put
   // the bound above `limit` the answer is +infinity without reading the others (any subset of
   // the bins gives a bound, and the loss subtracted is that of all of them, never less).
-  double refined(std::size_t q, std::size_t c, double limit) const { return refined(q, c, limit, prefix_sum(q, c)); }
-
-  // The same from pair()'s sum of squares.
-  double refined(std::size_t q, std::size_t c, double limit, double prefix) const {
+  double refined(std::size_t q, std::size_t c, double limit) const {
     const float* a = m_tails.data() + q * m_tail;
     const float* b = m_tails.data() + c * m_tail;
     const double loss = std::max(m_loss_full[q], m_loss_full[c]);
-    double sum = prefix;
+    double sum = prefix_sum(q, c);
     constexpr std::size_t chunk = 64;
     double bound = 0;
     for (std::size_t d = 0; d < m_tail; d += chunk) {
