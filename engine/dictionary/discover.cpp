@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <iterator>
 #include <limits>
 #include <mutex>
 #include <numeric>
@@ -161,8 +162,8 @@ public:
     offer_joins(adjacency);
     drain(out);
     // The queue's pair caches are done with; what comes next reuses their memory.
-    pair_cache<measured>().swap(m_measured);
-    pair_cache<alignment>().swap(m_aligned);
+    std::unordered_map<std::uint64_t, measured>().swap(m_measured);
+    std::unordered_map<std::uint64_t, alignment>().swap(m_aligned);
     lap(out.stats.queue_s);
     out.stats.words_after_queue = live_classes();
     m_p.report(0.8, "retiring words");
@@ -252,7 +253,7 @@ private:
   // The member's error under the word, or nothing if it is not within eps (or not admissible).
   std::optional<double> error_under(std::size_t word, std::size_t member) {
     if (word == member) return 0.0;
-    const measured m = pair(word, member);
+    const measured& m = pair(word, member);
     if (!m.within) return std::nullopt;
     return m.error;
   }
@@ -264,7 +265,7 @@ private:
     double error = 0;     // the sampled error held to eps
     bool within = false;  // error within eps and admissible
   };
-  measured pair(std::size_t word, std::size_t member) {
+  const measured& pair(std::size_t word, std::size_t member) {
     const std::uint64_t key = (static_cast<std::uint64_t>(word) << 32) | static_cast<std::uint64_t>(member);
     const auto found = m_measured.find(key);
     if (found != m_measured.end()) return found->second;
@@ -295,7 +296,7 @@ private:
       const comparison full = measure(lo, hi);
       found = m_aligned.emplace(key, alignment{full.distance, full.rotation_deg, full.parcel_term, full.building_term, full.mirrored}).first;
     }
-    const alignment k = found->second;
+    const alignment& k = found->second;
     comparison c;
     c.distance = k.distance;
     c.rotation_deg = k.rotation_deg;
@@ -558,32 +559,37 @@ private:
     // not have are offered (A's own are still queued). A small union tries every member as the
     // representative, so there each is offered again, as it is after any change of it.
     const bool offer_new_only = same_rep && A.members.size() > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2));
-    std::vector<std::uint32_t> before;
-    if (offer_new_only) {
-      before = A.neighbours;
-      for (auto& nb : before) nb = find_class(nb);
-      std::sort(before.begin(), before.end());
-      before.erase(std::unique(before.begin(), before.end()), before.end());
-    }
-    A.neighbours.insert(A.neighbours.end(), B.neighbours.begin(), B.neighbours.end());
+    std::vector<std::uint32_t> gained = std::move(B.neighbours);
     B.alive = false;
     B.members.clear();
     B.members.shrink_to_fit();
     B.errors.clear();
     B.errors.shrink_to_fit();
-    B.neighbours.clear();
-    B.neighbours.shrink_to_fit();
+    B.neighbours = {};
     m_class_parent[b] = a;
     --m_live_classes;
     ++out.stats.merges;
     record(out, step_kind::merge, c.max_error, key);
-    // The merged class's neighbours, resolved and deduplicated, each offered again.
-    for (auto& nb : A.neighbours) nb = find_class(nb);
-    std::sort(A.neighbours.begin(), A.neighbours.end());
-    A.neighbours.erase(std::unique(A.neighbours.begin(), A.neighbours.end()), A.neighbours.end());
-    A.neighbours.erase(std::remove(A.neighbours.begin(), A.neighbours.end(), a), A.neighbours.end());
-    for (const std::uint32_t nb : A.neighbours)
-      if (!offer_new_only || !std::binary_search(before.begin(), before.end(), nb)) offer_merge(a, nb);
+    // The merged class's neighbours, resolved and deduplicated: A's and B's, each offered again
+    // (or, with the representative kept, only B's that A did not have).
+    const auto find = [this](std::uint32_t s) { return find_class(s); };
+    resolve_neighbours(A.neighbours, a, find);
+    resolve_neighbours(gained, a, find);
+    std::vector<std::uint32_t> offered, merged;
+    if (offer_new_only) std::set_difference(gained.begin(), gained.end(), A.neighbours.begin(), A.neighbours.end(), std::back_inserter(offered));
+    std::set_union(A.neighbours.begin(), A.neighbours.end(), gained.begin(), gained.end(), std::back_inserter(merged));
+    A.neighbours = std::move(merged);
+    for (const std::uint32_t nb : offer_new_only ? offered : A.neighbours) offer_merge(a, nb);
+  }
+
+  // Neighbour slots as their live classes or clusters (`find`), ascending, once each, without
+  // `self`.
+  template <class Find>
+  static void resolve_neighbours(std::vector<std::uint32_t>& slots, std::uint32_t self, const Find& find) {
+    for (auto& nb : slots) nb = find(nb);
+    std::sort(slots.begin(), slots.end());
+    slots.erase(std::unique(slots.begin(), slots.end()), slots.end());
+    slots.erase(std::remove(slots.begin(), slots.end(), self), slots.end());
   }
 
   void execute_join(discovery& out, std::uint32_t a, std::uint32_t b, double key) {
@@ -612,10 +618,7 @@ private:
     --m_live_clusters;
     ++out.stats.joins;
     record(out, step_kind::join, radius, key);
-    for (auto& nb : A.neighbours) nb = find_cluster(nb);
-    std::sort(A.neighbours.begin(), A.neighbours.end());
-    A.neighbours.erase(std::unique(A.neighbours.begin(), A.neighbours.end()), A.neighbours.end());
-    A.neighbours.erase(std::remove(A.neighbours.begin(), A.neighbours.end(), a), A.neighbours.end());
+    resolve_neighbours(A.neighbours, a, [this](std::uint32_t s) { return find_cluster(s); });
     for (const std::uint32_t nb : A.neighbours) offer_join(a, nb);
   }
 
@@ -660,8 +663,8 @@ private:
       const klass& A = m_classes[op.a];
       const klass& B = m_classes[op.b];
       if (!op.evaluated && A.members.size() + B.members.size() > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) {
-        const measured ab = pair(A.rep, B.rep);
-        const measured ba = pair(B.rep, A.rep);
+        const measured& ab = pair(A.rep, B.rep);
+        const measured& ba = pair(B.rep, A.rep);
         if (!ab.within && !ba.within) continue;
         const double bound = (1 - m_o.lambda) * std::min(ab.within ? ab.error : m_o.eps, ba.within ? ba.error : m_o.eps) / m_o.eps;
         if (bound > op.key && !m_queue.empty() && later()(operation{bound, false, op.a, op.b, 0, 0, false}, m_queue.top())) {
@@ -905,10 +908,8 @@ private:
   // The pair caches, keyed by the two structure indices (first << 32 | second). (An open-
   // addressing table, tsl::robin_map, made the queue about 12 % faster, but at 1 000 000
   // structures its doubling left it half empty, and the build's peak grew from 12.3 to 14.1 GB.)
-  template <class T>
-  using pair_cache = std::unordered_map<std::uint64_t, T>;
-  pair_cache<measured> m_measured;
-  pair_cache<alignment> m_aligned;
+  std::unordered_map<std::uint64_t, measured> m_measured;
+  std::unordered_map<std::uint64_t, alignment> m_aligned;
 };
 
 }  // namespace
