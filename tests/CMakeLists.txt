@@ -35,6 +35,7 @@ add_executable(urbandict_unit_tests
   unit/similarity/image_signature_test.cpp
   unit/similarity/neighbours_test.cpp
   unit/dictionary/discover_test.cpp
+  unit/reconstruct/placement_test.cpp
   unit/export/export_test.cpp
   unit/dictionary/cut_test.cpp
   unit/dictionary/acquisition_sites_test.cpp

@@ -1,6 +1,8 @@
 #include "reconstruct/placement.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace urbandict::reconstruct {
 
@@ -78,18 +80,88 @@ std::optional<double> iou(const geom::geos_context& geos, const geom::local_shap
   return uni > 0 ? inter / uni : 0.0;
 }
 
+namespace {
+
+// A boundary as segments, in the order of its rings (a segment never joins two rings).
+struct segment {
+  double x0, y0, dx, dy, length2;
+};
+
+// The rings GEOS would take for the shape's boundary: those multipolygon() keeps.
+template <class Fn>
+void for_each_ring(const geom::local_shape& shape, Fn&& fn) {
+  for (const auto& polygon : shape) {
+    if (polygon.shell.size() < 4) continue;
+    fn(polygon.shell);
+    for (const auto& hole : polygon.holes)
+      if (hole.size() >= 4) fn(hole);
+  }
+}
+
+std::vector<segment> segments_of(const geom::local_shape& shape) {
+  std::vector<segment> out;
+  for_each_ring(shape, [&](const std::vector<geom::point>& ring) {
+    for (std::size_t i = 1; i < ring.size(); ++i) {
+      const double dx = ring[i].x - ring[i - 1].x, dy = ring[i].y - ring[i - 1].y;
+      out.push_back({ring[i - 1].x, ring[i - 1].y, dx, dy, dx * dx + dy * dy});
+    }
+  });
+  return out;
+}
+
+double squared_distance(double px, double py, const segment& s) {
+  double t = s.length2 > 0 ? ((px - s.x0) * s.dx + (py - s.y0) * s.dy) / s.length2 : 0.0;
+  t = std::clamp(t, 0.0, 1.0);
+  const double ex = px - (s.x0 + t * s.dx), ey = py - (s.y0 + t * s.dy);
+  return ex * ex + ey * ey;
+}
+
+// The squared distance from `from`'s densified boundary points to the farthest of them from
+// `to`'s boundary, at least `floor2`. A point's search over `to` stops at the first segment
+// nearer than the largest distance found so far (that point cannot raise it), and starts at
+// the segment nearest to the previous point: along one boundary the nearest part of the other
+// changes slowly, so most points stop after a segment or two instead of visiting all of them.
+double directed_squared(const std::vector<segment>& from, const std::vector<segment>& to, double floor2) {
+  // GEOS's points for a densify fraction of 0.25: each segment's start and the three points at
+  // its quarters. The rings are closed, so every vertex is some segment's start.
+  constexpr int steps = 4;
+  double farthest2 = floor2;
+  std::size_t start = 0;
+  const std::size_t m = to.size();
+  for (const auto& s : from)
+    for (int i = 0; i < steps; ++i) {
+      const double px = s.x0 + static_cast<double>(i) * (s.dx / steps), py = s.y0 + static_cast<double>(i) * (s.dy / steps);
+      double nearest2 = std::numeric_limits<double>::infinity();
+      std::size_t nearest_at = start;
+      for (std::size_t k = 0; k < m; ++k) {
+        const std::size_t j = start + k < m ? start + k : start + k - m;
+        const double d2 = squared_distance(px, py, to[j]);
+        if (d2 < nearest2) {
+          nearest2 = d2;
+          nearest_at = j;
+          if (d2 <= farthest2) break;
+        }
+      }
+      farthest2 = std::max(farthest2, nearest2);
+      start = nearest_at;
+    }
+  return farthest2;
+}
+
+}  // namespace
+
+std::optional<double> hausdorff_distance(const geom::local_shape& a, const geom::local_shape& b) {
+  const auto sa = segments_of(a), sb = segments_of(b);
+  if (sa.empty() || sb.empty()) return std::nullopt;
+  return std::sqrt(directed_squared(sb, sa, directed_squared(sa, sb, 0.0)));
+}
+
 std::optional<fit> measure_fit(const geom::geos_context& geos, const geom::local_shape& original, const geom::local_shape& placed) {
   const auto overlap = iou(geos, original, placed);
   if (!overlap) return std::nullopt;
-  const auto a = multipolygon(geos, original);
-  const auto b = multipolygon(geos, placed);
-  const auto ba = geom::own(geos, GEOSBoundary_r(geos.handle(), a.get()));
-  const auto bb = geom::own(geos, GEOSBoundary_r(geos.handle(), b.get()));
-  if (!ba || !bb) return std::nullopt;
-  double hausdorff = 0;
-  // Densified so the distance is that of the boundaries, not only of their vertices.
-  if (GEOSHausdorffDistanceDensify_r(geos.handle(), ba.get(), bb.get(), 0.25, &hausdorff) != 1) return std::nullopt;
-  return fit{*overlap, hausdorff};
+  const auto hausdorff = hausdorff_distance(original, placed);
+  if (!hausdorff) return std::nullopt;
+  return fit{*overlap, *hausdorff};
 }
 
 std::vector<unsigned char> layer_wkb(const geom::geos_context& geos, const geom::metric_frame& frame, const geom::local_shape& shape,

@@ -36,6 +36,11 @@ struct fit {
 // the overlay (the caller reports the pair instead of writing a number it does not have).
 std::optional<fit> measure_fit(const geom::geos_context& geos, const geom::local_shape& original, const geom::local_shape& placed);
 
+// The symmetric Hausdorff distance of the two shapes' boundaries, densified as GEOS's
+// GEOSHausdorffDistanceDensify_r(fraction 0.25) densifies them: the same points and the same
+// maximum, found without measuring every point against every segment. Null if either has no ring.
+std::optional<double> hausdorff_distance(const geom::local_shape& a, const geom::local_shape& b);
+
 // The area of intersection over union only (cheaper: no Hausdorff), or null on a GEOS failure.
 std::optional<double> iou(const geom::geos_context& geos, const geom::local_shape& original, const geom::local_shape& placed);
 

@@ -139,6 +139,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
     const reconstruct::placement at{sigs[r].centroid, sigs[s].centroid, inst.alignment.rotation_deg, inst.alignment.mirrored};
     fits[s] = reconstruct::measure_fit(*own_geos, structures[s].shape, reconstruct::place(structures[r].shape, at));
   }, 16);
+  lap("instances_fit_s");
   progress.report(0.83, "instances");
   for (std::size_t s = 0; s < n; ++s) {
     progress.check();
@@ -171,7 +172,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
     if (s % 512 == 0) progress.report(0.83 + 0.07 * static_cast<double>(s) / static_cast<double>(n), "instances");
   }
 
-  lap("instances_s");
+  lap("instances_rows_s");
   // Words at their real places.
   std::vector<io::output_row> word_rows;
   std::size_t bytes_after = 0;

@@ -1,6 +1,7 @@
 #include "run/run.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <map>
 #include <optional>
 
@@ -226,6 +227,15 @@ std::string execute(const std::string& request_json, const progress& progress) {
       request.algorithm == "synthesize" ? std::optional<style>(read_style(request.parameters)) : std::nullopt;
   if (!in.assume_crs.empty()) io::check_crs_definition(in.assume_crs, "parameters.assume_crs");
 
+  // Stage seconds before the dictionary's own, for the report's dictionary.timing (never
+  // written to the output: they vary).
+  auto clock = std::chrono::steady_clock::now();
+  json early_timing = json::object();
+  auto lap = [&](const char* stage) {
+    const auto now = std::chrono::steady_clock::now();
+    early_timing[stage] = std::chrono::duration<double>(now - clock).count();
+    clock = now;
+  };
   inputs_read read;
   const double input_end = in.buildings ? 0.2 : 0.35;
   if (in.parcels) {
@@ -240,6 +250,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
     options.target = read.parcels ? &read.parcels->crs : nullptr;
     read.buildings = io::read_vector_layer("buildings", *in.buildings, options, progress.sub(input_end, 0.35));
   }
+  lap("read_s");
   const io::vector_layer& frame_layer = read.parcels ? *read.parcels : *read.buildings;
   const std::string frame_what = frame_layer.role + " layer '" + frame_layer.layer + "' of '" + frame_layer.path + "'";
   const geom::metric_frame frame(proj, (read.parcels ? read.parcels->crs : read.buildings->crs).wkt, frame_what);
@@ -250,6 +261,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
   assembly_options.height_per_unit = in.floors_field.empty() ? 1.0 : in.storey_height_m;
   const geom::assembly built = geom::assemble(geos, frame, read.parcels ? &*read.parcels : nullptr,
                                               read.buildings ? &*read.buildings : nullptr, assembly_options, progress.sub(0.35, 0.75));
+  lap("assembly_s");
   if (built.structures.empty()) {
     if (frame_layer.features.empty()) throw error(status::input_invalid, frame_what + " has no features");
     // The run stops here, inspect included, so the message itself says why each was refused.
@@ -344,8 +356,10 @@ std::string execute(const std::string& request_json, const progress& progress) {
     if (request.algorithm == "build") {
       layers.push_back({{"name", "structures"}, {"features", output.write_layer("structures", structure_rows(geos, built))}});
       progress.report(0.82, "wrote structures");
+      lap("summary_and_structures_s");
       report["dictionary"] = build_dictionary(request.parameters, built, geos, frame, images ? &*images : nullptr, tree ? &*tree : nullptr,
                                               output, layers, progress.sub(0.82, 0.98));
+      report["dictionary"]["timing"].update(early_timing);
     } else {
       report["synthesis"] = synthesize_city(request.parameters, *dictionary_style, built, geos, proj, frame, output, layers, warnings,
                                             progress.sub(0.8, 0.98));
