@@ -34,9 +34,10 @@ else
   URBANDICT_BUILD_DIR="$build" URBANDICT_CMAKE_ARGS="-DURBANDICT_SANITIZER=thread -DURBANDICT_BUILD_BENCHMARKS=OFF" \
     URBANDICT_BUILD_TARGETS="urbandict_unit_tests urbandict_e2e_tests urbandict_cli urbandict" "$here/scripts/setup.sh"
   # The tests that run work on several threads: the k-nearest search (its own threads), the
+  # assembly of structures (parallel_for_with, a PROJ and GEOS context per thread), the
   # dictionary's discovery and the build pipeline (parallel_for), cancelling from another thread
   # and two contexts in two threads through the C ABI, and the CLI builds (which use every core).
-  concurrency='^(Neighbours|Dictionary|CApi)\.|^Cli\.(Build|SameInputSameBytes|NeighboursOfOneStructure|CompareTwoStructures)'
+  concurrency='^(Neighbours|Dictionary|CApi|Structures)\.|^Cli\.(Build|SameInputSameBytes|NeighboursOfOneStructure|CompareTwoStructures)'
   # TSan's fixed memory layout does not fit this kernel's address-space randomisation: without
   # it (setarch -R, inherited by every test) TSan stops with "unexpected memory mapping".
   setarch "$(uname -m)" -R ctest --test-dir "$build" --output-on-failure -j"$(nproc)" --timeout 1500 -R "$concurrency" "$@"

@@ -15,8 +15,10 @@
 namespace urbandict {
 
 // threads 0: one per hardware thread. p.check() runs between chunks (cancel is honoured).
-template <class Fn>
-void parallel_for(std::size_t n, int threads, const progress& p, Fn&& fn, std::size_t chunk = 32) {
+// make() runs once on each thread that takes part, before its first index, and its result is
+// that thread's own state for fn(state, i): a GEOS or PROJ context, which threads may not share.
+template <class Make, class Fn>
+void parallel_for_with(std::size_t n, int threads, const progress& p, Make&& make, Fn&& fn, std::size_t chunk = 32) {
   std::size_t count = threads > 0 ? static_cast<std::size_t>(threads) : std::max(1u, std::thread::hardware_concurrency());
   count = std::max<std::size_t>(1, std::min(count, n / (2 * chunk) + 1));
   std::atomic<std::size_t> next{0};
@@ -25,11 +27,12 @@ void parallel_for(std::size_t n, int threads, const progress& p, Fn&& fn, std::s
   std::exception_ptr failure;
   auto work = [&] {
     try {
+      auto state = make();
       while (!stop.load(std::memory_order_relaxed)) {
         const std::size_t begin = next.fetch_add(chunk);
         if (begin >= n) break;
         p.check();
-        for (std::size_t i = begin; i < std::min(n, begin + chunk); ++i) fn(i);
+        for (std::size_t i = begin; i < std::min(n, begin + chunk); ++i) fn(state, i);
       }
     } catch (...) {
       stop = true;
@@ -46,6 +49,11 @@ void parallel_for(std::size_t n, int threads, const progress& p, Fn&& fn, std::s
   work();
   for (auto& w : workers) w.join();
   if (failure) std::rethrow_exception(failure);
+}
+
+template <class Fn>
+void parallel_for(std::size_t n, int threads, const progress& p, Fn&& fn, std::size_t chunk = 32) {
+  parallel_for_with(n, threads, p, [] { return 0; }, [&](int, std::size_t i) { fn(i); }, chunk);
 }
 
 }  // namespace urbandict

@@ -53,6 +53,12 @@ metric_frame::metric_frame(const proj_context& ctx, const std::string& crs_wkt, 
   m_has_inverse = proj_pj_info(m_to_lonlat.get()).has_inverse != 0;
 }
 
+metric_frame::metric_frame(const proj_context& ctx, const metric_frame& same)
+    : m_ctx(ctx.get()), m_crs(proj_clone(ctx.get(), same.m_crs.get())), m_to_lonlat(proj_clone(ctx.get(), same.m_to_lonlat.get())),
+      m_has_inverse(same.m_has_inverse), m_unit_to_metre(same.m_unit_to_metre), m_geographic(same.m_geographic), m_geodesic(same.m_geodesic) {
+  if (!m_crs || !m_to_lonlat) throw error(status::internal, "PROJ could not copy a CRS and its transformation for another thread");
+}
+
 point metric_frame::to_lonlat(double x, double y) const {
   PJ_COORD c = proj_coord(x, y, 0, 0);
   PJ_COORD r = proj_trans(m_to_lonlat.get(), PJ_FWD, c);

@@ -65,6 +65,8 @@ public:
   // crs_wkt is the layer's CRS. Throws urbandict::error(status::input_invalid) naming `what`
   // when the CRS has no geodetic datum (an engineering CRS) and so no place on the Earth.
   metric_frame(const proj_context& ctx, const std::string& crs_wkt, const std::string& what);
+  // The same frame for another thread: `same`'s PROJ objects cloned into that thread's context.
+  metric_frame(const proj_context& ctx, const metric_frame& same);
 
   bool geographic() const noexcept { return m_geographic; }
   const GeographicLib::Geodesic& geodesic() const noexcept { return m_geodesic; }

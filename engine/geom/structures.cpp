@@ -4,11 +4,14 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <numeric>
 #include <sstream>
 #include <string_view>
 
 #include "core/error.hpp"
+#include "core/parallel.hpp"
 #include "geom/repair.hpp"
 
 namespace urbandict::geom {
@@ -31,12 +34,50 @@ std::string figure(double v) {
   return s.str();
 }
 
+// What one thread needs to repair, measure and place features: GEOS and PROJ contexts of its
+// own (neither may be shared between threads) and the frame cloned into its PROJ context.
+struct worker {
+  geos_context geos;
+  proj_context proj;
+  metric_frame frame;
+  explicit worker(const metric_frame& same) : frame(proj, same) {}
+};
+
+// The workers of one parallel stage. They outlive it: the geometries their threads made are
+// destroyed through their GEOS contexts unless the caller takes them over (adopt()).
+class workers {
+public:
+  explicit workers(const metric_frame& frame) : m_frame(frame) {}
+  worker* make() {
+    std::lock_guard<std::mutex> lock(m_guard);
+    m_all.push_back(std::make_unique<worker>(m_frame));
+    return m_all.back().get();
+  }
+
+private:
+  const metric_frame& m_frame;
+  std::mutex m_guard;
+  std::vector<std::unique_ptr<worker>> m_all;
+};
+
+// A geometry a worker made, now destroyed through `geos` (GEOS geometries belong to no context:
+// only their deleter names one).
+geometry_ptr adopt(const geos_context& geos, geometry_ptr g) { return own(geos, g.release()); }
+
+// One feature's outcome: usable, or why not.
+struct verdict {
+  std::optional<usable> kept;
+  std::optional<rejected_feature> rejected;
+  bool repaired = false;
+};
+
 // Repairs, places on the Earth and measures one feature, or records why it cannot be used.
-std::optional<usable> accept(const geos_context& geos, const metric_frame& frame, const io::vector_feature& f,
-                             const std::string& source, const assembly_options& options, assembly& out, std::int64_t& repaired) {
+verdict accept(const geos_context& geos, const metric_frame& frame, const io::vector_feature& f, const std::string& source,
+               const assembly_options& options) {
+  verdict v;
   auto reject = [&](std::string reason, std::string detail) {
-    out.rejected.push_back(rejected_feature{source, f.fid, std::move(reason), std::move(detail), f.wkb});
-    return std::nullopt;
+    v.rejected = rejected_feature{source, f.fid, std::move(reason), std::move(detail), f.wkb};
+    return std::move(v);
   };
   if (!f.problem.empty()) return reject("transform_failed", f.problem);
   repair_result r = repair_polygonal(geos, f.wkb.data(), f.wkb.size());
@@ -50,10 +91,31 @@ std::optional<usable> accept(const geos_context& geos, const metric_frame& frame
   if (!(u.measure.area_m2 >= options.min_area_m2))
     return reject(u.measure.area_m2 > 0 ? "below_min_area" : "zero_area",
                   "ground area " + figure(u.measure.area_m2) + " m2 is below min_area_m2 = " + figure(options.min_area_m2));
-  if (r.repaired) ++repaired;
+  v.repaired = r.repaired;
   u.geometry = std::move(r.geometry);
   if (f.value && std::isfinite(*f.value) && *f.value >= 0) u.height_m = *f.value * options.height_per_unit;
-  return u;
+  v.kept = std::move(u);
+  return v;
+}
+
+// Every feature of a layer through accept(), on every core; the outcomes are gathered in the
+// layer's order, so the result does not depend on the threads.
+std::vector<usable> accept_all(const geos_context& geos, const metric_frame& frame, const io::vector_layer& layer, const std::string& source,
+                               const assembly_options& options, assembly& out, std::int64_t& repaired, const progress& progress) {
+  workers pool(frame);
+  std::vector<verdict> verdicts(layer.features.size());
+  parallel_for_with(verdicts.size(), 0, progress, [&] { return pool.make(); },
+                    [&](worker* w, std::size_t i) { verdicts[i] = accept(w->geos, w->frame, layer.features[i], source, options); });
+  std::vector<usable> list;
+  list.reserve(verdicts.size());
+  for (auto& v : verdicts) {
+    if (v.rejected) out.rejected.push_back(std::move(*v.rejected));
+    if (!v.kept) continue;
+    if (v.repaired) ++repaired;
+    v.kept->geometry = adopt(geos, std::move(v.kept->geometry));
+    list.push_back(std::move(*v.kept));
+  }
+  return list;
 }
 
 // A feature whose geometry is byte for byte that of an earlier one (a layer loaded twice, a
@@ -160,13 +222,17 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
   if (parcels == nullptr && buildings == nullptr) throw error(status::bad_request, "neither parcels nor buildings were given");
   assembly out;
   const auto h = geos.handle();
+  // Per structure, in out.structures' order: what it is placed and measured from.
+  struct footing {
+    const usable* alone = nullptr;  // its one feature's rings and measure; null: a joined parcel, measured anew
+    std::vector<const usable*> buildings;
+  };
+  std::vector<footing> footings;
 
-  std::vector<usable> building_list;
+  // Both outlive the loops below: the structures are placed from their rings afterwards.
+  std::vector<usable> building_list, parcel_list;
   if (buildings != nullptr) {
-    for (const auto& f : buildings->features) {
-      if (auto u = accept(geos, frame, f, "buildings", options, out, out.buildings_repaired)) building_list.push_back(std::move(*u));
-      progress.check();
-    }
+    building_list = accept_all(geos, frame, *buildings, "buildings", options, out, out.buildings_repaired, progress);
     reject_duplicates(building_list, "buildings", out);
     out.heights_with_value = out.heights_missing = 0;
     for (const auto& b : building_list) (b.height_m ? out.heights_with_value : out.heights_missing) += 1;
@@ -181,17 +247,11 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
       s.source = "buildings";
       s.source_fid = b.fid;
       s.geometry = as_multipolygon(geos, own(geos, GEOSGeom_clone_r(h, b.geometry.get())));
-      place(geos, frame, s, b.rings, b.measure);
-      add_building(s, b, frame);
-      summarise_heights(s, {&b});
       out.structures.push_back(std::move(s));
+      footings.push_back({&b, {&b}});
     }
   } else {
-    std::vector<usable> parcel_list;
-    for (const auto& f : parcels->features) {
-      if (auto u = accept(geos, frame, f, "parcels", options, out, out.parcels_repaired)) parcel_list.push_back(std::move(*u));
-      progress.check();
-    }
+    parcel_list = accept_all(geos, frame, *parcels, "parcels", options, out, out.parcels_repaired, progress);
     reject_duplicates(parcel_list, "parcels", out);
     out.parcels_accepted = static_cast<std::int64_t>(parcel_list.size());
     progress.report(0.6, "repaired parcels");
@@ -254,7 +314,6 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
       s.source_fid = s.parcel_fids.front();
       if (members.size() == 1) {
         s.geometry = own(geos, GEOSGeom_clone_r(h, parcel_list[root].geometry.get()));
-        place(geos, frame, s, parcel_list[root].rings, parcel_list[root].measure);
       } else {
         std::vector<GEOSGeometry*> parts;
         for (std::size_t p : members) parts.push_back(GEOSGeom_clone_r(h, parcel_list[p].geometry.get()));
@@ -262,21 +321,34 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
         geometry_ptr merged = own(geos, GEOSUnaryUnion_r(h, collection.get()));
         if (!merged) throw error(status::internal, "GEOS could not join parcels " + std::to_string(s.source_fid) + "...: " + geos.last_error());
         s.geometry = as_multipolygon(geos, std::move(merged));
-        std::vector<lonlat_ring> rings;
-        frame.rings_lonlat(geos, s.geometry.get(), rings);
-        place(geos, frame, s, rings, measure(frame, rings));
       }
-      std::vector<const usable*> on_it;
+      footing f{members.size() == 1 ? &parcel_list[root] : nullptr, {}};
       auto& assigned = buildings_of[root];
       std::sort(assigned.begin(), assigned.end(), [&](std::size_t a, std::size_t b) { return building_list[a].fid < building_list[b].fid; });
-      for (std::size_t b : assigned) {
-        add_building(s, building_list[b], frame);
-        on_it.push_back(&building_list[b]);
-      }
-      summarise_heights(s, on_it);
+      for (std::size_t b : assigned) f.buildings.push_back(&building_list[b]);
       out.structures.push_back(std::move(s));
+      footings.push_back(std::move(f));
       progress.check();
     }
+  }
+
+  // Each structure's frame, measures and local shapes, on every core: the geodesic area and
+  // the azimuthal-equidistant shapes are most of the assembly's time.
+  {
+    workers pool(frame);
+    parallel_for_with(out.structures.size(), 0, progress, [&] { return pool.make(); }, [&](worker* w, std::size_t i) {
+      structure& s = out.structures[i];
+      const footing& f = footings[i];
+      if (f.alone != nullptr) {
+        place(w->geos, w->frame, s, f.alone->rings, f.alone->measure);
+      } else {
+        std::vector<lonlat_ring> rings;
+        w->frame.rings_lonlat(w->geos, s.geometry.get(), rings);
+        place(w->geos, w->frame, s, rings, measure(w->frame, rings));
+      }
+      for (const usable* b : f.buildings) add_building(s, *b, w->frame);
+      summarise_heights(s, f.buildings);
+    });
   }
 
   std::stable_sort(out.structures.begin(), out.structures.end(), [](const structure& a, const structure& b) { return a.source_fid < b.source_fid; });
