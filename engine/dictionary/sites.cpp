@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 #include <GeographicLib/AzimuthalEquidistant.hpp>
+
+#include "core/parallel.hpp"
 
 namespace urbandict::dictionary {
 
@@ -51,25 +54,34 @@ std::vector<adjacency_edge> adjacency(const geom::geos_context& geos, const std:
     envelopes.push_back(geom::own(geos, GEOSEnvelope_r(h, structures[i].geometry.get())));
     GEOSSTRtree_insert_r(h, tree, envelopes.back().get(), &ids[i]);
   }
-  std::vector<std::size_t> found;
-  for (std::size_t i = 0; i < n; ++i) {
+  // GEOS builds the tree on its first query, which must not race: one query here, then every
+  // structure's own on every core, with a GEOS context per thread. Each structure's edges go to
+  // its own slot and are joined in order, so the list does not depend on the threads.
+  {
+    std::vector<std::size_t> found;
+    GEOSSTRtree_query_r(h, tree, envelopes[0].get(), [](void*, void*) {}, &found);
+  }
+  std::vector<std::vector<adjacency_edge>> edges_of(n);
+  parallel_for_with(n, 0, progress(), [] { return std::make_unique<geom::geos_context>(); }, [&](const auto& own_geos, std::size_t i) {
+    const GEOSContextHandle_t th = own_geos->handle();
     const GEOSGeometry* g = structures[i].geometry.get();
     // The search box: the envelope grown by the gap (in this structure's native units, with
     // room for a neighbour whose scale differs a little).
-    const auto grown = geom::own(geos, GEOSBuffer_r(h, envelopes[i].get(), 1.5 * gap_m * native_per_metre[i] + 1e-9, 1));
-    found.clear();
-    GEOSSTRtree_query_r(h, tree, grown ? grown.get() : envelopes[i].get(),
+    const auto grown = geom::own(*own_geos, GEOSBuffer_r(th, envelopes[i].get(), 1.5 * gap_m * native_per_metre[i] + 1e-9, 1));
+    std::vector<std::size_t> found;
+    GEOSSTRtree_query_r(th, tree, grown ? grown.get() : envelopes[i].get(),
                         [](void* item, void* user) { static_cast<std::vector<std::size_t>*>(user)->push_back(*static_cast<std::size_t*>(item)); },
                         &found);
     std::sort(found.begin(), found.end());
     for (const std::size_t j : found) {
       if (j <= i) continue;
       double d = 0;
-      if (GEOSDistance_r(h, g, structures[j].geometry.get(), &d) != 1) continue;
+      if (GEOSDistance_r(th, g, structures[j].geometry.get(), &d) != 1) continue;
       const double metres = d / (0.5 * (native_per_metre[i] + native_per_metre[j]));
-      if (metres <= gap_m) edges.push_back({static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(j), metres});
+      if (metres <= gap_m) edges_of[i].push_back({static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(j), metres});
     }
-  }
+  }, 64);
+  for (const auto& list : edges_of) edges.insert(edges.end(), list.begin(), list.end());
   GEOSSTRtree_destroy_r(h, tree);
   return edges;
 }
