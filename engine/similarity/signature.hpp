@@ -34,6 +34,11 @@ geom::point area_centroid(const geom::local_shape& shape);
 // the shape's rings, or 0 if the ray meets none.
 double farthest_crossing(const geom::local_shape& shape, geom::point origin, double theta);
 
+// farthest_crossing for each of the n rays at angles 2 pi j / n, j = 0..n-1, into out (size n),
+// to the bit: each edge is tested only against the rays that can meet it (those within its
+// angular span as seen from the origin, and one more on either side), not against all n.
+void farthest_crossings(const geom::local_shape& shape, geom::point origin, std::size_t n, std::vector<double>& out);
+
 // Frees the rays of a signature whose prepare()d spectra are all that is read from now on
 // (compare(), spectral_lower_bound() and sampled_error() read no rays).
 void release_rays(signature& sig);

@@ -38,6 +38,35 @@ std::string reprojected(const std::string& dir, const std::string& src, int epsg
   return path;
 }
 
+// Every ray of every structure's signature, from the edges' angular spans, is the one ray's
+// definition to the bit: on real parcels and buildings (holes and multipolygons included), from
+// the centroid, from a vertex and from a point on an edge (where the span test gives way).
+TEST(Signature, AllRaysEqualOneRayAtATime) {
+  std::size_t rays = 0;
+  for (const auto& [file, layer] : {std::pair{"bubenec.gpkg", "plots"}, std::pair{"bubenec.gpkg", "buildings"},
+                                    std::pair{"tenerife.gpkg", "parcels"}, std::pair{"alexandria.gpkg", "buildings"}}) {
+    test::built_structures b;
+    test::build_structures(b, {test::sample_data(file), layer}, {});
+    ASSERT_FALSE(b.result.structures.empty()) << file;
+    for (const auto& s : b.result.structures) {
+      const auto& shell = s.shape.front().shell;
+      const geom::point on_edge{0.5 * (shell[0].x + shell[1].x), 0.5 * (shell[0].y + shell[1].y)};
+      for (const geom::point origin : {similarity::area_centroid(s.shape), shell[1], on_edge})
+        for (const std::size_t n : {std::size_t{512}, std::size_t{64}}) {
+          std::vector<double> all;
+          similarity::farthest_crossings(s.shape, origin, n, all);
+          ASSERT_EQ(all.size(), n);
+          for (std::size_t j = 0; j < n; ++j) {
+            const double one = similarity::farthest_crossing(s.shape, origin, 2 * M_PI * static_cast<double>(j) / static_cast<double>(n));
+            ASSERT_EQ(all[j], one) << file << " structure " << s.source_fid << " ray " << j << " of " << n;
+          }
+          rays += n;
+        }
+    }
+  }
+  EXPECT_GT(rays, 1000000u);
+}
+
 TEST(Signature, SameBuildingSameSignatureInEveryCrs) {
   const std::string dir = test::scratch_dir("units");
   struct source { std::string path, layer; };
