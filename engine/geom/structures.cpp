@@ -4,8 +4,6 @@
 #include <cmath>
 #include <functional>
 #include <map>
-#include <memory>
-#include <mutex>
 #include <numeric>
 #include <sstream>
 #include <string_view>
@@ -13,6 +11,7 @@
 #include "core/error.hpp"
 #include "core/parallel.hpp"
 #include "geom/repair.hpp"
+#include "geom/thread_context.hpp"
 
 namespace urbandict::geom {
 namespace {
@@ -33,36 +32,6 @@ std::string figure(double v) {
   s << v;
   return s.str();
 }
-
-// What one thread needs to repair, measure and place features: GEOS and PROJ contexts of its
-// own (neither may be shared between threads) and the frame cloned into its PROJ context.
-struct worker {
-  geos_context geos;
-  proj_context proj;
-  metric_frame frame;
-  explicit worker(const metric_frame& same) : frame(proj, same) {}
-};
-
-// The workers of one parallel stage. They outlive it: the geometries their threads made are
-// destroyed through their GEOS contexts unless the caller takes them over (adopt()).
-class workers {
-public:
-  explicit workers(const metric_frame& frame) : m_frame(frame) {}
-  worker* make() {
-    std::lock_guard<std::mutex> lock(m_guard);
-    m_all.push_back(std::make_unique<worker>(m_frame));
-    return m_all.back().get();
-  }
-
-private:
-  const metric_frame& m_frame;
-  std::mutex m_guard;
-  std::vector<std::unique_ptr<worker>> m_all;
-};
-
-// A geometry a worker made, now destroyed through `geos` (GEOS geometries belong to no context:
-// only their deleter names one).
-geometry_ptr adopt(const geos_context& geos, geometry_ptr g) { return own(geos, g.release()); }
 
 // One feature's outcome: usable, or why not.
 struct verdict {
@@ -102,10 +71,10 @@ verdict accept(const geos_context& geos, const metric_frame& frame, const io::ve
 // layer's order, so the result does not depend on the threads.
 std::vector<usable> accept_all(const geos_context& geos, const metric_frame& frame, const io::vector_layer& layer, const std::string& source,
                                const assembly_options& options, assembly& out, std::int64_t& repaired, const progress& progress) {
-  workers pool(frame);
+  thread_contexts pool(frame);
   std::vector<verdict> verdicts(layer.features.size());
   parallel_for_with(verdicts.size(), 0, progress, [&] { return pool.make(); },
-                    [&](worker* w, std::size_t i) { verdicts[i] = accept(w->geos, w->frame, layer.features[i], source, options); });
+                    [&](thread_context* w, std::size_t i) { verdicts[i] = accept(w->geos, w->frame, layer.features[i], source, options); });
   std::vector<usable> list;
   list.reserve(verdicts.size());
   for (auto& v : verdicts) {
@@ -335,8 +304,8 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
   // Each structure's frame, measures and local shapes, on every core: the geodesic area and
   // the azimuthal-equidistant shapes are most of the assembly's time.
   {
-    workers pool(frame);
-    parallel_for_with(out.structures.size(), 0, progress, [&] { return pool.make(); }, [&](worker* w, std::size_t i) {
+    thread_contexts pool(frame);
+    parallel_for_with(out.structures.size(), 0, progress, [&] { return pool.make(); }, [&](thread_context* w, std::size_t i) {
       structure& s = out.structures[i];
       const footing& f = footings[i];
       if (f.alone != nullptr) {

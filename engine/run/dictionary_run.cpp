@@ -13,6 +13,7 @@
 #include "dictionary/acquisition.hpp"
 #include "dictionary/discover.hpp"
 #include "dictionary/sites.hpp"
+#include "geom/thread_context.hpp"
 #include "reconstruct/placement.hpp"
 #include "run/rows.hpp"
 #include "run/similarity_run.hpp"
@@ -128,33 +129,44 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   std::vector<geom::point> centroids(n);
   for (std::size_t i = 0; i < n; ++i) centroids[i] = native_centroid(geos, structures[i].geometry.get());
   std::size_t bytes_before = 0, failed_fits = 0;
-  // The fits (GEOS overlays, the costly part) on every core, one GEOS context per thread;
-  // then the writing rows in order, through PROJ, on this thread.
-  std::vector<std::optional<reconstruct::fit>> fits(n);
-  parallel_for(n, 0, progress, [&](std::size_t s) {
-    thread_local std::unique_ptr<geom::geos_context> own_geos;
-    if (!own_geos) own_geos = std::make_unique<geom::geos_context>();
-    const auto& inst = d.instances[s];
-    const std::size_t r = d.words[inst.word].representative;
-    const reconstruct::placement at{sigs[r].centroid, sigs[s].centroid, inst.alignment.rotation_deg, inst.alignment.mirrored};
-    fits[s] = reconstruct::measure_fit(*own_geos, structures[s].shape, reconstruct::place(structures[r].shape, at));
-  }, 16);
-  lap("instances_fit_s");
+  // Per instance, on every core (a GEOS and PROJ context per thread): the fit (GEOS overlays,
+  // the costly part), its geometry and its word's buildings taken back into the layer's CRS
+  // through PROJ. Then the rows, in order, on this thread.
+  struct instance_shapes {
+    std::optional<reconstruct::fit> fit;
+    std::vector<unsigned char> wkb;
+    std::vector<std::vector<unsigned char>> building_wkb;  // empty where PROJ could not take one back
+    std::size_t bytes_before = 0;
+  };
+  std::vector<instance_shapes> shapes(n);
+  {
+    geom::thread_contexts pool(frame);
+    parallel_for_with(n, 0, progress, [&] { return pool.make(); }, [&](geom::thread_context* w, std::size_t s) {
+      const auto& inst = d.instances[s];
+      const std::size_t r = d.words[inst.word].representative;
+      const reconstruct::placement at{sigs[r].centroid, sigs[s].centroid, inst.alignment.rotation_deg, inst.alignment.mirrored};
+      const auto placed = reconstruct::place(structures[r].shape, at);
+      instance_shapes& out = shapes[s];
+      out.fit = reconstruct::measure_fit(w->geos, structures[s].shape, placed);
+      out.wkb = reconstruct::layer_wkb(w->geos, w->frame, placed, structures[s].origin_lonlat);
+      if (out.wkb.empty()) throw error(status::internal, "structure " + std::to_string(structures[s].id) + ": PROJ could not take its instance back into the layer's CRS");
+      out.bytes_before = geometry_bytes(w->geos, structures[s].geometry.get());
+      for (const auto& building : structures[r].building_shapes)
+        out.building_wkb.push_back(reconstruct::layer_wkb(w->geos, w->frame, reconstruct::place(building, at), structures[s].origin_lonlat));
+    }, 16);
+  }
+  lap("instances_s");
   progress.report(0.83, "instances");
   for (std::size_t s = 0; s < n; ++s) {
     progress.check();
     const auto& inst = d.instances[s];
     const std::size_t r = d.words[inst.word].representative;
-    const reconstruct::placement at{sigs[r].centroid, sigs[s].centroid, inst.alignment.rotation_deg, inst.alignment.mirrored};
-    const auto placed = reconstruct::place(structures[r].shape, at);
-    const auto& f = fits[s];
+    const auto& f = shapes[s].fit;
     if (!f) ++failed_fits;
     errors[s] = inst.alignment.distance;
     ious[s] = f ? f->iou : NAN;
     hausdorff[s] = f ? f->hausdorff_m : NAN;
-    auto wkb = reconstruct::layer_wkb(geos, frame, placed, structures[s].origin_lonlat);
-    if (wkb.empty()) throw error(status::internal, "structure " + std::to_string(structures[s].id) + ": PROJ could not take its instance back into the layer's CRS");
-    bytes_before += geometry_bytes(geos, structures[s].geometry.get());
+    bytes_before += shapes[s].bytes_before;
     const auto& st = structures[s];
     instance_rows.push_back({{st.id, st.source_fid, joined(st.parcel_fids), static_cast<std::int64_t>(inst.word) + 1, inst.alignment.rotation_deg,
                               static_cast<std::int64_t>(inst.alignment.mirrored ? 1 : 0), centroids[s].x - centroids[r].x,
@@ -162,17 +174,18 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
                               f ? io::field_value(f->iou) : io::field_value(std::monostate{}),
                               f ? io::field_value(f->hausdorff_m) : io::field_value(std::monostate{}),
                               static_cast<std::int64_t>(d.cluster_of[r])},
-                             std::move(wkb)});
-    for (std::size_t b = 0; b < structures[r].building_shapes.size(); ++b) {
-      auto bw = reconstruct::layer_wkb(geos, frame, reconstruct::place(structures[r].building_shapes[b], at), st.origin_lonlat);
+                             std::move(shapes[s].wkb)});
+    for (std::size_t b = 0; b < shapes[s].building_wkb.size(); ++b) {
+      auto& bw = shapes[s].building_wkb[b];
       if (bw.empty()) continue;
       building_rows.push_back({{st.id, static_cast<std::int64_t>(inst.word) + 1, structures[r].building_fids[b], optional_field(structures[r].height_m)},
                                std::move(bw)});
     }
+    std::vector<std::vector<unsigned char>>().swap(shapes[s].building_wkb);
     if (s % 512 == 0) progress.report(0.83 + 0.07 * static_cast<double>(s) / static_cast<double>(n), "instances");
   }
 
-  lap("instances_rows_s");
+  lap("instance_rows_s");
   // Words at their real places.
   std::vector<io::output_row> word_rows;
   std::size_t bytes_after = 0;
