@@ -7,6 +7,7 @@ here="$(cd "$(dirname "$0")/.." && pwd)"
 packages=(cmake make g++ pkg-config libgdal-dev gdal-bin libproj-dev proj-bin libgeos-dev
   libgeographiclib-dev libsqlite3-dev libspatialite-dev libsqlite3-mod-spatialite sqlite3
   libgtest-dev libbenchmark-dev libssl-dev nlohmann-json3-dev libcli11-dev libkissfft-dev
+  libmimalloc-dev  # the CLI's allocator (plugin/cli/CMakeLists.txt)
   python3-gdal python3-jsonschema
   clang libclang-rt-14-dev  # libFuzzer, for scripts/fuzz.sh (docs/fuzzing-and-sanitizers.md)
   nodejs npm  # the 3D export tests' readers (glTF-Validator, three.js) come from npm: tests/export/npm_tools.sh
