@@ -142,7 +142,7 @@ private:
 class queue_run {
 public:
   queue_run(const std::vector<similarity::prepared>& all, const std::vector<site>& sites, const options& o, const progress& p)
-      : m_all(all), m_sites(sites), m_o(o), m_p(p) {}
+      : m_all(all), m_sites(sites), m_o(o), m_p(p), m_measured(all.size()), m_aligned(all.size()) {}
 
   discovery run(const std::vector<adjacency_edge>& adjacency) {
     const std::size_t n = m_all.size();
@@ -162,8 +162,8 @@ public:
     offer_joins(adjacency);
     drain(out);
     // The queue's pair caches are done with; what comes next reuses their memory.
-    std::unordered_map<std::uint64_t, measured>().swap(m_measured);
-    std::unordered_map<std::uint64_t, alignment>().swap(m_aligned);
+    std::vector<std::vector<measured_entry>>().swap(m_measured);
+    std::vector<std::vector<aligned_entry>>().swap(m_aligned);
     lap(out.stats.queue_s);
     out.stats.words_after_queue = live_classes();
     m_p.report(0.8, "retiring words");
@@ -253,7 +253,7 @@ private:
   // The member's error under the word, or nothing if it is not within eps (or not admissible).
   std::optional<double> error_under(std::size_t word, std::size_t member) {
     if (word == member) return 0.0;
-    const measured& m = pair(word, member);
+    const measured m = pair(word, member);
     if (!m.within) return std::nullopt;
     return m.error;
   }
@@ -265,11 +265,13 @@ private:
     double error = 0;     // the sampled error held to eps
     bool within = false;  // error within eps and admissible
   };
-  const measured& pair(std::size_t word, std::size_t member) {
-    const std::uint64_t key = (static_cast<std::uint64_t>(word) << 32) | static_cast<std::uint64_t>(member);
-    const auto found = m_measured.find(key);
-    if (found != m_measured.end()) return found->second;
-    return m_measured.emplace(key, judged(word, member, aligned(word, member))).first->second;
+  measured pair(std::size_t word, std::size_t member) {
+    auto& list = m_measured[member];
+    for (const auto& e : list)
+      if (e.other == word) return e.value;
+    const measured m = judged(word, member, aligned(word, member));
+    list.push_back({static_cast<std::uint32_t>(word), m});
+    return m;
   }
 
   // The rule a member is held to under a word, given their alignment: its sampled error within
@@ -290,13 +292,16 @@ private:
   comparison aligned(std::size_t a, std::size_t b) {
     const bool forward = m_all[a].sig->structure_id <= m_all[b].sig->structure_id;
     const std::size_t lo = forward ? a : b, hi = forward ? b : a;
-    const std::uint64_t key = (static_cast<std::uint64_t>(lo) << 32) | static_cast<std::uint64_t>(hi);
-    auto found = m_aligned.find(key);
-    if (found == m_aligned.end()) {
+    auto& list = m_aligned[hi];
+    const alignment* known = nullptr;
+    for (const auto& e : list)
+      if (e.other == lo) known = &e.value;
+    if (known == nullptr) {
       const comparison full = measure(lo, hi);
-      found = m_aligned.emplace(key, alignment{full.distance, full.rotation_deg, full.parcel_term, full.building_term, full.mirrored}).first;
+      list.push_back({static_cast<std::uint32_t>(lo), alignment{full.distance, full.rotation_deg, full.parcel_term, full.building_term, full.mirrored}});
+      known = &list.back().value;
     }
-    const alignment& k = found->second;
+    const alignment& k = *known;
     comparison c;
     c.distance = k.distance;
     c.rotation_deg = k.rotation_deg;
@@ -470,10 +475,11 @@ private:
     // The spectral lower bound decides that without a comparison, and keys the entry: the
     // comparisons wait until the entry reaches the top (most never do: one of the two classes
     // merges elsewhere first).
-    const auto cached = m_measured.find((static_cast<std::uint64_t>(A.rep) << 32) | B.rep);
-    const double distance = cached != m_measured.end()
-                                ? cached->second.distance
-                                : similarity::spectral_lower_bound(m_all[A.rep], m_all[B.rep], m_o.compare) * (1 - bound_slack);
+    const measured* cached = nullptr;
+    for (const auto& e : m_measured[B.rep])
+      if (e.other == A.rep) cached = &e.value;
+    const double distance = cached != nullptr ? cached->distance
+                                              : similarity::spectral_lower_bound(m_all[A.rep], m_all[B.rep], m_o.compare) * (1 - bound_slack);
     if (!(distance <= m_o.eps) && size > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) return;
     const double lower = (1 - m_o.lambda) * std::min(distance, m_o.eps) / m_o.eps;
     m_queue.push({lower, false, a, b, A.version, B.version, false});
@@ -663,8 +669,8 @@ private:
       const klass& A = m_classes[op.a];
       const klass& B = m_classes[op.b];
       if (!op.evaluated && A.members.size() + B.members.size() > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) {
-        const measured& ab = pair(A.rep, B.rep);
-        const measured& ba = pair(B.rep, A.rep);
+        const measured ab = pair(A.rep, B.rep);
+        const measured ba = pair(B.rep, A.rep);
         if (!ab.within && !ba.within) continue;
         const double bound = (1 - m_o.lambda) * std::min(ab.within ? ab.error : m_o.eps, ba.within ? ba.error : m_o.eps) / m_o.eps;
         if (bound > op.key && !m_queue.empty() && later()(operation{bound, false, op.a, op.b, 0, 0, false}, m_queue.top())) {
@@ -905,11 +911,21 @@ private:
   std::int64_t m_word_sites = 0;
   double m_site_radius_sum = 0;
   std::size_t m_compares = 0;
-  // The pair caches, keyed by the two structure indices (first << 32 | second). (An open-
-  // addressing table, tsl::robin_map, made the queue about 12 % faster, but at 1 000 000
-  // structures its doubling left it half empty, and the build's peak grew from 12.3 to 14.1 GB.)
-  std::unordered_map<std::uint64_t, measured> m_measured;
-  std::unordered_map<std::uint64_t, alignment> m_aligned;
+  // The pair caches, one short list per structure: m_measured[member] holds the words it was
+  // measured under, m_aligned[hi] the pairs (lo, hi) searched, lo the lower structure id. A
+  // structure meets a few representatives only, so its list, scanned in order, is a cache line
+  // or two; a hash table keyed by the pair was a miss or two per lookup and a fifth of the
+  // queue's time (std::unordered_map), or, open-addressed (tsl::robin_map), 1.8 GB more at the
+  // 1 000 000-structure peak, its doubling table half empty.
+  template <class T>
+  struct entry {
+    std::uint32_t other;
+    T value;
+  };
+  using measured_entry = entry<measured>;
+  using aligned_entry = entry<alignment>;
+  std::vector<std::vector<measured_entry>> m_measured;
+  std::vector<std::vector<aligned_entry>> m_aligned;
 };
 
 }  // namespace
