@@ -268,9 +268,9 @@ private:
   measured pair(std::size_t word, std::size_t member) {
     auto& list = m_measured[member];
     for (const auto& e : list)
-      if (e.other == word) return e.value;
+      if (e.word == word) return {e.distance, e.error, e.within};
     const measured m = judged(word, member, aligned(word, member));
-    list.push_back({static_cast<std::uint32_t>(word), m});
+    list.push_back({m.distance, m.error, static_cast<std::uint32_t>(word), m.within});
     return m;
   }
 
@@ -293,15 +293,15 @@ private:
     const bool forward = m_all[a].sig->structure_id <= m_all[b].sig->structure_id;
     const std::size_t lo = forward ? a : b, hi = forward ? b : a;
     auto& list = m_aligned[hi];
-    const alignment* known = nullptr;
+    const aligned_entry* known = nullptr;
     for (const auto& e : list)
-      if (e.other == lo) known = &e.value;
+      if (e.lo == lo) known = &e;
     if (known == nullptr) {
       const comparison full = measure(lo, hi);
-      list.push_back({static_cast<std::uint32_t>(lo), alignment{full.distance, full.rotation_deg, full.parcel_term, full.building_term, full.mirrored}});
-      known = &list.back().value;
+      list.push_back({full.distance, full.rotation_deg, full.parcel_term, full.building_term, static_cast<std::uint32_t>(lo), full.mirrored});
+      known = &list.back();
     }
-    const alignment& k = *known;
+    const aligned_entry& k = *known;
     comparison c;
     c.distance = k.distance;
     c.rotation_deg = k.rotation_deg;
@@ -311,11 +311,6 @@ private:
     if (!forward && !c.mirrored && c.rotation_deg != 0) c.rotation_deg = 360.0 - c.rotation_deg;
     return c;
   }
-  // What sampled_error needs of a comparison (the terms to the bit: they are doubles there too).
-  struct alignment {
-    double distance, rotation_deg, parcel_term, building_term;
-    bool mirrored;
-  };
 
   // ---- slots
   std::uint32_t find_class(std::uint32_t s) {
@@ -475,9 +470,9 @@ private:
     // The spectral lower bound decides that without a comparison, and keys the entry: the
     // comparisons wait until the entry reaches the top (most never do: one of the two classes
     // merges elsewhere first).
-    const measured* cached = nullptr;
+    const measured_entry* cached = nullptr;
     for (const auto& e : m_measured[B.rep])
-      if (e.other == A.rep) cached = &e.value;
+      if (e.word == A.rep) cached = &e;
     const double distance = cached != nullptr ? cached->distance
                                               : similarity::spectral_lower_bound(m_all[A.rep], m_all[B.rep], m_o.compare) * (1 - bound_slack);
     if (!(distance <= m_o.eps) && size > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) return;
@@ -917,13 +912,18 @@ private:
   // or two; a hash table keyed by the pair was a miss or two per lookup and a fifth of the
   // queue's time (std::unordered_map), or, open-addressed (tsl::robin_map), 1.8 GB more at the
   // 1 000 000-structure peak, its doubling table half empty.
-  template <class T>
-  struct entry {
-    std::uint32_t other;
-    T value;
+  // Flat, so the id sits in what would be padding: 24 and 40 bytes an entry.
+  struct measured_entry {
+    double distance, error;  // as in measured
+    std::uint32_t word;
+    bool within;
   };
-  using measured_entry = entry<measured>;
-  using aligned_entry = entry<alignment>;
+  struct aligned_entry {
+    double distance, rotation_deg, parcel_term, building_term;  // what sampled_error needs, to the bit
+    std::uint32_t lo;
+    bool mirrored;
+  };
+  static_assert(sizeof(measured_entry) == 24 && sizeof(aligned_entry) == 40);
   std::vector<std::vector<measured_entry>> m_measured;
   std::vector<std::vector<aligned_entry>> m_aligned;
 };
