@@ -309,6 +309,11 @@ std::string execute(const std::string& request_json, const progress& progress) {
   }
   if (cut) check_same_inputs(*cut, report["inputs"]);
   progress.report(0.8, "inputs summarised");
+  // Nothing reads the features as read from here on: the structures hold their own geometry,
+  // the rejected features a copy of theirs. At city scale the WKB is half a kilobyte a parcel,
+  // freed before the signatures and the queue are made in its place.
+  for (auto* layer : {read.parcels ? &*read.parcels : nullptr, read.buildings ? &*read.buildings : nullptr})
+    if (layer != nullptr) std::vector<io::vector_feature>().swap(layer->features);
 
   std::vector<double> areas;
   std::int64_t joined_count = 0, with_buildings = 0;
