@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <exception>
 #include <iterator>
@@ -16,6 +15,7 @@
 #include <unordered_map>
 
 #include "core/parallel.hpp"
+#include "core/stage_clock.hpp"
 #include "dictionary/cover.hpp"
 #include "similarity/neighbours.hpp"
 #include "similarity/sampled_error.hpp"
@@ -149,12 +149,8 @@ public:
     discovery out;
     if (n == 0) return out;
     if (!(m_o.eps > 0)) throw std::invalid_argument("eps must be greater than 0");
-    auto clock = std::chrono::steady_clock::now();
-    auto lap = [&](double& into) {
-      const auto now = std::chrono::steady_clock::now();
-      into = std::chrono::duration<double>(now - clock).count();
-      clock = now;
-    };
+    stage_clock clock;
+    auto lap = [&](double& into) { into = clock.lap(); };
     initialise(out);
     offer_merges(out);
     lap(out.stats.neighbours_s);

@@ -1,7 +1,6 @@
 #include "run/dictionary_run.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <memory>
 #include <mutex>
@@ -10,6 +9,7 @@
 
 #include "core/error.hpp"
 #include "core/parallel.hpp"
+#include "core/stage_clock.hpp"
 #include "dictionary/acquisition.hpp"
 #include "dictionary/discover.hpp"
 #include "dictionary/sites.hpp"
@@ -44,11 +44,6 @@ geom::point native_centroid(const geom::geos_context& geos, const GEOSGeometry* 
   return p;
 }
 
-// Seconds since `t`, for the report's "timing" (never written to the output: it varies).
-double seconds_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
-
 std::size_t geometry_bytes(const geom::geos_context& geos, const GEOSGeometry* g) { return g == nullptr ? 0 : geom::to_wkb(geos, g).size(); }
 
 }  // namespace
@@ -60,11 +55,8 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   const std::size_t n = structures.size();
   const int angles = p["angles"], oversample = p["oversample"], rings = p["rings"];
   json timing = json::object();
-  auto clock = std::chrono::steady_clock::now();
-  auto lap = [&](const char* stage) {
-    timing[stage] = seconds_since(clock);
-    clock = std::chrono::steady_clock::now();
-  };
+  stage_clock clock;
+  auto lap = [&](const char* stage) { timing[stage] = clock.lap(); };
 
   // Signatures and spectra, once per structure.
   progress.report(0.0, "signatures");

@@ -1,7 +1,6 @@
 #include "run/run.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <map>
 #include <optional>
 
@@ -13,6 +12,7 @@
 #include <sqlite3.h>
 
 #include "core/error.hpp"
+#include "core/stage_clock.hpp"
 #include "core/version.hpp"
 #include "geom/geos.hpp"
 #include "geom/metric_frame.hpp"
@@ -229,13 +229,9 @@ std::string execute(const std::string& request_json, const progress& progress) {
 
   // Stage seconds before the dictionary's own, for the report's dictionary.timing (never
   // written to the output: they vary).
-  auto clock = std::chrono::steady_clock::now();
+  stage_clock clock;
   json early_timing = json::object();
-  auto lap = [&](const char* stage) {
-    const auto now = std::chrono::steady_clock::now();
-    early_timing[stage] = std::chrono::duration<double>(now - clock).count();
-    clock = now;
-  };
+  auto lap = [&](const char* stage) { early_timing[stage] = clock.lap(); };
   inputs_read read;
   const double input_end = in.buildings ? 0.2 : 0.35;
   if (in.parcels) {
