@@ -261,13 +261,31 @@ private:
     double error = 0;     // the sampled error held to eps
     bool within = false;  // error within eps and admissible
   };
+  // The pair caches' entries (m_measured, m_aligned below). Flat, so the id sits in what would
+  // be padding: 24 and 40 bytes an entry.
+  struct measured_entry {
+    double distance, error;  // as in measured
+    std::uint32_t word;
+    bool within;
+  };
+  struct aligned_entry {
+    double distance, rotation_deg, parcel_term, building_term;  // what sampled_error needs, to the bit
+    std::uint32_t lo;
+    bool mirrored;
+  };
+  static_assert(sizeof(measured_entry) == 24 && sizeof(aligned_entry) == 40);
+
   measured pair(std::size_t word, std::size_t member) {
-    auto& list = m_measured[member];
-    for (const auto& e : list)
-      if (e.word == word) return {e.distance, e.error, e.within};
+    if (const measured_entry* e = measured_before(word, member)) return {e->distance, e->error, e->within};
     const measured m = judged(word, member, aligned(word, member));
-    list.push_back({m.distance, m.error, static_cast<std::uint32_t>(word), m.within});
+    m_measured[member].push_back({m.distance, m.error, static_cast<std::uint32_t>(word), m.within});
     return m;
+  }
+  // The pair's entry in the cache, or null if it was never measured.
+  const measured_entry* measured_before(std::size_t word, std::size_t member) const {
+    for (const auto& e : m_measured[member])
+      if (e.word == word) return &e;
+    return nullptr;
   }
 
   // The rule a member is held to under a word, given their alignment: its sampled error within
@@ -466,9 +484,7 @@ private:
     // The spectral lower bound decides that without a comparison, and keys the entry: the
     // comparisons wait until the entry reaches the top (most never do: one of the two classes
     // merges elsewhere first).
-    const measured_entry* cached = nullptr;
-    for (const auto& e : m_measured[B.rep])
-      if (e.word == A.rep) cached = &e;
+    const measured_entry* cached = measured_before(A.rep, B.rep);
     const double distance = cached != nullptr ? cached->distance
                                               : similarity::spectral_lower_bound(m_all[A.rep], m_all[B.rep], m_o.compare) * (1 - bound_slack);
     if (!(distance <= m_o.eps) && size > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) return;
@@ -908,18 +924,6 @@ private:
   // or two; a hash table keyed by the pair was a miss or two per lookup and a fifth of the
   // queue's time (std::unordered_map), or, open-addressed (tsl::robin_map), 1.8 GB more at the
   // 1 000 000-structure peak, its doubling table half empty.
-  // Flat, so the id sits in what would be padding: 24 and 40 bytes an entry.
-  struct measured_entry {
-    double distance, error;  // as in measured
-    std::uint32_t word;
-    bool within;
-  };
-  struct aligned_entry {
-    double distance, rotation_deg, parcel_term, building_term;  // what sampled_error needs, to the bit
-    std::uint32_t lo;
-    bool mirrored;
-  };
-  static_assert(sizeof(measured_entry) == 24 && sizeof(aligned_entry) == 40);
   std::vector<std::vector<measured_entry>> m_measured;
   std::vector<std::vector<aligned_entry>> m_aligned;
 };
