@@ -34,6 +34,10 @@ geom::local_shape place(const geom::local_shape& word_shape, const placement& p)
 
 namespace {
 
+// A ring GEOS can take as a polygon's: three corners and the closing point at least. Both the
+// polygons made for GEOS and the boundaries measured without it keep only these.
+bool polygon_ring(const std::vector<geom::point>& ring) { return ring.size() >= 4; }
+
 GEOSGeometry* ring_of(GEOSContextHandle_t h, const std::vector<geom::point>& pts) {
   GEOSCoordSequence* seq = GEOSCoordSeq_create_r(h, static_cast<unsigned>(pts.size()), 2);
   if (seq == nullptr) return nullptr;
@@ -46,12 +50,12 @@ geom::geometry_ptr multipolygon(const geom::geos_context& geos, const geom::loca
   const GEOSContextHandle_t h = geos.handle();
   std::vector<GEOSGeometry*> polygons;
   for (const auto& polygon : shape) {
-    if (polygon.shell.size() < 4) continue;
+    if (!polygon_ring(polygon.shell)) continue;
     GEOSGeometry* shell = ring_of(h, polygon.shell);
     if (shell == nullptr) continue;
     std::vector<GEOSGeometry*> holes;
     for (const auto& hole : polygon.holes)
-      if (hole.size() >= 4)
+      if (polygon_ring(hole))
         if (GEOSGeometry* r = ring_of(h, hole)) holes.push_back(r);
     GEOSGeometry* g = GEOSGeom_createPolygon_r(h, shell, holes.data(), static_cast<unsigned>(holes.size()));
     if (g != nullptr) polygons.push_back(g);
@@ -91,10 +95,10 @@ struct segment {
 template <class Fn>
 void for_each_ring(const geom::local_shape& shape, Fn&& fn) {
   for (const auto& polygon : shape) {
-    if (polygon.shell.size() < 4) continue;
+    if (!polygon_ring(polygon.shell)) continue;
     fn(polygon.shell);
     for (const auto& hole : polygon.holes)
-      if (hole.size() >= 4) fn(hole);
+      if (polygon_ring(hole)) fn(hole);
   }
 }
 
