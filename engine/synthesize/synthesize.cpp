@@ -68,9 +68,9 @@ std::vector<choice> synthesize(const std::vector<word>& words, const std::vector
   p.report(0.1, "signatures");
 
   std::vector<choice> out(parcels.size());
-  parallel_for(parcels.size(), o.threads, p.sub(0.1, 1.0), [&](std::size_t i) {
-    thread_local std::unique_ptr<geom::geos_context> own_geos;
-    if (!own_geos) own_geos = std::make_unique<geom::geos_context>();
+  // A GEOS context per thread: contexts are not shared between threads.
+  const auto own_context = [] { return std::make_unique<geom::geos_context>(); };
+  parallel_for_with(parcels.size(), o.threads, p.sub(0.1, 1.0), own_context, [&](const auto& own_geos, std::size_t i) {
     const auto& target = parcel_prepared[i];
     auto measured = [&](std::size_t w) {
       candidate c{0, w, similarity::compare(word_prepared[w], target, o.compare)};
