@@ -15,6 +15,8 @@
 #   URBANDICT_BENCH_DIR  cache and output folder (default /tmp/urbandict-bench)
 #   URBANDICT_CLI        the CLI to time (default build/plugin/cli/urbandict)
 #   URBANDICT_BENCH_EPS  --eps for build (default 1)
+#   URBANDICT_BENCH_LAYERS  "plots,buildings" (default) or "plots": the plots alone, for both the
+#                        copy and the build (the dictionary at scale in docs/benchmarks.md)
 # Logs of every step are kept in $URBANDICT_BENCH_DIR/logs/.
 set -euo pipefail
 
@@ -22,6 +24,11 @@ here="$(cd "$(dirname "$0")/.." && pwd)"
 cli="${URBANDICT_CLI:-$here/build/plugin/cli/urbandict}"
 bench="${URBANDICT_BENCH_DIR:-/tmp/urbandict-bench}"
 eps="${URBANDICT_BENCH_EPS:-1}"
+layers="${URBANDICT_BENCH_LAYERS:-plots,buildings}"
+case "$layers" in
+  plots,buildings | plots) ;;
+  *) echo "bench_e2e: URBANDICT_BENCH_LAYERS is '$layers', not 'plots,buildings' or 'plots'" >&2; exit 2 ;;
+esac
 src="$here/sample_gpkg/bubenec.gpkg"
 tiler="$here/scripts/make_tiled_city.py"
 seed=1
@@ -77,7 +84,7 @@ echo "  binaries $binaries"
 echo "  gdal     $(ogr2ogr --version | head -1)"
 echo "  machine  $(nproc) cores, ${cpu:-unknown CPU}, $(awk '/MemTotal/ {printf "%.0f GiB RAM", $2/1048576}' /proc/meminfo)"
 echo "  load     $(cut -d' ' -f1-3 /proc/loadavg) (1/5/15 min) at start"
-echo "  input    tiled copies of real Prague-Bubenec shapes ($src), EPSG:32633, seed $seed"
+echo "  input    tiled copies of real Prague-Bubenec shapes ($src), EPSG:32633, seed $seed, layers $layers"
 echo "  cache    $bench"
 echo
 
@@ -113,12 +120,17 @@ for n in "${sizes[@]}"; do
     /usr/bin/python3 "$tiler" "$src" --layer plots --buildings-layer buildings \
       --parcels "$n" --seed "$seed" -o "$city" 2>&1 | sed 's/^/  /' >&2
   fi
-  inputs=(--parcels "$city" --parcels-layer plots --buildings "$city" --buildings-layer buildings)
+  inputs=(--parcels "$city" --parcels-layer plots)
+  copied=(plots)
+  if [ "$layers" = plots,buildings ]; then
+    inputs+=(--buildings "$city" --buildings-layer buildings)
+    copied+=(buildings)
+  fi
 
   echo "size $n: ogr2ogr ..." >&2
   copy="$bench/out/ogr2ogr-$n.gpkg"
   rm -f "$copy"
-  run ogr2ogr "$bench/logs/ogr2ogr-$n.log" ogr2ogr -f GPKG "$copy" "$city" plots buildings
+  run ogr2ogr "$bench/logs/ogr2ogr-$n.log" ogr2ogr -f GPKG "$copy" "$city" "${copied[@]}"
   o_sec="$t_sec"
   rows+=("$n ogr2ogr $t_sec $t_kb")
 
