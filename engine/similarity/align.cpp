@@ -8,6 +8,7 @@
 
 #include <kissfft/kiss_fftr.h>
 
+#include "similarity/batch.hpp"
 #include "similarity/fft_plan.hpp"
 #include "similarity/image_signature.hpp"
 #include "similarity/sampled_error.hpp"
@@ -439,13 +440,27 @@ comparison compare(const prepared& a, const prepared& b, const compare_options& 
 
 double spectral_lower_bound(const prepared& a, const prepared& b, const compare_options& o) {
   const int n = a.sig->samples;
-  double sum = 0;
-  for (std::size_t f = 0; f < a.parcel_spectrum.size(); ++f) {
-    const bool edge = f == 0 || (n % 2 == 0 && static_cast<int>(f) == n / 2);
-    const double dp = static_cast<double>(a.parcel_magnitude[f]) - b.parcel_magnitude[f];
+  const std::size_t bins = a.parcel_spectrum.size();
+  // Each channel's sum over the bins at weight 2, in the vectorised kernels of batch.cpp (one
+  // scalar loop with a bin test, its additions in one chain, was a sixth of the dictionary's
+  // queue, which bounds every pair it offers); then the bins that count once (0 and N/2) give
+  // back their second copy. A channel absent on one side is the other's magnitudes against zero.
+  const float* pa = a.parcel_magnitude.data();
+  const float* pb = b.parcel_magnitude.data();
+  const float* ba = a.building_magnitude.empty() ? nullptr : a.building_magnitude.data();
+  const float* bb = b.building_magnitude.empty() ? nullptr : b.building_magnitude.data();
+  const double parcel = squared_difference(pa, pb, bins);
+  const double building = ba && bb ? squared_difference(ba, bb, bins) : ba ? sum_of_squares(ba, bins) : bb ? sum_of_squares(bb, bins) : 0.0;
+  double sum = 2.0 * (o.parcel_weight * parcel + o.building_weight * building);
+  auto count_once = [&](std::size_t f) {
+    const double dp = static_cast<double>(pa[f]) - pb[f];
     const double db = static_cast<double>(a.building_magnitude_at(f)) - b.building_magnitude_at(f);
-    sum += (edge ? 1.0 : 2.0) * (o.parcel_weight * dp * dp + o.building_weight * db * db);
-  }
+    sum -= o.parcel_weight * dp * dp + o.building_weight * db * db;
+  };
+  if (bins > 0) count_once(0);
+  const auto nyquist = static_cast<std::size_t>(n / 2);
+  if (n % 2 == 0 && nyquist > 0 && nyquist < bins) count_once(nyquist);
+  sum = std::max(0.0, sum);
   // The magnitudes are rounded to float, each by at most u |m| (u = 2^-24), so the distance
   // between the rounded vectors exceeds the true one by at most u (|m_a| + |m_b|) in the same
   // weighted norm (triangle inequality), and |m|^2 = n x (weighted energy) by Parseval. Taking

@@ -208,6 +208,18 @@ URBANDICT_KERNEL_CLONES
 double squared_difference(const double* a, const double* b, std::size_t n) { return squared_difference_of(a, b, n); }
 
 URBANDICT_KERNEL_CLONES
+double sum_of_squares(const float* a, std::size_t n) {
+  double acc[lanes] = {};
+  std::size_t i = 0;
+  for (; i + lanes <= n; i += lanes)
+    for (std::size_t j = 0; j < lanes; ++j) acc[j] += static_cast<double>(a[i + j]) * static_cast<double>(a[i + j]);
+  double sum = 0;
+  for (std::size_t j = 0; j < lanes; ++j) sum += acc[j];
+  for (; i < n; ++i) sum += static_cast<double>(a[i]) * static_cast<double>(a[i]);
+  return sum;
+}
+
+URBANDICT_KERNEL_CLONES
 void leaf_squared_differences(const double* query_prefix, const float* query_tail, const double* prefixes, const float* tails,
                               std::size_t count, std::size_t prefix_n, std::size_t prefix_stride, std::size_t tail_n, double* prefix_sums,
                               double* full_sums) {

@@ -47,6 +47,7 @@ void coarse_compare(const prepared& query, const spectrum_batch& batch, std::siz
 // machine, on every run).
 double squared_difference(const float* a, const float* b, std::size_t n);
 double squared_difference(const double* a, const double* b, std::size_t n);
+double sum_of_squares(const float* a, std::size_t n);
 // The same for `count` candidates stored one after another (their prefixes, `prefix_n`
 // doubles every `prefix_stride`, and their tails, `tail_n` floats each) against one query: each candidate's
 // sum over the prefix, and over prefix and tail. One call per k-d tree leaf, in place of two
