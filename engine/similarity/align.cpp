@@ -261,13 +261,16 @@ constexpr double newton_tolerance = 1e-6;
 // every point visited narrows a bracket [a, b] with X' >= 0 at a and X' <= 0 at b; a Newton
 // step that would leave it, or a point where X is not concave, bisects it instead). Ends at a
 // stationary point (a local maximum) or at an end of [lo, hi] when X climbs all the way there.
-// Sets *at_start to X(start), which the first pass computes anyway.
-double refine_peak(const product_spectrum& p, double start, double lo, double hi, double* at_start) {
+// Returns the last angle a pass was made at (once the next step would be below the tolerance,
+// that angle is within it of the peak), so that X there is known: *at_start and *at_end are X
+// at `start` and at the angle returned, which the first and the last pass computed anyway.
+double refine_peak(const product_spectrum& p, double start, double lo, double hi, double* at_start, double* at_end) {
   double a = lo, b = hi, alpha = start;
   bool a_seen = false, b_seen = false;  // whether the slope is known at a, at b
-  for (int i = 0; i < 60; ++i) {
+  for (int i = 0;; ++i) {
     const peak_slope s = slope_at(p, alpha);
     if (i == 0) *at_start = s.value;
+    *at_end = s.value;
     if (s.first > 0) {
       a = alpha;
       a_seen = true;
@@ -284,10 +287,9 @@ double refine_peak(const product_spectrum& p, double start, double lo, double hi
       // Bisect, but first look at an end of [lo, hi] not seen yet: the peak may be there.
       next = s.first > 0 ? (b_seen ? 0.5 * (a + b) : b) : (a_seen ? 0.5 * (a + b) : a);
     }
-    if (std::abs(next - alpha) < newton_tolerance || b - a < newton_tolerance) return next;
+    if (std::abs(next - alpha) < newton_tolerance || b - a < newton_tolerance || i == 59) return alpha;
     alpha = next;
   }
-  return alpha;
 }
 
 double height_difference(const signature& a, const signature& b) {
@@ -391,16 +393,20 @@ comparison compare_ordered(const prepared& a, const prepared& b, const compare_o
     // Refine around the peak to a continuous angle, in double, with every frequency. Newton
     // starts from the searched step itself, so its first pass also gives the correlation there.
     const double step = 2 * M_PI / k;
-    double at_peak = 0;
-    double alpha = refine_peak(p, peak * step, (peak - 1.0) * step, (peak + 1.0) * step, &at_peak);
-    // The correlation of each channel at the refined angle, from which the distance is taken:
-    // the distance returned is the true one at the rotation returned.
-    auto [parcel_x, building_x] = channel_correlations(a, b, mirrored, !skips_building(a, b, o), alpha);
+    double at_peak = 0, at_alpha = 0;
+    double alpha = refine_peak(p, peak * step, (peak - 1.0) * step, (peak + 1.0) * step, &at_peak, &at_alpha);
     // Never worse than the search's own best rotation (batch.hpp's upper bound relies on it).
-    if (at_peak > o.parcel_weight * parcel_x + o.building_weight * building_x) {
+    if (at_peak > at_alpha) {
       alpha = peak * step;
-      std::tie(parcel_x, building_x) = channel_correlations(a, b, mirrored, !skips_building(a, b, o), alpha);
+      at_alpha = at_peak;
     }
+    // The correlation of each channel at that angle, from which the distance is taken: the
+    // distance returned is the true one at the rotation returned. With the parcel channel
+    // alone, the refinement's own sum is its correlation times its weight (a pass saved, a
+    // fifth of a comparison); with both, each channel is summed from the spectra.
+    double parcel_x = 0, building_x = 0;
+    if (skips_building(a, b, o) && o.parcel_weight > 0) parcel_x = at_alpha / o.parcel_weight;
+    else std::tie(parcel_x, building_x) = channel_correlations(a, b, mirrored, !skips_building(a, b, o), alpha);
     const double parcel_sq = std::max(0.0, (a.parcel_energy + b.parcel_energy - 2 * parcel_x) / n);
     const double building_sq = std::max(0.0, (a.building_energy + b.building_energy - 2 * building_x) / n);
     double geometric = std::sqrt(o.parcel_weight * parcel_sq + o.building_weight * building_sq);
