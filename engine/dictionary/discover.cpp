@@ -592,7 +592,31 @@ private:
     if (offer_new_only) std::set_difference(gained.begin(), gained.end(), A.neighbours.begin(), A.neighbours.end(), std::back_inserter(offered));
     std::set_union(A.neighbours.begin(), A.neighbours.end(), gained.begin(), gained.end(), std::back_inserter(merged));
     A.neighbours = std::move(merged);
-    for (const std::uint32_t nb : offer_new_only ? offered : A.neighbours) offer_merge(a, nb);
+    const std::vector<std::uint32_t>& offers = offer_new_only ? offered : A.neighbours;
+    prefetch_offers(offers);
+    for (const std::uint32_t nb : offers) offer_merge(a, nb);
+  }
+
+  // offer_merge() reads, for each neighbour, its class, then its representative's spectra and
+  // pair cache: misses that each wait for the one before, a sixth of the queue's time (the
+  // bound's few hundred operations are not). Asked for all the neighbours first, stage by
+  // stage, the loads of one stage overlap. Only hints: nothing is read that would not be.
+  void prefetch_offers(const std::vector<std::uint32_t>& slots) {
+    for (const std::uint32_t s : slots) __builtin_prefetch(&m_classes[s]);
+    m_prefetch.clear();
+    for (const std::uint32_t s : slots) m_prefetch.push_back(m_classes[s].rep);
+    for (const std::uint32_t r : m_prefetch) {
+      __builtin_prefetch(&m_all[r]);
+      __builtin_prefetch(&m_measured[r]);
+    }
+    for (const std::uint32_t r : m_prefetch) {
+      const similarity::prepared& p = m_all[r];
+      __builtin_prefetch(p.sig);
+      __builtin_prefetch(m_measured[r].data());
+      // The first lines of the magnitudes; the hardware prefetcher follows the rest.
+      const char* m = reinterpret_cast<const char*>(p.parcel_magnitude.data());
+      for (std::size_t line = 0; line < 4; ++line) __builtin_prefetch(m + 64 * line);
+    }
   }
 
   // Neighbour slots as their live classes or clusters (`find`), ascending, once each, without
@@ -926,6 +950,7 @@ private:
   // 1 000 000-structure peak, its doubling table half empty.
   std::vector<std::vector<measured_entry>> m_measured;
   std::vector<std::vector<aligned_entry>> m_aligned;
+  std::vector<std::uint32_t> m_prefetch;  // prefetch_offers()'s representatives
 };
 
 }  // namespace
