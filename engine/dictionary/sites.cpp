@@ -27,8 +27,7 @@ std::vector<site> layer_sites(const geom::metric_frame& frame, const std::vector
   for (std::size_t i = 0; i < structures.size(); ++i) {
     double azimuth = 0, scale = 0;
     aeqd.Forward(lat0, lon0, structures[i].origin_lonlat.y, structures[i].origin_lonlat.x, out[i].x, out[i].y, azimuth, scale);
-    const auto& r = signatures[i].parcel_radius;
-    out[i].reach_m = r.empty() ? 0.0 : static_cast<double>(*std::max_element(r.begin(), r.end()));
+    out[i].reach_m = signatures[i].max_radius;
   }
   return out;
 }

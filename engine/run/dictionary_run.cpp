@@ -58,10 +58,19 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   stage_clock clock;
   auto lap = [&](const char* stage) { timing[stage] = clock.lap(); };
 
-  // Signatures and spectra, once per structure.
+  // Signatures and spectra, once per structure. From here on only the spectra are read
+  // (compare, the bound and the sampled error) and the largest ray (the sites, the image
+  // patches): each structure's rays, 4 KB of it, go as soon as its spectra are made, so they
+  // are never all held at once (at 1 000 000 structures, 4 GB), and the thread reuses their
+  // memory for the next structure's.
   progress.report(0.0, "signatures");
   std::vector<similarity::signature> sigs(n);
-  parallel_for(n, 0, progress, [&](std::size_t i) { sigs[i] = similarity::boundary_signature(structures[i], angles, oversample); });
+  std::vector<similarity::prepared> all(n);
+  parallel_for(n, 0, progress, [&](std::size_t i) {
+    sigs[i] = similarity::boundary_signature(structures[i], angles, oversample);
+    all[i] = similarity::prepare(sigs[i]);
+    similarity::release_rays(sigs[i]);
+  });
   progress.report(0.05, "signatures");
   dictionary::options o;
   o.compare = compare_options_from(p);
@@ -78,18 +87,11 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
       patches.push_back(images->sample(structures[i], sigs[i], angles, rings));
       if (i % 256 == 0) progress.report(0.05 + 0.1 * static_cast<double>(i) / static_cast<double>(n), "image signatures");
     }
+    for (std::size_t i = 0; i < n; ++i) all[i].image = &patches[i];
   }
-  std::vector<similarity::prepared> all(n);
-  parallel_for(n, 0, progress, [&](std::size_t i) {
-    all[i] = similarity::prepare(sigs[i]);
-    if (!patches.empty()) all[i].image = &patches[i];
-  });
 
   lap("signatures_s");
   const auto sites = dictionary::layer_sites(frame, structures, sigs);
-  // From here on only the spectra are read (compare, the bound and the sampled error): the
-  // rays, a third of a prepared structure's memory, can go.
-  for (auto& sig : sigs) similarity::release_rays(sig);
   const auto adjacency = dictionary::adjacency(geos, structures, p["adjacency_gap_m"].get<double>());
 
   lap("adjacency_s");

@@ -86,8 +86,7 @@ image_signature image_sampler::sample(const geom::structure& s, const signature&
   const std::size_t n = k_count * r_count;
   sig.values.assign(n, 0.0f);
   sig.valid.assign(n, 0);
-  double outer = 0;
-  for (float r : boundary.parcel_radius) outer = std::max(outer, static_cast<double>(r));
+  const double outer = boundary.max_radius;
   sig.outer_radius_m = outer;
   if (!(outer > 0) || !std::isfinite(outer)) return sig;
   sig.level = m_raster->level_for_step(outer / rings);

@@ -47,7 +47,7 @@ public:
                 const io::raster_source& raster, int band_or_0_for_luminance);
 
   // The patch of K = angles x R = rings samples around boundary.centroid (local frame of s),
-  // out to the largest of boundary.parcel_radius, read at the overview level matching the ring
+  // out to boundary.max_radius (its largest parcel ray), read at the overview level matching the ring
   // spacing, bilinear. Off-raster and nodata samples are masked (valid 0, value 0).
   image_signature sample(const geom::structure& s, const signature& boundary, int angles, int rings) const;
 

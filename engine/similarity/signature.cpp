@@ -145,6 +145,7 @@ signature boundary_signature(const geom::structure& s, int angles, int oversampl
       for (std::size_t j = 0; j < n; ++j) sig.building_radius[j] = std::max(sig.building_radius[j], static_cast<float>(building[j]));
     }
   sig.mean_radius = sum / static_cast<double>(n);
+  for (const float r : sig.parcel_radius) sig.max_radius = std::max(sig.max_radius, static_cast<double>(r));
   return sig;
 }
 

@@ -24,6 +24,7 @@ struct signature {
   std::vector<float> building_radius;  // N values, metres; 0 where a ray meets no building
   std::optional<double> height_m;
   double mean_radius = 0;              // mean of parcel_radius, metres
+  double max_radius = 0;               // largest of parcel_radius, metres (0 without rays); kept by release_rays
   geom::point centroid;                // area centroid in the structure's local frame
 };
 

@@ -2,6 +2,7 @@
 // height and floor fields.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include <ogrsf_frmts.h>
@@ -65,6 +66,24 @@ TEST(Signature, AllRaysEqualOneRayAtATime) {
     }
   }
   EXPECT_GT(rays, 1000000u);
+}
+
+// The largest parcel ray, which the sites and the image patches read after the build has
+// released the rays: the largest of them, to the bit, and still there once they are gone.
+TEST(Signature, LargestRayOutlivesTheRays) {
+  test::built_structures b;
+  test::build_structures(b, {test::sample_data("bubenec.gpkg"), "plots"}, {});
+  ASSERT_FALSE(b.result.structures.empty());
+  for (const auto& s : b.result.structures) {
+    similarity::signature sig = similarity::boundary_signature(s, 64, 8);
+    ASSERT_FALSE(sig.parcel_radius.empty());
+    const double largest = *std::max_element(sig.parcel_radius.begin(), sig.parcel_radius.end());
+    EXPECT_EQ(sig.max_radius, largest) << s.id;
+    EXPECT_GT(sig.max_radius, sig.mean_radius) << s.id;
+    similarity::release_rays(sig);
+    EXPECT_TRUE(sig.parcel_radius.empty() && sig.building_radius.empty());
+    EXPECT_EQ(sig.max_radius, largest) << s.id;
+  }
 }
 
 TEST(Signature, SameBuildingSameSignatureInEveryCrs) {
