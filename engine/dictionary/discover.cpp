@@ -288,6 +288,13 @@ private:
     return nullptr;
   }
 
+  // The pair (lo, hi)'s search in the cache, or null if it was never made (as measured_before).
+  const aligned_entry* aligned_before(std::size_t lo, std::size_t hi) const {
+    for (const auto& e : m_aligned[hi])
+      if (e.lo == lo) return &e;
+    return nullptr;
+  }
+
   // The rule a member is held to under a word, given their alignment: its sampled error within
   // eps, and admissible. No state: the parallel scans of finish() share it with the queue.
   measured judged(std::size_t word, std::size_t member, const comparison& c) const {
@@ -306,12 +313,10 @@ private:
   comparison aligned(std::size_t a, std::size_t b) {
     const bool forward = m_all[a].sig->structure_id <= m_all[b].sig->structure_id;
     const std::size_t lo = forward ? a : b, hi = forward ? b : a;
-    auto& list = m_aligned[hi];
-    const aligned_entry* known = nullptr;
-    for (const auto& e : list)
-      if (e.lo == lo) known = &e;
+    const aligned_entry* known = aligned_before(lo, hi);
     if (known == nullptr) {
       const comparison full = measure(lo, hi);
+      auto& list = m_aligned[hi];
       list.push_back({full.distance, full.rotation_deg, full.parcel_term, full.building_term, static_cast<std::uint32_t>(lo), full.mirrored});
       known = &list.back();
     }
