@@ -136,6 +136,7 @@ signature boundary_signature(const geom::structure& s, int angles, int oversampl
   double sum = 0;
   for (std::size_t j = 0; j < n; ++j) {
     sig.parcel_radius[j] = static_cast<float>(radius[j]);
+    sig.max_radius = std::max(sig.max_radius, static_cast<double>(sig.parcel_radius[j]));
     sum += radius[j];
   }
   // A building-only structure is its own shape: its building channel would repeat it.
@@ -145,7 +146,6 @@ signature boundary_signature(const geom::structure& s, int angles, int oversampl
       for (std::size_t j = 0; j < n; ++j) sig.building_radius[j] = std::max(sig.building_radius[j], static_cast<float>(building[j]));
     }
   sig.mean_radius = sum / static_cast<double>(n);
-  for (const float r : sig.parcel_radius) sig.max_radius = std::max(sig.max_radius, static_cast<double>(r));
   return sig;
 }
 
