@@ -188,6 +188,24 @@ peak_slope correlation_slope(const double* cr, const double* ci, const double* f
   return out;
 }
 
+// X alone at alpha: the pass that ends a refinement, which needs no derivatives.
+URBANDICT_ALIGN_CLONES
+double correlation_value(const double* cr, const double* ci, std::size_t bins, int n, double alpha) {
+  rotors r(alpha);
+  double v[lanes] = {};
+  for (std::size_t f0 = 0; f0 < bins; f0 += lanes) {
+    for (std::size_t j = 0; j < lanes; ++j) {
+      v[j] += cr[f0 + j] * r.re[j] - ci[f0 + j] * r.im[j];
+      const double next = r.re[j] * r.step_re - r.im[j] * r.step_im;
+      r.im[j] = r.re[j] * r.step_im + r.im[j] * r.step_re;
+      r.re[j] = next;
+    }
+  }
+  double out = 0;
+  for (std::size_t j = 0; j < lanes; ++j) out += v[j];
+  return out / n;
+}
+
 // Each channel's correlation X at alpha, from the spectra themselves, in one pass (with the
 // building channel only when `building`: a separate instance, so the loop has no branch;
 // inlined into each clone of channel_correlations, so that it is compiled for its target).
@@ -248,6 +266,8 @@ peak_slope slope_at(const product_spectrum& p, double alpha) {
   return correlation_slope(p.re.data(), p.im.data(), p.frequency.data(), p.bins, p.n, alpha);
 }
 
+double value_at(const product_spectrum& p, double alpha) { return correlation_value(p.re.data(), p.im.data(), p.bins, p.n, alpha); }
+
 // Newton stops once its step is below this (radians). Convergence is quadratic near the peak,
 // so the angle is then much closer than that, and the distance (always evaluated at the angle
 // returned) is off its minimum by a second-order amount. A finer tolerance only chases the
@@ -255,6 +275,12 @@ peak_slope slope_at(const product_spectrum& p, double alpha) {
 // noise (at 1e-8, a quarter of the steps turned into bisections). 1e-6 rad moves a point 100 m
 // from the centroid by 0.1 mm.
 constexpr double newton_tolerance = 1e-6;
+
+// A Newton step from a concave point below this (radians) is the last one: convergence is
+// quadratic, so the point it reaches is within about c x step^2 of the peak (c = |X^(3) / 2 X''|,
+// some tens per radian on real parcels), i.e. within the tolerance above, and a pass there
+// that would only confirm it is not made. Only X is computed at that point, a cheaper pass.
+constexpr double final_step = 1e-4;
 
 // A peak of the correlation in [lo, hi], from `start`: Newton's method on the analytic
 // derivatives, safeguarded by bisection on the sign of the slope (each pass gives the slope, so
@@ -283,11 +309,19 @@ double refine_peak(const product_spectrum& p, double start, double lo, double hi
     // Climbing all the way to an end of [lo, hi]: the peak on it is that end.
     if ((a == hi && s.first > 0) || (b == lo && s.first < 0)) return alpha;
     double next = s.second < 0 ? alpha - s.first / s.second : NAN;
-    if (!(next > a && next < b)) {
+    const bool newton = next > a && next < b;
+    if (!newton) {
       // Bisect, but first look at an end of [lo, hi] not seen yet: the peak may be there.
       next = s.first > 0 ? (b_seen ? 0.5 * (a + b) : b) : (a_seen ? 0.5 * (a + b) : a);
     }
     if (std::abs(next - alpha) < newton_tolerance || b - a < newton_tolerance || i == 59) return alpha;
+    if (newton && std::abs(next - alpha) < final_step) {
+      // The last step; should it not climb (rounding), the angle before it stands.
+      const double there = value_at(p, next);
+      if (!(there >= s.value)) return alpha;
+      *at_end = there;
+      return next;
+    }
     alpha = next;
   }
 }
