@@ -30,6 +30,15 @@ namespace {
 // bound. The k-d tree holds the first `prefix_bins` bins; the rest of the half spectrum is kept
 // beside it (as float) to refine a candidate's bound before its exact compare().
 //
+// Octave norms (RMS norm): the tree also holds, per channel, the Euclidean norm of the tail's
+// features in each octave of bins above the prefix ([16, 32), [32, 64), ... up to N/2 with the
+// default prefix). On a block of bins ||x - y|| >= | ||x|| - ||y|| |, so these coordinates too
+// count towards a lower bound, and the bins they stand for are then not counted again: the
+// cells' bounds, which had only the prefix, take in the high frequencies, where the shapes of
+// real parcels differ much (with a bound on the first 64 bins alone, a query of the 100 000
+// generated structures made 2.7 times as many comparisons), and a query opens fewer leaves. Not for the max norm, whose interpolation loss
+// (1 - cos(pi f / N), up to 1 at N/2) the tree's cells could not then bound.
+//
 // Rounding: compare() evaluates the squared distance as (E_a + E_b - 2 corr) / N, which loses
 // some 1e-15 (at worst 1e-13) of the energies to cancellation, so a distance near zero may come
 // out up to about 3e-7 of the RMS radius below the true one. Every bound is lowered by
@@ -132,7 +141,12 @@ public:
       heights_finite = heights_finite && std::isfinite(p.sig->height_m.value_or(0.0));
     }
     m_plain = o.units == error_units::metres && (!any_height || (o.height_weight == 0 && heights_finite));
-    m_dims = m_spectral + (m_height ? 1 : 0);
+    // The octaves of the tail, [bins, 2 bins), [2 bins, 4 bins), ..., the last one up to half.
+    std::vector<std::size_t> octaves{bins};
+    while (octaves.back() < half) octaves.push_back(std::min(half, 2 * octaves.back()));
+    m_norms = max_norm ? 0 : m_channels * (octaves.size() - 1);
+    m_height_at = m_spectral + m_norms;
+    m_dims = m_height_at + (m_height ? 1 : 0);
     const auto interpolation_loss = [&](std::size_t f) { return max_norm ? 1.0 - std::cos(M_PI * static_cast<double>(f) / n) : 0.0; };
     m_eta = interpolation_loss(bins - 1);
     m_sqrt_wp = std::sqrt(std::max(0.0, o.parcel_weight));
@@ -164,10 +178,21 @@ public:
         loss += eta * eta * (parcel * parcel + building * building);
         if (f + 1 == bins) m_loss_prefix[i] = std::sqrt(loss);
       }
+      // From the tail as stored (float), the features the refined bounds read too.
+      if (m_norms > 0)
+        for (std::size_t octave = 0; octave + 1 < octaves.size(); ++octave)
+          for (std::size_t channel = 0; channel < m_channels; ++channel) {
+            double e = 0;
+            for (std::size_t f = octaves[octave]; f < octaves[octave + 1]; ++f) {
+              const double t = tail[m_channels * (f - bins) + channel];
+              e += t * t;
+            }
+            row[m_spectral + m_channels * octave + channel] = std::sqrt(e);
+          }
       m_loss_full[i] = std::sqrt(loss);
       if (m_height) {
-        row[m_spectral] = o.height_weight * all[i].sig->height_m.value_or(0.0);
-        m_max_height_feature = std::max(m_max_height_feature, std::abs(row[m_spectral]));
+        row[m_height_at] = o.height_weight * all[i].sig->height_m.value_or(0.0);
+        m_max_height_feature = std::max(m_max_height_feature, std::abs(row[m_height_at]));
       }
       m_rms[i] = std::sqrt(std::max(0.0, (wp * all[i].parcel_energy + wb * all[i].building_energy) / n));
       m_max_rms = std::max(m_max_rms, m_rms[i]);
@@ -290,9 +315,11 @@ private:
   bool m_height = false;
   bool m_plain = false;  // metres, and the height term 0 for every pair
   std::size_t m_channels = 2, m_spectral = 0, m_dims = 0, m_tail = 0;
+  std::size_t m_norms = 0;      // octave norms, after the m_spectral prefix coordinates
+  std::size_t m_height_at = 0;  // the height coordinate's place, after them
   double m_slack = numeric_slack, m_eta = 0, m_sqrt_wp = 0;
   double m_max_rms = 0, m_max_height_feature = 0;
-  std::vector<double> m_values;              // n x dims: the tree's coordinates
+  std::vector<double> m_values;              // n x dims: the tree's coordinates (prefix, octave norms, height)
   std::vector<float> m_tails;                // n x m_tail: the other bins
   std::vector<double> m_loss_prefix, m_loss_full;  // max norm: the interpolation's loss on the prefix, on all bins
   std::vector<double> m_rms;                 // sqrt((w_p E_p + w_b E_b) / N)
