@@ -32,14 +32,16 @@ void move(OGRGeometry* g, double angle, double cx, double cy, double dx, double 
   test::move_rings(g, angle, cx, cy, dx, dy);
 }
 
-// The first `count` parcels of the tiled layer (whole copies of the block, the last one cut).
-std::string tiled_layer(std::size_t count) {
-  const std::string path = (std::filesystem::temp_directory_path() / ("urbandict-bench-tenerife-" + std::to_string(count) + ".gpkg")).string();
+// The first `count` parcels of a sample layer tiled (whole copies of the block, each turned by a
+// random angle, the last one cut), written once as the layer "parcels" of a GeoPackage.
+std::string tiled_layer(std::size_t count, const std::string& sample, const char* layer_name) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("urbandict-bench-" + sample + "-" + std::to_string(count) + ".gpkg")).string();
   if (std::filesystem::exists(path)) return path;
   GDALAllRegister();
-  GDALDataset* src = GDALDataset::Open(test::sample_data("tenerife.gpkg").c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
-  if (src == nullptr) throw std::runtime_error("cannot open the Tenerife sample");
-  OGRLayer* parcels = src->GetLayerByName("parcels");
+  GDALDataset* src = GDALDataset::Open(test::sample_data(sample + ".gpkg").c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  if (src == nullptr) throw std::runtime_error("cannot open the " + sample + " sample");
+  OGRLayer* parcels = src->GetLayerByName(layer_name);
   std::vector<std::unique_ptr<OGRGeometry>> originals;
   OGREnvelope block;
   for (auto& f : *parcels) {
@@ -84,15 +86,20 @@ struct signed_layer {
   std::vector<similarity::prepared> prepared;
 };
 
-// Structures, signatures (K 64 x 8) and spectra, made once per size; the structures themselves
-// are dropped once signed.
-const signed_layer& layer_of(std::size_t count) {
-  static std::map<std::size_t, std::unique_ptr<signed_layer>> cache;
-  auto& slot = cache[count];
+// The tiled samples: the Tenerife parcels (186 shapes) and the Bubenec plots (406), the source
+// of scripts/bench_e2e.sh's cities.
+enum source : std::int64_t { tenerife = 0, bubenec = 1 };
+
+// Structures, signatures (K 64 x 8) and spectra, made once per size and source; the structures
+// themselves are dropped once signed.
+const signed_layer& layer_of(std::size_t count, std::int64_t from = tenerife) {
+  static std::map<std::pair<std::size_t, std::int64_t>, std::unique_ptr<signed_layer>> cache;
+  auto& slot = cache[{count, from}];
   if (!slot) {
     slot = std::make_unique<signed_layer>();
     test::built_structures built;
-    test::build_structures(built, {tiled_layer(count), "parcels"}, {});
+    const std::string path = from == bubenec ? tiled_layer(count, "bubenec", "plots") : tiled_layer(count, "tenerife", "parcels");
+    test::build_structures(built, {path, "parcels"}, {});
     slot->sigs.reserve(built.result.structures.size());
     for (const auto& s : built.result.structures) slot->sigs.push_back(similarity::boundary_signature(s, 64));
     slot->prepared.reserve(slot->sigs.size());
@@ -107,9 +114,10 @@ double process_cpu_seconds() {
   return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
-// Args: structures, threads (0: the default, one per core once compare() is thread-safe).
+// Args: structures, threads (0: the default, one per core once compare() is thread-safe),
+// source (0 Tenerife, 1 Bubenec).
 void BM_ExactKnn(benchmark::State& state) {
-  const signed_layer& layer = layer_of(static_cast<std::size_t>(state.range(0)));
+  const signed_layer& layer = layer_of(static_cast<std::size_t>(state.range(0)), state.range(2));
   similarity::knn_options options;
   options.k = 32;
   options.threads = static_cast<int>(state.range(1));
@@ -127,9 +135,10 @@ void BM_ExactKnn(benchmark::State& state) {
   state.counters["queries_per_s"] = benchmark::Counter(n * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_ExactKnn)
-    ->Args({10000, 1})
-    ->Args({10000, 0})
-    ->Args({100000, 0})
+    ->Args({10000, 1, tenerife})
+    ->Args({10000, 0, tenerife})
+    ->Args({100000, 0, tenerife})
+    ->Args({100000, 0, bubenec})
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
