@@ -427,19 +427,39 @@ double kth_distance(const std::vector<found>& best, std::size_t k) {
   return best.size() == k ? best.back().n.distance : std::numeric_limits<double>::infinity();
 }
 
+// A comparison a query made that did not end among its k nearest, kept for the other structure's
+// query: the pair's distance and canonical rotation, as found keeps them.
+struct compared_pair {
+  double distance = 0;
+  double canonical_rotation = 0;
+  std::uint32_t index = 0;
+  bool mirrored = false;
+};
+
+// Comparisons beyond the k nearest that a finished query keeps: the nearest of them, which are
+// the ones the other structure's query is likely to need (its k-th distance is about the same).
+// Without them a fifth of the comparisons were made a second time, of pairs whose first query
+// had compared and dropped them; the nearest 16 hold about four fifths of what all of them
+// would save (on 100 000 tiled Tenerife parcels 37.5 -> 32.5 comparisons a query, all 31.3;
+// Bubenec plots 42.9 -> 37.2, all 35.0) for at most 384 bytes a structure while the search runs.
+constexpr std::size_t farther_kept = 16;
+
 // What finished queries leave for the others. d(a, b) = d(b, a) exactly (compare() aligns every
 // pair in structure-id order), so when q meets a candidate c whose own query has finished:
 // if q is among c's k nearest, the pair's comparison is there; if not, and c has k, then
-// d(q, c) >= c's k-th distance, a lower bound as good as any other. The results are the same
-// whichever queries have finished (a query being answered on another thread simply does not
-// count yet), so they do not depend on the threads; only the number of compare() calls does.
+// d(q, c) >= c's k-th distance, a lower bound as good as any other; and if that bound is not
+// enough, the comparison may still be among those c made and kept (farther_kept). The results
+// are the same whichever queries have finished (a query being answered on another thread
+// simply does not count yet), so they do not depend on the threads; only the number of
+// compare() calls does.
 struct finished_queries {
   const std::vector<std::vector<neighbour>>* results = nullptr;
   std::vector<std::vector<double>> canonical;  // per query, its neighbours' canonical rotations (NaN: not reusable)
+  std::vector<std::vector<compared_pair>> farther;  // per query, comparisons kept beyond the k nearest
   std::unique_ptr<std::atomic<bool>[]> done;   // set (release) once results[q] and canonical[q] are written
 
   explicit finished_queries(const std::vector<std::vector<neighbour>>& out)
-      : results(&out), canonical(out.size()), done(new std::atomic<bool>[out.size()]) {
+      : results(&out), canonical(out.size()), farther(out.size()), done(new std::atomic<bool>[out.size()]) {
     for (std::size_t i = 0; i < out.size(); ++i) done[i].store(false, std::memory_order_relaxed);
   }
 };
@@ -457,6 +477,7 @@ struct counters {
   std::size_t queries = 0;
   std::vector<entry> heap;         // the search's workspace, one per thread
   std::vector<found> best;         // likewise
+  std::vector<found> compared;     // likewise: the comparisons the query made
   std::mutex* serial = nullptr;    // held around compare() when it is not thread-safe
 };
 
@@ -503,6 +524,7 @@ public:
     std::vector<found>& best = c.best;
     best.clear();
     heap.clear();
+    c.compared.clear();
     if (k > 0 && !m_tree.nodes().empty()) search(q, k, best, c, p, shared);
     out.resize(best.size());
     for (std::size_t i = 0; i < best.size(); ++i) out[i] = best[i].n;
@@ -511,28 +533,48 @@ public:
       auto& rotations = shared->canonical[q];
       rotations.resize(best.size());
       for (std::size_t i = 0; i < best.size(); ++i) rotations[i] = best[i].reusable ? best[i].canonical_rotation : NAN;
+      keep_farther(k, best, c.compared, shared->farther[q]);
       shared->done[q].store(true, std::memory_order_release);
     }
     ++c.queries;
   }
 
 private:
+  // The nearest farther_kept of the comparisons that did not end among the k nearest (with
+  // fewer than k found, every comparison did), in (distance, index) order, the pairs of equal
+  // ids left out (they have no canonical order).
+  static void keep_farther(std::size_t k, const std::vector<found>& best, std::vector<found>& compared, std::vector<compared_pair>& out) {
+    if (best.size() < k) return;
+    const auto beyond = std::partition(compared.begin(), compared.end(), [&](const found& f) { return f.reusable && closer(best.back().n, f.n); });
+    const auto kept = compared.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(farther_kept, static_cast<std::size_t>(beyond - compared.begin())));
+    std::partial_sort(compared.begin(), kept, beyond, closer_found);
+    out.reserve(static_cast<std::size_t>(kept - compared.begin()));
+    for (auto f = compared.begin(); f != kept; ++f)
+      out.push_back({f->n.distance, f->canonical_rotation, static_cast<std::uint32_t>(f->n.index), f->n.mirrored});
+  }
+
   // What a finished query of j says about the pair (q, j): its comparison, or that it is
   // farther than `kth` (true), or nothing (false).
   bool from_finished(std::size_t q, std::uint32_t j, std::size_t k, double kth, std::vector<found>& best,
                      const finished_queries& shared) const {
     if (!shared.done[j].load(std::memory_order_acquire)) return false;
     const std::vector<neighbour>& theirs = (*shared.results)[j];
+    auto reuse = [&](double distance, double canonical, bool mirrored) {
+      const bool q_is_lower = m_all[q].sig->structure_id < m_all[j].sig->structure_id;
+      offer(best, k, found{oriented(j, distance, canonical, mirrored, q_is_lower), canonical, true});
+      return true;
+    };
     for (std::size_t i = 0; i < theirs.size(); ++i) {
       if (theirs[i].index != q) continue;
       const double canonical = shared.canonical[j][i];
       if (std::isnan(canonical)) return false;  // same ids: no canonical order, compare afresh
-      const bool q_is_lower = m_all[q].sig->structure_id < m_all[j].sig->structure_id;
-      offer(best, k, found{oriented(j, theirs[i].distance, canonical, theirs[i].mirrored, q_is_lower), canonical, true});
-      return true;
+      return reuse(theirs[i].distance, canonical, theirs[i].mirrored);
     }
     // Not among j's k nearest: d(q, j) >= j's k-th distance (ties go by index, so equal is possible).
-    return theirs.size() == k && theirs.back().distance > kth;
+    if (theirs.size() == k && theirs.back().distance > kth) return true;
+    for (const compared_pair& f : shared.farther[j])
+      if (f.index == q) return reuse(f.distance, f.canonical_rotation, f.mirrored);
+    return false;
   }
 
   void search(std::size_t q, std::size_t k, std::vector<found>& best, counters& c, const progress& p,
@@ -549,7 +591,9 @@ private:
       if (top.key > kth) break;
       if (top.is_point) {
         if (shared != nullptr && from_finished(q, top.id, k, kth, best, *shared)) continue;
-        offer(best, k, exact_found(q, top.id, m_all, m_o.compare, c, p));
+        const found f = exact_found(q, top.id, m_all, m_o.compare, c, p);
+        if (shared != nullptr) c.compared.push_back(f);
+        offer(best, k, f);
         continue;
       }
       const kd_tree::node& n = m_tree.nodes()[top.id];
