@@ -137,12 +137,29 @@ void fill_products(product_spectrum& p, const prepared& a, const prepared& b, co
     }
 }
 
+// e^{i alpha}, as (cos alpha, sin alpha).
+struct turn {
+  double c = 1, s = 0;
+  static turn of(double alpha) { return {std::cos(alpha), std::sin(alpha)}; }
+  // e^{i (alpha + delta)} from this one: for the small steps of a refinement, e^{i delta} by its
+  // Taylor series (to delta^12 / 12!, below 1e-17 for |delta| < 0.125, where a step of K = 64
+  // is 0.098), a few multiplications where cos and sin were a twelfth of a comparison.
+  turn by(double delta, double alpha_after) const {
+    if (!(std::abs(delta) < 0.125)) return of(alpha_after);
+    const double d2 = delta * delta;
+    const double cd = 1 - d2 / 2 * (1 - d2 / 12 * (1 - d2 / 30 * (1 - d2 / 56 * (1 - d2 / 90 * (1 - d2 / 132)))));
+    const double sd = delta * (1 - d2 / 6 * (1 - d2 / 20 * (1 - d2 / 42 * (1 - d2 / 72 * (1 - d2 / 110)))));
+    return {c * cd - s * sd, s * cd + c * sd};
+  }
+};
+
 // e^{i j alpha} for j < lanes, and e^{i lanes alpha}, the step of every lane.
 struct rotors {
   double re[lanes], im[lanes];
   double step_re, step_im;
-  explicit rotors(double alpha) {
-    const double c = std::cos(alpha), s = std::sin(alpha);
+  explicit rotors(double alpha) : rotors(turn::of(alpha)) {}
+  explicit rotors(turn t) {
+    const double c = t.c, s = t.s;
     re[0] = 1.0;
     im[0] = 0.0;
     for (std::size_t j = 1; j < lanes; ++j) {
@@ -160,7 +177,7 @@ struct peak_slope {
 
 // X and its first two derivatives at alpha, in one pass over a product spectrum.
 URBANDICT_ALIGN_CLONES
-peak_slope correlation_slope(const double* cr, const double* ci, const double* frequency, std::size_t bins, int n, double alpha) {
+peak_slope correlation_slope(const double* cr, const double* ci, const double* frequency, std::size_t bins, int n, turn alpha) {
   rotors r(alpha);
   double v[lanes] = {}, d1[lanes] = {}, d2[lanes] = {};
   for (std::size_t f0 = 0; f0 < bins; f0 += lanes) {
@@ -190,7 +207,7 @@ peak_slope correlation_slope(const double* cr, const double* ci, const double* f
 
 // X alone at alpha: the pass that ends a refinement, which needs no derivatives.
 URBANDICT_ALIGN_CLONES
-double correlation_value(const double* cr, const double* ci, std::size_t bins, int n, double alpha) {
+double correlation_value(const double* cr, const double* ci, std::size_t bins, int n, turn alpha) {
   rotors r(alpha);
   double v[lanes] = {};
   for (std::size_t f0 = 0; f0 < bins; f0 += lanes) {
@@ -262,11 +279,11 @@ std::pair<double, double> channel_correlations(const prepared& a, const prepared
   return building ? channel_correlations_of<true>(a, b, mirrored, alpha) : channel_correlations_of<false>(a, b, mirrored, alpha);
 }
 
-peak_slope slope_at(const product_spectrum& p, double alpha) {
+peak_slope slope_at(const product_spectrum& p, turn alpha) {
   return correlation_slope(p.re.data(), p.im.data(), p.frequency.data(), p.bins, p.n, alpha);
 }
 
-double value_at(const product_spectrum& p, double alpha) { return correlation_value(p.re.data(), p.im.data(), p.bins, p.n, alpha); }
+double value_at(const product_spectrum& p, turn alpha) { return correlation_value(p.re.data(), p.im.data(), p.bins, p.n, alpha); }
 
 // Newton stops once its step is below this (radians). Convergence is quadratic near the peak,
 // so the angle is then much closer than that, and the distance (always evaluated at the angle
@@ -290,11 +307,11 @@ constexpr double final_step = 1e-4;
 // Returns the last angle a pass was made at (once the next step would be below the tolerance,
 // that angle is within it of the peak), so that X there is known: *at_start and *at_end are X
 // at `start` and at the angle returned, which the first and the last pass computed anyway.
-double refine_peak(const product_spectrum& p, double start, double lo, double hi, double* at_start, double* at_end) {
+double refine_peak(const product_spectrum& p, double start, turn at, double lo, double hi, double* at_start, double* at_end) {
   double a = lo, b = hi, alpha = start;
   bool a_seen = false, b_seen = false;  // whether the slope is known at a, at b
   for (int i = 0;; ++i) {
-    const peak_slope s = slope_at(p, alpha);
+    const peak_slope s = slope_at(p, at);
     if (i == 0) *at_start = s.value;
     *at_end = s.value;
     if (s.first > 0) {
@@ -317,13 +334,46 @@ double refine_peak(const product_spectrum& p, double start, double lo, double hi
     if (std::abs(next - alpha) < newton_tolerance || b - a < newton_tolerance || i == 59) return alpha;
     if (newton && std::abs(next - alpha) < final_step) {
       // The last step; should it not climb (rounding), the angle before it stands.
-      const double there = value_at(p, next);
+      const double there = value_at(p, at.by(next - alpha, next));
       if (!(there >= s.value)) return alpha;
       *at_end = there;
       return next;
     }
+    at = at.by(next - alpha, next);
     alpha = next;
   }
+}
+
+// What std::max_element finds (the first of the largest values), with the maximum taken in
+// `lanes` independent lanes first: its one chain of compare-and-branch over the K values was a
+// twentieth of a comparison.
+URBANDICT_ALIGN_CLONES
+int first_largest(const float* v, std::size_t n) {
+  float largest = n > 0 ? v[0] : 0.0f;
+  std::size_t i = 0;
+  if (n >= lanes) {
+    float lane[lanes];
+    for (std::size_t j = 0; j < lanes; ++j) lane[j] = v[j];
+    for (i = lanes; i + lanes <= n; i += lanes)
+      for (std::size_t j = 0; j < lanes; ++j) lane[j] = std::max(lane[j], v[i + j]);
+    for (std::size_t j = 0; j < lanes; ++j) largest = std::max(largest, lane[j]);
+  }
+  for (; i < n; ++i) largest = std::max(largest, v[i]);
+  for (i = 0; i < n; ++i)
+    if (!(v[i] < largest)) return static_cast<int>(i);
+  return 0;
+}
+
+// e^{i s 2 pi / K} for the K steps of the search, where every refinement starts: the same
+// numbers as turn::of(s x step), made once per thread and K.
+const std::vector<turn>& step_turns(int k) {
+  thread_local std::vector<turn> turns;
+  if (turns.size() != static_cast<std::size_t>(k)) {
+    const double step = 2 * M_PI / k;
+    turns.resize(static_cast<std::size_t>(k));
+    for (int i = 0; i < k; ++i) turns[static_cast<std::size_t>(i)] = turn::of(i * step);
+  }
+  return turns;
 }
 
 double height_difference(const signature& a, const signature& b) {
@@ -405,7 +455,7 @@ comparison compare_ordered(const prepared& a, const prepared& b, const compare_o
       low[f] = {static_cast<float>(w * p.re[f]), static_cast<float>(w * p.im[f])};
     }
     kiss_fftri(fft_plan(k, true), low.data(), correlation.data());
-    auto peak = static_cast<int>(std::max_element(correlation.begin(), correlation.end()) - correlation.begin());
+    auto peak = first_largest(correlation.data(), correlation.size());
     const bool with_image = o.image_weight > 0 && a.image != nullptr && b.image != nullptr;
     std::vector<std::optional<double>> image_at;
     if (with_image) {
@@ -428,7 +478,7 @@ comparison compare_ordered(const prepared& a, const prepared& b, const compare_o
     // starts from the searched step itself, so its first pass also gives the correlation there.
     const double step = 2 * M_PI / k;
     double at_peak = 0, at_alpha = 0;
-    double alpha = refine_peak(p, peak * step, (peak - 1.0) * step, (peak + 1.0) * step, &at_peak, &at_alpha);
+    double alpha = refine_peak(p, peak * step, step_turns(k)[static_cast<std::size_t>(peak)], (peak - 1.0) * step, (peak + 1.0) * step, &at_peak, &at_alpha);
     // Never worse than the search's own best rotation (batch.hpp's upper bound relies on it).
     if (at_peak > at_alpha) {
       alpha = peak * step;
