@@ -86,7 +86,9 @@ double kth_distance(const std::vector<neighbour>& best, std::size_t k) {
   return best.size() == k ? best.back().distance : std::numeric_limits<double>::infinity();
 }
 
-neighbour as_neighbour(std::size_t index, const comparison& c) { return {index, c.distance, c.rotation_deg, c.mirrored}; }
+neighbour as_neighbour(std::size_t index, const comparison& c) {
+  return {.index = static_cast<std::uint32_t>(index), .mirrored = c.mirrored, .distance = c.distance, .rotation_deg = c.rotation_deg};
+}
 
 // As align.cpp computes them, so that bounds and distances share the same numbers.
 double height_term(const signature& a, const signature& b, const compare_options& o) {
@@ -101,6 +103,8 @@ double pair_scale(const signature& a, const signature& b, const compare_options&
 }
 
 void check_inputs(const std::vector<prepared>& all) {
+  // Structures are numbered in 32 bits (the tree, the heap and the lists).
+  if (all.size() > std::numeric_limits<std::uint32_t>::max()) throw std::invalid_argument("more than 2^32 - 1 structures");
   for (std::size_t i = 0; i < all.size(); ++i) {
     if (all[i].sig == nullptr) throw std::invalid_argument("structure " + std::to_string(i) + " has no signature");
     if (all[i].sig->samples != all.front().sig->samples || all[i].sig->angles != all.front().sig->angles)
@@ -469,7 +473,7 @@ struct finished_queries {
 neighbour oriented(std::size_t j, double distance, double canonical_rotation, bool mirrored, bool q_is_lower) {
   double rotation = canonical_rotation;
   if (!q_is_lower && !mirrored && rotation != 0) rotation = 360.0 - rotation;
-  return {j, distance, rotation, mirrored};
+  return {.index = static_cast<std::uint32_t>(j), .mirrored = mirrored, .distance = distance, .rotation_deg = rotation};
 }
 
 struct counters {

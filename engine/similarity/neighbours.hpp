@@ -13,6 +13,7 @@
 // Size-window method (the paper's section 5 option, approximate): structures sorted by mean
 // radius, each compared only with the `window` structures on either side in that order.
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "core/progress.hpp"
@@ -20,11 +21,13 @@
 
 namespace urbandict::similarity {
 
+// 24 bytes (index and flag side by side): the lists hold k of them for every structure, at
+// city scale a large part of the memory while the search runs.
 struct neighbour {
-  std::size_t index = 0;       // into the `all` vector
+  std::uint32_t index = 0;     // into the `all` vector
+  bool mirrored = false;       // the alignment of compare(all[query], all[index], options.compare)
   double distance = 0;         // compare(all[query], all[index], options.compare).distance
-  double rotation_deg = 0;     // and its alignment
-  bool mirrored = false;
+  double rotation_deg = 0;     // and its rotation
 };
 
 struct knn_options {

@@ -57,7 +57,7 @@ std::vector<neighbour> brute_row(std::size_t q, const std::vector<similarity::pr
   for (std::size_t j = 0; j < all.size(); ++j) {
     if (j == q) continue;
     const auto c = similarity::compare(all[q], all[j], o);
-    row.push_back({j, c.distance, c.rotation_deg, c.mirrored});
+    row.push_back({.index = static_cast<std::uint32_t>(j), .mirrored = c.mirrored, .distance = c.distance, .rotation_deg = c.rotation_deg});
   }
   std::sort(row.begin(), row.end(), closer);
   return row;
