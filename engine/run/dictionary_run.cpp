@@ -65,10 +65,11 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   // memory for the next structure's.
   progress.report(0.0, "signatures");
   std::vector<similarity::signature> sigs(n);
+  const similarity::spectrum_pool spectra(n, angles * oversample);  // the parcel channels, outliving `all`
   std::vector<similarity::prepared> all(n);
   parallel_for(n, 0, progress, [&](std::size_t i) {
     sigs[i] = similarity::boundary_signature(structures[i], angles, oversample);
-    all[i] = similarity::prepare(sigs[i]);
+    all[i] = similarity::prepare(sigs[i], spectra.slot(i));
     similarity::release_rays(sigs[i]);
   });
   progress.report(0.05, "signatures");

@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <new>
 #include <stdexcept>
 #include <tuple>
+
+#include <sys/mman.h>
 
 #include <kissfft/kiss_fftr.h>
 
@@ -18,18 +21,9 @@ namespace {
 
 using cpx = std::complex<double>;
 
-std::vector<std::complex<float>> spectrum(const std::vector<float>& samples) {
-  const int n = static_cast<int>(samples.size());
-  std::vector<kiss_fft_cpx> out(static_cast<std::size_t>(n / 2 + 1));
-  kiss_fftr(fft_plan(n, false), samples.data(), out.data());
-  std::vector<std::complex<float>> s(out.size());
-  for (std::size_t i = 0; i < out.size(); ++i) s[i] = std::complex<float>(out[i].r, out[i].i);
-  return s;
-}
-
 // Sum of squares of the samples, by Parseval from the half spectrum, so that distances and
 // the lower bound rest on the same (single-precision) spectra and the bound holds exactly.
-double parseval_energy(const std::vector<std::complex<float>>& spectrum, int n) {
+double parseval_energy(std::span<const std::complex<float>> spectrum, int n) {
   double e = 0;
   for (std::size_t f = 0; f < spectrum.size(); ++f) {
     const bool edge = f == 0 || (n % 2 == 0 && static_cast<int>(f) == n / 2);
@@ -412,22 +406,97 @@ kiss_fftr_cfg fft_plan(int n, bool inverse) {
   return cfg;
 }
 
-prepared prepare(const signature& sig) {
+namespace {
+
+// A span of `count` values of type T at `offset` floats into `base`.
+template <class T>
+std::span<const T> floats_as(const float* base, std::size_t offset, std::size_t count) {
+  return {reinterpret_cast<const T*>(base + offset), count};
+}
+
+// A span moved from one buffer to the same place in another, when it points into the first.
+template <class T>
+std::span<const T> rebound(std::span<const T> s, const std::vector<float>& from, const std::vector<float>& to) {
+  const auto* p = reinterpret_cast<const float*>(s.data());
+  if (s.empty() || from.empty() || p < from.data() || p >= from.data() + from.size()) return s;
+  return floats_as<T>(to.data(), static_cast<std::size_t>(p - from.data()), s.size());
+}
+
+// The half spectrum of the rays into out[0 .. 2 half) (interleaved real and imaginary floats,
+// the layout of std::complex<float>) and its magnitudes into out[2 half .. 3 half).
+void spectrum_and_magnitudes(const std::vector<float>& rays, float* out) {
+  const int n = static_cast<int>(rays.size());
+  const std::size_t half = static_cast<std::size_t>(n / 2 + 1);
+  thread_local std::vector<kiss_fft_cpx> bins;
+  bins.resize(half);
+  kiss_fftr(fft_plan(n, false), rays.data(), bins.data());
+  for (std::size_t f = 0; f < half; ++f) {
+    out[2 * f] = bins[f].r;
+    out[2 * f + 1] = bins[f].i;
+    out[2 * half + f] = static_cast<float>(std::abs(cpx(bins[f].r, bins[f].i)));
+  }
+}
+
+}  // namespace
+
+prepared::prepared(const prepared& other)
+    : sig(other.sig), image(other.image), parcel_spectrum(other.parcel_spectrum), building_spectrum(other.building_spectrum),
+      parcel_magnitude(other.parcel_magnitude), building_magnitude(other.building_magnitude), parcel_energy(other.parcel_energy),
+      building_energy(other.building_energy), owned(other.owned) {
+  parcel_spectrum = rebound(parcel_spectrum, other.owned, owned);
+  building_spectrum = rebound(building_spectrum, other.owned, owned);
+  parcel_magnitude = rebound(parcel_magnitude, other.owned, owned);
+  building_magnitude = rebound(building_magnitude, other.owned, owned);
+}
+
+prepared& prepared::operator=(const prepared& other) {
+  if (this != &other) *this = prepared(other);
+  return *this;
+}
+
+spectrum_pool::spectrum_pool(std::size_t structures, int samples) : m_stride(3 * static_cast<std::size_t>(samples / 2 + 1)) {
+  m_bytes = structures * m_stride * sizeof(float);
+  if (m_bytes == 0) return;
+  void* p = mmap(nullptr, m_bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (p == MAP_FAILED) throw std::bad_alloc();
+  // Advice only: without transparent huge pages the pool is ordinary memory.
+  madvise(p, m_bytes, MADV_HUGEPAGE);
+  m_data = static_cast<float*>(p);
+}
+
+spectrum_pool::~spectrum_pool() {
+  if (m_data != nullptr) munmap(m_data, m_bytes);
+}
+
+prepared prepare(const signature& sig, float* parcel_storage) {
   prepared p;
   p.sig = &sig;
-  p.parcel_spectrum = spectrum(sig.parcel_radius);
-  p.building_spectrum = spectrum(sig.building_radius);
-  // Sized exactly (push_back would leave up to twice the room). Single precision: the bound
-  // allows for the rounding (spectral_lower_bound).
-  p.parcel_magnitude.reserve(p.parcel_spectrum.size());
-  p.building_magnitude.reserve(p.building_spectrum.size());
-  for (const auto& v : p.parcel_spectrum) p.parcel_magnitude.push_back(static_cast<float>(std::abs(cpx(v))));
-  for (const auto& v : p.building_spectrum) p.building_magnitude.push_back(static_cast<float>(std::abs(cpx(v))));
-  p.parcel_energy = parseval_energy(p.parcel_spectrum, sig.samples);
-  p.building_energy = parseval_energy(p.building_spectrum, sig.samples);
-  if (p.building_energy == 0) {
-    std::vector<std::complex<float>>().swap(p.building_spectrum);
-    std::vector<float>().swap(p.building_magnitude);
+  const bool pooled = parcel_storage != nullptr;
+  const std::size_t half = sig.parcel_radius.size() / 2 + 1;
+  // The building channel first, in this thread's scratch: it is kept only if it is not all
+  // zeros, and the structure's own memory is then allocated once, at its size.
+  thread_local std::vector<float> building;
+  const std::size_t building_half = sig.building_radius.size() / 2 + 1;
+  double building_energy = 0;
+  if (!sig.building_radius.empty()) {
+    building.resize(3 * building_half);
+    spectrum_and_magnitudes(sig.building_radius, building.data());
+    building_energy = parseval_energy(floats_as<std::complex<float>>(building.data(), 0, building_half), static_cast<int>(sig.building_radius.size()));
+  }
+  const bool buildings = building_energy != 0;
+  p.owned.resize((pooled ? 0 : 3 * half) + (buildings ? 3 * building_half : 0));
+  // Single precision: the bound allows for the rounding (spectral_lower_bound).
+  float* parcel = pooled ? parcel_storage : p.owned.data();
+  spectrum_and_magnitudes(sig.parcel_radius, parcel);
+  p.parcel_spectrum = floats_as<std::complex<float>>(parcel, 0, half);
+  p.parcel_magnitude = floats_as<float>(parcel, 2 * half, half);
+  p.parcel_energy = parseval_energy(p.parcel_spectrum, static_cast<int>(sig.parcel_radius.size()));
+  if (buildings) {
+    float* kept = p.owned.data() + (pooled ? 0 : 3 * half);
+    std::copy(building.begin(), building.end(), kept);
+    p.building_spectrum = floats_as<std::complex<float>>(kept, 0, building_half);
+    p.building_magnitude = floats_as<float>(kept, 2 * building_half, building_half);
+    p.building_energy = building_energy;
   }
   return p;
 }

@@ -7,7 +7,9 @@
 // angle through the full spectra of the N dense rays, since a 64-step search leaves up to 2.8
 // degrees of error that costs real parcels their match.
 #include <complex>
+#include <cstddef>
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "similarity/signature.hpp"
@@ -37,12 +39,20 @@ struct prepared {
   const image_signature* image = nullptr;  // the polar image patch (K angles), when there is a raster
   // N/2 + 1 bins (real FFT of the N rays). KISS FFT is single precision here, so the spectra
   // are floats exactly: kept as floats (half the memory), and every use reads them into double.
-  std::vector<std::complex<float>> parcel_spectrum;
-  std::vector<std::complex<float>> building_spectrum;
-  std::vector<float> parcel_magnitude;     // |spectrum| per bin, for the rotation-invariant bound
-  std::vector<float> building_magnitude;
+  // They live in `owned`, or in a spectrum_pool when one was given to prepare().
+  std::span<const std::complex<float>> parcel_spectrum;
+  std::span<const std::complex<float>> building_spectrum;
+  std::span<const float> parcel_magnitude;  // |spectrum| per bin, for the rotation-invariant bound
+  std::span<const float> building_magnitude;
   double parcel_energy = 0;    // sum of squares
   double building_energy = 0;
+  std::vector<float> owned;    // the floats the spans above point into, when not into a pool
+
+  prepared() = default;
+  prepared(prepared&&) noexcept = default;  // a moved vector keeps its buffer: the spans stay good
+  prepared& operator=(prepared&&) noexcept = default;
+  prepared(const prepared& other);          // the copy's spans point into its own copy
+  prepared& operator=(const prepared& other);
 
   // A structure without buildings keeps no building spectrum or magnitudes (they would be all
   // zeros: a third of its memory); these read its bins as the zeros they are.
@@ -50,7 +60,29 @@ struct prepared {
   float building_magnitude_at(std::size_t f) const { return building_magnitude.empty() ? 0.0f : building_magnitude[f]; }
 };
 
-prepared prepare(const signature& sig);
+// One block of memory for the parcel channels (spectrum and magnitudes, 3 (N/2 + 1) floats) of
+// many structures, asked of the kernel in 2 MiB pages where it allows them (madvise). Held one
+// vector each, the spectra took a quarter more than their size (the allocator's size classes
+// round 2 056 and 1 028 bytes up to 2 560 and 1 280) and were spread over the heap; comparisons
+// read them at random, the whole city's, and 4 KiB pages made a TLB miss of nearly every one.
+class spectrum_pool {
+public:
+  spectrum_pool(std::size_t structures, int samples);
+  ~spectrum_pool();
+  spectrum_pool(const spectrum_pool&) = delete;
+  spectrum_pool& operator=(const spectrum_pool&) = delete;
+  float* slot(std::size_t i) const { return m_data + i * m_stride; }  // floats_per_structure() of them
+  std::size_t floats_per_structure() const { return m_stride; }
+
+private:
+  std::size_t m_stride = 0;
+  std::size_t m_bytes = 0;
+  float* m_data = nullptr;
+};
+
+// The spectra of one structure. With `parcel_storage` (a pool's slot), its parcel channel is
+// written there; everything else in the prepared structure's own memory.
+prepared prepare(const signature& sig, float* parcel_storage = nullptr);
 
 struct comparison {
   double distance = 0;          // the combined dissimilarity (metres, or relative)

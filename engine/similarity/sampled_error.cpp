@@ -6,6 +6,7 @@
 #include <memory>
 #include <stdexcept>
 #include <type_traits>
+#include <span>
 #include <vector>
 
 #include <kissfft/kiss_fftr.h>
@@ -57,7 +58,7 @@ struct turn_table {
 // B_f - A_f e^{-i f alpha} (conj(A_f) when mirrored), scaled by 1 / n for KISS FFT's inverse.
 // In plain doubles: std::complex<double> products go through libgcc's __muldc3 (for its
 // infinity rules), which with the sincos of every bin made this loop most of sampled_error.
-void residual_channel(const std::vector<std::complex<float>>& a, const std::vector<std::complex<float>>& b, int n, const turn_table& turn,
+void residual_channel(std::span<const std::complex<float>> a, std::span<const std::complex<float>> b, int n, const turn_table& turn,
                       bool mirrored, std::vector<float>& out) {
   out.resize(static_cast<std::size_t>(n));
   // Both absent (two structures without buildings): the residual is zero, no transform needed.

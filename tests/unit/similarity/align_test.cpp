@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <complex>
+#include <cstring>
+#include <span>
 #include <iostream>
 #include <tuple>
 #include <filesystem>
@@ -150,7 +152,7 @@ double reference_squared(const similarity::prepared& a, const similarity::prepar
                          const similarity::compare_options& o) {
   const int n = a.sig->samples;
   // A structure without buildings keeps no building spectrum: its bins are zeros.
-  auto channel = [&](const std::vector<std::complex<float>>& x, const std::vector<std::complex<float>>& z, double ex, double ez) {
+  auto channel = [&](std::span<const std::complex<float>> x, std::span<const std::complex<float>> z, double ex, double ez) {
     double correlation = 0;
     for (std::size_t f = 0; f < (x.empty() || z.empty() ? 0 : x.size()); ++f) {
       const double w = (f == 0 || 2 * f == static_cast<std::size_t>(n)) ? 1.0 : 2.0;
@@ -253,6 +255,67 @@ TEST(Align, SymmetricNonNegativeAndBoundedBelowOnTheSampleLayers) {
       }
     EXPECT_GT(pairs, 17000u) << path;  // every pair: 186 Tenerife parcels, 406 Bubenec plots
   }
+}
+
+TEST(Align, SpectraInAPoolAreTheSameAndCopiesOwnTheirs) {
+  // The build keeps the parcel channels in one spectrum_pool; everything read of them must be
+  // the same numbers as a structure's own spectra, and a copy of a prepared structure must point
+  // into its own memory, not into the one it was copied from.
+  signatures_of_copies s;
+  test::build_structures(s.built, {test::sample_data("bubenec.gpkg"), "plots"}, {test::sample_data("bubenec.gpkg"), "buildings"});
+  for (const auto& st : s.built.result.structures) s.sigs.push_back(similarity::boundary_signature(st, 64));
+  const std::size_t n = s.sigs.size();
+  ASSERT_GT(n, 300u);
+  const similarity::spectrum_pool pool(n, s.sigs.front().samples);
+  std::vector<similarity::prepared> owned, pooled;
+  for (std::size_t i = 0; i < n; ++i) {
+    owned.push_back(similarity::prepare(s.sigs[i]));
+    pooled.push_back(similarity::prepare(s.sigs[i], pool.slot(i)));
+  }
+  auto same_floats = [](auto x, auto y) {
+    return x.size() == y.size() && (x.empty() || std::memcmp(x.data(), y.data(), x.size_bytes()) == 0);
+  };
+  std::size_t with_buildings = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& a = owned[i];
+    const auto& b = pooled[i];
+    EXPECT_TRUE(same_floats(a.parcel_spectrum, b.parcel_spectrum)) << i;
+    EXPECT_TRUE(same_floats(a.parcel_magnitude, b.parcel_magnitude)) << i;
+    EXPECT_TRUE(same_floats(a.building_spectrum, b.building_spectrum)) << i;
+    EXPECT_TRUE(same_floats(a.building_magnitude, b.building_magnitude)) << i;
+    EXPECT_EQ(a.parcel_energy, b.parcel_energy) << i;
+    EXPECT_EQ(a.building_energy, b.building_energy) << i;
+    // The parcel channel in the pool's slot, nothing of it in the structure's own memory.
+    EXPECT_EQ(reinterpret_cast<const float*>(b.parcel_spectrum.data()), pool.slot(i));
+    EXPECT_EQ(b.owned.size(), b.building_spectrum.empty() ? 0u : 3 * b.building_spectrum.size()) << i;
+    EXPECT_EQ(a.building_spectrum.empty(), a.building_energy == 0) << i;
+    with_buildings += a.building_spectrum.empty() ? 0 : 1;
+  }
+  EXPECT_GT(with_buildings, 100u);
+  similarity::compare_options o;
+  o.building_weight = 0.7;
+  for (std::size_t i = 0; i < n; i += 41)
+    for (std::size_t j = 3; j < n; j += 53) {
+      const auto x = similarity::compare(owned[i], owned[j], o), y = similarity::compare(pooled[i], pooled[j], o);
+      EXPECT_EQ(x.distance, y.distance) << i << " " << j;
+      EXPECT_EQ(x.rotation_deg, y.rotation_deg) << i << " " << j;
+      EXPECT_EQ(similarity::spectral_lower_bound(owned[i], owned[j], o), similarity::spectral_lower_bound(pooled[i], pooled[j], o));
+    }
+  // A copy outlives its original: its spans point into its own floats.
+  std::size_t k = 0;
+  while (k < n && owned[k].building_spectrum.empty()) ++k;
+  ASSERT_LT(k, n);
+  const double before = similarity::compare(owned[k], owned[0], o).distance;
+  similarity::prepared copy = owned[k];
+  owned[k] = similarity::prepared();
+  const float* own = copy.owned.data();
+  EXPECT_EQ(reinterpret_cast<const float*>(copy.parcel_spectrum.data()), own);
+  EXPECT_EQ(reinterpret_cast<const float*>(copy.building_spectrum.data()), own + 3 * copy.parcel_spectrum.size());
+  EXPECT_EQ(similarity::compare(copy, owned[0], o).distance, before);
+  // And a copy of a pooled one still reads the pool for its parcel channel.
+  const similarity::prepared pooled_copy = pooled[k];
+  EXPECT_EQ(reinterpret_cast<const float*>(pooled_copy.parcel_spectrum.data()), pool.slot(k));
+  EXPECT_EQ(similarity::compare(pooled_copy, pooled[0], o).distance, before);
 }
 
 }  // namespace
