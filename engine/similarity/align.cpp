@@ -5,6 +5,7 @@
 #include <memory>
 #include <new>
 #include <stdexcept>
+#include <string>
 #include <tuple>
 
 #include <sys/mman.h>
@@ -468,11 +469,14 @@ spectrum_pool::~spectrum_pool() {
   if (m_data != nullptr) munmap(m_data, m_bytes);
 }
 
-prepared prepare(const signature& sig, float* parcel_storage) {
+prepared prepare(const signature& sig, std::span<float> parcel_storage) {
   prepared p;
   p.sig = &sig;
-  const bool pooled = parcel_storage != nullptr;
+  const bool pooled = !parcel_storage.empty();
   const std::size_t half = sig.parcel_radius.size() / 2 + 1;
+  if (pooled && parcel_storage.size() != 3 * half)
+    throw std::invalid_argument("a spectrum pool's slot holds " + std::to_string(parcel_storage.size()) + " floats, not the " +
+                                std::to_string(3 * half) + " of " + std::to_string(sig.parcel_radius.size()) + " rays");
   // The building channel first, in this thread's scratch: it is kept only if it is not all
   // zeros, and the structure's own memory is then allocated once, at its size.
   thread_local std::vector<float> building;
@@ -486,7 +490,7 @@ prepared prepare(const signature& sig, float* parcel_storage) {
   const bool buildings = building_energy != 0;
   p.owned.resize((pooled ? 0 : 3 * half) + (buildings ? 3 * building_half : 0));
   // Single precision: the bound allows for the rounding (spectral_lower_bound).
-  float* parcel = pooled ? parcel_storage : p.owned.data();
+  float* parcel = pooled ? parcel_storage.data() : p.owned.data();
   spectrum_and_magnitudes(sig.parcel_radius, parcel);
   p.parcel_spectrum = floats_as<std::complex<float>>(parcel, 0, half);
   p.parcel_magnitude = floats_as<float>(parcel, 2 * half, half);

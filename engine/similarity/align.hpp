@@ -71,8 +71,7 @@ public:
   ~spectrum_pool();
   spectrum_pool(const spectrum_pool&) = delete;
   spectrum_pool& operator=(const spectrum_pool&) = delete;
-  float* slot(std::size_t i) const { return m_data + i * m_stride; }  // floats_per_structure() of them
-  std::size_t floats_per_structure() const { return m_stride; }
+  std::span<float> slot(std::size_t i) const { return {m_data + i * m_stride, m_stride}; }  // 3 (N/2 + 1) floats
 
 private:
   std::size_t m_stride = 0;
@@ -80,9 +79,9 @@ private:
   float* m_data = nullptr;
 };
 
-// The spectra of one structure. With `parcel_storage` (a pool's slot), its parcel channel is
-// written there; everything else in the prepared structure's own memory.
-prepared prepare(const signature& sig, float* parcel_storage = nullptr);
+// The spectra of one structure. With `parcel_storage` (a pool's slot, 3 (N/2 + 1) floats), its
+// parcel channel is written there; everything else in the prepared structure's own memory.
+prepared prepare(const signature& sig, std::span<float> parcel_storage = {});
 
 struct comparison {
   double distance = 0;          // the combined dissimilarity (metres, or relative)

@@ -286,7 +286,7 @@ TEST(Align, SpectraInAPoolAreTheSameAndCopiesOwnTheirs) {
     EXPECT_EQ(a.parcel_energy, b.parcel_energy) << i;
     EXPECT_EQ(a.building_energy, b.building_energy) << i;
     // The parcel channel in the pool's slot, nothing of it in the structure's own memory.
-    EXPECT_EQ(reinterpret_cast<const float*>(b.parcel_spectrum.data()), pool.slot(i));
+    EXPECT_EQ(reinterpret_cast<const float*>(b.parcel_spectrum.data()), pool.slot(i).data());
     EXPECT_EQ(b.owned.size(), b.building_spectrum.empty() ? 0u : 3 * b.building_spectrum.size()) << i;
     EXPECT_EQ(a.building_spectrum.empty(), a.building_energy == 0) << i;
     with_buildings += a.building_spectrum.empty() ? 0 : 1;
@@ -314,8 +314,11 @@ TEST(Align, SpectraInAPoolAreTheSameAndCopiesOwnTheirs) {
   EXPECT_EQ(similarity::compare(copy, owned[0], o).distance, before);
   // And a copy of a pooled one still reads the pool for its parcel channel.
   const similarity::prepared pooled_copy = pooled[k];
-  EXPECT_EQ(reinterpret_cast<const float*>(pooled_copy.parcel_spectrum.data()), pool.slot(k));
+  EXPECT_EQ(reinterpret_cast<const float*>(pooled_copy.parcel_spectrum.data()), pool.slot(k).data());
   EXPECT_EQ(similarity::compare(pooled_copy, pooled[0], o).distance, before);
+  // A slot of another size is refused, not overrun.
+  const similarity::spectrum_pool other(1, s.sigs.front().samples / 2);
+  EXPECT_THROW(similarity::prepare(s.sigs[0], other.slot(0)), std::invalid_argument);
 }
 
 }  // namespace
