@@ -33,11 +33,12 @@ namespace {
 // Octave norms (RMS norm): the tree also holds, per channel, the Euclidean norm of the tail's
 // features in each octave of bins above the prefix ([16, 32), [32, 64), ... up to N/2 with the
 // default prefix). On a block of bins ||x - y|| >= | ||x|| - ||y|| |, so these coordinates too
-// count towards a lower bound, and the bins they stand for are then not counted again: the
-// cells' bounds, which had only the prefix, take in the high frequencies, where the shapes of
-// real parcels differ much (with a bound on the first 64 bins alone, a query of the 100 000
-// generated structures made 2.7 times as many comparisons), and a query opens fewer leaves. Not for the max norm, whose interpolation loss
-// (1 - cos(pi f / N), up to 1 at N/2) the tree's cells could not then bound.
+// count towards a lower bound (the candidates' own bounds still sum the tail bin by bin). The
+// cells' bounds, which had only the prefix, then take in the high frequencies, where the shapes
+// of real parcels differ much (with a bound on the first 64 bins alone, a query of the 100 000
+// generated structures made 2.7 times as many comparisons), and a query opens fewer leaves.
+// Not for the max norm, whose interpolation loss (1 - cos(pi f / N), up to 1 at N/2) the
+// tree's cells could not then bound.
 //
 // Rounding: compare() evaluates the squared distance as (E_a + E_b - 2 corr) / N, which loses
 // some 1e-15 (at worst 1e-13) of the energies to cancellation, so a distance near zero may come
@@ -460,7 +461,7 @@ struct finished_queries {
   const std::vector<std::vector<neighbour>>* results = nullptr;
   std::vector<std::vector<double>> canonical;  // per query, its neighbours' canonical rotations (NaN: not reusable)
   std::vector<std::vector<compared_pair>> farther;  // per query, comparisons kept beyond the k nearest
-  std::unique_ptr<std::atomic<bool>[]> done;   // set (release) once results[q] and canonical[q] are written
+  std::unique_ptr<std::atomic<bool>[]> done;   // set (release) once results[q], canonical[q] and farther[q] are written
 
   explicit finished_queries(const std::vector<std::vector<neighbour>>& out)
       : results(&out), canonical(out.size()), farther(out.size()), done(new std::atomic<bool>[out.size()]) {
