@@ -61,10 +61,11 @@ struct prepared {
 };
 
 // One block of memory for the parcel channels (spectrum and magnitudes, 3 (N/2 + 1) floats) of
-// many structures, asked of the kernel in 2 MiB pages where it allows them (madvise). Held one
-// vector each, the spectra took a quarter more than their size (the allocator's size classes
-// round 2 056 and 1 028 bytes up to 2 560 and 1 280) and were spread over the heap; comparisons
-// read them at random, the whole city's, and 4 KiB pages made a TLB miss of nearly every one.
+// many structures, asked of the kernel in 2 MiB pages where it allows them (madvise: the block
+// is used to its end, so large pages cost nothing). Held one vector each, the spectra took a
+// quarter more than their size (the allocator's size classes round 2 056 and 1 028 bytes up to
+// 2 560 and 1 280): at 100 000 plots the build's peak fell from 960 to 894 MB with the pool,
+// and its time did not change beyond the machine's noise.
 class spectrum_pool {
 public:
   spectrum_pool(std::size_t structures, int samples);

@@ -4,9 +4,9 @@
 #include <cmath>
 #include <complex>
 #include <memory>
+#include <span>
 #include <stdexcept>
 #include <type_traits>
-#include <span>
 #include <vector>
 
 #include <kissfft/kiss_fftr.h>
