@@ -40,7 +40,12 @@ struct options {
   double lambda = 0.0;                 // weight of compact word sites against the merge error
   double cluster_radius_max_m = 150.0;
   int candidates = 32;                 // nearest neighbours per structure offered as merges
-  int medoid_limit = 8;                // merged classes up to this size try every member as representative
+  // Merged classes up to this size try every member as representative. 2 (a pair takes the
+  // better of its two): larger limits made more comparisons and changed representatives more
+  // often, each change re-offering the class's neighbours, for no fewer words after the local
+  // search (docs/benchmarks.md, 2026-12-20: 8 gave 300 words at 0.5 m on the Bubenec plots and
+  // 279 on the 10 000 city where 2 gives 299, the exact minimum, and 277).
+  int medoid_limit = 2;
   bool retire = true;                  // the final local search
   int full_graph_limit = 4096;         // up to this many structures, every structure is a candidate word
   int threads = 0;                     // 0: one per hardware thread; results never depend on it
