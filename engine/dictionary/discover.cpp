@@ -26,6 +26,7 @@ namespace {
 using similarity::comparison;
 
 constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
+constexpr std::uint32_t dead = std::numeric_limits<std::uint32_t>::max();  // a slot's stamp once merged away
 constexpr std::size_t check_every = 256;
 
 // compare() is computed in double from single-precision spectra; a pair whose distance comes
@@ -39,10 +40,6 @@ struct klass {
   std::vector<double> errors;           // members' distances to rep
   double max_error = 0, sum_error = 0;
   std::vector<std::uint32_t> neighbours;  // class slots (may be stale: resolve with find)
-  // Changes when the representative does: a merge entry rests on its two representatives (its
-  // key is their bound), so it stays good while they stay, however the classes grow.
-  std::uint32_t version = 0;
-  bool alive = true;
   std::int64_t node = 0;
 };
 
@@ -51,8 +48,6 @@ struct cluster {
   double sx = 0, sy = 0;
   double radius = 0;
   std::vector<std::uint32_t> neighbours;
-  std::uint32_t version = 0;
-  bool alive = true;
   std::int64_t words = 0;
 };
 
@@ -349,6 +344,8 @@ private:
     m_class_parent.resize(n);
     m_cluster_parent.resize(n);
     m_cluster_of.resize(n);
+    m_class_stamp.assign(n, 0);
+    m_cluster_stamp.assign(n, 0);
     out.tree.resize(n);
     for (std::uint32_t i = 0; i < n; ++i) {
       m_classes[i].rep = i;
@@ -494,7 +491,7 @@ private:
                                               : similarity::spectral_lower_bound(m_all[A.rep], m_all[B.rep], m_o.compare) * (1 - bound_slack);
     if (!(distance <= m_o.eps) && size > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) return;
     const double lower = (1 - m_o.lambda) * std::min(distance, m_o.eps) / m_o.eps;
-    m_queue.push({lower, false, a, b, A.version, B.version, false});
+    m_queue.push({lower, false, a, b, m_class_stamp[a], m_class_stamp[b], false});
   }
 
   double union_radius(const cluster& x, const cluster& y) const {
@@ -514,7 +511,7 @@ private:
     if (a > b) std::swap(a, b);
     const double radius = union_radius(m_clusters[a], m_clusters[b]);
     if (!(radius <= m_o.cluster_radius_max_m)) return;
-    m_queue.push({radius / m_o.cluster_radius_max_m, true, a, b, m_clusters[a].version, m_clusters[b].version, true});
+    m_queue.push({radius / m_o.cluster_radius_max_m, true, a, b, m_cluster_stamp[a], m_cluster_stamp[b], true});
   }
 
   // ---- word-site bookkeeping
@@ -572,13 +569,15 @@ private:
     A.max_error = c.max_error;
     A.sum_error = c.sum_error;
     A.node = node;
-    if (!same_rep) ++A.version;
+    if (!same_rep) ++m_class_stamp[a];
     // A's entries stay good while its representative does; then only B's neighbours that A did
-    // not have are offered (A's own are still queued). A small union tries every member as the
-    // representative, so there each is offered again, as it is after any change of it.
-    const bool offer_new_only = same_rep && A.members.size() > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2));
+    // not have are offered (A's own are still queued). While A's next union can still be small
+    // enough to try every member as the representative, each is offered again, as it is after
+    // any change of it. (With a limit of 2 that is never: a pair keeping its representative
+    // re-offered all its neighbours, 460 000 entries at 100 000 structures, each a duplicate.)
+    const bool offer_new_only = same_rep && A.members.size() + 1 > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2));
     std::vector<std::uint32_t> gained = std::move(B.neighbours);
-    B.alive = false;
+    m_class_stamp[b] = dead;
     B.members.clear();
     B.members.shrink_to_fit();
     B.errors.clear();
@@ -648,9 +647,9 @@ private:
     A.sy += B.sy;
     A.radius = radius;
     site_words_change(a, words);
-    ++A.version;
+    ++m_cluster_stamp[a];
     A.neighbours.insert(A.neighbours.end(), B.neighbours.begin(), B.neighbours.end());
-    B.alive = false;
+    m_cluster_stamp[b] = dead;
     B.members.clear();
     B.members.shrink_to_fit();
     B.neighbours.clear();
@@ -665,11 +664,10 @@ private:
   }
 
   // An entry whose slots have merged or joined since it was made: merges and joins hold
-  // slots as they were, and a merged slot has a new version and its own entries.
+  // slots as they were, and a merged slot has a new stamp and its own entries.
   bool stale(const operation& op) const {
-    if (op.join)
-      return !m_clusters[op.a].alive || !m_clusters[op.b].alive || m_clusters[op.a].version != op.va || m_clusters[op.b].version != op.vb;
-    return !m_classes[op.a].alive || !m_classes[op.b].alive || m_classes[op.a].version != op.va || m_classes[op.b].version != op.vb;
+    const std::vector<std::uint32_t>& stamp = op.join ? m_cluster_stamp : m_class_stamp;
+    return stamp[op.a] != op.va || stamp[op.b] != op.vb;
   }
 
   void drain(discovery& out) {
@@ -705,11 +703,28 @@ private:
       const klass& A = m_classes[op.a];
       const klass& B = m_classes[op.b];
       if (!op.evaluated && A.members.size() + B.members.size() > static_cast<std::size_t>(std::max(m_o.medoid_limit, 2))) {
-        const measured ab = pair(A.rep, B.rep);
-        const measured ba = pair(B.rep, A.rep);
-        if (!ab.within && !ba.within) continue;
-        const double bound = (1 - m_o.lambda) * std::min(ab.within ? ab.error : m_o.eps, ba.within ? ba.error : m_o.eps) / m_o.eps;
-        if (bound > op.key && !m_queue.empty() && later()(operation{bound, false, op.a, op.b, 0, 0, false}, m_queue.top())) {
+        // The union's representative is one of the two: its cost is at least the other
+        // representative's error under it. The one evaluate_merge() tries first (the larger
+        // class's) is measured first, and the other only if the first's bound does not lead.
+        const bool a_first = A.members.size() >= B.members.size();
+        const std::uint32_t first = a_first ? A.rep : B.rep, second = a_first ? B.rep : A.rep;
+        const auto leads = [&](double bound) {
+          return !(bound > op.key && !m_queue.empty() && later()(operation{bound, false, op.a, op.b, 0, 0, false}, m_queue.top()));
+        };
+        const measured one = pair(first, second);
+        // With a single structure on the smaller side, the first candidate is legal exactly
+        // when that structure is within eps of it, and the union's cost is then known.
+        const bool smaller_single = std::min(A.members.size(), B.members.size()) == 1;
+        const double larger_max = a_first ? A.max_error : B.max_error;
+        double bound = (1 - m_o.lambda) * (one.within ? (smaller_single ? std::max(larger_max, one.error) : one.error) : m_o.eps) / m_o.eps;
+        bool within = one.within;
+        if (!within || (!smaller_single && !leads(bound))) {
+          const measured other = pair(second, first);
+          if (other.within) bound = std::min(bound, (1 - m_o.lambda) * other.error / m_o.eps);
+          within = within || other.within;
+        }
+        if (!within) continue;
+        if (!leads(bound)) {
           op.key = bound;
           m_queue.push(op);
           continue;
@@ -745,7 +760,7 @@ private:
     std::vector<std::uint32_t> own(n);        // each structure's queue representative
     std::vector<double> own_error(n);
     for (std::uint32_t s = 0; s < n; ++s)
-      if (m_classes[s].alive) {
+      if (m_class_stamp[s] != dead) {
         queue_rep.push_back(m_classes[s].rep);
         node_of[m_classes[s].rep] = m_classes[s].node;
         for (std::size_t i = 0; i < m_classes[s].members.size(); ++i) {
@@ -941,6 +956,13 @@ private:
   std::vector<klass> m_classes;
   std::vector<cluster> m_clusters;
   std::vector<std::uint32_t> m_class_parent, m_cluster_parent, m_cluster_of;
+  // Per slot, its version while it is alive, `dead` once merged or joined into another. A
+  // class's changes with its representative: a merge entry rests on its two representatives
+  // (its key is their bound), so it stays good while they stay, however the classes grow; a
+  // cluster's changes with every join. Entries hold both stamps as they were; most of the
+  // queue's pops are entries gone stale, and this is all that is read to drop them (4 bytes a
+  // slot, where the classes and clusters they stood for are a hundred bytes each, rarely cached).
+  std::vector<std::uint32_t> m_class_stamp, m_cluster_stamp;
   four_ary_heap<operation, later> m_queue;
   std::vector<operation> m_initial;
   std::size_t m_live_classes = 0, m_live_clusters = 0;
