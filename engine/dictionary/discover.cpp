@@ -897,16 +897,27 @@ private:
       out.words[chosen_word[s]].members.push_back(s);
     }
     out.instances.resize(n);
+    // The alignment of s under the word represented by r, with the error it is held to: the
+    // spectra's sampled error, and its shapes' when they are checked.
+    auto instance_under = [&](std::size_t r, std::size_t s) {
+      if (r == s) return comparison{};
+      comparison c = similarity::compare(m_all[r], m_all[s], m_o.compare);
+      if (m_o.held_alignment) return m_o.held_alignment(r, s, c);
+      c.distance = similarity::sampled_error(m_all[r], m_all[s], c, m_o.compare);
+      return c;
+    };
+    std::vector<char> failed(n, 0);
     parallel_for(n, m_o.threads, m_p, [&](std::size_t s) {
       out.instances[s].word = chosen_word[s];
-      const auto& word = m_all[out.words[chosen_word[s]].representative];
-      out.instances[s].alignment = similarity::compare(word, m_all[s], m_o.compare);
-      out.instances[s].alignment.distance = similarity::sampled_error(word, m_all[s], out.instances[s].alignment, m_o.compare);
-      if (out.words[chosen_word[s]].representative == s) out.instances[s].alignment = comparison{};
-      // The same functions on the same pair as when it was admitted: a difference is a bug.
-      if (!(out.instances[s].alignment.distance <= m_o.eps)) throw std::logic_error("an instance came out beyond eps");
+      out.instances[s].alignment = instance_under(out.words[chosen_word[s]].representative, s);
+      if (out.instances[s].alignment.distance <= m_o.eps) return;
+      // The same functions on the same pair as when it was admitted: without a shape check,
+      // a difference is a bug.
+      if (!m_o.held_alignment) throw std::logic_error("an instance came out beyond eps");
+      failed[s] = 1;
     });
     m_compares += n;
+    settle_shape_failures(out, cover, alive, final_index, failed, instance_under);
     for (auto& w : out.words) {
       double sum = 0;
       for (const std::size_t m : w.members) {
@@ -947,6 +958,81 @@ private:
       site.served += out.words[w].members.size();
     }
     std::sort(out.sites.begin(), out.sites.end(), [](const cluster_site& x, const cluster_site& y) { return x.id < y.id; });
+  }
+
+  // The structures whose word failed the shape check, in index order: each moves to the
+  // nearest other word within eps (the local search's candidates first, in the order of their
+  // sampled error, then the words this made) whose shapes pass too, or becomes a word itself.
+  template <class InstanceUnder>
+  void settle_shape_failures(discovery& out, const std::vector<std::vector<cover_entry>>& cover, const std::vector<bool>& alive, const std::vector<std::uint32_t>& final_index, const std::vector<char>& failed,
+                             const InstanceUnder& instance_under) {
+    const std::size_t n = m_all.size();
+    std::vector<std::size_t> made;  // indices into out.words of the words made here
+    for (std::size_t s = 0; s < n; ++s) {
+      if (!failed[s]) continue;
+      m_p.check();
+      std::optional<std::size_t> moved_to;
+      comparison alignment;
+      auto try_word = [&](std::size_t w) {
+        const std::size_t r = out.words[w].representative;
+        if (w == out.instances[s].word) return false;
+        const comparison c = instance_under(r, s);
+        ++m_compares;
+        if (!(c.distance <= m_o.eps) || (m_o.admissible && !m_o.admissible(r, s, c))) return false;
+        moved_to = w;
+        alignment = c;
+        return true;
+      };
+      for (const auto& e : cover[s])
+        if (alive[e.candidate] && try_word(final_index[e.candidate])) break;
+      if (!moved_to)
+        for (const std::size_t w : made) {
+          const std::size_t r = out.words[w].representative;
+          if (similarity::spectral_lower_bound(m_all[r], m_all[s], m_o.compare) * (1 - bound_slack) > m_o.eps) continue;
+          if (try_word(w)) break;
+        }
+      auto& old_members = out.words[out.instances[s].word].members;
+      old_members.erase(std::find(old_members.begin(), old_members.end(), s));
+      if (moved_to) {
+        ++out.stats.shape_moved;
+        out.instances[s].word = *moved_to;
+        out.instances[s].alignment = alignment;
+        auto& members = out.words[*moved_to].members;
+        members.insert(std::upper_bound(members.begin(), members.end(), s), s);
+        continue;
+      }
+      ++out.stats.shape_words;
+      word wd;
+      wd.representative = s;
+      wd.node = static_cast<std::int64_t>(s) + 1;  // its leaf in the class tree
+      wd.members = {s};
+      out.instances[s].word = out.words.size();
+      out.instances[s].alignment = comparison{};
+      made.push_back(out.words.size());
+      out.words.push_back(std::move(wd));
+      site_words_change(find_cluster(m_cluster_of[s]), +1);
+    }
+    if (made.empty()) return;
+    m_live_classes += made.size();
+    // The words stay ordered by representative (what the layers number them by).
+    std::vector<std::size_t> order(out.words.size());
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return out.words[x].representative < out.words[y].representative; });
+    std::vector<std::size_t> renumber(order.size());
+    std::vector<word> sorted;
+    sorted.reserve(order.size());
+    for (std::size_t i = 0; i < order.size(); ++i) {
+      renumber[order[i]] = i;
+      sorted.push_back(std::move(out.words[order[i]]));
+    }
+    out.words = std::move(sorted);
+    for (auto& inst : out.instances) inst.word = renumber[inst.word];
+    if (!out.steps.empty() && out.steps.back().kind == step_kind::retire) {
+      step_record& last = out.steps.back();
+      last.words = static_cast<std::int64_t>(m_live_classes);
+      last.word_sites = m_word_sites;
+      last.mean_site_radius_m = m_word_sites > 0 ? m_site_radius_sum / static_cast<double>(m_word_sites) : 0.0;
+    }
   }
 
   const std::vector<similarity::prepared>& m_all;

@@ -52,6 +52,12 @@ struct options {
   similarity::compare_options compare;
   // Further conditions on a member under a word (e.g. a minimum IoU); null: none.
   std::function<bool(std::size_t word, std::size_t member, const similarity::comparison&)> admissible;
+  // The alignment a member is finally written with under a word, given found = compare(word,
+  // member), its distance the error it is held to (reconstruct::held_alignment: the larger of
+  // the sampled error and the error measured on the shapes, the rotation adjusted where that
+  // helps); null: found with its sampled error. A structure whose word fails it moves to another
+  // word that passes, or becomes a word itself. Called from several threads at once.
+  std::function<similarity::comparison(std::size_t word, std::size_t member, const similarity::comparison& found)> held_alignment;
 };
 
 struct tree_node {
@@ -103,6 +109,8 @@ struct statistics {
   std::size_t compares = 0;            // compare() calls after the neighbour search
   std::size_t neighbour_compares = 0;
   std::size_t merges = 0, joins = 0, retired = 0;
+  std::size_t shape_moved = 0;         // instances that failed their word's shape check and moved to another word
+  std::size_t shape_words = 0;         // structures that became words of their own by it
   std::size_t words_after_queue = 0;
   double neighbours_s = 0, queue_s = 0, search_s = 0;  // wall time of the stages (reports only)
 };

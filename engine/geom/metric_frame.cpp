@@ -159,6 +159,19 @@ local_shape to_local(const metric_frame& frame, const std::vector<lonlat_ring>& 
   return shape;
 }
 
+double layer_axis_turn(const metric_frame& frame, double lon0, double lat0) {
+  std::vector<double> x{lon0}, y{lat0};
+  if (!frame.from_lonlat(x, y)) return NAN;
+  // A step of a metre along the layer's x axis (a hundred-thousandth of a degree in lon/lat).
+  const double step = frame.geographic() ? 1e-5 : 1.0 / frame.unit_to_metre();
+  const point east = frame.to_lonlat(x[0] + step, y[0]);
+  if (!std::isfinite(east.x) || !std::isfinite(east.y)) return NAN;
+  const GeographicLib::AzimuthalEquidistant aeqd(frame.geodesic());
+  double ex = 0, ey = 0, azimuth = 0, scale = 0;
+  aeqd.Forward(lat0, lon0, east.y, east.x, ex, ey, azimuth, scale);
+  return std::atan2(ey, ex);
+}
+
 std::vector<lonlat_ring> from_local(const metric_frame& frame, const local_shape& shape, double lon0, double lat0) {
   const GeographicLib::AzimuthalEquidistant aeqd(frame.geodesic());
   std::vector<lonlat_ring> rings;

@@ -100,6 +100,13 @@ ground_measure measure(const metric_frame& frame, const std::vector<lonlat_ring>
 // The rings in metres of an azimuthal-equidistant frame centred at (lon0, lat0).
 local_shape to_local(const metric_frame& frame, const std::vector<lonlat_ring>& rings, double lon0, double lat0);
 
+// The direction of the layer CRS's x axis at (lon0, lat0), in radians counter-clockwise from
+// the x axis (east) of the azimuthal-equidistant frame centred there: the grid convergence of a
+// transverse Mercator zone away from its central meridian, 0 for lon/lat and Web Mercator. A
+// ray cast at angle t in the layer's coordinates is the ray at t + this in the local frame.
+// NaN if PROJ cannot take the point there and back.
+double layer_axis_turn(const metric_frame& frame, double lon0, double lat0);
+
 // The inverse of to_local: a shape in metres of the frame centred at (lon0, lat0), as rings in
 // longitude/latitude (shells first, each followed by its holes).
 std::vector<lonlat_ring> from_local(const metric_frame& frame, const local_shape& shape, double lon0, double lat0);

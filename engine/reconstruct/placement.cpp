@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <span>
+
+#include "similarity/sampled_error.hpp"
+#include "similarity/signature.hpp"
 
 namespace urbandict::reconstruct {
 
@@ -166,6 +170,117 @@ std::optional<fit> measure_fit(const geom::geos_context& geos, const geom::local
   const auto hausdorff = hausdorff_distance(original, placed);
   if (!hausdorff) return std::nullopt;
   return fit{*overlap, *hausdorff};
+}
+
+double shape_error(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
+                   const similarity::comparison& c, const similarity::compare_options& o, double layer_turn) {
+  const auto n = static_cast<std::size_t>(pm.sig->samples);
+  const geom::point origin = pm.sig->centroid;
+  const placement at{pw.sig->centroid, origin, c.rotation_deg, c.mirrored};
+  const bool buildings = !(pw.building_spectrum.empty() && pm.building_spectrum.empty());
+  // The member's shapes and the word's placed on it.
+  std::vector<geom::local_shape> own{member.shape}, placed{place(word.shape, at)};
+  if (buildings) {
+    for (const auto& b : member.building_shapes) own.push_back(b);
+    for (const auto& b : word.building_shapes) placed.push_back(place(b, at));
+  }
+  thread_local std::vector<double> mine, theirs, one;
+  thread_local std::vector<float> parcel, building;
+  // The rays of shapes [from, to), the farthest crossing of any of them (as a signature's
+  // building channel is made); zeros where there is none.
+  auto cast = [&](const std::vector<geom::local_shape>& shapes, std::size_t from, std::size_t to, std::vector<double>& out) {
+    out.assign(n, 0.0);
+    for (std::size_t i = from; i < to; ++i) {
+      similarity::farthest_crossings(shapes[i], origin, n, one);
+      for (std::size_t j = 0; j < n; ++j) out[j] = std::max(out[j], one[j]);
+    }
+  };
+  // As boundary_signature keeps them: single-precision rays.
+  auto residual = [&](std::vector<float>& out) {
+    out.resize(n);
+    for (std::size_t j = 0; j < n; ++j) out[j] = static_cast<float>(mine[j]) - static_cast<float>(theirs[j]);
+  };
+  auto error_on_rays = [&]() {
+    cast(own, 0, 1, mine);
+    cast(placed, 0, 1, theirs);
+    residual(parcel);
+    if (buildings) {
+      cast(own, 1, own.size(), mine);
+      cast(placed, 1, placed.size(), theirs);
+      residual(building);
+    }
+    return similarity::error_of_residuals(pw, pm, c, o, parcel, buildings ? std::span<const float>(building) : std::span<const float>());
+  };
+  double worst = error_on_rays();
+  // The layer's rays: both sets of shapes turned by -layer_turn about the origin, so that the
+  // rays at 2 pi j / N meet them where rays at 2 pi j / N + layer_turn meet the shapes.
+  if (std::isfinite(layer_turn) && layer_turn != 0) {
+    const placement back{origin, origin, -layer_turn * 180.0 / M_PI, false};
+    for (auto& shape : own) shape = place(shape, back);
+    for (auto& shape : placed) shape = place(shape, back);
+    worst = std::max(worst, error_on_rays());
+  }
+  return worst;
+}
+
+double snapped_rotation(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
+                        const similarity::comparison& c) {
+  const geom::point origin = pm.sig->centroid;
+  // The vertices of a shape about the member's centroid (each ring's closing point once).
+  auto vertices = [&](const geom::local_shape& shape) {
+    std::vector<geom::point> out;
+    for_each_ring(shape, [&](const std::vector<geom::point>& ring) {
+      for (std::size_t i = 0; i + 1 < ring.size(); ++i) out.push_back({ring[i].x - origin.x, ring[i].y - origin.y});
+    });
+    return out;
+  };
+  const std::vector<geom::point> target = vertices(member.shape);
+  std::vector<geom::point> moving = vertices(place(word.shape, {pw.sig->centroid, origin, c.rotation_deg, c.mirrored}));
+  if (target.empty() || moving.empty()) return c.rotation_deg;
+  double turned = 0;
+  for (int round = 0; round < 3; ++round) {
+    double cross = 0, dot = 0;
+    for (const auto& p : moving) {
+      const geom::point* nearest = &target.front();
+      double best = std::numeric_limits<double>::infinity();
+      for (const auto& q : target) {
+        const double d = (q.x - p.x) * (q.x - p.x) + (q.y - p.y) * (q.y - p.y);
+        if (d < best) { best = d; nearest = &q; }
+      }
+      cross += p.x * nearest->y - p.y * nearest->x;
+      dot += p.x * nearest->x + p.y * nearest->y;
+    }
+    const double step = std::atan2(cross, dot);
+    if (!std::isfinite(step)) break;
+    turned += step;
+    const double cs = std::cos(step), sn = std::sin(step);
+    for (auto& p : moving) p = {cs * p.x - sn * p.y, sn * p.x + cs * p.y};
+    if (std::abs(step) < 1e-12) break;
+  }
+  return std::fmod(c.rotation_deg + turned * 180.0 / M_PI + 720.0, 360.0);
+}
+
+similarity::comparison held_alignment(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member,
+                                      const similarity::prepared& pm, const similarity::comparison& found, const similarity::compare_options& o,
+                                      double layer_turn, double eps) {
+  auto turned_to = [&](double rotation_deg) {
+    similarity::comparison c = found;
+    c.rotation_deg = rotation_deg;
+    c.distance = std::max(similarity::sampled_error(pw, pm, c, o), shape_error(word, pw, member, pm, c, o, layer_turn));
+    return c;
+  };
+  const similarity::comparison at_found = turned_to(found.rotation_deg);
+  if (at_found.distance <= eps || found.image_term) return at_found;
+  // The spectra's best angle can sit a little off the shapes' own, and near a radial edge that
+  // little moves a ray by metres.
+  const similarity::comparison snapped = turned_to(snapped_rotation(word, pw, member, pm, found));
+  if (snapped.distance <= eps) return snapped;
+  for (int step = 1; step <= 40; ++step)
+    for (const double sign : {1.0, -1.0}) {
+      const similarity::comparison turned = turned_to(std::fmod(found.rotation_deg + sign * 0.025 * step + 360.0, 360.0));
+      if (turned.distance <= eps) return turned;
+    }
+  return at_found;
 }
 
 std::vector<unsigned char> layer_wkb(const geom::geos_context& geos, const geom::metric_frame& frame, const geom::local_shape& shape,

@@ -9,6 +9,8 @@
 
 #include "geom/geos.hpp"
 #include "geom/metric_frame.hpp"
+#include "geom/structures.hpp"
+#include "similarity/align.hpp"
 
 namespace urbandict::reconstruct {
 
@@ -23,6 +25,39 @@ struct placement {
 };
 
 geom::local_shape place(const geom::local_shape& word_shape, const placement& p);
+
+// The error of `member` under `word` at the alignment c = compare(word, member), measured on
+// the shapes themselves: the member's N rays (about its centroid, as its signature casts them)
+// against those of the word placed on it as the instance is written, both channels, combined
+// as similarity::sampled_error combines them. The spectra see the word's rays turned by
+// trigonometric interpolation, which cannot show a boundary a ray meets only after the turn:
+// a ray along a radial edge jumps from its near end to its far end, so a turn of a tenth of a
+// degree can move one ray by tens of metres. An independent check casts rays on the written
+// geometry, and so does this: the larger of the errors on two sets of N rays, those of the
+// signature (from the local frame's x axis) and those turned by `layer_turn` radians, which
+// start from the layer CRS's x axis (geom::layer_axis_turn at the member), as a script casting
+// rays in the layer's coordinates casts them. `pw`, `pm`: the two structures' prepared signatures.
+double shape_error(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
+                   const similarity::comparison& c, const similarity::compare_options& o, double layer_turn);
+
+// The alignment's rotation (degrees, as in compare()) turned to fit the word's placed vertices
+// onto the member's: each placed vertex is matched to the member's nearest, and the turn about
+// the member's centroid that best fits the matched pairs (least squares) is applied; three
+// rounds. A copy of a shape turned by any angle gets that angle back to the rounding of its
+// coordinates, where the spectra's estimate is off by some hundredths of a degree.
+double snapped_rotation(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
+                        const similarity::comparison& c);
+
+// The alignment of `member` under `word` an instance is written with, and the error it is held
+// to (its distance): `found` = compare(word, member) with the larger of its sampled error
+// (similarity::sampled_error) and its shape error. When that is beyond eps and there is no image
+// term, the rotation fitted to the vertices (snapped_rotation) is tried, then turns of up to a
+// degree either way from found's, in steps of 0.025 degrees, nearest first; the first within
+// eps is returned, else found with its error. (Without an image term nothing else in the
+// distance turns: the height term stays and the rays are measured at the new angle.)
+similarity::comparison held_alignment(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member,
+                                      const similarity::prepared& pm, const similarity::comparison& found, const similarity::compare_options& o,
+                                      double layer_turn, double eps);
 
 // A local shape as a GEOS MultiPolygon in the same metres (for IoU and Hausdorff).
 geom::geometry_ptr local_geometry(const geom::geos_context& geos, const geom::local_shape& shape);

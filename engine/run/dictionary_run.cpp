@@ -107,6 +107,18 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
       return overlap && *overlap >= min_iou;
     };
   }
+  // Every instance is finally measured on the shapes too (the rays of the word as written
+  // onto the structure), so an independent check of the written layers confirms each error.
+  std::vector<double> layer_turn(n);
+  {
+    geom::thread_contexts pool(frame);
+    parallel_for_with(n, 0, progress, [&] { return pool.make(); }, [&](geom::thread_context* w, std::size_t s) {
+      layer_turn[s] = geom::layer_axis_turn(w->frame, structures[s].origin_lonlat.x, structures[s].origin_lonlat.y);
+    }, 256);
+  }
+  o.held_alignment = [&](std::size_t word, std::size_t member, const similarity::comparison& found) {
+    return reconstruct::held_alignment(structures[word], all[word], structures[member], all[member], found, o.compare, layer_turn[member], o.eps);
+  };
   const dictionary::discovery d = cut != nullptr ? dictionary::cut(all, sites, adjacency, cut->tree, cut->steps, o, progress.sub(0.15, 0.75))
                                                  : dictionary::discover(all, sites, adjacency, o, progress.sub(0.15, 0.75));
 
@@ -294,7 +306,8 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
                           {"clusters", d.cluster_of.empty() ? 0 : *std::max_element(d.cluster_of.begin(), d.cluster_of.end())}}},
           {"queue", {{"candidate_pairs", d.stats.candidate_pairs},
                      {"compares", d.stats.compares}, {"merges", d.stats.merges}, {"joins", d.stats.joins},
-                     {"words_after_queue", d.stats.words_after_queue}, {"retired", d.stats.retired}, {"adjacency_edges", adjacency.size()}}},
+                     {"words_after_queue", d.stats.words_after_queue}, {"retired", d.stats.retired},
+                     {"shape_moved", d.stats.shape_moved}, {"shape_words", d.stats.shape_words}, {"adjacency_edges", adjacency.size()}}},
           {"timing", timing}};
 }
 

@@ -6,6 +6,7 @@
 // interleaved K-ray grids, at the alignment compare() found. The differences come from the
 // spectra alone (trigonometric interpolation, one inverse FFT per channel), so a prepared
 // structure needs no rays.
+#include <span>
 #include <vector>
 
 #include "similarity/align.hpp"
@@ -19,5 +20,12 @@ namespace urbandict::similarity {
 void residual_rays(const prepared& a, const prepared& b, double alpha, bool mirrored, std::vector<float>& parcel, std::vector<float>& building);
 
 double sampled_error(const prepared& a, const prepared& b, const comparison& c, const compare_options& o);
+
+// The same error from residuals given (b's rays minus a's placed on them, N per channel;
+// `building` empty when neither has buildings), e.g. measured on the shapes themselves
+// (reconstruct::shape_error). For the max norm, each channel's largest deviation, combined as
+// compare() combines its terms. Throws std::invalid_argument if the residuals are not N long.
+double error_of_residuals(const prepared& a, const prepared& b, const comparison& c, const compare_options& o, std::span<const float> parcel,
+                          std::span<const float> building);
 
 }  // namespace urbandict::similarity

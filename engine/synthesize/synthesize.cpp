@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <memory>
 #include <numeric>
+#include <stdexcept>
 
 #include "core/parallel.hpp"
 #include "reconstruct/placement.hpp"
@@ -55,6 +56,7 @@ bool buildings_fit(const geom::geos_context& geos, const geom::local_shape& parc
 
 std::vector<choice> synthesize(const std::vector<word>& words, const std::vector<geom::structure>& parcels, const options& o,
                                const progress& p) {
+  if (!o.layer_turn.empty() && o.layer_turn.size() != parcels.size()) throw std::invalid_argument("synthesize: one layer turn per parcel is needed");
   std::vector<similarity::signature> word_sigs(words.size()), parcel_sigs(parcels.size());
   std::vector<similarity::prepared> word_prepared(words.size()), parcel_prepared(parcels.size());
   parallel_for(words.size(), o.threads, p, [&](std::size_t w) {
@@ -74,8 +76,11 @@ std::vector<choice> synthesize(const std::vector<word>& words, const std::vector
     const auto& target = parcel_prepared[i];
     auto measured = [&](std::size_t w) {
       candidate c{0, w, similarity::compare(word_prepared[w], target, o.compare)};
-      c.error = similarity::sampled_error(word_prepared[w], target, c.alignment, o.compare);
-      c.alignment.distance = c.error;
+      if (!o.layer_turn.empty())
+        c.alignment = reconstruct::held_alignment(words[w].structure, word_prepared[w], parcels[i], target, c.alignment, o.compare, o.layer_turn[i], o.eps);
+      else
+        c.alignment.distance = similarity::sampled_error(word_prepared[w], target, c.alignment, o.compare);
+      c.error = c.alignment.distance;
       return c;
     };
     // Words in the order of their lower bound: every word within eps has its bound within eps,

@@ -33,6 +33,9 @@ struct options {
   double setback_m = 0.0;
   double min_iou = 0.0;   // 0: no condition
   int threads = 0;        // 0: one per hardware thread; the result never depends on it
+  // Per parcel, geom::layer_axis_turn at it: each error is then held to the shapes too
+  // (reconstruct::held_alignment), as the build holds its instances. Empty: the spectra alone.
+  std::vector<double> layer_turn;
 };
 
 enum class outcome { fitted, no_word_within_eps, no_room };

@@ -18,6 +18,7 @@
 #include "core/progress.hpp"
 #include "geom/geos.hpp"
 #include "geom/metric_frame.hpp"
+#include "reconstruct/placement.hpp"
 #include "run/run.hpp"
 #include "similarity/align.hpp"
 #include "similarity/sampled_error.hpp"
@@ -165,6 +166,7 @@ TEST(Dictionary, EveryInstanceIsWithinEpsAndItsErrorIsTheAlignedDistance) {
   for (const auto& w : words) word_fid[static_cast<std::int64_t>(w.number.at("word_id"))] = static_cast<std::int64_t>(w.number.at("source_fid"));
   std::set<std::int64_t> seen;
   double iou_sum = 0, worst_discrepancy = 0;
+  std::size_t turned = 0, shape_above = 0;
   for (const auto& inst : instances) {
     const auto fid = static_cast<std::int64_t>(inst.number.at("parcel_fid"));
     EXPECT_TRUE(seen.insert(fid).second) << "parcel " << fid << " has two instances";
@@ -175,10 +177,22 @@ TEST(Dictionary, EveryInstanceIsWithinEpsAndItsErrorIsTheAlignedDistance) {
     const auto& s = layer.prepared[layer.by_fid.at(fid)];
     // (A word's own instance is exact: 0, where compare() of a structure with itself leaves
     // the rounding of its single-precision spectra, some 1e-7 m.) The error held to eps is
-    // never below the aligned distance, and is the sampled error of that alignment.
+    // never below the aligned distance, and is the larger of the sampled error and the error
+    // on the shapes, at the rotation written (compare()'s, or turned where the shapes need it).
     const auto c = similarity::compare(w, s, {});
     EXPECT_GE(error, &w == &s ? 0.0 : c.distance - 1e-9) << "parcel " << fid;
-    EXPECT_NEAR(&w == &s ? 0.0 : similarity::sampled_error(w, s, c, {}), error, 1e-9) << "parcel " << fid;
+    if (&w != &s) {
+      similarity::comparison written = c;
+      written.rotation_deg = inst.number.at("rotation_deg");
+      if (std::abs(std::remainder(written.rotation_deg - c.rotation_deg, 360.0)) > 1e-9) ++turned;
+      const std::size_t wi = layer.by_fid.at(word_fid.at(static_cast<std::int64_t>(inst.number.at("word_id")))), si = layer.by_fid.at(fid);
+      const auto& member = layer.built.result.structures[si];
+      const double turn = geom::layer_axis_turn(*layer.built.frame, member.origin_lonlat.x, member.origin_lonlat.y);
+      const double sampled = similarity::sampled_error(w, s, written, {});
+      const double on_shapes = reconstruct::shape_error(layer.built.result.structures[wi], w, member, s, written, {}, turn);
+      EXPECT_NEAR(std::max(sampled, on_shapes), error, 1e-9) << "parcel " << fid;
+      shape_above += on_shapes > sampled ? 1 : 0;
+    }
     // The geometry written is the alignment measured: the instance's own rays, cast from the
     // structure's centroid in its local frame at zero rotation, differ from the structure's
     // by the parcel term (rays of the rotated word fall between the word's own, hence the
@@ -207,8 +221,111 @@ TEST(Dictionary, EveryInstanceIsWithinEpsAndItsErrorIsTheAlignedDistance) {
     EXPECT_GT(inst.number.at("iou"), 0.3) << "parcel " << fid;
     iou_sum += inst.number.at("iou");
   }
-  std::cout << "placed radial RMS against parcel_error_m: largest difference " << worst_discrepancy << " m\n";
+  std::cout << "placed radial RMS against parcel_error_m: largest difference " << worst_discrepancy << " m; " << shape_above
+            << " errors from the shapes, " << turned << " rotations turned for them\n";
   EXPECT_GT(iou_sum / static_cast<double>(instances.size()), 0.9);
+}
+
+// Copies of the whole Bubenec plot block, taken into UTM 33N (where a rotation is a rigid
+// motion on the ground, and the grid's north is some 0.44 degrees off true north), each turned by a
+// random angle about the block's centre into its own cell.
+std::string tiled_bubenec(const std::string& dir, int copies) {
+  GDALDataset* src = GDALDataset::Open(test::sample_data("bubenec.gpkg").c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  OGRLayer* plots = src->GetLayerByName("plots");
+  OGRSpatialReference utm;
+  utm.importFromEPSG(32633);
+  utm.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  std::unique_ptr<OGRCoordinateTransformation> to_utm(OGRCreateCoordinateTransformation(plots->GetSpatialRef(), &utm));
+  if (!to_utm) throw std::runtime_error("no transformation into UTM 33N");
+  std::vector<std::unique_ptr<OGRGeometry>> originals;
+  OGREnvelope block;
+  for (auto& f : *plots) {
+    originals.emplace_back(f->GetGeometryRef()->clone());
+    if (originals.back()->transform(to_utm.get()) != OGRERR_NONE) throw std::runtime_error("cannot take a plot into UTM 33N");
+    OGREnvelope e;
+    originals.back()->getEnvelope(&e);
+    block.Merge(e);
+  }
+  const double cx = 0.5 * (block.MinX + block.MaxX), cy = 0.5 * (block.MinY + block.MaxY);
+  const double cell = std::hypot(block.MaxX - block.MinX, block.MaxY - block.MinY) + 200.0;
+  const std::string path = dir + "/tiled.gpkg";
+  GDALDataset* out = GetGDALDriverManager()->GetDriverByName("GPKG")->Create(path.c_str(), 0, 0, 0, GDT_Unknown, nullptr);
+  OGRLayer* layer = out->CreateLayer("plots", &utm, wkbMultiPolygon, nullptr);
+  std::mt19937 random(20261220u);
+  std::uniform_real_distribution<double> turn(0.0, 2 * M_PI);
+  if (layer->StartTransaction() != OGRERR_NONE) throw std::runtime_error("cannot write " + path);
+  for (int c = 0; c < copies; ++c) {
+    const double angle = turn(random);
+    for (const auto& original : originals) {
+      std::unique_ptr<OGRGeometry> g(original->clone());
+      test::move_rings(g.get(), angle, cx, cy, cell * (c % 4), -cell * (c / 4));
+      OGRFeature f(layer->GetLayerDefn());
+      f.SetGeometry(g.get());
+      if (layer->CreateFeature(&f) != OGRERR_NONE) throw std::runtime_error("cannot write " + path);
+    }
+  }
+  if (layer->CommitTransaction() != OGRERR_NONE) throw std::runtime_error("cannot write " + path);
+  GDALClose(out);
+  GDALClose(src);
+  return path;
+}
+
+// The error written is confirmed on the shapes, as an independent check casts its rays: on the
+// original parcel and on the instance geometry as written, from the parcel's centroid, at the
+// local frame's angles and at the layer's (turned by the grid convergence, here some 0.44 degrees),
+// every 64-ray grid of the 512 is within the instance's error. The spectra alone understate a
+// few of these copies by metres: a ray along a radial edge of the word, turned, jumps from the
+// edge's near end to its far end.
+TEST(Dictionary, TurnedCopiesAreHeldToTheirShapesAsAnIndependentCheckCastsThem) {
+  const std::string dir = test::scratch_dir("dictionary-shapes");
+  const std::string city = tiled_bubenec(dir, 10);
+  const std::string output = dir + "/out.gpkg";
+  const double eps = 1.0;
+  const json report = build({{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"output", output}});
+  test::built_structures built;
+  test::build_structures(built, {city, "plots"}, {});
+  std::map<std::int64_t, std::size_t> by_fid;
+  for (std::size_t i = 0; i < built.result.structures.size(); ++i) by_fid[built.result.structures[i].source_fid] = i;
+  const auto instances = read_layer(output, "instances");
+  ASSERT_EQ(instances.size(), built.result.structures.size());
+  constexpr int rays = 512, grid = 64;
+  std::size_t checked = 0;
+  double worst_excess = -1;
+  for (const auto& inst : instances) {
+    const auto fid = static_cast<std::int64_t>(inst.number.at("parcel_fid"));
+    const auto& st = built.result.structures[by_fid.at(fid)];
+    const double error = inst.number.at("error_m");
+    EXPECT_LE(error, eps) << "parcel " << fid;
+    std::vector<unsigned char> wkb(static_cast<std::size_t>(inst.geometry->WkbSize()));
+    inst.geometry->exportToWkb(wkbNDR, wkb.data(), wkbVariantIso);
+    const auto g = geom::from_wkb(built.geos, wkb.data(), wkb.size());
+    std::vector<geom::lonlat_ring> rings;
+    ASSERT_TRUE(built.frame->rings_lonlat(built.geos, g.get(), rings));
+    const auto placed = geom::to_local(*built.frame, rings, st.origin_lonlat.x, st.origin_lonlat.y);
+    const geom::point centre = similarity::area_centroid(st.shape);
+    const double layer_turn = geom::layer_axis_turn(*built.frame, st.origin_lonlat.x, st.origin_lonlat.y);
+    // The grid convergence west of the zone's central meridian: 0.41 to 0.46 degrees across the copies.
+    EXPECT_NEAR(layer_turn * 180 / M_PI, 0.44, 0.1);
+    for (const double phase : {0.0, layer_turn}) {
+      std::vector<double> sums(rays / grid, 0.0);
+      for (int j = 0; j < rays; ++j) {
+        const double theta = 2 * M_PI * j / rays + phase;
+        const double d = similarity::farthest_crossing(placed, centre, theta) - similarity::farthest_crossing(st.shape, centre, theta);
+        sums[static_cast<std::size_t>(j) % sums.size()] += d * d;
+      }
+      for (const double sum : sums) {
+        const double on_grid = std::sqrt(sum / grid);
+        worst_excess = std::max(worst_excess, on_grid - error);
+        EXPECT_LE(on_grid, error + 0.01) << "parcel " << fid << ", rays from " << phase * 180 / M_PI << " degrees";
+      }
+    }
+    ++checked;
+  }
+  EXPECT_EQ(checked, 4060u);  // 10 x 407 plots, one of them below min_area_m2 in each copy
+  const auto& q = report["dictionary"]["queue"];
+  std::cout << report["dictionary"]["words"] << " words; " << q["shape_moved"] << " instances moved and " << q["shape_words"]
+            << " words made by the shape check; largest grid RMS above the error " << worst_excess << " m\n";
+  EXPECT_LE(report["dictionary"]["words"].get<int>(), 300) << "the block alone needs 215 at 1 m";
 }
 
 TEST(Dictionary, WordsNeverIncreaseWithEps) {
