@@ -899,10 +899,10 @@ private:
     out.instances.resize(n);
     // The alignment of s under the word represented by r, with the error it is held to: the
     // spectra's sampled error, and its shapes' when they are checked.
-    auto instance_under = [&](std::size_t r, std::size_t s) {
+    auto instance_under = [&](std::size_t r, std::size_t s, bool turns = true) {
       if (r == s) return comparison{};
       comparison c = similarity::compare(m_all[r], m_all[s], m_o.compare);
-      if (m_o.held_alignment) return m_o.held_alignment(r, s, c);
+      if (m_o.held_alignment) return m_o.held_alignment(r, s, c, turns);
       c.distance = similarity::sampled_error(m_all[r], m_all[s], c, m_o.compare);
       return c;
     };
@@ -961,11 +961,12 @@ private:
   }
 
   // The structures whose word failed the shape check, in index order: each moves to the
-  // nearest other word within eps (the local search's candidates first, in the order of their
-  // sampled error, then the words this made) whose shapes pass too, or becomes a word itself.
+  // nearest other word within eps (the local search's candidates, in the order of their sampled
+  // error, at their own angles, then turned; then the words this made) whose shapes pass too,
+  // or becomes a word itself.
   template <class InstanceUnder>
-  void settle_shape_failures(discovery& out, const std::vector<std::vector<cover_entry>>& cover, const std::vector<bool>& alive, const std::vector<std::uint32_t>& final_index, const std::vector<char>& failed,
-                             const InstanceUnder& instance_under) {
+  void settle_shape_failures(discovery& out, const std::vector<std::vector<cover_entry>>& cover, const std::vector<bool>& alive,
+                             const std::vector<std::uint32_t>& final_index, const std::vector<char>& failed, const InstanceUnder& instance_under) {
     const std::size_t n = m_all.size();
     std::vector<std::size_t> made;  // indices into out.words of the words made here
     for (std::size_t s = 0; s < n; ++s) {
@@ -973,23 +974,25 @@ private:
       m_p.check();
       std::optional<std::size_t> moved_to;
       comparison alignment;
-      auto try_word = [&](std::size_t w) {
+      auto try_word = [&](std::size_t w, bool turns) {
         const std::size_t r = out.words[w].representative;
         if (w == out.instances[s].word) return false;
-        const comparison c = instance_under(r, s);
+        const comparison c = instance_under(r, s, turns);
         ++m_compares;
         if (!(c.distance <= m_o.eps) || (m_o.admissible && !m_o.admissible(r, s, c))) return false;
         moved_to = w;
         alignment = c;
         return true;
       };
-      for (const auto& e : cover[s])
-        if (alive[e.candidate] && try_word(final_index[e.candidate])) break;
+      // The other words at their spectra's angles first (the turns cost 80 measurements a word).
+      for (const bool turns : {false, true})
+        for (const auto& e : cover[s])
+          if (!moved_to && alive[e.candidate] && try_word(final_index[e.candidate], turns)) break;
       if (!moved_to)
         for (const std::size_t w : made) {
           const std::size_t r = out.words[w].representative;
           if (similarity::spectral_lower_bound(m_all[r], m_all[s], m_o.compare) * (1 - bound_slack) > m_o.eps) continue;
-          if (try_word(w)) break;
+          if (try_word(w, true)) break;
         }
       auto& old_members = out.words[out.instances[s].word].members;
       old_members.erase(std::find(old_members.begin(), old_members.end(), s));

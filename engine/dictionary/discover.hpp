@@ -55,9 +55,9 @@ struct options {
   // The alignment a member is finally written with under a word, given found = compare(word,
   // member), its distance the error it is held to (reconstruct::held_alignment: the larger of
   // the sampled error and the error measured on the shapes, the rotation adjusted where that
-  // helps); null: found with its sampled error. A structure whose word fails it moves to another
-  // word that passes, or becomes a word itself. Called from several threads at once.
-  std::function<similarity::comparison(std::size_t word, std::size_t member, const similarity::comparison& found)> held_alignment;
+  // helps, when `turns`); null: found with its sampled error. A structure whose word fails it
+  // moves to another word that passes, or becomes a word itself. Called from several threads.
+  std::function<similarity::comparison(std::size_t word, std::size_t member, const similarity::comparison& found, bool turns)> held_alignment;
 };
 
 struct tree_node {

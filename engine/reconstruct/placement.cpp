@@ -173,7 +173,7 @@ std::optional<fit> measure_fit(const geom::geos_context& geos, const geom::local
 }
 
 double shape_error(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
-                   const similarity::comparison& c, const similarity::compare_options& o, double layer_turn) {
+                   const similarity::comparison& c, const similarity::compare_options& o, double layer_turn, double enough) {
   const auto n = static_cast<std::size_t>(pm.sig->samples);
   const geom::point origin = pm.sig->centroid;
   const placement at{pw.sig->centroid, origin, c.rotation_deg, c.mirrored};
@@ -214,7 +214,8 @@ double shape_error(const geom::structure& word, const similarity::prepared& pw, 
   double worst = error_on_rays();
   // The layer's rays: both sets of shapes turned by -layer_turn about the origin, so that the
   // rays at 2 pi j / N meet them where rays at 2 pi j / N + layer_turn meet the shapes.
-  if (std::isfinite(layer_turn) && layer_turn != 0) {
+  // Beyond `enough` the answer is known to be too large: they are not cast.
+  if (std::isfinite(layer_turn) && layer_turn != 0 && worst <= enough) {
     const placement back{origin, origin, -layer_turn * 180.0 / M_PI, false};
     for (auto& shape : own) shape = place(shape, back);
     for (auto& shape : placed) shape = place(shape, back);
@@ -262,15 +263,16 @@ double snapped_rotation(const geom::structure& word, const similarity::prepared&
 
 similarity::comparison held_alignment(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member,
                                       const similarity::prepared& pm, const similarity::comparison& found, const similarity::compare_options& o,
-                                      double layer_turn, double eps) {
+                                      double layer_turn, double eps, bool turns) {
   auto turned_to = [&](double rotation_deg) {
-    similarity::comparison c = found;
+    similarity::comparison c = found;  // both errors read its distance: it is replaced after
     c.rotation_deg = rotation_deg;
-    c.distance = std::max(similarity::sampled_error(pw, pm, c, o), shape_error(word, pw, member, pm, c, o, layer_turn));
+    const double sampled = similarity::sampled_error(pw, pm, c, o);
+    c.distance = sampled <= eps ? std::max(sampled, shape_error(word, pw, member, pm, c, o, layer_turn, eps)) : sampled;
     return c;
   };
   const similarity::comparison at_found = turned_to(found.rotation_deg);
-  if (at_found.distance <= eps || found.image_term) return at_found;
+  if (at_found.distance <= eps || found.image_term || !turns) return at_found;
   // The spectra's best angle can sit a little off the shapes' own, and near a radial edge that
   // little moves a ray by metres.
   const similarity::comparison snapped = turned_to(snapped_rotation(word, pw, member, pm, found));

@@ -4,6 +4,7 @@
 // alignment says, in the structure's local metric frame; only then are they taken back to
 // longitude/latitude and into the layer's CRS. Rotating lon/lat or Web-Mercator coordinates
 // directly would be wrong by metres (their units are not the same length in every direction).
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -36,9 +37,13 @@ geom::local_shape place(const geom::local_shape& word_shape, const placement& p)
 // geometry, and so does this: the larger of the errors on two sets of N rays, those of the
 // signature (from the local frame's x axis) and those turned by `layer_turn` radians, which
 // start from the layer CRS's x axis (geom::layer_axis_turn at the member), as a script casting
-// rays in the layer's coordinates casts them. `pw`, `pm`: the two structures' prepared signatures.
+// rays in the layer's coordinates casts them. `pw`, `pm`: the two structures' prepared
+// signatures. `c` is compare(word, member), its rotation possibly turned: its distance must be
+// compare()'s, which the error is built on (as for sampled_error). Once the first set's error is
+// beyond `enough`, that is returned (the second set could only raise it).
 double shape_error(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
-                   const similarity::comparison& c, const similarity::compare_options& o, double layer_turn);
+                   const similarity::comparison& c, const similarity::compare_options& o, double layer_turn,
+                   double enough = std::numeric_limits<double>::infinity());
 
 // The alignment's rotation (degrees, as in compare()) turned to fit the word's placed vertices
 // onto the member's: each placed vertex is matched to the member's nearest, and the turn about
@@ -50,14 +55,15 @@ double snapped_rotation(const geom::structure& word, const similarity::prepared&
 
 // The alignment of `member` under `word` an instance is written with, and the error it is held
 // to (its distance): `found` = compare(word, member) with the larger of its sampled error
-// (similarity::sampled_error) and its shape error. When that is beyond eps and there is no image
-// term, the rotation fitted to the vertices (snapped_rotation) is tried, then turns of up to a
-// degree either way from found's, in steps of 0.025 degrees, nearest first; the first within
-// eps is returned, else found with its error. (Without an image term nothing else in the
-// distance turns: the height term stays and the rays are measured at the new angle.)
+// (similarity::sampled_error) and its shape error. When that is beyond eps, there is no image
+// term and `turns` is set, the rotation fitted to the vertices (snapped_rotation) is tried, then
+// turns of up to a degree either way from found's, in steps of 0.025 degrees, nearest first; the
+// first within eps is returned, else found with an error beyond eps (not always its whole
+// error: once beyond eps, what is left is not measured). (Without an image term nothing else in
+// the distance turns: the height term stays and the rays are measured at the new angle.)
 similarity::comparison held_alignment(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member,
                                       const similarity::prepared& pm, const similarity::comparison& found, const similarity::compare_options& o,
-                                      double layer_turn, double eps);
+                                      double layer_turn, double eps, bool turns = true);
 
 // A local shape as a GEOS MultiPolygon in the same metres (for IoU and Hausdorff).
 geom::geometry_ptr local_geometry(const geom::geos_context& geos, const geom::local_shape& shape);

@@ -116,8 +116,9 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
       layer_turn[s] = geom::layer_axis_turn(w->frame, structures[s].origin_lonlat.x, structures[s].origin_lonlat.y);
     }, 256);
   }
-  o.held_alignment = [&](std::size_t word, std::size_t member, const similarity::comparison& found) {
-    return reconstruct::held_alignment(structures[word], all[word], structures[member], all[member], found, o.compare, layer_turn[member], o.eps);
+  o.held_alignment = [&](std::size_t word, std::size_t member, const similarity::comparison& found, bool turns) {
+    return reconstruct::held_alignment(structures[word], all[word], structures[member], all[member], found, o.compare, layer_turn[member], o.eps,
+                                       turns);
   };
   const dictionary::discovery d = cut != nullptr ? dictionary::cut(all, sites, adjacency, cut->tree, cut->steps, o, progress.sub(0.15, 0.75))
                                                  : dictionary::discover(all, sites, adjacency, o, progress.sub(0.15, 0.75));

@@ -23,7 +23,7 @@ double sampled_error(const prepared& a, const prepared& b, const comparison& c, 
 
 // The same error from residuals given (b's rays minus a's placed on them, N per channel;
 // `building` empty when neither has buildings), e.g. measured on the shapes themselves
-// (reconstruct::shape_error). For the max norm, each channel's largest deviation, combined as
+// (reconstruct::shape_error); `c` as for sampled_error (its distance compare()'s). For the max norm, each channel's largest deviation, combined as
 // compare() combines its terms. Throws std::invalid_argument if the residuals are not N long.
 double error_of_residuals(const prepared& a, const prepared& b, const comparison& c, const compare_options& o, std::span<const float> parcel,
                           std::span<const float> building);
