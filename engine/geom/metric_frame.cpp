@@ -162,14 +162,19 @@ local_shape to_local(const metric_frame& frame, const std::vector<lonlat_ring>& 
 double layer_axis_turn(const metric_frame& frame, double lon0, double lat0) {
   std::vector<double> x{lon0}, y{lat0};
   if (!frame.from_lonlat(x, y)) return NAN;
-  // A step of a metre along the layer's x axis (a hundred-thousandth of a degree in lon/lat).
+  // A metre's step either way along the layer's x axis (a hundred-thousandth of a degree in
+  // lon/lat). Taken one way only, a parallel's curve away from the geodesic east leaves some
+  // 6e-8 rad where the axes agree; either way, it cancels.
   const double step = frame.geographic() ? 1e-5 : 1.0 / frame.unit_to_metre();
-  const point east = frame.to_lonlat(x[0] + step, y[0]);
-  if (!std::isfinite(east.x) || !std::isfinite(east.y)) return NAN;
   const GeographicLib::AzimuthalEquidistant aeqd(frame.geodesic());
-  double ex = 0, ey = 0, azimuth = 0, scale = 0;
-  aeqd.Forward(lat0, lon0, east.y, east.x, ex, ey, azimuth, scale);
-  return std::atan2(ey, ex);
+  point local[2];
+  for (int side = 0; side < 2; ++side) {
+    const point p = frame.to_lonlat(x[0] + (side == 0 ? -step : step), y[0]);
+    if (!std::isfinite(p.x) || !std::isfinite(p.y)) return NAN;
+    double azimuth = 0, scale = 0;
+    aeqd.Forward(lat0, lon0, p.y, p.x, local[side].x, local[side].y, azimuth, scale);
+  }
+  return std::atan2(local[1].y - local[0].y, local[1].x - local[0].x);
 }
 
 std::vector<lonlat_ring> from_local(const metric_frame& frame, const local_shape& shape, double lon0, double lat0) {

@@ -214,8 +214,9 @@ double shape_error(const geom::structure& word, const similarity::prepared& pw, 
   double worst = error_on_rays();
   // The layer's rays: both sets of shapes turned by -layer_turn about the origin, so that the
   // rays at 2 pi j / N meet them where rays at 2 pi j / N + layer_turn meet the shapes.
-  // Beyond `enough` the answer is known to be too large: they are not cast.
-  if (std::isfinite(layer_turn) && layer_turn != 0 && worst <= enough) {
+  // Beyond `enough` the answer is known to be too large: they are not cast. Within 1e-9 rad
+  // (lon/lat and Web Mercator, whose x axis is east) they are the same rays: 0.2 um at 200 m.
+  if (std::isfinite(layer_turn) && std::abs(layer_turn) > 1e-9 && worst <= enough) {
     const placement back{origin, origin, -layer_turn * 180.0 / M_PI, false};
     for (auto& shape : own) shape = place(shape, back);
     for (auto& shape : placed) shape = place(shape, back);

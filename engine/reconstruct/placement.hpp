@@ -48,8 +48,9 @@ double shape_error(const geom::structure& word, const similarity::prepared& pw, 
 // The alignment's rotation (degrees, as in compare()) turned to fit the word's placed vertices
 // onto the member's: each placed vertex is matched to the member's nearest, and the turn about
 // the member's centroid that best fits the matched pairs (least squares) is applied; three
-// rounds. A copy of a shape turned by any angle gets that angle back to the rounding of its
-// coordinates, where the spectra's estimate is off by some hundredths of a degree.
+// rounds. Meant for copies of one shape, whose nearest vertices are the same corners once the
+// spectra's angle is close; on the tiled cities it rescued fewer instances than the turns of
+// held_alignment, which are tried after it.
 double snapped_rotation(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
                         const similarity::comparison& c);
 

@@ -3,6 +3,7 @@
 // the EPSG:4326 GeoJSON), and the same buildings measured alike in three CRSs.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <map>
 
 #include <GeographicLib/Geodesic.hpp>
@@ -125,6 +126,28 @@ TEST(MetricFrame, LocalShapesAreInGroundMetresAroundTheCentroid) {
     const double radius = std::sqrt(s.area_m2);
     EXPECT_LT(std::hypot(cx, cy), 0.01 * radius + 0.01) << "frame origin is the centroid, fid " << s.source_fid;
   }
+}
+
+// The layer's x axis in the local frame at Prague: the grid convergence of UTM 33N west of its
+// central meridian (15 E), (lon - 15) sin(lat) to first order; none in Web Mercator and lon/lat,
+// where the x axis is east everywhere.
+TEST(MetricFrame, LayerAxisTurnIsTheGridConvergence) {
+  geom::proj_context proj;
+  auto frame_of = [&](int epsg) {
+    OGRSpatialReference srs;
+    EXPECT_EQ(srs.importFromEPSG(epsg), OGRERR_NONE);
+    char* wkt = nullptr;
+    srs.exportToWkt(&wkt, nullptr);
+    const std::string text = wkt;
+    CPLFree(wkt);
+    return geom::metric_frame(proj, text, "EPSG:" + std::to_string(epsg));
+  };
+  const double lon = 14.4337, lat = 50.1228;
+  const double expected = -(lon - 15.0) * std::sin(lat * M_PI / 180.0);
+  EXPECT_NEAR(geom::layer_axis_turn(frame_of(32633), lon, lat) * 180 / M_PI, expected, 0.01);
+  EXPECT_NEAR(geom::layer_axis_turn(frame_of(3857), lon, lat), 0.0, 1e-9);
+  EXPECT_NEAR(geom::layer_axis_turn(frame_of(4326), lon, lat), 0.0, 1e-9);
+  EXPECT_NEAR(geom::layer_axis_turn(frame_of(32633), 15.0, lat), 0.0, 1e-6);
 }
 
 }  // namespace
