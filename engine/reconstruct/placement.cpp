@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <span>
 
 #include "similarity/sampled_error.hpp"
@@ -172,57 +173,112 @@ std::optional<fit> measure_fit(const geom::geos_context& geos, const geom::local
   return fit{*overlap, *hausdorff};
 }
 
-double shape_error(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
-                   const similarity::comparison& c, const similarity::compare_options& o, double layer_turn, double enough) {
+namespace {
+
+// The farthest crossing of any of the shapes on each of the n rays from `origin` (as a
+// signature's building channel is made); zeros where there is none.
+void cast_rays(const std::vector<const geom::local_shape*>& shapes, geom::point origin, std::size_t n, std::vector<double>& out) {
+  thread_local std::vector<double> one;
+  out.assign(n, 0.0);
+  for (const geom::local_shape* shape : shapes) {
+    similarity::farthest_crossings(*shape, origin, n, one);
+    for (std::size_t j = 0; j < n; ++j) out[j] = std::max(out[j], one[j]);
+  }
+}
+
+// Both sets of rays of shape_error: the local frame's (set 0), and the layer's, cast as rays at
+// 2 pi j / N on the shapes turned by -layer_turn about the origin (set 1), which they meet where
+// rays at 2 pi j / N + layer_turn meet the shapes. Within 1e-9 rad (lon/lat and Web Mercator,
+// whose x axis is east) the two are the same rays: 0.2 um at 200 m.
+bool layer_rays_differ(double layer_turn) { return std::isfinite(layer_turn) && std::abs(layer_turn) > 1e-9; }
+
+std::vector<const geom::local_shape*> pointers(const std::vector<geom::local_shape>& shapes) {
+  std::vector<const geom::local_shape*> out;
+  for (const auto& s : shapes) out.push_back(&s);
+  return out;
+}
+
+// The member's side of shape_error: its parcel's and its buildings' rays in either set, each
+// cast the first time it is asked for, then kept for every word and turn it is measured against.
+class member_rays {
+public:
+  member_rays(const geom::structure& member, const similarity::prepared& pm, double layer_turn)
+      : m_member(member), m_origin(pm.sig->centroid), m_n(static_cast<std::size_t>(pm.sig->samples)), m_back{m_origin, m_origin, -layer_turn * 180.0 / M_PI, false} {}
+
+  const std::vector<double>& parcel(int set) {
+    if (!m_parcel[set]) {
+      m_parcel[set].emplace();
+      if (set == 0) {
+        cast_rays({&m_member.shape}, m_origin, m_n, *m_parcel[set]);
+      } else {
+        const geom::local_shape turned = place(m_member.shape, m_back);
+        cast_rays({&turned}, m_origin, m_n, *m_parcel[set]);
+      }
+    }
+    return *m_parcel[set];
+  }
+  const std::vector<double>& buildings(int set) {
+    if (!m_buildings[set]) {
+      m_buildings[set].emplace();
+      std::vector<geom::local_shape> turned;
+      if (set == 1)
+        for (const auto& b : m_member.building_shapes) turned.push_back(place(b, m_back));
+      cast_rays(pointers(set == 0 ? m_member.building_shapes : turned), m_origin, m_n, *m_buildings[set]);
+    }
+    return *m_buildings[set];
+  }
+
+private:
+  const geom::structure& m_member;
+  geom::point m_origin;
+  std::size_t m_n;
+  placement m_back;
+  std::optional<std::vector<double>> m_parcel[2], m_buildings[2];
+};
+
+double shape_error_of(const geom::structure& word, const similarity::prepared& pw, member_rays& member, const similarity::prepared& pm,
+                      const similarity::comparison& c, const similarity::compare_options& o, double layer_turn, double enough) {
   const auto n = static_cast<std::size_t>(pm.sig->samples);
   const geom::point origin = pm.sig->centroid;
   const placement at{pw.sig->centroid, origin, c.rotation_deg, c.mirrored};
   const bool buildings = !(pw.building_spectrum.empty() && pm.building_spectrum.empty());
-  // The member's shapes and the word's placed on it.
-  std::vector<geom::local_shape> own{member.shape}, placed{place(word.shape, at)};
-  if (buildings) {
-    for (const auto& b : member.building_shapes) own.push_back(b);
+  // The word's shapes placed on the member.
+  std::vector<geom::local_shape> placed{place(word.shape, at)};
+  if (buildings)
     for (const auto& b : word.building_shapes) placed.push_back(place(b, at));
-  }
-  thread_local std::vector<double> mine, theirs, one;
+  thread_local std::vector<double> theirs;
   thread_local std::vector<float> parcel, building;
-  // The rays of shapes [from, to), the farthest crossing of any of them (as a signature's
-  // building channel is made); zeros where there is none.
-  auto cast = [&](const std::vector<geom::local_shape>& shapes, std::size_t from, std::size_t to, std::vector<double>& out) {
-    out.assign(n, 0.0);
-    for (std::size_t i = from; i < to; ++i) {
-      similarity::farthest_crossings(shapes[i], origin, n, one);
-      for (std::size_t j = 0; j < n; ++j) out[j] = std::max(out[j], one[j]);
-    }
-  };
   // As boundary_signature keeps them: single-precision rays.
-  auto residual = [&](std::vector<float>& out) {
+  auto residual = [&](const std::vector<double>& mine, std::vector<float>& out) {
     out.resize(n);
     for (std::size_t j = 0; j < n; ++j) out[j] = static_cast<float>(mine[j]) - static_cast<float>(theirs[j]);
   };
-  auto error_on_rays = [&]() {
-    cast(own, 0, 1, mine);
-    cast(placed, 0, 1, theirs);
-    residual(parcel);
+  auto error_on_rays = [&](int set) {
+    const std::vector<const geom::local_shape*> shapes = pointers(placed);
+    cast_rays({shapes.front()}, origin, n, theirs);
+    residual(member.parcel(set), parcel);
     if (buildings) {
-      cast(own, 1, own.size(), mine);
-      cast(placed, 1, placed.size(), theirs);
-      residual(building);
+      cast_rays({shapes.begin() + 1, shapes.end()}, origin, n, theirs);
+      residual(member.buildings(set), building);
     }
     return similarity::error_of_residuals(pw, pm, c, o, parcel, buildings ? std::span<const float>(building) : std::span<const float>());
   };
-  double worst = error_on_rays();
-  // The layer's rays: both sets of shapes turned by -layer_turn about the origin, so that the
-  // rays at 2 pi j / N meet them where rays at 2 pi j / N + layer_turn meet the shapes.
-  // Beyond `enough` the answer is known to be too large: they are not cast. Within 1e-9 rad
-  // (lon/lat and Web Mercator, whose x axis is east) they are the same rays: 0.2 um at 200 m.
-  if (std::isfinite(layer_turn) && std::abs(layer_turn) > 1e-9 && worst <= enough) {
+  double worst = error_on_rays(0);
+  // Beyond `enough` the answer is known to be too large: the layer's rays are not cast.
+  if (layer_rays_differ(layer_turn) && worst <= enough) {
     const placement back{origin, origin, -layer_turn * 180.0 / M_PI, false};
-    for (auto& shape : own) shape = place(shape, back);
     for (auto& shape : placed) shape = place(shape, back);
-    worst = std::max(worst, error_on_rays());
+    worst = std::max(worst, error_on_rays(1));
   }
   return worst;
+}
+
+}  // namespace
+
+double shape_error(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
+                   const similarity::comparison& c, const similarity::compare_options& o, double layer_turn, double enough) {
+  member_rays rays(member, pm, layer_turn);
+  return shape_error_of(word, pw, rays, pm, c, o, layer_turn, enough);
 }
 
 double snapped_rotation(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
@@ -265,11 +321,12 @@ double snapped_rotation(const geom::structure& word, const similarity::prepared&
 similarity::comparison held_alignment(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member,
                                       const similarity::prepared& pm, const similarity::comparison& found, const similarity::compare_options& o,
                                       double layer_turn, double eps, bool turns) {
+  member_rays rays(member, pm, layer_turn);  // the same for every turn tried
   auto turned_to = [&](double rotation_deg) {
     similarity::comparison c = found;  // both errors read its distance: it is replaced after
     c.rotation_deg = rotation_deg;
     const double sampled = similarity::sampled_error(pw, pm, c, o);
-    c.distance = sampled <= eps ? std::max(sampled, shape_error(word, pw, member, pm, c, o, layer_turn, eps)) : sampled;
+    c.distance = sampled <= eps ? std::max(sampled, shape_error_of(word, pw, rays, pm, c, o, layer_turn, eps)) : sampled;
     return c;
   };
   const similarity::comparison at_found = turned_to(found.rotation_deg);
