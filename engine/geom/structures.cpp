@@ -345,4 +345,13 @@ std::optional<structure> structure_from(const geos_context& geos, const metric_f
   return s;
 }
 
+std::vector<double> layer_axis_turns(const metric_frame& frame, const std::vector<structure>& structures, const progress& progress) {
+  std::vector<double> turns(structures.size());
+  thread_contexts pool(frame);
+  parallel_for_with(structures.size(), 0, progress, [&] { return pool.make(); }, [&](thread_context* w, std::size_t s) {
+    turns[s] = layer_axis_turn(w->frame, structures[s].origin_lonlat.x, structures[s].origin_lonlat.y);
+  }, 256);
+  return turns;
+}
+
 }  // namespace urbandict::geom

@@ -67,4 +67,7 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
 std::optional<structure> structure_from(const geos_context& geos, const metric_frame& frame, geometry_ptr geometry,
                                         const std::vector<const GEOSGeometry*>& buildings);
 
+// layer_axis_turn at each structure's origin, on every core (a PROJ context per thread).
+std::vector<double> layer_axis_turns(const metric_frame& frame, const std::vector<structure>& structures, const progress& progress);
+
 }  // namespace urbandict::geom

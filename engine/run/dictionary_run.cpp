@@ -109,13 +109,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   }
   // Every instance is finally measured on the shapes too (the rays of the word as written
   // onto the structure), so an independent check of the written layers confirms each error.
-  std::vector<double> layer_turn(n);
-  {
-    geom::thread_contexts pool(frame);
-    parallel_for_with(n, 0, progress, [&] { return pool.make(); }, [&](geom::thread_context* w, std::size_t s) {
-      layer_turn[s] = geom::layer_axis_turn(w->frame, structures[s].origin_lonlat.x, structures[s].origin_lonlat.y);
-    }, 256);
-  }
+  const std::vector<double> layer_turn = geom::layer_axis_turns(frame, structures, progress);
   o.held_alignment = [&](std::size_t word, std::size_t member, const similarity::comparison& found, bool turns) {
     return reconstruct::held_alignment(structures[word], all[word], structures[member], all[member], found, o.compare, layer_turn[member], o.eps,
                                        turns);

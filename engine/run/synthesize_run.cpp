@@ -148,9 +148,7 @@ json synthesize_city(const json& parameters, const style& source, const geom::as
   o.eps = source.eps;
   o.setback_m = parameters["setback_m"];
   o.min_iou = build_parameters.value("min_iou", 0.0);
-  o.layer_turn.resize(built.structures.size());
-  for (std::size_t i = 0; i < built.structures.size(); ++i)
-    o.layer_turn[i] = geom::layer_axis_turn(frame, built.structures[i].origin_lonlat.x, built.structures[i].origin_lonlat.y);
+  o.layer_turn = geom::layer_axis_turns(frame, built.structures, progress);
   const auto choices = synthesize::synthesize(words, built.structures, o, progress.sub(0.1, 0.85));
 
   const std::string unit = o.compare.units == similarity::error_units::relative ? "" : " m";
