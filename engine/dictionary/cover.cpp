@@ -56,6 +56,23 @@ bool is_cover(const cover_problem& problem, const std::vector<std::uint32_t>& ch
   return std::all_of(covered.begin(), covered.end(), [](bool b) { return b; });
 }
 
+std::vector<std::uint32_t> complete_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen) {
+  std::vector<bool> covered(problem.elements, false);
+  for (const std::uint32_t c : chosen)
+    for (const std::uint32_t e : problem.covers[c]) covered[e] = true;
+  // The rest is a smaller set cover problem: the same candidates on the uncovered elements.
+  cover_problem rest;
+  rest.elements = problem.elements;
+  rest.covers.resize(problem.covers.size());
+  for (std::uint32_t c = 0; c < problem.covers.size(); ++c)
+    for (const std::uint32_t e : problem.covers[c])
+      if (!covered[e]) rest.covers[c].push_back(e);
+  for (const std::uint32_t c : greedy_cover(rest)) chosen.push_back(c);
+  std::sort(chosen.begin(), chosen.end());
+  chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
+  return chosen;
+}
+
 std::vector<std::uint32_t> improve_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen, int rounds) {
   const std::size_t candidates = problem.covers.size();
   std::vector<bool> in(candidates, false);

@@ -26,6 +26,10 @@ std::vector<std::uint32_t> improve_cover(const cover_problem& problem, std::vect
 // Whether `chosen` covers every element.
 bool is_cover(const cover_problem& problem, const std::vector<std::uint32_t>& chosen);
 
+// `chosen` with what it leaves uncovered covered greedily: the candidate covering most of it
+// first, ties to the lower index. Elements no candidate covers stay uncovered. Ascending.
+std::vector<std::uint32_t> complete_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen);
+
 
 // Compact word sites (lambda > 0): keeps the number of words and moves words into sites that
 // hold more words. A chosen word alone in its site (or in a poorer one) is replaced by another

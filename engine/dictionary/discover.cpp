@@ -134,6 +134,51 @@ private:
   std::vector<T> m_items;
 };
 
+// Families are cut from the class tree at this share of eps (finish()).
+constexpr double family_share = 0.1;
+
+// The spectra's sampled error is the search's estimate; what a member is held to is its error
+// measured on the shapes (options::held_alignment). The two part by up to 0.4 m on two copies
+// of one shape (the word's rays turned by interpolation, which blurs a radial edge), so the
+// words' cover measures on the shapes every pair the spectra refuse whose compare() distance
+// is beyond eps by no more than this share of it. On the 100 000 tiled city that took the
+// words from 283 to 228; a band of a quarter of eps, on both sides of it, gave 229 for four
+// times the measurements, and no pair the spectra accepted failed its shapes in the end.
+constexpr double shape_band = 0.1;
+
+// The class tree cut at `within`: every structure under its highest node formed within it.
+struct family_cut {
+  std::vector<std::uint32_t> of;                     // per structure, its family
+  std::vector<std::uint32_t> representatives;        // per family, its node's representative
+  std::vector<std::vector<std::uint32_t>> members;   // per family, ascending
+};
+
+family_cut cut_families(const std::vector<dictionary::tree_node>& tree, std::size_t structures, double within) {
+  const std::vector<double> level = tree_levels(tree);
+  // Parents come after their children, so walking the tree backwards reaches a parent first.
+  std::vector<std::uint32_t> top(tree.size(), none);
+  for (std::size_t i = tree.size(); i-- > 0;) {
+    if (!(level[i] <= within)) continue;
+    const std::int64_t parent = tree[i].parent;
+    const bool parent_within = parent > 0 && top[static_cast<std::size_t>(parent) - 1] != none;
+    top[i] = parent_within ? top[static_cast<std::size_t>(parent) - 1] : static_cast<std::uint32_t>(i);
+  }
+  family_cut out;
+  out.of.assign(structures, none);
+  std::vector<std::uint32_t> index(tree.size(), none);
+  for (std::uint32_t s = 0; s < structures; ++s) {
+    const std::uint32_t node = top[s];  // a leaf is within any level: it formed at 0
+    if (index[node] == none) {
+      index[node] = static_cast<std::uint32_t>(out.members.size());
+      out.representatives.push_back(static_cast<std::uint32_t>(tree[node].representative));
+      out.members.emplace_back();
+    }
+    out.of[s] = index[node];
+    out.members[index[node]].push_back(s);
+  }
+  return out;
+}
+
 class queue_run {
 public:
   queue_run(const std::vector<similarity::prepared>& all, const std::vector<site>& sites, const options& o, const progress& p)
@@ -772,15 +817,29 @@ private:
     // Candidate words: every structure on a layer small enough to measure its whole eps-graph,
     // else the queue's words (at city scale they already hold whole families of copies).
     const bool full = m_o.retire && n <= static_cast<std::size_t>(std::max(m_o.full_graph_limit, 0));
+    // Families: the class tree cut at a tenth of eps, each family every structure within that
+    // of one representative: copies of one shape, near enough. A city repeats its shapes, and a
+    // cover of structures can pay a second copy of a word for the copies of a neighbour's shape
+    // the first just misses (on the 10 000 tiled city, 72 of 294 words were second copies of
+    // shapes already in the dictionary). Families covered whole are the cleaner problem, and
+    // their representatives are candidates too: 232 words there without them, 226 with.
+    const family_cut families = cut_families(out.tree, n, family_share * m_o.eps);
+    const bool with_families = m_o.retire && !full && families.representatives.size() <= static_cast<std::size_t>(std::max(m_o.full_graph_limit, 0));
     std::vector<std::uint32_t> candidate_rep = full ? std::vector<std::uint32_t>(n) : queue_rep;
     if (full) std::iota(candidate_rep.begin(), candidate_rep.end(), 0u);
+    if (with_families) {
+      candidate_rep.insert(candidate_rep.end(), families.representatives.begin(), families.representatives.end());
+      std::sort(candidate_rep.begin(), candidate_rep.end());
+      candidate_rep.erase(std::unique(candidate_rep.begin(), candidate_rep.end()), candidate_rep.end());
+    }
     std::vector<std::uint32_t> candidate_of(n, none);
     for (std::uint32_t c = 0; c < candidate_rep.size(); ++c) candidate_of[candidate_rep[c]] = c;
     const std::size_t candidates = candidate_rep.size();
 
     // Every candidate within eps of every structure. Candidates sorted by mean radius; the mean
     // radius is bin 0 of the parcel spectrum, so sqrt(w_p) |r_a - r_b| (x the pair's scale)
-    // bounds the distance from below and limits the scan.
+    // bounds the distance from below and limits the scan (to eps and the shape band beyond it:
+    // the shapes can accept what the spectra put a little past eps).
     std::vector<std::vector<cover_entry>> cover(n);
     if (m_o.retire && candidates > 1) {
       std::vector<std::uint32_t> by_radius(candidates);
@@ -792,12 +851,13 @@ private:
       const double wp = std::sqrt(std::max(0.0, m_o.compare.parcel_weight));
       const bool relative = m_o.compare.units == similarity::error_units::relative;
       std::atomic<std::size_t> compares{0};
+      const double band = m_o.held_alignment ? shape_band * m_o.eps : 0.0;
       parallel_for(n, m_o.threads, m_p, [&](std::size_t s) {
         const double rs = m_all[s].sig->mean_radius;
         auto too_far = [&](double rw) {
           if (!(wp > 0)) return false;
           const double scale = relative ? (rs + rw > 0 ? 2.0 / (rs + rw) : 1.0) : 1.0;
-          return wp * std::abs(rs - rw) * scale * (1 - bound_slack) - bound_slack * (rs + rw) > m_o.eps;
+          return wp * std::abs(rs - rw) * scale * (1 - bound_slack) - bound_slack * (rs + rw) > m_o.eps + band;
         };
         const auto at = static_cast<std::size_t>(std::lower_bound(sorted_radius.begin(), sorted_radius.end(), rs) - sorted_radius.begin());
         std::vector<cover_entry> mine;
@@ -806,10 +866,19 @@ private:
           const std::uint32_t r = candidate_rep[c];
           if (r == s) { mine.push_back({0.0, c}); return; }
           if (r == own[s]) { mine.push_back({own_error[s], c}); return; }
-          if (similarity::spectral_lower_bound(m_all[r], m_all[s], m_o.compare) * (1 - bound_slack) > m_o.eps) return;
+          if (similarity::spectral_lower_bound(m_all[r], m_all[s], m_o.compare) * (1 - bound_slack) > m_o.eps + band) return;
           ++local;
-          const measured m = judged(r, s, similarity::compare(m_all[r], m_all[s], m_o.compare));
-          if (m.within) mine.push_back({m.error, c});
+          const comparison found = similarity::compare(m_all[r], m_all[s], m_o.compare);
+          const measured m = judged(r, s, found);
+          if (m.within) {
+            mine.push_back({m.error, c});
+          } else if (band > 0 && found.distance <= m_o.eps + band && !(m.distance <= m_o.eps && m.error <= m_o.eps)) {
+            // Just past eps the spectra cannot tell: the shapes decide (at the spectra's angle or
+            // the vertices'; the turns, which rescue a pair within 2 % of eps, cost 80
+            // measurements each and gave one word fewer on the 10 000 and 100 000 cities).
+            const comparison held = m_o.held_alignment(r, s, found, false);
+            if (held.distance <= m_o.eps && (!m_o.admissible || m_o.admissible(r, s, held))) mine.push_back({held.distance, c});
+          }
         };
         for (std::size_t i = at; i < candidates && !too_far(sorted_radius[i]); ++i) consider(by_radius[i]);
         for (std::size_t i = at; i-- > 0 && !too_far(sorted_radius[i]);) consider(by_radius[i]);
@@ -845,6 +914,10 @@ private:
       auto from_queue = improve_cover(problem, queue_words);
       auto from_greedy = improve_cover(problem, greedy_cover(problem));
       chosen = from_greedy.size() < from_queue.size() ? std::move(from_greedy) : std::move(from_queue);
+      if (full || with_families) {
+        auto from_families = improve_cover(problem, cover_families(problem, families, cover, candidates));
+        if (from_families.size() < chosen.size()) chosen = std::move(from_families);
+      }
       // Then iterated local search; its length grows with the layer, bounded so a large
       // layer's run stays dominated by its measuring, not by this.
       // (On the whole eps-graph of a small layer a long search pays; on the queue's words of a
@@ -958,6 +1031,31 @@ private:
       site.served += out.words[w].members.size();
     }
     std::sort(out.sites.begin(), out.sites.end(), [](const cluster_site& x, const cluster_site& y) { return x.id < y.id; });
+  }
+
+  // The families' own set cover: family g is covered by candidate c when every member of g has
+  // c within eps; solved as the structures' is (greedy, local search), on a problem a hundred
+  // times smaller, then completed on the structures for any family no one candidate covers whole.
+  std::vector<std::uint32_t> cover_families(const cover_problem& structures, const family_cut& families,
+                                            const std::vector<std::vector<cover_entry>>& cover, std::size_t candidates) const {
+    cover_problem problem;
+    problem.elements = families.members.size();
+    problem.covers.resize(candidates);
+    std::vector<std::uint32_t> hits(candidates, 0), touched;
+    for (std::uint32_t g = 0; g < families.members.size(); ++g) {
+      touched.clear();
+      for (const std::uint32_t s : families.members[g])
+        for (const cover_entry& e : cover[s])
+          if (hits[e.candidate]++ == 0) touched.push_back(e.candidate);
+      for (const std::uint32_t c : touched) {
+        if (hits[c] == families.members[g].size()) problem.covers[c].push_back(g);
+        hits[c] = 0;
+      }
+    }
+    std::vector<std::uint32_t> chosen = improve_cover(problem, greedy_cover(problem));
+    const int iterations = static_cast<int>(std::min<std::size_t>(200000, 200 * chosen.size() + 2000));
+    chosen = improve_cover(problem, iterated_cover(problem, std::move(chosen), iterations));
+    return complete_cover(structures, std::move(chosen));
   }
 
   // The structures whose word failed the shape check, in index order: each moves to the

@@ -39,6 +39,11 @@ geom::local_shape place(const geom::local_shape& word_shape, const placement& p)
 
 namespace {
 
+// held_alignment turns the rotation only for errors within this factor of eps: on the 10 000
+// tiled city every one of 556 pairs the turns brought within eps stood within 1.01 eps at the
+// spectra's angle, while 41 946 they could not rescue cost 82 measurements each.
+constexpr double turn_reach = 1.02;
+
 // A ring GEOS can take as a polygon's: three corners and the closing point at least. Both the
 // polygons made for GEOS and the boundaries measured without it keep only these.
 bool polygon_ring(const std::vector<geom::point>& ring) { return ring.size() >= 4; }
@@ -198,43 +203,36 @@ std::vector<const geom::local_shape*> pointers(const std::vector<geom::local_sha
   return out;
 }
 
-// The member's side of shape_error: its parcel's and its buildings' rays in either set, each
-// cast the first time it is asked for, then kept for every word and turn it is measured against.
-class member_rays {
-public:
-  member_rays(const geom::structure& member, const similarity::prepared& pm, double layer_turn)
-      : m_member(member), m_origin(pm.sig->centroid), m_n(static_cast<std::size_t>(pm.sig->samples)), m_back{m_origin, m_origin, -layer_turn * 180.0 / M_PI, false} {}
+}  // namespace
 
-  const std::vector<double>& parcel(int set) {
-    if (!m_parcel[set]) {
-      m_parcel[set].emplace();
-      if (set == 0) {
-        cast_rays({&m_member.shape}, m_origin, m_n, *m_parcel[set]);
-      } else {
-        const geom::local_shape turned = place(m_member.shape, m_back);
-        cast_rays({&turned}, m_origin, m_n, *m_parcel[set]);
-      }
-    }
-    return *m_parcel[set];
-  }
-  const std::vector<double>& buildings(int set) {
-    if (!m_buildings[set]) {
-      m_buildings[set].emplace();
-      std::vector<geom::local_shape> turned;
-      if (set == 1)
-        for (const auto& b : m_member.building_shapes) turned.push_back(place(b, m_back));
-      cast_rays(pointers(set == 0 ? m_member.building_shapes : turned), m_origin, m_n, *m_buildings[set]);
-    }
-    return *m_buildings[set];
-  }
+member_rays::member_rays(const geom::structure& member, const similarity::prepared& pm, double layer_turn)
+    : m_member(member), m_origin(pm.sig->centroid), m_n(static_cast<std::size_t>(pm.sig->samples)), m_back{m_origin, m_origin, -layer_turn * 180.0 / M_PI, false} {}
 
-private:
-  const geom::structure& m_member;
-  geom::point m_origin;
-  std::size_t m_n;
-  placement m_back;
-  std::optional<std::vector<double>> m_parcel[2], m_buildings[2];
-};
+const std::vector<double>& member_rays::parcel(int set) {
+  if (!m_parcel[set]) {
+    m_parcel[set].emplace();
+    if (set == 0) {
+      cast_rays({&m_member.shape}, m_origin, m_n, *m_parcel[set]);
+    } else {
+      const geom::local_shape turned = place(m_member.shape, m_back);
+      cast_rays({&turned}, m_origin, m_n, *m_parcel[set]);
+    }
+  }
+  return *m_parcel[set];
+}
+
+const std::vector<double>& member_rays::buildings(int set) {
+  if (!m_buildings[set]) {
+    m_buildings[set].emplace();
+    std::vector<geom::local_shape> turned;
+    if (set == 1)
+      for (const auto& b : m_member.building_shapes) turned.push_back(place(b, m_back));
+    cast_rays(pointers(set == 0 ? m_member.building_shapes : turned), m_origin, m_n, *m_buildings[set]);
+  }
+  return *m_buildings[set];
+}
+
+namespace {
 
 double shape_error_of(const geom::structure& word, const similarity::prepared& pw, member_rays& member, const similarity::prepared& pm,
                       const similarity::comparison& c, const similarity::compare_options& o, double layer_turn, double enough) {
@@ -321,20 +319,27 @@ double snapped_rotation(const geom::structure& word, const similarity::prepared&
 similarity::comparison held_alignment(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member,
                                       const similarity::prepared& pm, const similarity::comparison& found, const similarity::compare_options& o,
                                       double layer_turn, double eps, bool turns) {
-  member_rays rays(member, pm, layer_turn);  // the same for every turn tried
+  member_rays rays(member, pm, layer_turn);
+  return held_alignment(word, pw, rays, pm, found, o, layer_turn, eps, turns);
+}
+
+similarity::comparison held_alignment(const geom::structure& word, const similarity::prepared& pw, member_rays& rays,
+                                      const similarity::prepared& pm, const similarity::comparison& found, const similarity::compare_options& o,
+                                      double layer_turn, double eps, bool turns) {
+  const geom::structure& member = rays.member();
   auto turned_to = [&](double rotation_deg) {
-    similarity::comparison c = found;  // both errors read its distance: it is replaced after
+    similarity::comparison c = found;  // the shape error reads its distance: it is replaced after
     c.rotation_deg = rotation_deg;
-    const double sampled = similarity::sampled_error(pw, pm, c, o);
-    c.distance = sampled <= eps ? std::max(sampled, shape_error_of(word, pw, rays, pm, c, o, layer_turn, eps)) : sampled;
+    c.distance = shape_error_of(word, pw, rays, pm, c, o, layer_turn, eps);
     return c;
   };
   const similarity::comparison at_found = turned_to(found.rotation_deg);
-  if (at_found.distance <= eps || found.image_term || !turns) return at_found;
+  if (at_found.distance <= eps || found.image_term) return at_found;
   // The spectra's best angle can sit a little off the shapes' own, and near a radial edge that
-  // little moves a ray by metres.
+  // little moves a ray by metres: on two copies of one shape, up to 23 m of error at the
+  // spectra's angle and none at the vertices'.
   const similarity::comparison snapped = turned_to(snapped_rotation(word, pw, member, pm, found));
-  if (snapped.distance <= eps) return snapped;
+  if (snapped.distance <= eps || !turns || !(at_found.distance <= turn_reach * eps)) return snapped.distance < at_found.distance ? snapped : at_found;
   for (int step = 1; step <= 40; ++step)
     for (const double sign : {1.0, -1.0}) {
       const similarity::comparison turned = turned_to(std::fmod(found.rotation_deg + sign * 0.025 * step + 360.0, 360.0));

@@ -54,15 +54,39 @@ double shape_error(const geom::structure& word, const similarity::prepared& pw, 
 double snapped_rotation(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
                         const similarity::comparison& c);
 
+// The member's side of shape_error: its parcel's and its buildings' rays in either set, each
+// cast the first time it is asked for, then kept for every word and rotation it is measured
+// against (the words' cover measures one member against several words in a row).
+class member_rays {
+public:
+  member_rays(const geom::structure& member, const similarity::prepared& pm, double layer_turn);
+  const geom::structure& member() const { return m_member; }
+  const std::vector<double>& parcel(int set);     // set 0: the local frame's rays; 1: the layer's
+  const std::vector<double>& buildings(int set);
+
+private:
+  const geom::structure& m_member;
+  geom::point m_origin;
+  std::size_t m_n;
+  placement m_back;
+  std::optional<std::vector<double>> m_parcel[2], m_buildings[2];
+};
+
 // The alignment of `member` under `word` an instance is written with, and the error it is held
-// to (its distance): `found` = compare(word, member) with the larger of its sampled error
-// (similarity::sampled_error) and its shape error. When that is beyond eps, there is no image
-// term and `turns` is set, the rotation fitted to the vertices (snapped_rotation) is tried, then
-// turns of up to a degree either way from found's, in steps of 0.025 degrees, nearest first; the
-// first within eps is returned, else found with an error beyond eps (not always its whole
-// error: once beyond eps, what is left is not measured). (Without an image term nothing else in
-// the distance turns: the height term stays and the rays are measured at the new angle.)
+// to (its distance): `found` = compare(word, member) with its error measured on the shapes
+// (shape_error; the spectra's sampled error is the search's estimate of it). When that is
+// beyond eps and there is no image term, the rotation fitted to the vertices (snapped_rotation)
+// is tried; then, if `turns` is set and the error at found's angle is within 2 % of eps, turns
+// of up to a degree either way, in steps of 0.025 degrees, nearest first. The first within eps
+// is returned, else the better of found's and the vertices' with an error beyond eps (not always
+// its whole error: once beyond eps, what is left is not measured). (Without an image term
+// nothing else in the distance turns: the height term stays and the rays are measured at the
+// new angle.)
 similarity::comparison held_alignment(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member,
+                                      const similarity::prepared& pm, const similarity::comparison& found, const similarity::compare_options& o,
+                                      double layer_turn, double eps, bool turns = true);
+// The same, with the member's rays kept in `rays` (made with the same member, pm and layer_turn).
+similarity::comparison held_alignment(const geom::structure& word, const similarity::prepared& pw, member_rays& rays,
                                       const similarity::prepared& pm, const similarity::comparison& found, const similarity::compare_options& o,
                                       double layer_turn, double eps, bool turns = true);
 

@@ -1,6 +1,7 @@
 #include "run/dictionary_run.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <memory>
 #include <mutex>
@@ -110,9 +111,24 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   // Every instance is finally measured on the shapes too (the rays of the word as written
   // onto the structure), so an independent check of the written layers confirms each error.
   const std::vector<double> layer_turn = geom::layer_axis_turns(frame, structures, progress);
-  o.held_alignment = [&](std::size_t word, std::size_t member, const similarity::comparison& found, bool turns) {
-    return reconstruct::held_alignment(structures[word], all[word], structures[member], all[member], found, o.compare, layer_turn[member], o.eps,
-                                       turns);
+  // Each thread keeps the rays of the member it measured last: the words' cover measures one
+  // member against several words in a row. Keyed by this run too, so no other run's member
+  // (which may sit at the same address) is ever taken for it.
+  static std::atomic<std::uint64_t> runs{0};
+  const std::uint64_t run_id = ++runs;
+  o.held_alignment = [&, run_id](std::size_t word, std::size_t member, const similarity::comparison& found, bool turns) {
+    struct kept {
+      std::uint64_t run = 0;
+      std::size_t member = 0;
+      std::optional<reconstruct::member_rays> rays;
+    };
+    thread_local kept last;
+    if (!last.rays || last.run != run_id || last.member != member) {
+      last.rays.emplace(structures[member], all[member], layer_turn[member]);
+      last.run = run_id;
+      last.member = member;
+    }
+    return reconstruct::held_alignment(structures[word], all[word], *last.rays, all[member], found, o.compare, layer_turn[member], o.eps, turns);
   };
   const dictionary::discovery d = cut != nullptr ? dictionary::cut(all, sites, adjacency, cut->tree, cut->steps, o, progress.sub(0.15, 0.75))
                                                  : dictionary::discover(all, sites, adjacency, o, progress.sub(0.15, 0.75));

@@ -175,13 +175,13 @@ TEST(Dictionary, EveryInstanceIsWithinEpsAndItsErrorIsTheAlignedDistance) {
     // Recomputed independently of the run: compare() of the word and the structure afresh.
     const auto& w = layer.prepared[layer.by_fid.at(word_fid.at(static_cast<std::int64_t>(inst.number.at("word_id"))))];
     const auto& s = layer.prepared[layer.by_fid.at(fid)];
-    // (A word's own instance is exact: 0, where compare() of a structure with itself leaves
-    // the rounding of its single-precision spectra, some 1e-7 m.) The error held to eps is
-    // never below the aligned distance, and is the larger of the sampled error and the error
-    // on the shapes, at the rotation written (compare()'s, or turned where the shapes need it).
+    // (A word's own instance is exact: 0.) The error held to eps is the error on the shapes,
+    // at the rotation written (compare()'s, or the vertices' or a turned one where the shapes
+    // need it), recomputed here from the structures and the row alone.
     const auto c = similarity::compare(w, s, {});
-    EXPECT_GE(error, &w == &s ? 0.0 : c.distance - 1e-9) << "parcel " << fid;
-    if (&w != &s) {
+    if (&w == &s) {
+      EXPECT_EQ(error, 0.0) << "parcel " << fid;
+    } else {
       similarity::comparison written = c;
       written.rotation_deg = inst.number.at("rotation_deg");
       if (std::abs(std::remainder(written.rotation_deg - c.rotation_deg, 360.0)) > 1e-9) ++turned;
@@ -190,7 +190,7 @@ TEST(Dictionary, EveryInstanceIsWithinEpsAndItsErrorIsTheAlignedDistance) {
       const double turn = geom::layer_axis_turn(*layer.built.frame, member.origin_lonlat.x, member.origin_lonlat.y);
       const double sampled = similarity::sampled_error(w, s, written, {});
       const double on_shapes = reconstruct::shape_error(layer.built.result.structures[wi], w, member, s, written, {}, turn);
-      EXPECT_NEAR(std::max(sampled, on_shapes), error, 1e-9) << "parcel " << fid;
+      EXPECT_NEAR(on_shapes, error, 1e-9) << "parcel " << fid;
       shape_above += on_shapes > sampled ? 1 : 0;
     }
     // The geometry written is the alignment measured: the instance's own rays, cast from the
@@ -222,7 +222,7 @@ TEST(Dictionary, EveryInstanceIsWithinEpsAndItsErrorIsTheAlignedDistance) {
     iou_sum += inst.number.at("iou");
   }
   std::cout << "placed radial RMS against parcel_error_m: largest difference " << worst_discrepancy << " m; " << shape_above
-            << " errors from the shapes, " << turned << " rotations turned for them\n";
+            << " errors on the shapes above the spectra's, " << turned << " rotations turned for them\n";
   EXPECT_GT(iou_sum / static_cast<double>(instances.size()), 0.9);
 }
 
