@@ -276,7 +276,7 @@ std::string tiled_bubenec(const std::string& dir, int copies) {
 // every 64-ray grid of the 512 is within the instance's error. The spectra alone understate a
 // few of these copies by metres: a ray along a radial edge of the word, turned, jumps from the
 // edge's near end to its far end.
-TEST(Dictionary, TurnedCopiesAreHeldToTheirShapesAsAnIndependentCheckCastsThem) {
+TEST(Dictionary, TurnedCopiesAreHeldToTheirShapesAsAnIndependentCheckCastsThemAndAddNoWords) {
   const std::string dir = test::scratch_dir("dictionary-shapes");
   const std::string city = tiled_bubenec(dir, 10);
   const std::string output = dir + "/out.gpkg";
@@ -325,7 +325,14 @@ TEST(Dictionary, TurnedCopiesAreHeldToTheirShapesAsAnIndependentCheckCastsThem) 
   const auto& q = report["dictionary"]["queue"];
   std::cout << report["dictionary"]["words"] << " words; " << q["shape_moved"] << " instances moved and " << q["shape_words"]
             << " words made by the shape check; largest grid RMS above the error " << worst_excess << " m\n";
-  EXPECT_LE(report["dictionary"]["words"].get<int>(), 300) << "the block alone needs 215 at 1 m";
+  // Copies add no shape, so the city needs hardly more words than one copy of the block. (Held
+  // to the larger of the spectra's error and the shapes', with the words' cover measured on the
+  // spectra alone, it took 300 where the block took 215.)
+  const std::string block_dir = test::scratch_dir("dictionary-shapes-block");
+  const json alone = build({{"parcels", tiled_bubenec(block_dir, 1)}, {"parcels_layer", "plots"}, {"eps", eps}, {"output", block_dir + "/out.gpkg"}});
+  const int words = report["dictionary"]["words"].get<int>(), block_words = alone["dictionary"]["words"].get<int>();
+  std::cout << "one copy of the block: " << block_words << " words\n";
+  EXPECT_LE(words, 1.06 * block_words) << "ten copies of the block against one";
 }
 
 TEST(Dictionary, WordsNeverIncreaseWithEps) {
