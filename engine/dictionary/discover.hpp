@@ -20,9 +20,11 @@
 //   sites); a join's key is its radius / cluster_radius_max_m. lambda = 0 is instancing only.
 //   Merge entries are lazy: keyed by a lower bound, measured when they reach the top.
 // - Then the local search: the candidate words are every structure (up to full_graph_limit
-//   structures) or the queue's words; the queue's cover and greedy set cover are improved
-//   (cover.hpp) and the smaller kept; with lambda > 0 words are traded against sites. Every
-//   structure finally belongs to its nearest remaining word within eps (it always has one).
+//   structures) or the queue's words and the representatives of its families (the class tree
+//   cut at a tenth of eps); the queue's cover, greedy set cover and the families' own cover are
+//   improved (cover.hpp) and the smallest kept; with lambda > 0 words are traded against
+//   sites. Every structure finally belongs to its nearest remaining word within eps (it always
+//   has one), held to its error on the shapes when options::held_alignment is set.
 // Every step is deterministic: ties break by index, never by address or thread timing.
 #include <cstdint>
 #include <functional>
@@ -53,9 +55,10 @@ struct options {
   // Further conditions on a member under a word (e.g. a minimum IoU); null: none.
   std::function<bool(std::size_t word, std::size_t member, const similarity::comparison&)> admissible;
   // The alignment a member is finally written with under a word, given found = compare(word,
-  // member), its distance the error it is held to (reconstruct::held_alignment: the larger of
-  // the sampled error and the error measured on the shapes, the rotation adjusted where that
-  // helps, when `turns`); null: found with its sampled error. A structure whose word fails it
+  // member), its distance the error it is held to (reconstruct::held_alignment: the error
+  // measured on the shapes, the rotation adjusted where that helps, turned only when `turns`);
+  // null: found with its sampled error. The words' cover also asks it of the pairs the spectra
+  // put just past eps, several words in a row for one member. A structure whose word fails it
   // moves to another word that passes, or becomes a word itself. Called from several threads.
   std::function<similarity::comparison(std::size_t word, std::size_t member, const similarity::comparison& found, bool turns)> held_alignment;
 };
