@@ -815,7 +815,7 @@ private:
       }
     std::sort(queue_rep.begin(), queue_rep.end());
     // Candidate words: every structure on a layer small enough to measure its whole eps-graph,
-    // else the queue's words (at city scale they already hold whole families of copies).
+    // else the queue's words and the families' representatives (below).
     const bool full = m_o.retire && n <= static_cast<std::size_t>(std::max(m_o.full_graph_limit, 0));
     // Families: the class tree cut at a tenth of eps, each family every structure within that
     // of one representative: copies of one shape, near enough. A city repeats its shapes, and a

@@ -336,16 +336,17 @@ similarity::comparison held_alignment(const geom::structure& word, const similar
   const similarity::comparison at_found = turned_to(found.rotation_deg);
   if (at_found.distance <= eps || found.image_term) return at_found;
   // The spectra's best angle can sit a little off the shapes' own, and near a radial edge that
-  // little moves a ray by metres: on two copies of one shape, up to 23 m of error at the
-  // spectra's angle and none at the vertices'.
+  // little moves a ray by metres: on the 10 000 tiled city, pairs at up to 23 m at the
+  // spectra's angle came within eps at the vertices'.
   const similarity::comparison snapped = turned_to(snapped_rotation(word, pw, member, pm, found));
-  if (snapped.distance <= eps || !turns || !(at_found.distance <= turn_reach * eps)) return snapped.distance < at_found.distance ? snapped : at_found;
+  const similarity::comparison& better = snapped.distance < at_found.distance ? snapped : at_found;
+  if (snapped.distance <= eps || !turns || !(at_found.distance <= turn_reach * eps)) return better;
   for (int step = 1; step <= 40; ++step)
     for (const double sign : {1.0, -1.0}) {
       const similarity::comparison turned = turned_to(std::fmod(found.rotation_deg + sign * 0.025 * step + 360.0, 360.0));
       if (turned.distance <= eps) return turned;
     }
-  return at_found;
+  return better;
 }
 
 std::vector<unsigned char> layer_wkb(const geom::geos_context& geos, const geom::metric_frame& frame, const geom::local_shape& shape,
