@@ -148,7 +148,6 @@ constexpr double shape_band = 0.1;
 
 // The class tree cut at `within`: every structure under its highest node formed within it.
 struct family_cut {
-  std::vector<std::uint32_t> of;                     // per structure, its family
   std::vector<std::uint32_t> representatives;        // per family, its node's representative
   std::vector<std::vector<std::uint32_t>> members;   // per family, ascending
 };
@@ -164,7 +163,6 @@ family_cut cut_families(const std::vector<dictionary::tree_node>& tree, std::siz
     top[i] = parent_within ? top[static_cast<std::size_t>(parent) - 1] : static_cast<std::uint32_t>(i);
   }
   family_cut out;
-  out.of.assign(structures, none);
   std::vector<std::uint32_t> index(tree.size(), none);
   for (std::uint32_t s = 0; s < structures; ++s) {
     const std::uint32_t node = top[s];  // a leaf is within any level: it formed at 0
@@ -173,7 +171,6 @@ family_cut cut_families(const std::vector<dictionary::tree_node>& tree, std::siz
       out.representatives.push_back(static_cast<std::uint32_t>(tree[node].representative));
       out.members.emplace_back();
     }
-    out.of[s] = index[node];
     out.members[index[node]].push_back(s);
   }
   return out;

@@ -206,7 +206,11 @@ std::vector<const geom::local_shape*> pointers(const std::vector<geom::local_sha
 }  // namespace
 
 member_rays::member_rays(const geom::structure& member, const similarity::prepared& pm, double layer_turn)
-    : m_member(member), m_origin(pm.sig->centroid), m_n(static_cast<std::size_t>(pm.sig->samples)), m_back{m_origin, m_origin, -layer_turn * 180.0 / M_PI, false} {}
+    : m_member(member),
+      m_origin(pm.sig->centroid),
+      m_n(static_cast<std::size_t>(pm.sig->samples)),
+      m_layer_turn(layer_turn),
+      m_back{m_origin, m_origin, -layer_turn * 180.0 / M_PI, false} {}
 
 const std::vector<double>& member_rays::parcel(int set) {
   if (!m_parcel[set]) {
@@ -235,7 +239,7 @@ const std::vector<double>& member_rays::buildings(int set) {
 namespace {
 
 double shape_error_of(const geom::structure& word, const similarity::prepared& pw, member_rays& member, const similarity::prepared& pm,
-                      const similarity::comparison& c, const similarity::compare_options& o, double layer_turn, double enough) {
+                      const similarity::comparison& c, const similarity::compare_options& o, double enough) {
   const auto n = static_cast<std::size_t>(pm.sig->samples);
   const geom::point origin = pm.sig->centroid;
   const placement at{pw.sig->centroid, origin, c.rotation_deg, c.mirrored};
@@ -263,9 +267,8 @@ double shape_error_of(const geom::structure& word, const similarity::prepared& p
   };
   double worst = error_on_rays(0);
   // Beyond `enough` the answer is known to be too large: the layer's rays are not cast.
-  if (layer_rays_differ(layer_turn) && worst <= enough) {
-    const placement back{origin, origin, -layer_turn * 180.0 / M_PI, false};
-    for (auto& shape : placed) shape = place(shape, back);
+  if (layer_rays_differ(member.layer_turn()) && worst <= enough) {
+    for (auto& shape : placed) shape = place(shape, member.back());
     worst = std::max(worst, error_on_rays(1));
   }
   return worst;
@@ -276,7 +279,7 @@ double shape_error_of(const geom::structure& word, const similarity::prepared& p
 double shape_error(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
                    const similarity::comparison& c, const similarity::compare_options& o, double layer_turn, double enough) {
   member_rays rays(member, pm, layer_turn);
-  return shape_error_of(word, pw, rays, pm, c, o, layer_turn, enough);
+  return shape_error_of(word, pw, rays, pm, c, o, enough);
 }
 
 double snapped_rotation(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
@@ -320,17 +323,17 @@ similarity::comparison held_alignment(const geom::structure& word, const similar
                                       const similarity::prepared& pm, const similarity::comparison& found, const similarity::compare_options& o,
                                       double layer_turn, double eps, bool turns) {
   member_rays rays(member, pm, layer_turn);
-  return held_alignment(word, pw, rays, pm, found, o, layer_turn, eps, turns);
+  return held_alignment(word, pw, rays, pm, found, o, eps, turns);
 }
 
 similarity::comparison held_alignment(const geom::structure& word, const similarity::prepared& pw, member_rays& rays,
                                       const similarity::prepared& pm, const similarity::comparison& found, const similarity::compare_options& o,
-                                      double layer_turn, double eps, bool turns) {
+                                      double eps, bool turns) {
   const geom::structure& member = rays.member();
   auto turned_to = [&](double rotation_deg) {
     similarity::comparison c = found;  // the shape error reads its distance: it is replaced after
     c.rotation_deg = rotation_deg;
-    c.distance = shape_error_of(word, pw, rays, pm, c, o, layer_turn, eps);
+    c.distance = shape_error_of(word, pw, rays, pm, c, o, eps);
     return c;
   };
   const similarity::comparison at_found = turned_to(found.rotation_deg);

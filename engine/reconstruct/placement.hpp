@@ -61,6 +61,8 @@ class member_rays {
 public:
   member_rays(const geom::structure& member, const similarity::prepared& pm, double layer_turn);
   const geom::structure& member() const { return m_member; }
+  double layer_turn() const { return m_layer_turn; }
+  const placement& back() const { return m_back; }  // the turn by -layer_turn about the centroid
   const std::vector<double>& parcel(int set);     // set 0: the local frame's rays; 1: the layer's
   const std::vector<double>& buildings(int set);
 
@@ -68,6 +70,7 @@ private:
   const geom::structure& m_member;
   geom::point m_origin;
   std::size_t m_n;
+  double m_layer_turn;
   placement m_back;
   std::optional<std::vector<double>> m_parcel[2], m_buildings[2];
 };
@@ -85,10 +88,10 @@ private:
 similarity::comparison held_alignment(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member,
                                       const similarity::prepared& pm, const similarity::comparison& found, const similarity::compare_options& o,
                                       double layer_turn, double eps, bool turns = true);
-// The same, with the member's rays kept in `rays` (made with the same member, pm and layer_turn).
+// The same, with the member's rays (and its layer turn) kept in `rays`, made with pm.
 similarity::comparison held_alignment(const geom::structure& word, const similarity::prepared& pw, member_rays& rays,
                                       const similarity::prepared& pm, const similarity::comparison& found, const similarity::compare_options& o,
-                                      double layer_turn, double eps, bool turns = true);
+                                      double eps, bool turns = true);
 
 // A local shape as a GEOS MultiPolygon in the same metres (for IoU and Hausdorff).
 geom::geometry_ptr local_geometry(const geom::geos_context& geos, const geom::local_shape& shape);

@@ -128,7 +128,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
       last.run = run_id;
       last.member = member;
     }
-    return reconstruct::held_alignment(structures[word], all[word], *last.rays, all[member], found, o.compare, layer_turn[member], o.eps, turns);
+    return reconstruct::held_alignment(structures[word], all[word], *last.rays, all[member], found, o.compare, o.eps, turns);
   };
   const dictionary::discovery d = cut != nullptr ? dictionary::cut(all, sites, adjacency, cut->tree, cut->steps, o, progress.sub(0.15, 0.75))
                                                  : dictionary::discover(all, sites, adjacency, o, progress.sub(0.15, 0.75));

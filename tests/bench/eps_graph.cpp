@@ -12,10 +12,10 @@
 #include <string>
 #include <vector>
 
-#include "geom/metric_frame.hpp"
+#include "core/progress.hpp"
+#include "geom/structures.hpp"
 #include "reconstruct/placement.hpp"
 #include "similarity/align.hpp"
-#include "similarity/sampled_error.hpp"
 #include "similarity/signature.hpp"
 #include "support/engine_support.hpp"
 
@@ -37,8 +37,7 @@ int main(int argc, char** argv) {
   for (const auto& sig : sigs) all.push_back(similarity::prepare(sig));
   const similarity::compare_options o;
   const double reach = 1.25 * eps;
-  std::vector<double> layer_turn;
-  for (const auto& s : structures) layer_turn.push_back(geom::layer_axis_turn(*built.frame, s.origin_lonlat.x, s.origin_lonlat.y));
+  const std::vector<double> layer_turn = geom::layer_axis_turns(*built.frame, structures, progress());
   auto within = [&](std::size_t word, std::size_t member) {
     const auto found = similarity::compare(all[word], all[member], o);
     if (!(found.distance <= reach)) return false;
