@@ -339,6 +339,10 @@ public:
     std::iota(m_order.begin(), m_order.end(), std::uint32_t{0});
     if (!m_order.empty()) build(0, m_order.size());
   }
+  // A tree of some of the structures only (`points`, before bounds::arrange()).
+  kd_tree(const bounds& f, std::vector<std::uint32_t> points) : m_f(f), m_dims(f.dims()), m_order(std::move(points)) {
+    if (!m_order.empty()) build(0, m_order.size());
+  }
 
   struct node {
     std::uint32_t begin = 0, end = 0;
@@ -722,6 +726,72 @@ void publish(knn_statistics* statistics, const counters& c) {
 }
 
 }  // namespace
+
+// The tree holds the candidates; every structure's features are arranged with the candidates
+// first, in the tree's leaf order, so a leaf's candidates are consecutive slots for
+// bounds::leaf(), and any structure can be a query.
+struct candidate_index::impl {
+  bounds features;
+  kd_tree tree;
+  std::size_t candidates;
+  impl(const std::vector<prepared>& all, const std::vector<std::uint32_t>& among, const knn_options& o)
+      : features(all, o), tree(features, among), candidates(among.size()) {
+    std::vector<std::uint32_t> order = tree.order();
+    std::vector<bool> in(all.size(), false);
+    for (const std::uint32_t c : order) in[c] = true;
+    for (std::uint32_t s = 0; s < all.size(); ++s)
+      if (!in[s]) order.push_back(s);
+    features.arrange(order);
+  }
+};
+
+candidate_index::candidate_index(const std::vector<prepared>& all, const std::vector<std::uint32_t>& among, const compare_options& o) {
+  check_inputs(all);
+  std::vector<std::uint32_t> sorted = among;
+  std::sort(sorted.begin(), sorted.end());
+  if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end() || (!sorted.empty() && sorted.back() >= all.size()))
+    throw std::invalid_argument("candidate_index: the candidates must be distinct structures");
+  knn_options options;
+  options.compare = o;
+  m = std::make_unique<impl>(all, among, options);
+}
+
+candidate_index::~candidate_index() = default;
+
+void candidate_index::within(std::size_t query, double radius, std::vector<std::uint32_t>& out) const {
+  out.clear();
+  const kd_tree& tree = m->tree;
+  if (tree.nodes().empty()) return;
+  const bounds& f = m->features;
+  const std::size_t qs = f.slot_of(query);
+  const double* fq = f.row(qs);
+  // Depth first: every cell whose bound is within the radius is opened; the order of the
+  // visits does not matter, the answer is sorted. The tree splits at medians, so it is
+  // balanced and the stack never holds more than its depth and one.
+  std::int32_t stack[128];
+  std::size_t depth = 0;
+  stack[depth++] = 0;
+  while (depth > 0) {
+    const auto id = static_cast<std::size_t>(stack[--depth]);
+    if (f.cell(qs, tree.box_distance2(id, fq)) > radius) continue;
+    const kd_tree::node& n = tree.nodes()[id];
+    if (n.left < 0) {
+      for (std::uint32_t first = n.begin; first < n.end; first += bounds::leaf_capacity) {
+        const std::size_t count = std::min<std::size_t>(bounds::leaf_capacity, n.end - first);
+        double prefix[bounds::leaf_capacity], full[bounds::leaf_capacity];
+        f.leaf(qs, first, count, prefix, full);
+        for (std::size_t i = 0; i < count; ++i) {
+          const std::uint32_t j = tree.point(first + i);
+          if (j != query && !(prefix[i] > radius) && !(full[i] > radius)) out.push_back(j);
+        }
+      }
+      continue;
+    }
+    stack[depth++] = n.right;
+    stack[depth++] = n.left;
+  }
+  std::sort(out.begin(), out.end());
+}
 
 std::vector<std::vector<neighbour>> nearest_neighbours(const std::vector<prepared>& all, const knn_options& options,
                                                        const progress& p, knn_statistics* statistics) {

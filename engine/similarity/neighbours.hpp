@@ -14,6 +14,7 @@
 // radius, each compared only with the `window` structures on either side in that order.
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "core/progress.hpp"
@@ -55,5 +56,23 @@ std::vector<std::vector<neighbour>> nearest_neighbours(const std::vector<prepare
 // The k nearest of one structure, as nearest_neighbours(...)[query] would give them.
 std::vector<neighbour> nearest_of(std::size_t query, const std::vector<prepared>& all, const knn_options& options,
                                   knn_statistics* statistics = nullptr);
+
+// Every candidate that may lie within a distance of a structure, from the same bounds and tree
+// as the exact method: the candidates are `among` (indices into `all`), and within(q, r) gives
+// those whose lower bound of compare(all[q], all[c]).distance is within r, ascending, q left
+// out. Every candidate whose distance is within r is among them; compare() decides which are.
+// `all` must outlive the index. within() may be called from several threads at once.
+class candidate_index {
+public:
+  candidate_index(const std::vector<prepared>& all, const std::vector<std::uint32_t>& among, const compare_options& options);
+  ~candidate_index();
+  candidate_index(const candidate_index&) = delete;
+  candidate_index& operator=(const candidate_index&) = delete;
+  void within(std::size_t query, double radius, std::vector<std::uint32_t>& out) const;
+
+private:
+  struct impl;
+  std::unique_ptr<impl> m;
+};
 
 }  // namespace urbandict::similarity
