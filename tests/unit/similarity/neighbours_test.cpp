@@ -187,6 +187,49 @@ TEST(Neighbours, ExactEqualsBruteForceInRelativeUnitsAndMaxNorm) {
   }
 }
 
+// Every candidate within a radius of a structure is among what the index gives, in every norm
+// and unit (the bounds are the exact search's), the structure itself never is, and the index
+// prunes: on real lots most candidates are far.
+TEST(Neighbours, CandidateIndexHoldsEveryCandidateWithinItsReach) {
+  for (const auto& sample : sample_cases()) {
+    layer_signatures s;
+    sign(s, sample.parcels, sample.buildings, sample.assembly);
+    const std::size_t n = s.prepared.size();
+    // Every other structure is a candidate, and the structure itself too for the first half.
+    std::vector<std::uint32_t> among;
+    for (std::uint32_t i = 0; i < n; i += 2) among.push_back(i);
+    for (std::uint32_t i = 1; i < n / 2; i += 2) among.push_back(i);
+    for (const auto units : {similarity::error_units::metres, similarity::error_units::relative})
+      for (const auto norm : {similarity::error_norm::rms, similarity::error_norm::max}) {
+        similarity::compare_options o;
+        o.units = units;
+        o.norm = norm;
+        o.mirror = norm == similarity::error_norm::max;
+        if (sample.buildings.path.size() > 0) o.height_weight = units == similarity::error_units::relative ? 0.01 : 0.5;
+        const double radius = units == similarity::error_units::relative ? 0.05 : 1.0;
+        const similarity::candidate_index index(s.prepared, among, o);
+        std::vector<std::uint32_t> near;
+        std::size_t given = 0, within = 0;
+        for (std::size_t q = 0; q < n; q += 3) {
+          index.within(q, radius, near);
+          EXPECT_TRUE(std::is_sorted(near.begin(), near.end()));
+          EXPECT_EQ(std::count(near.begin(), near.end(), static_cast<std::uint32_t>(q)), 0);
+          given += near.size();
+          for (const std::uint32_t c : among) {
+            if (c == q || !(similarity::compare(s.prepared[q], s.prepared[c], o).distance <= radius)) continue;
+            ++within;
+            EXPECT_TRUE(std::binary_search(near.begin(), near.end(), c)) << sample.name << ": candidate " << c << " of " << q;
+          }
+        }
+        std::printf("[ stats    ] %s: %zu candidates given, %zu within the radius\n", sample.name.c_str(), given, within);
+        if (sample.name == "bubenec plots" && units == similarity::error_units::metres && norm == similarity::error_norm::rms) {
+          EXPECT_LT(given, (n / 3 + 1) * among.size() / 4);
+        }
+      }
+  }
+  EXPECT_THROW(similarity::candidate_index(std::vector<similarity::prepared>(), {0}, {}), std::invalid_argument);
+}
+
 TEST(Neighbours, TiesAreBrokenByIndexAsBruteForceBreaksThem) {
   // Every Tenerife parcel twice and some three times (the same prepared spectra again): every
   // distance from a query comes in equal pairs or triples, so ties straddle the k-th place.
