@@ -3,10 +3,14 @@
 
 Usage:
     make_tiled_city.py SRC --layer plots [--buildings-layer buildings] --parcels N -o OUT.gpkg
-                       [--seed 1] [--jitter 25] [--gap 10] [--overwrite]
+                       [--seed 1] [--jitter 25] [--gap 10] [--distort D] [--overwrite]
 
 The output is made of real shapes only: every parcel and building in OUT is a rotated,
 translated copy of a parcel or building of SRC; nothing is simplified, generated or invented.
+With --distort D > 0 each copy of the block is also stretched by factors drawn in [1-D, 1+D]
+along x and y and sheared by up to D/2 before it is rotated, so that no two copies of a shape
+are alike, as in a real city (a city of exact copies flatters a dictionary: every shape has
+hundreds of twins); the buildings move with their parcels.
 
 How:
   * the source parcels (and buildings, from the same data source) are reprojected to
@@ -87,7 +91,8 @@ def to_wkb(kind, polys):
 
 
 def transform_shape(shape, rot, centre, dest):
-    """Rotate by the 2x2 matrix rot about centre, then move centre to dest."""
+    """Apply the 2x2 matrix rot (a rotation, after a stretch and shear with --distort) about
+    centre, then move centre to dest."""
     kind, polys = shape
     return kind, [[(ring - centre) @ rot.T + dest for ring in poly] for poly in polys]
 
@@ -171,8 +176,12 @@ def main():
                     help="largest random offset of a copy in x and in y, metres (default 25)")
     ap.add_argument("--gap", type=float, default=10.0,
                     help="smallest gap between the discs holding two copies, metres (default 10)")
+    ap.add_argument("--distort", type=float, default=0.0,
+                    help="stretch each copy by [1-D, 1+D] along x and y and shear it by up to D/2 (default 0)")
     ap.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
     a = ap.parse_args()
+    if not 0.0 <= a.distort < 0.5:
+        ap.error("--distort must be in [0, 0.5)")
     if a.parcels < 1:
         ap.error("--parcels must be >= 1")
     if a.jitter < 0 or a.gap <= 0:
@@ -216,7 +225,8 @@ def main():
     lo, hi = allpts.min(axis=0), allpts.max(axis=0)
     centre = (lo + hi) / 2.0
     radius = float(np.sqrt(((allpts - centre) ** 2).sum(axis=1)).max())
-    spacing = 2.0 * (radius + a.jitter * math.sqrt(2.0)) + a.gap
+    # A stretch of 1 + D and a shear of D / 2 take a vertex at most (1 + D)(1 + D / 2) as far.
+    spacing = 2.0 * (radius * (1.0 + a.distort) * (1.0 + a.distort / 2.0) + a.jitter * math.sqrt(2.0)) + a.gap
 
     per_copy = len(parcels)
     ncopies = -(-a.parcels // per_copy)
@@ -229,6 +239,11 @@ def main():
         row, col = divmod(c, cols)
         cs, sn = math.cos(theta), math.sin(theta)
         rot = np.array([[cs, -sn], [sn, cs]])
+        if a.distort > 0:
+            # Drawn after the copy's angle and offset, so --distort 0 gives the same file as before.
+            sx, sy = rng.uniform(1 - a.distort, 1 + a.distort), rng.uniform(1 - a.distort, 1 + a.distort)
+            shear = rng.uniform(-a.distort / 2, a.distort / 2)
+            rot = rot @ np.array([[sx, sx * shear], [0.0, sy]])
         dest = centre + np.array([col * spacing + dx, row * spacing + dy])
         placements.append((rot, dest))
 

@@ -1,6 +1,7 @@
 #include "dictionary/cover.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <queue>
 #include <random>
@@ -174,6 +175,98 @@ std::vector<std::uint32_t> improve_cover(const cover_problem& problem, std::vect
   return marked(in);
 }
 
+
+std::vector<std::uint32_t> recentre_cover(const cover_problem& problem, const std::vector<std::vector<cover_entry>>& near,
+                                          const std::vector<double>& weight, std::vector<std::uint32_t> chosen, int rounds) {
+  const std::size_t candidates = problem.covers.size();
+  constexpr std::uint32_t nobody = std::numeric_limits<std::uint32_t>::max();
+  constexpr double far = std::numeric_limits<double>::infinity();
+  std::vector<bool> in(candidates, false);
+  for (const std::uint32_t c : chosen) in[c] = true;
+  std::vector<std::uint32_t> count(problem.elements, 0);
+  for (const std::uint32_t c : chosen)
+    for (const std::uint32_t e : problem.covers[c]) ++count[e];
+  // Per element, its nearest chosen candidate and the distances to the nearest two.
+  std::vector<std::uint32_t> first(problem.elements, nobody);
+  std::vector<double> d1(problem.elements, far), d2(problem.elements, far);
+  auto refresh = [&](std::uint32_t e) {
+    first[e] = nobody;
+    d1[e] = d2[e] = far;
+    for (const cover_entry& x : near[e]) {
+      if (!in[x.candidate]) continue;
+      if (x.distance < d1[e] || (x.distance == d1[e] && x.candidate < first[e])) {
+        d2[e] = d1[e];
+        d1[e] = x.distance;
+        first[e] = x.candidate;
+      } else if (x.distance < d2[e]) {
+        d2[e] = x.distance;
+      }
+    }
+  };
+  for (std::uint32_t e = 0; e < problem.elements; ++e) refresh(e);
+  // The distance of each element from the candidate being weighed (NaN: not covered by it).
+  std::vector<double> from_candidate(problem.elements, std::numeric_limits<double>::quiet_NaN());
+  std::vector<std::uint32_t> mark(candidates, 0), touched;
+  std::vector<char> of_w(problem.elements, 0);  // the elements the chosen candidate being replaced covers
+  for (int round = 0; round < rounds; ++round) {
+    bool moved = false;
+    std::vector<std::uint32_t> order;
+    for (std::uint32_t c = 0; c < candidates; ++c)
+      if (in[c]) order.push_back(c);
+    for (const std::uint32_t w : order) {
+      if (!in[w]) continue;
+      std::vector<std::uint32_t> only;
+      for (const std::uint32_t e : problem.covers[w])
+        if (count[e] == 1) only.push_back(e);
+      if (only.empty()) continue;
+      for (const std::uint32_t e : problem.covers[w]) of_w[e] = 1;
+      // The candidates covering every element only w covers.
+      touched.clear();
+      for (const std::uint32_t e : only)
+        for (const cover_entry& x : near[e])
+          if (mark[x.candidate]++ == 0) touched.push_back(x.candidate);
+      std::sort(touched.begin(), touched.end());
+      std::uint32_t best = nobody;
+      double best_change = 0;
+      for (const std::uint32_t c : touched) {
+        const bool fits = mark[c] == only.size() && !in[c];
+        mark[c] = 0;
+        if (!fits) continue;
+        for (const std::uint32_t e : problem.covers[c]) from_candidate[e] = far;
+        for (const std::uint32_t e : problem.covers[c])
+          for (const cover_entry& x : near[e])
+            if (x.candidate == c) { from_candidate[e] = x.distance; break; }
+        // What the swap changes: the elements of w lose it, those of c gain c.
+        double change = 0;
+        for (const std::uint32_t e : problem.covers[w]) {
+          const double now = d1[e];
+          double next = first[e] == w ? d2[e] : d1[e];
+          if (!std::isnan(from_candidate[e])) next = std::min(next, from_candidate[e]);
+          change += weight[e] * (next - now);
+        }
+        for (const std::uint32_t e : problem.covers[c])
+          if (!of_w[e]) change += weight[e] * (std::min(d1[e], from_candidate[e]) - d1[e]);
+        for (const std::uint32_t e : problem.covers[c]) from_candidate[e] = std::numeric_limits<double>::quiet_NaN();
+        if (change < best_change) {
+          best_change = change;
+          best = c;
+        }
+      }
+      for (const std::uint32_t c : touched) mark[c] = 0;
+      for (const std::uint32_t e : problem.covers[w]) of_w[e] = 0;
+      if (best == nobody) continue;
+      in[w] = false;
+      for (const std::uint32_t e : problem.covers[w]) --count[e];
+      in[best] = true;
+      for (const std::uint32_t e : problem.covers[best]) ++count[e];
+      for (const std::uint32_t e : problem.covers[w]) refresh(e);
+      for (const std::uint32_t e : problem.covers[best]) refresh(e);
+      moved = true;
+    }
+    if (!moved) break;
+  }
+  return marked(in);
+}
 
 std::vector<std::uint32_t> reseat_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen,
                                         const std::vector<std::uint32_t>& site, std::size_t sites) {

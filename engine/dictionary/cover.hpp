@@ -31,6 +31,21 @@ bool is_cover(const cover_problem& problem, const std::vector<std::uint32_t>& ch
 std::vector<std::uint32_t> complete_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen);
 
 
+// A candidate within reach of an element, and how far (e.g. a word's error on a structure).
+struct cover_entry {
+  double distance;
+  std::uint32_t candidate;
+};
+
+// Keeps `chosen` a cover of the same size and lowers the weighted sum over the elements of the
+// distance to their nearest chosen candidate: a chosen candidate is replaced by one that covers
+// every element only it covered, when that lowers the sum most, candidate by candidate in index
+// order, `rounds` times over. near[e] lists the candidates covering element e (those of
+// problem.covers) with their distances; weight[e] is e's weight. Deterministic: ties go to the
+// lower index.
+std::vector<std::uint32_t> recentre_cover(const cover_problem& problem, const std::vector<std::vector<cover_entry>>& near,
+                                          const std::vector<double>& weight, std::vector<std::uint32_t> chosen, int rounds = 2);
+
 // Compact word sites (lambda > 0): keeps the number of words and moves words into sites that
 // hold more words. A chosen word alone in its site (or in a poorer one) is replaced by another
 // candidate covering everything only it covered, standing in the richest site that has one.

@@ -788,11 +788,8 @@ private:
     }
   }
 
-  // ---- the local search and the final assignment
-  struct cover_entry {
-    double distance;
-    std::uint32_t candidate;  // index into the candidate list
-  };
+  // ---- the local search and the final assignment (cover_entry: cover.hpp; its candidate an
+  // index into the candidate list)
 
   void finish(discovery& out) {
     const std::size_t n = m_all.size();
@@ -821,7 +818,7 @@ private:
     // shapes already in the dictionary). Families covered whole are the cleaner problem, and
     // their representatives are candidates too: 232 words there without them, 226 with.
     const family_cut families = cut_families(out.tree, n, family_share * m_o.eps);
-    const bool with_families = m_o.retire && !full && families.representatives.size() <= static_cast<std::size_t>(std::max(m_o.full_graph_limit, 0));
+    const bool with_families = m_o.retire && !full;
     std::vector<std::uint32_t> candidate_rep = full ? std::vector<std::uint32_t>(n) : queue_rep;
     if (full) std::iota(candidate_rep.begin(), candidate_rep.end(), 0u);
     if (with_families) {
@@ -833,37 +830,23 @@ private:
     for (std::uint32_t c = 0; c < candidate_rep.size(); ++c) candidate_of[candidate_rep[c]] = c;
     const std::size_t candidates = candidate_rep.size();
 
-    // Every candidate within eps of every structure. Candidates sorted by mean radius; the mean
-    // radius is bin 0 of the parcel spectrum, so sqrt(w_p) |r_a - r_b| (x the pair's scale)
-    // bounds the distance from below and limits the scan (to eps and the shape band beyond it:
-    // the shapes can accept what the spectra put a little past eps).
+    // Every candidate within eps of every structure: the candidates whose lower bound is within
+    // eps and the shape band beyond it (the shapes can accept what the spectra put a little past
+    // eps), from a k-d tree of the candidates' spectra (similarity::candidate_index), then
+    // compare() and the sampled error decide.
     std::vector<std::vector<cover_entry>> cover(n);
     if (m_o.retire && candidates > 1) {
-      std::vector<std::uint32_t> by_radius(candidates);
-      std::iota(by_radius.begin(), by_radius.end(), 0u);
-      auto radius = [&](std::uint32_t c) { return m_all[candidate_rep[c]].sig->mean_radius; };
-      std::sort(by_radius.begin(), by_radius.end(), [&](std::uint32_t x, std::uint32_t y) { return radius(x) < radius(y) || (radius(x) == radius(y) && x < y); });
-      std::vector<double> sorted_radius(candidates);
-      for (std::size_t i = 0; i < candidates; ++i) sorted_radius[i] = radius(by_radius[i]);
-      const double wp = std::sqrt(std::max(0.0, m_o.compare.parcel_weight));
-      const bool relative = m_o.compare.units == similarity::error_units::relative;
+      const similarity::candidate_index index(m_all, candidate_rep, m_o.compare);
       std::atomic<std::size_t> compares{0};
       const double band = m_o.held_alignment ? shape_band * m_o.eps : 0.0;
+      const double reach = (m_o.eps + band) * (1 + bound_slack);
       parallel_for(n, m_o.threads, m_p, [&](std::size_t s) {
-        const double rs = m_all[s].sig->mean_radius;
-        auto too_far = [&](double rw) {
-          if (!(wp > 0)) return false;
-          const double scale = relative ? (rs + rw > 0 ? 2.0 / (rs + rw) : 1.0) : 1.0;
-          return wp * std::abs(rs - rw) * scale * (1 - bound_slack) - bound_slack * (rs + rw) > m_o.eps + band;
-        };
-        const auto at = static_cast<std::size_t>(std::lower_bound(sorted_radius.begin(), sorted_radius.end(), rs) - sorted_radius.begin());
+        thread_local std::vector<std::uint32_t> near;
         std::vector<cover_entry> mine;
         std::size_t local = 0;
         auto consider = [&](std::uint32_t c) {
           const std::uint32_t r = candidate_rep[c];
-          if (r == s) { mine.push_back({0.0, c}); return; }
           if (r == own[s]) { mine.push_back({own_error[s], c}); return; }
-          if (similarity::spectral_lower_bound(m_all[r], m_all[s], m_o.compare) * (1 - bound_slack) > m_o.eps + band) return;
           ++local;
           const comparison found = similarity::compare(m_all[r], m_all[s], m_o.compare);
           const measured m = judged(r, s, found);
@@ -877,12 +860,9 @@ private:
             if (held.distance <= m_o.eps && (!m_o.admissible || m_o.admissible(r, s, held))) mine.push_back({held.distance, c});
           }
         };
-        for (std::size_t i = at; i < candidates && !too_far(sorted_radius[i]); ++i) consider(by_radius[i]);
-        for (std::size_t i = at; i-- > 0 && !too_far(sorted_radius[i]);) consider(by_radius[i]);
-        std::sort(mine.begin(), mine.end(), [](const cover_entry& x, const cover_entry& y) {
-          return x.candidate < y.candidate;
-        });
-        mine.erase(std::unique(mine.begin(), mine.end(), [](const cover_entry& x, const cover_entry& y) { return x.candidate == y.candidate; }), mine.end());
+        if (candidate_of[s] != none) mine.push_back({0.0, candidate_of[s]});
+        index.within(s, reach, near);
+        for (const std::uint32_t r : near) consider(candidate_of[r]);
         cover[s] = std::move(mine);
         compares += local;
       });
@@ -897,17 +877,32 @@ private:
       });
     }
 
+    // The alignment of s under the word represented by r, with the error it is held to: the
+    // spectra's sampled error, and its shapes' when they are checked.
+    auto instance_under = [&](std::size_t r, std::size_t s, bool turns = true) {
+      if (r == s) return comparison{};
+      comparison c = similarity::compare(m_all[r], m_all[s], m_o.compare);
+      if (m_o.held_alignment) return m_o.held_alignment(r, s, c, turns);
+      c.distance = similarity::sampled_error(m_all[r], m_all[s], c, m_o.compare);
+      return c;
+    };
+
     // The words: the queue's classes, improved by local search; and greedy set cover, improved
     // the same way. The fewer words win (the queue's on a tie).
     std::vector<std::uint32_t> queue_words;
     for (const std::uint32_t r : queue_rep) queue_words.push_back(candidate_of[r]);
     std::vector<std::uint32_t> chosen = queue_words;
-    if (m_o.retire) {
+    const std::size_t per_word = full ? 200 : 20;
+    auto problem_of_cover = [&] {
       cover_problem problem;
       problem.elements = n;
       problem.covers.resize(candidates);
       for (std::uint32_t s = 0; s < n; ++s)
         for (const auto& e : cover[s]) problem.covers[e.candidate].push_back(s);
+      return problem;
+    };
+    if (m_o.retire) {
+      const cover_problem problem = problem_of_cover();
       auto from_queue = improve_cover(problem, queue_words);
       auto from_greedy = improve_cover(problem, greedy_cover(problem));
       chosen = from_greedy.size() < from_queue.size() ? std::move(from_greedy) : std::move(from_queue);
@@ -919,23 +914,59 @@ private:
       // layer's run stays dominated by its measuring, not by this.
       // (On the whole eps-graph of a small layer a long search pays; on the queue's words of a
       // large one, whose words cover hundreds of structures each, it found no word more.)
-      const std::size_t per_word = full ? 200 : 20;
       const int iterations = static_cast<int>(std::min<std::size_t>(200000, per_word * chosen.size() + 2000));
       chosen = improve_cover(problem, iterated_cover(problem, std::move(chosen), iterations));
-      if (m_o.lambda > 0) {
-        // Steering: a site costs lambda / (1 - lambda) words (capped at 4), so at lambda 0.5 a
-        // word more is worth a site less; then words move into sites that hold more words.
-        std::vector<std::uint32_t> site(candidates);
-        for (std::uint32_t c = 0; c < candidates; ++c) site[c] = find_cluster(m_cluster_of[candidate_rep[c]]);
-        const double site_cost = std::min(4.0, m_o.lambda / std::max(1e-9, 1 - m_o.lambda));
-        chosen = iterated_cover(problem, std::move(chosen), iterations, &site, n, site_cost);
-        chosen = reseat_cover(problem, std::move(chosen), site, n);
+      chosen = steered(problem, std::move(chosen), candidate_rep, iterations);
+      // Among covers of as many words, one whose words lie nearer their structures: each
+      // structure weighed by its mean radius, since a structure's IoU falls with its error over
+      // its size, and the area-weighted IoU counts it by its area.
+      if (!(m_o.lambda > 0)) {
+        std::vector<double> weight(n);
+        for (std::uint32_t s = 0; s < n; ++s) weight[s] = m_all[s].sig->mean_radius;
+        chosen = recentre_cover(problem, cover, weight, std::move(chosen));
       }
       if (!is_cover(problem, chosen)) throw std::logic_error("the local search lost a structure's word");
-      out.stats.retired = queue_words.size() > chosen.size() ? queue_words.size() - chosen.size() : 0;
     }
+
+    // Every structure under its nearest chosen word whose shapes hold it. The cover's pairs
+    // are the spectra's estimate; the nearest chosen word of each structure is measured on the
+    // shapes now, and a pair that fails leaves the cover problem, whose cover is then mended
+    // (completed, then improved) around it, until every structure's nearest word holds it or
+    // the rounds run out (then settle_shape_failures moves it, or makes it a word).
+    std::vector<comparison> held(n);
+    std::vector<std::uint32_t> held_by(n, none);  // the candidate whose alignment `held` is
     std::vector<bool> alive(candidates, false);
-    for (const std::uint32_t c : chosen) alive[c] = true;
+    constexpr int mending_rounds = 8;
+    for (int round = 0;; ++round) {
+      std::fill(alive.begin(), alive.end(), false);
+      for (const std::uint32_t c : chosen) alive[c] = true;
+      std::atomic<std::size_t> failures{0}, checks{0};
+      parallel_for(n, m_o.threads, m_p, [&](std::size_t s) {
+        auto& entries = cover[s];
+        for (std::size_t i = 0; i < entries.size(); ++i) {
+          const std::uint32_t c = entries[i].candidate;
+          if (!alive[c]) continue;
+          if (held_by[s] == c) return;
+          const comparison a = instance_under(candidate_rep[c], s);
+          ++checks;
+          if (a.distance <= m_o.eps && (!m_o.admissible || m_o.admissible(candidate_rep[c], s, a))) {
+            held[s] = a;
+            held_by[s] = c;
+            return;
+          }
+          // The shapes refuse what the spectra accepted: the pair is no longer a cover pair.
+          if (!m_o.held_alignment) throw std::logic_error("an instance came out beyond eps");
+          entries.erase(entries.begin() + static_cast<std::ptrdiff_t>(i--));
+          ++failures;
+        }
+      });
+      m_compares += checks;
+      out.stats.shape_mended += failures;
+      if (failures == 0 || !m_o.retire || round + 1 == mending_rounds) break;
+      const cover_problem problem = problem_of_cover();
+      chosen = improve_cover(problem, complete_cover(problem, std::move(chosen)));
+    }
+    out.stats.retired = queue_words.size() > chosen.size() ? queue_words.size() - chosen.size() : 0;
     auto best_other = [&](std::uint32_t s, std::uint32_t skip) -> const cover_entry* {
       for (const auto& e : cover[s])
         if (e.candidate != skip && alive[e.candidate]) return &e;
@@ -949,7 +980,8 @@ private:
     m_live_classes = chosen.size();
     if (m_o.retire) record(out, step_kind::retire, 0.0, 0.0);
 
-    // Final: every structure under its nearest remaining word.
+    // Final: every structure under the word that holds it; one the mending did not settle
+    // (no chosen word within eps on its shapes) goes to settle_shape_failures.
     std::vector<std::uint32_t> final_index(candidates, none);
     for (std::uint32_t c = 0; c < candidates; ++c)
       if (alive[c]) {
@@ -959,34 +991,20 @@ private:
         wd.node = node_of[candidate_rep[c]] != 0 ? node_of[candidate_rep[c]] : static_cast<std::int64_t>(candidate_rep[c]) + 1;
         out.words.push_back(std::move(wd));
       }
-    std::vector<std::uint32_t> chosen_word(n);
-    for (std::uint32_t s = 0; s < n; ++s) {
-      const cover_entry* e = best_other(s, none);
-      if (e == nullptr) throw std::logic_error("a structure lost every word within eps");
-      chosen_word[s] = final_index[e->candidate];
-      out.words[chosen_word[s]].members.push_back(s);
-    }
     out.instances.resize(n);
-    // The alignment of s under the word represented by r, with the error it is held to: the
-    // spectra's sampled error, and its shapes' when they are checked.
-    auto instance_under = [&](std::size_t r, std::size_t s, bool turns = true) {
-      if (r == s) return comparison{};
-      comparison c = similarity::compare(m_all[r], m_all[s], m_o.compare);
-      if (m_o.held_alignment) return m_o.held_alignment(r, s, c, turns);
-      c.distance = similarity::sampled_error(m_all[r], m_all[s], c, m_o.compare);
-      return c;
-    };
     std::vector<char> failed(n, 0);
-    parallel_for(n, m_o.threads, m_p, [&](std::size_t s) {
-      out.instances[s].word = chosen_word[s];
-      out.instances[s].alignment = instance_under(out.words[chosen_word[s]].representative, s);
-      if (out.instances[s].alignment.distance <= m_o.eps) return;
-      // The same functions on the same pair as when it was admitted: without a shape check,
-      // a difference is a bug.
-      if (!m_o.held_alignment) throw std::logic_error("an instance came out beyond eps");
-      failed[s] = 1;
-    });
-    m_compares += n;
+    for (std::uint32_t s = 0; s < n; ++s) {
+      std::uint32_t c = held_by[s];
+      if (c == none || !alive[c]) {
+        const cover_entry* e = best_other(s, none);
+        // Its pairs all refused by the shapes: it keeps one of the chosen words for now.
+        c = e != nullptr ? e->candidate : chosen.front();
+        failed[s] = 1;
+      }
+      out.instances[s].word = final_index[c];
+      out.instances[s].alignment = held[s];
+      out.words[final_index[c]].members.push_back(s);
+    }
     settle_shape_failures(out, cover, alive, final_index, failed, instance_under);
     for (auto& w : out.words) {
       double sum = 0;
@@ -1028,6 +1046,20 @@ private:
       site.served += out.words[w].members.size();
     }
     std::sort(out.sites.begin(), out.sites.end(), [](const cluster_site& x, const cluster_site& y) { return x.id < y.id; });
+  }
+
+  // With lambda > 0, words traded against sites: a site costs lambda / (1 - lambda) words
+  // (capped at 4), so at lambda 0.5 a word more is worth a site less; then words move into
+  // sites that hold more words. With lambda 0, `chosen` as it is.
+  std::vector<std::uint32_t> steered(const cover_problem& problem, std::vector<std::uint32_t> chosen, const std::vector<std::uint32_t>& candidate_rep,
+                                     int iterations) {
+    if (!(m_o.lambda > 0)) return chosen;
+    const std::size_t candidates = candidate_rep.size();
+    std::vector<std::uint32_t> site(candidates);
+    for (std::uint32_t c = 0; c < candidates; ++c) site[c] = find_cluster(m_cluster_of[candidate_rep[c]]);
+    const double site_cost = std::min(4.0, m_o.lambda / std::max(1e-9, 1 - m_o.lambda));
+    chosen = iterated_cover(problem, std::move(chosen), iterations, &site, m_all.size(), site_cost);
+    return reseat_cover(problem, std::move(chosen), site, m_all.size());
   }
 
   // The families' own set cover: family g is covered by candidate c when every member of g has
@@ -1083,12 +1115,19 @@ private:
       for (const bool turns : {false, true})
         for (const auto& e : cover[s])
           if (!moved_to && alive[e.candidate] && try_word(final_index[e.candidate], turns)) break;
-      if (!moved_to)
-        for (const std::size_t w : made) {
-          const std::size_t r = out.words[w].representative;
-          if (similarity::spectral_lower_bound(m_all[r], m_all[s], m_o.compare) * (1 - bound_slack) > m_o.eps) continue;
-          if (try_word(w, true)) break;
+      // Then any word of the dictionary (a cut's cover holds only the structure's own class),
+      // nearest by the spectral lower bound first, as far as the shapes can accept a pair; the
+      // words made here are among them.
+      if (!moved_to) {
+        std::vector<std::pair<double, std::size_t>> near;
+        for (std::size_t w = 0; w < out.words.size(); ++w) {
+          const double bound = similarity::spectral_lower_bound(m_all[out.words[w].representative], m_all[s], m_o.compare) * (1 - bound_slack);
+          if (bound <= m_o.eps * (1 + shape_band)) near.emplace_back(bound, w);
         }
+        std::sort(near.begin(), near.end());
+        for (const auto& [bound, w] : near)
+          if (try_word(w, true)) break;
+      }
       auto& old_members = out.words[out.instances[s].word].members;
       old_members.erase(std::find(old_members.begin(), old_members.end(), s));
       if (moved_to) {

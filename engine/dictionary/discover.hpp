@@ -21,10 +21,13 @@
 //   Merge entries are lazy: keyed by a lower bound, measured when they reach the top.
 // - Then the local search: the candidate words are every structure (up to full_graph_limit
 //   structures) or the queue's words and the representatives of its families (the class tree
-//   cut at a tenth of eps); the queue's cover, greedy set cover and the families' own cover are
-//   improved (cover.hpp) and the smallest kept; with lambda > 0 words are traded against
-//   sites. Every structure finally belongs to its nearest remaining word within eps (it always
-//   has one), held to its error on the shapes when options::held_alignment is set.
+//   cut at a tenth of eps); each structure's candidates within reach come from a k-d tree of
+//   their spectra (similarity::candidate_index); the queue's cover, greedy set cover and the
+//   families' own cover are improved (cover.hpp) and the smallest kept; with lambda > 0 words
+//   are traded against sites, with lambda 0 moved nearer their structures. Every structure
+//   finally belongs to its nearest remaining word within eps, held to its error on the shapes
+//   when options::held_alignment is set: a cover pair the shapes refuse leaves the problem and
+//   the cover is mended around it before the words are final.
 // Every step is deterministic: ties break by index, never by address or thread timing.
 #include <cstdint>
 #include <functional>
@@ -114,6 +117,7 @@ struct statistics {
   std::size_t merges = 0, joins = 0, retired = 0;
   std::size_t shape_moved = 0;         // instances that failed their word's shape check and moved to another word
   std::size_t shape_words = 0;         // structures that became words of their own by it
+  std::size_t shape_mended = 0;        // cover pairs the spectra accepted and the shapes refused, taken out before the words were final
   std::size_t words_after_queue = 0;
   double neighbours_s = 0, queue_s = 0, search_s = 0;  // wall time of the stages (reports only)
 };

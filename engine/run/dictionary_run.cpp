@@ -318,7 +318,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
           {"queue", {{"candidate_pairs", d.stats.candidate_pairs},
                      {"compares", d.stats.compares}, {"merges", d.stats.merges}, {"joins", d.stats.joins},
                      {"words_after_queue", d.stats.words_after_queue}, {"retired", d.stats.retired},
-                     {"shape_moved", d.stats.shape_moved}, {"shape_words", d.stats.shape_words}, {"adjacency_edges", adjacency.size()}}},
+                     {"shape_moved", d.stats.shape_moved}, {"shape_words", d.stats.shape_words}, {"shape_mended", d.stats.shape_mended}, {"adjacency_edges", adjacency.size()}}},
           {"timing", timing}};
 }
 

@@ -114,21 +114,22 @@ double sampled_error(const prepared& a, const prepared& b, const comparison& c, 
   thread_local std::vector<float> parcel, building;
   residual_rays(a, b, c.rotation_deg * M_PI / 180.0, c.mirrored, parcel, building);
   const bool buildings = !(a.building_spectrum.empty() && b.building_spectrum.empty());
-  return error_of_residuals(a, b, c, o, parcel, buildings ? std::span<const float>(building) : std::span<const float>());
+  return std::max(c.distance, error_of_residuals(a, b, c, o, parcel, buildings ? std::span<const float>(building) : std::span<const float>()));
 }
 
 double error_of_residuals(const prepared& a, const prepared& b, const comparison& c, const compare_options& o, std::span<const float> parcel,
                           std::span<const float> building) {
   const int n = a.sig->samples;
-  const int k = a.sig->angles;
   const auto rays = static_cast<std::size_t>(n);
-  if (n <= 0 || k <= 0 || n % k != 0 || parcel.size() != rays || !(building.empty() || building.size() == rays))
+  if (n <= 0 || parcel.size() != rays || !(building.empty() || building.size() == rays))
     throw std::invalid_argument("error_of_residuals: the residuals are not one per ray of the signatures");
   const bool buildings = !building.empty();
   const double scale = o.units == error_units::relative && a.sig->mean_radius + b.sig->mean_radius > 0
                            ? 2.0 / (a.sig->mean_radius + b.sig->mean_radius)
                            : 1.0;
+  // c's terms other than the geometric ones (image, height), which the residuals do not measure.
   const double measured = std::sqrt(o.parcel_weight * c.parcel_term * c.parcel_term + o.building_weight * c.building_term * c.building_term);
+  const double others = std::max(0.0, c.distance - measured);
   if (o.norm != error_norm::rms) {
     // The largest deviation of each channel, combined as compare() combines its terms.
     double parcel_max = 0, building_max = 0;
@@ -136,28 +137,18 @@ double error_of_residuals(const prepared& a, const prepared& b, const comparison
       parcel_max = std::max(parcel_max, std::abs(static_cast<double>(parcel[j])));
       if (buildings) building_max = std::max(building_max, std::abs(static_cast<double>(building[j])));
     }
-    const double worst = std::sqrt(o.parcel_weight * parcel_max * parcel_max + o.building_weight * building_max * building_max);
-    return std::max(c.distance, c.distance - measured + worst * scale);
+    return others + std::sqrt(o.parcel_weight * parcel_max * parcel_max + o.building_weight * building_max * building_max) * scale;
   }
-  const int oversample = n / k;
-  thread_local std::vector<double> grid;
-  grid.assign(static_cast<std::size_t>(oversample), 0.0);
-  // Ray j belongs to grid j mod oversample; taken grid-row by grid-row, without a division per
-  // ray, and the sum over all rays is that of the grids' sums (one running sum over the 512
-  // rays was a chain of dependent additions as long as the rest of this function).
-  for (int j0 = 0; j0 < n; j0 += oversample)
-    for (int r = 0; r < oversample; ++r) {
-      const auto j = static_cast<std::size_t>(j0 + r);
-      const double dp = parcel[j];
-      double sq = o.parcel_weight * dp * dp;
-      if (buildings) sq += o.building_weight * static_cast<double>(building[j]) * building[j];
-      grid[static_cast<std::size_t>(r)] += sq;
-    }
-  double all = 0;
-  for (const double g : grid) all += g;
-  double worst = std::sqrt(all / n);
-  for (const double g : grid) worst = std::max(worst, std::sqrt(g / k));
-  return std::max(c.distance, c.distance - measured + worst * scale);
+  // Four running sums, not one: a single sum over the 512 rays is a chain of dependent
+  // additions as long as the rest of this function.
+  double sums[4] = {0, 0, 0, 0};
+  for (std::size_t j = 0; j < rays; ++j) {
+    const double dp = parcel[j];
+    double sq = o.parcel_weight * dp * dp;
+    if (buildings) sq += o.building_weight * static_cast<double>(building[j]) * building[j];
+    sums[j % 4] += sq;
+  }
+  return others + std::sqrt((sums[0] + sums[1] + sums[2] + sums[3]) / n) * scale;
 }
 
 }  // namespace urbandict::similarity

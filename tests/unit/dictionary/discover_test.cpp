@@ -206,16 +206,14 @@ TEST(Dictionary, EveryInstanceIsWithinEpsAndItsErrorIsTheAlignedDistance) {
     ASSERT_TRUE(layer.built.frame->rings_lonlat(layer.built.geos, g.get(), rings));
     const auto local = geom::to_local(*layer.built.frame, rings, st.origin_lonlat.x, st.origin_lonlat.y);
     double sum = 0;
-    std::vector<double> grid(static_cast<std::size_t>(sig.samples / sig.angles), 0.0);
     for (int j = 0; j < sig.samples; ++j) {
       const double r = similarity::farthest_crossing(local, sig.centroid, 2 * M_PI * j / sig.samples);
       const double d = r - sig.parcel_radius[static_cast<std::size_t>(j)];
       sum += d * d;
-      grid[static_cast<std::size_t>(j) % grid.size()] += d * d;
     }
     const double placed = std::sqrt(sum / sig.samples);
-    // Every K-ray grid of the placed geometry, as a K-ray check would cast them, is within the error.
-    for (const double on_grid : grid) EXPECT_LE(std::sqrt(on_grid / sig.angles), error + 0.01) << "parcel " << fid;
+    // The placed geometry's N rays, as a check casting N rays would cast them, are within the error.
+    EXPECT_LE(placed, error + 0.01) << "parcel " << fid;
     worst_discrepancy = std::max(worst_discrepancy, std::abs(placed - inst.number.at("parcel_error_m")));
     EXPECT_NEAR(placed, inst.number.at("parcel_error_m"), 0.02 + 0.05 * inst.number.at("parcel_error_m")) << "parcel " << fid;
     EXPECT_GT(inst.number.at("iou"), 0.3) << "parcel " << fid;
@@ -228,8 +226,10 @@ TEST(Dictionary, EveryInstanceIsWithinEpsAndItsErrorIsTheAlignedDistance) {
 
 // Copies of the whole Bubenec plot block, taken into UTM 33N (where a rotation is a rigid
 // motion on the ground, and the grid's north is some 0.44 degrees off true north), each turned by a
-// random angle about the block's centre into its own cell.
-std::string tiled_bubenec(const std::string& dir, int copies) {
+// random angle about the block's centre into its own cell. With `distort` D > 0 each copy is
+// first stretched by factors in [1 - D, 1 + D] along x and y and sheared by up to D / 2 about
+// the centre, so no two copies of a shape are alike: a diverse city, not a city of copies.
+std::string tiled_bubenec(const std::string& dir, int copies, double distort = 0.0) {
   GDALDataset* src = GDALDataset::Open(test::sample_data("bubenec.gpkg").c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
   OGRLayer* plots = src->GetLayerByName("plots");
   OGRSpatialReference utm;
@@ -252,13 +252,26 @@ std::string tiled_bubenec(const std::string& dir, int copies) {
   GDALDataset* out = GetGDALDriverManager()->GetDriverByName("GPKG")->Create(path.c_str(), 0, 0, 0, GDT_Unknown, nullptr);
   OGRLayer* layer = out->CreateLayer("plots", &utm, wkbMultiPolygon, nullptr);
   std::mt19937 random(20261220u);
-  std::uniform_real_distribution<double> turn(0.0, 2 * M_PI);
+  std::uniform_real_distribution<double> turn(0.0, 2 * M_PI), stretch(1.0 - distort, 1.0 + distort), shear(-distort / 2, distort / 2);
   if (layer->StartTransaction() != OGRERR_NONE) throw std::runtime_error("cannot write " + path);
   for (int c = 0; c < copies; ++c) {
     const double angle = turn(random);
+    const double sx = distort > 0 ? stretch(random) : 1.0, sy = distort > 0 ? stretch(random) : 1.0, k = distort > 0 ? shear(random) : 0.0;
     for (const auto& original : originals) {
       std::unique_ptr<OGRGeometry> g(original->clone());
-      test::move_rings(g.get(), angle, cx, cy, cell * (c % 4), -cell * (c / 4));
+      if (distort > 0) {
+        OGRMultiPolygon* mp = g->getGeometryType() == wkbPolygon ? nullptr : g->toMultiPolygon();
+        const auto distorted = [&](OGRPolygon* polygon) {
+          for (auto* ring : *polygon)
+            for (int i = 0; i < ring->getNumPoints(); ++i) {
+              const double x = ring->getX(i) - cx, y = ring->getY(i) - cy;
+              ring->setPoint(i, cx + sx * (x + k * y), cy + sy * y);
+            }
+        };
+        if (mp == nullptr) distorted(g->toPolygon());
+        else for (auto* polygon : *mp) distorted(polygon);
+      }
+      test::move_rings(g.get(), angle, cx, cy, cell * (1 + distort) * (c % 4), -cell * (1 + distort) * (c / 4));
       OGRFeature f(layer->GetLayerDefn());
       f.SetGeometry(g.get());
       if (layer->CreateFeature(&f) != OGRERR_NONE) throw std::runtime_error("cannot write " + path);
@@ -270,27 +283,21 @@ std::string tiled_bubenec(const std::string& dir, int copies) {
   return path;
 }
 
-// The error written is confirmed on the shapes, as an independent check casts its rays: on the
-// original parcel and on the instance geometry as written, from the parcel's centroid, at the
-// local frame's angles and at the layer's (turned by the grid convergence, here some 0.44 degrees),
-// every 64-ray grid of the 512 is within the instance's error. The spectra alone understate a
-// few of these copies by metres: a ray along a radial edge of the word, turned, jumps from the
-// edge's near end to its far end.
-TEST(Dictionary, TurnedCopiesAreHeldToTheirShapesAsAnIndependentCheckCastsThemAndAddNoWords) {
-  const std::string dir = test::scratch_dir("dictionary-shapes");
-  const std::string city = tiled_bubenec(dir, 10);
-  const std::string output = dir + "/out.gpkg";
-  const double eps = 1.0;
-  const json report = build({{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"output", output}});
+// Every instance of `output` (built from `city`'s plots at `eps`) checked as an independent
+// checker casts its rays: on the original parcel and on the instance geometry as written, from
+// the parcel's centroid, at the local frame's angles and at the layer's (turned by the grid
+// convergence), the RMS difference over 512 rays is within the instance's error, and the error
+// within eps. Returns the instances checked; `worst_excess` the largest RMS above the error.
+std::size_t expect_errors_confirmed_on_rays(const std::string& city, const std::string& output, double eps, double& worst_excess) {
   test::built_structures built;
   test::build_structures(built, {city, "plots"}, {});
   std::map<std::int64_t, std::size_t> by_fid;
   for (std::size_t i = 0; i < built.result.structures.size(); ++i) by_fid[built.result.structures[i].source_fid] = i;
   const auto instances = read_layer(output, "instances");
-  ASSERT_EQ(instances.size(), built.result.structures.size());
-  constexpr int rays = 512, grid = 64;
+  EXPECT_EQ(instances.size(), built.result.structures.size());
+  constexpr int rays = 512;
   std::size_t checked = 0;
-  double worst_excess = -1;
+  worst_excess = -1;
   for (const auto& inst : instances) {
     const auto fid = static_cast<std::int64_t>(inst.number.at("parcel_fid"));
     const auto& st = built.result.structures[by_fid.at(fid)];
@@ -300,31 +307,44 @@ TEST(Dictionary, TurnedCopiesAreHeldToTheirShapesAsAnIndependentCheckCastsThemAn
     inst.geometry->exportToWkb(wkbNDR, wkb.data(), wkbVariantIso);
     const auto g = geom::from_wkb(built.geos, wkb.data(), wkb.size());
     std::vector<geom::lonlat_ring> rings;
-    ASSERT_TRUE(built.frame->rings_lonlat(built.geos, g.get(), rings));
+    EXPECT_TRUE(built.frame->rings_lonlat(built.geos, g.get(), rings)) << "parcel " << fid;
     const auto placed = geom::to_local(*built.frame, rings, st.origin_lonlat.x, st.origin_lonlat.y);
     const geom::point centre = similarity::area_centroid(st.shape);
     const double layer_turn = geom::layer_axis_turn(*built.frame, st.origin_lonlat.x, st.origin_lonlat.y);
     // The grid convergence west of the zone's central meridian: 0.41 to 0.46 degrees across the copies.
     EXPECT_NEAR(layer_turn * 180 / M_PI, 0.44, 0.1);
     for (const double phase : {0.0, layer_turn}) {
-      std::vector<double> sums(rays / grid, 0.0);
+      double sum = 0;
       for (int j = 0; j < rays; ++j) {
         const double theta = 2 * M_PI * j / rays + phase;
         const double d = similarity::farthest_crossing(placed, centre, theta) - similarity::farthest_crossing(st.shape, centre, theta);
-        sums[static_cast<std::size_t>(j) % sums.size()] += d * d;
+        sum += d * d;
       }
-      for (const double sum : sums) {
-        const double on_grid = std::sqrt(sum / grid);
-        worst_excess = std::max(worst_excess, on_grid - error);
-        EXPECT_LE(on_grid, error + 0.01) << "parcel " << fid << ", rays from " << phase * 180 / M_PI << " degrees";
-      }
+      const double rms = std::sqrt(sum / rays);
+      worst_excess = std::max(worst_excess, rms - error);
+      EXPECT_LE(rms, error + 0.01) << "parcel " << fid << ", rays from " << phase * 180 / M_PI << " degrees";
     }
     ++checked;
   }
+  return checked;
+}
+
+// The error written is confirmed on the shapes, as an independent check casts its rays
+// (expect_errors_confirmed_on_rays). The spectra alone understate a few of these copies by
+// metres: a ray along a radial edge of the word, turned, jumps from the edge's near end to its
+// far end.
+TEST(Dictionary, TurnedCopiesAreHeldToTheirShapesAsAnIndependentCheckCastsThemAndAddNoWords) {
+  const std::string dir = test::scratch_dir("dictionary-shapes");
+  const std::string city = tiled_bubenec(dir, 10);
+  const std::string output = dir + "/out.gpkg";
+  const double eps = 1.0;
+  const json report = build({{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"output", output}});
+  double worst_excess = -1;
+  const std::size_t checked = expect_errors_confirmed_on_rays(city, output, eps, worst_excess);
   EXPECT_EQ(checked, 4060u);  // 10 x 407 plots, one of them below min_area_m2 in each copy
   const auto& q = report["dictionary"]["queue"];
   std::cout << report["dictionary"]["words"] << " words; " << q["shape_moved"] << " instances moved and " << q["shape_words"]
-            << " words made by the shape check; largest grid RMS above the error " << worst_excess << " m\n";
+            << " words made by the shape check; largest RMS above the error " << worst_excess << " m\n";
   // Copies add no shape, so the city needs hardly more words than one copy of the block. (Held
   // to the larger of the spectra's error and the shapes', with the words' cover measured on the
   // spectra alone, it took 300 where the block took 215.)
@@ -333,6 +353,66 @@ TEST(Dictionary, TurnedCopiesAreHeldToTheirShapesAsAnIndependentCheckCastsThemAn
   const int words = report["dictionary"]["words"].get<int>(), block_words = alone["dictionary"]["words"].get<int>();
   std::cout << "one copy of the block: " << block_words << " words\n";
   EXPECT_LE(words, 1.06 * block_words) << "ten copies of the block against one";
+}
+
+// A diverse city: 11 copies of the Bubenec block, each stretched and sheared, so no two copies
+// of a shape are alike and the class tree has few families. Its 4 466 structures are past
+// full_graph_limit, so this is the large layers' path. The words must be no more than a greedy
+// set cover finds over every pair within eps at the error instances are held to, computed here
+// from the structures alone (every pair whose compare() distance is within 1.25 eps measured on
+// the shapes, both ways); and every error is confirmed on the rays as an independent check
+// casts them. (With the queue's words and the families' representatives alone as candidates,
+// the dictionary took more words than that greedy cover.)
+TEST(Dictionary, DiverseCityTakesNoMoreWordsThanAGreedyCoverOfEveryPair) {
+  const std::string dir = test::scratch_dir("dictionary-diverse");
+  const std::string city = tiled_bubenec(dir, 11, 0.15);
+  const std::string output = dir + "/out.gpkg";
+  const double eps = 1.0;
+  const json report = build({{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"output", output}});
+  double worst_excess = -1;
+  const std::size_t checked = expect_errors_confirmed_on_rays(city, output, eps, worst_excess);
+  ASSERT_GT(checked, 4096u);  // past full_graph_limit
+
+  signed_layer layer;
+  sign(layer, {city, "plots"});
+  const auto& structures = layer.built.result.structures;
+  const std::size_t n = structures.size();
+  const std::vector<double> layer_turn = geom::layer_axis_turns(*layer.built.frame, structures, progress());
+  const similarity::compare_options o;
+  const double reach = 1.25 * eps;
+  std::vector<std::vector<std::size_t>> covers(n);  // per word, the structures within eps of it
+  for (std::size_t i = 0; i < n; ++i) covers[i].push_back(i);
+  auto within = [&](std::size_t word, std::size_t member) {
+    const auto found = similarity::compare(layer.prepared[word], layer.prepared[member], o);
+    if (!(found.distance <= reach)) return false;
+    const auto held = reconstruct::held_alignment(structures[word], layer.prepared[word], structures[member], layer.prepared[member], found, o,
+                                                  layer_turn[member], eps);
+    return held.distance <= eps;
+  };
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = i + 1; j < n; ++j) {
+      if (similarity::spectral_lower_bound(layer.prepared[i], layer.prepared[j], o) * (1 - 1e-6) > reach) continue;
+      if (within(i, j)) covers[i].push_back(j);
+      if (within(j, i)) covers[j].push_back(i);
+    }
+  // Greedy: the word covering most of what is left, ties to the lower index.
+  std::vector<bool> covered(n, false);
+  std::size_t left = n, greedy_words = 0;
+  while (left > 0) {
+    std::size_t best = 0, best_gain = 0;
+    for (std::size_t w = 0; w < n; ++w) {
+      std::size_t gain = 0;
+      for (const std::size_t m : covers[w]) gain += covered[m] ? 0 : 1;
+      if (gain > best_gain) { best = w; best_gain = gain; }
+    }
+    for (const std::size_t m : covers[best])
+      if (!covered[m]) { covered[m] = true; --left; }
+    ++greedy_words;
+  }
+  const std::size_t words = report["dictionary"]["words"].get<std::size_t>();
+  std::cout << n << " structures: " << words << " words; a greedy cover of every pair " << greedy_words
+            << "; largest RMS above the error " << worst_excess << " m\n";
+  EXPECT_LE(words, greedy_words);
 }
 
 TEST(Dictionary, WordsNeverIncreaseWithEps) {
