@@ -145,6 +145,10 @@ constexpr double family_share = 0.1;
 // words from 283 to 228; a band of a quarter of eps, on both sides of it, gave 229 for four
 // times the measurements, and no pair the spectra accepted failed its shapes in the end.
 constexpr double shape_band = 0.1;
+// On a layer small enough for every structure to be a candidate, the band reaches as far as the
+// exact minimum's eps-graph is measured (tests/bench/eps_graph.cpp): a quarter of eps. The
+// Bubenec plots and buildings at 1 m took one word more than that minimum with a tenth.
+constexpr double small_layer_shape_band = 0.25;
 
 // The class tree cut at `within`: every structure under its highest node formed within it.
 struct family_cut {
@@ -838,7 +842,7 @@ private:
     if (m_o.retire && candidates > 1) {
       const similarity::candidate_index index(m_all, candidate_rep, m_o.compare);
       std::atomic<std::size_t> compares{0};
-      const double band = m_o.held_alignment ? shape_band * m_o.eps : 0.0;
+      const double band = m_o.held_alignment ? (full ? small_layer_shape_band : shape_band) * m_o.eps : 0.0;
       const double reach = (m_o.eps + band) * (1 + bound_slack);
       parallel_for(n, m_o.threads, m_p, [&](std::size_t s) {
         thread_local std::vector<std::uint32_t> near;
@@ -854,9 +858,11 @@ private:
             mine.push_back({m.error, c});
           } else if (band > 0 && found.distance <= m_o.eps + band && !(m.distance <= m_o.eps && m.error <= m_o.eps)) {
             // Just past eps the spectra cannot tell: the shapes decide (at the spectra's angle or
-            // the vertices'; the turns, which rescue a pair within 2 % of eps, cost 80
-            // measurements each and gave one word fewer on the 10 000 and 100 000 cities).
-            const comparison held = m_o.held_alignment(r, s, found, false);
+            // the vertices'; and on a small layer also turned, which rescues a pair within 2 % of
+            // eps for 80 measurements: the Bubenec plots and buildings at 1 m reach their exact
+            // minimum with the turns and take a word more without; on the 10 000 and 100 000
+            // tiled cities they gave one word fewer for a long search).
+            const comparison held = m_o.held_alignment(r, s, found, full);
             if (held.distance <= m_o.eps && (!m_o.admissible || m_o.admissible(r, s, held))) mine.push_back({held.distance, c});
           }
         };
