@@ -1088,7 +1088,10 @@ private:
       }
     }
     std::vector<std::uint32_t> chosen = improve_cover(problem, greedy_cover(problem));
-    const int iterations = static_cast<int>(std::min<std::size_t>(200000, 200 * chosen.size() + 2000));
+    // As many iterations as a small layer gets while the families are as few; on a diverse
+    // city, where nearly every structure is a family of its own, as many as a large one.
+    const std::size_t per_word = families.members.size() <= static_cast<std::size_t>(std::max(m_o.full_graph_limit, 0)) ? 200 : 20;
+    const int iterations = static_cast<int>(std::min<std::size_t>(200000, per_word * chosen.size() + 2000));
     chosen = improve_cover(problem, iterated_cover(problem, std::move(chosen), iterations));
     return complete_cover(structures, std::move(chosen));
   }

@@ -107,14 +107,15 @@ void residual_rays(const prepared& a, const prepared& b, double alpha, bool mirr
 }
 
 double sampled_error(const prepared& a, const prepared& b, const comparison& c, const compare_options& o) {
-  if (o.norm != error_norm::rms) return c.distance;
-  const int n = a.sig->samples;
-  const int k = a.sig->angles;
-  if (n <= 0 || k <= 0 || n % k != 0) return c.distance;
-  thread_local std::vector<float> parcel, building;
-  residual_rays(a, b, c.rotation_deg * M_PI / 180.0, c.mirrored, parcel, building);
-  const bool buildings = !(a.building_spectrum.empty() && b.building_spectrum.empty());
-  return std::max(c.distance, error_of_residuals(a, b, c, o, parcel, buildings ? std::span<const float>(building) : std::span<const float>()));
+  // The RMS over the N rays of b against a turned by its spectrum is what compare() measures
+  // at that rotation (Parseval: the same sums over the same bins), so it is c.distance itself;
+  // casting the turned rays by an inverse FFT per channel only gave it again to rounding, for
+  // a tenth of the build's time on a diverse city. The max norm's compare() takes the largest
+  // deviation at its rotation already.
+  static_cast<void>(a);
+  static_cast<void>(b);
+  static_cast<void>(o);
+  return c.distance;
 }
 
 double error_of_residuals(const prepared& a, const prepared& b, const comparison& c, const compare_options& o, std::span<const float> parcel,

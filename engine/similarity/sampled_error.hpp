@@ -1,10 +1,10 @@
 #pragma once
 // The error an instance is held to: the RMS radial difference over all N = K x oversample rays
 // (512 by default), as an independent check that casts N rays measures it. compare() measures
-// it on the spectra at its refined rotation; sampled_error() measures it again from the
-// spectra at a given alignment (trigonometric interpolation, one inverse FFT per channel), so
-// a prepared structure needs no rays; error_of_residuals() from residuals measured on the
-// shapes themselves (reconstruct::shape_error), which is the error written and held to eps.
+// it on the spectra at its refined rotation (the word's rays turned by trigonometric
+// interpolation), and that is the search's estimate, sampled_error(); error_of_residuals()
+// measures it from residuals taken on the shapes themselves (reconstruct::shape_error), which
+// is the error written and held to eps.
 // (Held to the largest of that and each interleaved K-ray grid's RMS instead, so that a check
 // casting 64 rays would never see more, the diverse 10 000-plot city needed 2 000 words where
 // the N rays need 1 560, at the exact minimum of either graph: docs/benchmarks.md.)
@@ -15,9 +15,9 @@
 
 namespace urbandict::similarity {
 
-// compare(a, b).distance with its geometric (RMS) part measured again over the N rays of the
-// spectra at c's alignment, never below c.distance (the two differ by rounding only); for the
-// max norm, each channel's largest deviation. `c` must be compare(a, b).
+// The search's estimate of the error of b under a at c's alignment: the RMS over the N rays of
+// the spectra (or, for the max norm, the largest deviation), which is c.distance. `c` must be
+// compare(a, b).
 // b's rays minus a's placed on them (rotated by alpha radians counter-clockwise, mirrored
 // first when asked), at b's N angles, per channel, in metres.
 void residual_rays(const prepared& a, const prepared& b, double alpha, bool mirrored, std::vector<float>& parcel, std::vector<float>& building);

@@ -392,7 +392,7 @@ TEST_F(Cli, ReportOfAResultIsOneHtmlFileAndClearErrors) {
   const auto r = run_command(cli("report -q --result " + shell_quote(result) + " --html " + shell_quote(page)));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("report     " + page + " ("), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("406 structures, 274 words, 36 word sites"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("406 structures, 273 words, 36 word sites"), std::string::npos) << r.out;
   ASSERT_TRUE(fs::exists(page));
   // Nothing but the page, no temporary file left beside it.
   std::size_t files = 0;
@@ -402,7 +402,7 @@ TEST_F(Cli, ReportOfAResultIsOneHtmlFileAndClearErrors) {
   const auto j = run_command(cli("report -q --json --overwrite --result " + shell_quote(result) + " --html " + shell_quote(page)));
   ASSERT_EQ(j.exit_code, 0) << j.err;
   const auto report = nlohmann::json::parse(j.out);
-  EXPECT_EQ(report["report"]["words"], 274);
+  EXPECT_EQ(report["report"]["words"], 273);
   EXPECT_EQ(report["report"]["bytes"], static_cast<std::int64_t>(fs::file_size(page)));
   EXPECT_EQ(report["inputs"]["result"]["files"][0]["sha256"], urbandict::test::digest(result));
   std::ofstream(dir + "/report.json") << j.out;

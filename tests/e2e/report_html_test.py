@@ -169,7 +169,7 @@ class ReportTest(unittest.TestCase):
         self.assertEqual(self.checker.map_sites, self.clusters)
         by_use = sorted(self.words, key=lambda w: -w[1])[:THUMBNAILS_SHOWN]
         self.assertEqual(self.checker.figures, by_use)
-        self.assertIn("274 words re-instantiate all 406 structures", self.text)
+        self.assertIn("273 words re-instantiate all 406 structures", self.text)
 
     def test_same_bytes_every_time_and_from_build(self):
         again = os.path.join(self.dir, "again.html")
