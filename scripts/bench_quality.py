@@ -6,7 +6,7 @@ For every city and eps it prints, and writes with --json:
   * the scripted baseline (URBANDICT_BASELINE=path/to/baseline_dictionary.py) at 512 rays, as
     strict as the error urbandict holds, and at its default 64 rays: words, IoU, and seconds
     for that eps alone (its reading, signatures and candidates, which it shares between the eps
-    of one run, plus that eps' clustering and evaluation);
+    of one run, plus that eps' clustering and evaluation); its answers are kept in --work;
   * the exact minimum where the layer has at most --minimum-limit structures: the eps-graph at
     the error urbandict holds its instances to (build/tests/urbandict_eps_graph), solved as a
     minimum set cover by HiGHS through scipy's milp (a time limit gives its best cover and the
@@ -71,11 +71,17 @@ def run_urbandict(cli, path, layer, role, eps, scratch):
             "timing": d.get("timing", {})}
 
 
-def run_baseline(baseline, path, layer, eps_list, rays, scratch):
-    """Words, IoU and one-eps seconds per eps from one run of the baseline over every eps."""
-    out = os.path.join(scratch, f"baseline-{rays}.json")
-    subprocess.run([PYTHON, baseline, path, "--layer", layer, "--eps", ",".join(str(e) for e in eps_list), "--K", str(rays),
-                    "--json", out, "--quiet"], check=True, capture_output=True, text=True)
+def run_baseline(baseline, path, layer, eps_list, rays, work):
+    """Words, IoU and one-eps seconds per eps from one run of the baseline over every eps. The
+    baseline is not ours and does not change with our code: its answer is kept in `work`,
+    beside the city, and read again while the city, the baseline and the eps are the same."""
+    eps_text = ",".join(str(e) for e in eps_list)
+    stamp = f"{os.path.basename(path)}-{layer}-{rays}-{eps_text}-{int(os.path.getmtime(path))}-{int(os.path.getmtime(baseline))}"
+    out = os.path.join(work, f"baseline-{stamp}.json")
+    if not os.path.exists(out):
+        subprocess.run([PYTHON, baseline, path, "--layer", layer, "--eps", eps_text, "--K", str(rays), "--json", out + ".partial",
+                        "--quiet"], check=True, capture_output=True, text=True)
+        os.replace(out + ".partial", out)
     with open(out) as fh:
         b = json.load(fh)
     shared = sum(b["times_s"].get(k, 0.0) for k in ("load", "signatures", "candidates"))
@@ -131,7 +137,7 @@ def main():
             base = {}
             if baseline:
                 for rays in ([64] if args.no_baseline_512 else [512, 64]):
-                    base[rays] = run_baseline(baseline, path, layer, eps_list, rays, scratch)
+                    base[rays] = run_baseline(baseline, path, layer, eps_list, rays, args.work)
             for eps in eps_list:
                 u = run_urbandict(cli, path, layer, role, eps, scratch)
                 row = {"city": label, "eps": eps, "structures": u["structures"], "words": u["words"], "iou": u["iou"], "seconds": u["seconds"],

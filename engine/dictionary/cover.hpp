@@ -35,6 +35,7 @@ std::vector<std::uint32_t> complete_cover(const cover_problem& problem, std::vec
 struct cover_entry {
   double distance;
   std::uint32_t candidate;
+  bool held = false;  // the distance measured on the shapes, not the spectra's estimate
 };
 
 // Keeps `chosen` a cover of the same size and lowers the weighted sum over the elements of the

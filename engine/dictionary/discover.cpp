@@ -139,16 +139,19 @@ constexpr double family_share = 0.1;
 
 // The spectra's sampled error is the search's estimate; what a member is held to is its error
 // measured on the shapes (options::held_alignment). The two part by up to 0.4 m on two copies
-// of one shape (the word's rays turned by interpolation, which blurs a radial edge), so the
-// words' cover measures on the shapes every pair the spectra refuse whose compare() distance
-// is beyond eps by no more than this share of it. On the 100 000 tiled city that took the
-// words from 283 to 228; a band of a quarter of eps, on both sides of it, gave 229 for four
-// times the measurements, and no pair the spectra accepted failed its shapes in the end.
-constexpr double shape_band = 0.1;
-// On a layer small enough for every structure to be a candidate, the band reaches as far as the
-// exact minimum's eps-graph is measured (tests/bench/eps_graph.cpp): a quarter of eps. The
-// Bubenec plots and buildings at 1 m took one word more than that minimum with a tenth.
-constexpr double small_layer_shape_band = 0.25;
+// of one shape (the word's rays turned by interpolation, which blurs a radial edge), and more on
+// distorted shapes, where the rotation fitted to the vertices can do much better than the
+// spectra's, so the words' cover measures on the shapes every pair the spectra refuse whose
+// compare() distance is beyond eps by no more than this share of it: as far as the exact
+// minimum's eps-graph is measured (tests/bench/eps_graph.cpp). On the diverse 10 000-plot city
+// (distort 0.05, eps 1 m) a tenth of eps took 586 words, a quarter 571, against a minimum of 560.
+constexpr double shape_band = 0.25;
+
+// On a large layer, the candidates a structure is compared with in the words' cover: those of
+// least lower bound within reach, at most this many. A diverse city built of distorted copies
+// of a few hundred shapes has ever more of them within eps as it grows (168 a structure at
+// 10 000 plots, some 1 700 at 100 000), and each is a comparison and 16 bytes of the cover.
+constexpr std::size_t crowd_limit = 256;
 
 // The class tree cut at `within`: every structure under its highest node formed within it.
 struct family_cut {
@@ -842,7 +845,7 @@ private:
     if (m_o.retire && candidates > 1) {
       const similarity::candidate_index index(m_all, candidate_rep, m_o.compare);
       std::atomic<std::size_t> compares{0};
-      const double band = m_o.held_alignment ? (full ? small_layer_shape_band : shape_band) * m_o.eps : 0.0;
+      const double band = m_o.held_alignment ? shape_band * m_o.eps : 0.0;
       const double reach = (m_o.eps + band) * (1 + bound_slack);
       parallel_for(n, m_o.threads, m_p, [&](std::size_t s) {
         thread_local std::vector<std::uint32_t> near;
@@ -863,11 +866,11 @@ private:
             // minimum with the turns and take a word more without; on the 10 000 and 100 000
             // tiled cities they gave one word fewer for a long search).
             const comparison held = m_o.held_alignment(r, s, found, full);
-            if (held.distance <= m_o.eps && (!m_o.admissible || m_o.admissible(r, s, held))) mine.push_back({held.distance, c});
+            if (held.distance <= m_o.eps && (!m_o.admissible || m_o.admissible(r, s, held))) mine.push_back({held.distance, c, true});
           }
         };
         if (candidate_of[s] != none) mine.push_back({0.0, candidate_of[s]});
-        index.within(s, reach, near);
+        index.nearest_within(s, reach, full ? std::numeric_limits<std::size_t>::max() : crowd_limit, near);
         for (const std::uint32_t r : near) consider(candidate_of[r]);
         cover[s] = std::move(mine);
         compares += local;
@@ -964,13 +967,37 @@ private:
           if (!m_o.held_alignment) throw std::logic_error("an instance came out beyond eps");
           entries.erase(entries.begin() + static_cast<std::ptrdiff_t>(i--));
           ++failures;
+          // Where the spectra misjudged one of its pairs they may have misjudged the others: all
+          // are measured on the shapes now, so the mended cover rests on what holds (a round
+          // per failed pair, one pair at a time, left structures without a word at the end).
+          std::size_t kept = 0;
+          for (std::size_t j = 0; j < entries.size(); ++j) {
+            cover_entry e = entries[j];
+            if (!e.held && candidate_rep[e.candidate] != s) {
+              const comparison h = instance_under(candidate_rep[e.candidate], s, false);
+              ++checks;
+              if (!(h.distance <= m_o.eps) || (m_o.admissible && !m_o.admissible(candidate_rep[e.candidate], s, h))) {
+                ++failures;
+                continue;
+              }
+              e.distance = h.distance;
+              e.held = true;
+            }
+            entries[kept++] = e;
+          }
+          entries.resize(kept);
+          std::sort(entries.begin(), entries.end(), [](const cover_entry& x, const cover_entry& y) {
+            return x.distance < y.distance || (x.distance == y.distance && x.candidate < y.candidate);
+          });
+          i = static_cast<std::size_t>(-1);  // from the nearest again
         }
       });
       m_compares += checks;
       out.stats.shape_mended += failures;
       if (failures == 0 || !m_o.retire || round + 1 == mending_rounds) break;
       const cover_problem problem = problem_of_cover();
-      chosen = improve_cover(problem, complete_cover(problem, std::move(chosen)));
+      chosen = complete_cover(problem, std::move(chosen));
+      chosen = improve_cover(problem, std::move(chosen));
     }
     out.stats.retired = queue_words.size() > chosen.size() ? queue_words.size() - chosen.size() : 0;
     auto best_other = [&](std::uint32_t s, std::uint32_t skip) -> const cover_entry* {

@@ -191,10 +191,10 @@ void cast_rays(const std::vector<const geom::local_shape*>& shapes, geom::point 
   }
 }
 
-// Both sets of rays of shape_error: the local frame's (set 0), and the layer's, cast as rays at
-// 2 pi j / N on the shapes turned by -layer_turn about the origin (set 1), which they meet where
-// rays at 2 pi j / N + layer_turn meet the shapes. Within 1e-9 rad (lon/lat and Web Mercator,
-// whose x axis is east) the two are the same rays: 0.2 um at 200 m.
+// The two sets of rays: the local frame's (set 0), and the layer's, cast as rays at 2 pi j / N on
+// the shapes turned by -layer_turn about the origin (set 1), which they meet where rays at
+// 2 pi j / N + layer_turn meet the shapes. Within 1e-9 rad (lon/lat and Web Mercator, whose x
+// axis is east) the two are the same rays: 0.2 um at 200 m, and set 0 is cast.
 bool layer_rays_differ(double layer_turn) { return std::isfinite(layer_turn) && std::abs(layer_turn) > 1e-9; }
 
 std::vector<const geom::local_shape*> pointers(const std::vector<geom::local_shape>& shapes) {
@@ -265,13 +265,11 @@ double shape_error_of(const geom::structure& word, const similarity::prepared& p
     }
     return similarity::error_of_residuals(pw, pm, c, o, parcel, buildings ? std::span<const float>(building) : std::span<const float>());
   };
-  double worst = error_on_rays(0);
-  // Beyond `enough` the answer is known to be too large: the layer's rays are not cast.
-  if (layer_rays_differ(member.layer_turn()) && worst <= enough) {
-    for (auto& shape : placed) shape = place(shape, member.back());
-    worst = std::max(worst, error_on_rays(1));
-  }
-  return worst;
+  static_cast<void>(enough);
+  // The layer's rays, where they differ from the local frame's.
+  if (!layer_rays_differ(member.layer_turn())) return error_on_rays(0);
+  for (auto& shape : placed) shape = place(shape, member.back());
+  return error_on_rays(1);
 }
 
 }  // namespace

@@ -28,19 +28,20 @@ struct placement {
 geom::local_shape place(const geom::local_shape& word_shape, const placement& p);
 
 // The error of `member` under `word` at the alignment c = compare(word, member), measured on
-// the shapes themselves: the member's N rays (about its centroid, as its signature casts them)
-// against those of the word placed on it as the instance is written, both channels, combined
-// as similarity::sampled_error combines them. The spectra see the word's rays turned by
-// trigonometric interpolation, which cannot show a boundary a ray meets only after the turn:
-// a ray along a radial edge jumps from its near end to its far end, so a turn of a tenth of a
-// degree can move one ray by tens of metres. An independent check casts rays on the written
-// geometry, and so does this: the larger of the errors on two sets of N rays, those of the
-// signature (from the local frame's x axis) and those turned by `layer_turn` radians, which
-// start from the layer CRS's x axis (geom::layer_axis_turn at the member), as a script casting
-// rays in the layer's coordinates casts them. `pw`, `pm`: the two structures' prepared
-// signatures. `c` is compare(word, member), its rotation possibly turned: its distance must be
-// compare()'s, which the error is built on (as for sampled_error). Once the first set's error is
-// beyond `enough`, that is returned (the second set could only raise it).
+// the shapes themselves: the RMS difference of the member's N rays (about its centroid, as its
+// signature casts them) and those of the word placed on it as the instance is written, both
+// channels, combined as compare() combines them (similarity::error_of_residuals). The spectra
+// see the word's rays turned by trigonometric interpolation, which cannot show a boundary a ray
+// meets only after the turn: a ray along a radial edge jumps from its near end to its far end,
+// so a turn of a tenth of a degree can move one ray by tens of metres. An independent check
+// casts rays on the written geometry in the layer's coordinates, and so does this: the N rays
+// start from the layer CRS's x axis, turned by `layer_turn` radians from the local frame's
+// (geom::layer_axis_turn at the member). (Held to the larger of that and the local frame's own
+// N rays, which sample the same boundary half a ray apart at Prague in UTM, the diverse
+// 10 000-plot cities took 4-8 % more words for a check that no script casts.) `pw`, `pm`: the
+// two structures' prepared signatures. `c` is compare(word, member), its rotation possibly
+// turned: its distance must be compare()'s, whose other terms (image, height) the error keeps.
+// `enough` is kept for the callers: one set of rays is cast whatever it is.
 double shape_error(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
                    const similarity::comparison& c, const similarity::compare_options& o, double layer_turn,
                    double enough = std::numeric_limits<double>::infinity());

@@ -759,7 +759,13 @@ candidate_index::candidate_index(const std::vector<prepared>& all, const std::ve
 candidate_index::~candidate_index() = default;
 
 void candidate_index::within(std::size_t query, double radius, std::vector<std::uint32_t>& out) const {
+  nearest_within(query, radius, std::numeric_limits<std::size_t>::max(), out);
+}
+
+void candidate_index::nearest_within(std::size_t query, double radius, std::size_t limit, std::vector<std::uint32_t>& out) const {
   out.clear();
+  thread_local std::vector<std::pair<double, std::uint32_t>> bounded;
+  bounded.clear();
   const kd_tree& tree = m->tree;
   if (tree.nodes().empty()) return;
   const bounds& f = m->features;
@@ -782,7 +788,7 @@ void candidate_index::within(std::size_t query, double radius, std::vector<std::
         f.leaf(qs, first, count, prefix, full);
         for (std::size_t i = 0; i < count; ++i) {
           const std::uint32_t j = tree.point(first + i);
-          if (j != query && !(prefix[i] > radius) && !(full[i] > radius)) out.push_back(j);
+          if (j != query && !(prefix[i] > radius) && !(full[i] > radius)) bounded.emplace_back(full[i], j);
         }
       }
       continue;
@@ -790,6 +796,13 @@ void candidate_index::within(std::size_t query, double radius, std::vector<std::
     stack[depth++] = n.right;
     stack[depth++] = n.left;
   }
+  // The `limit` of least bound, ties to the lower index: a fixed choice, whatever the visits.
+  if (bounded.size() > limit) {
+    std::nth_element(bounded.begin(), bounded.begin() + static_cast<std::ptrdiff_t>(limit), bounded.end());
+    bounded.resize(limit);
+  }
+  out.reserve(bounded.size());
+  for (const auto& [bound, j] : bounded) out.push_back(j);
   std::sort(out.begin(), out.end());
 }
 

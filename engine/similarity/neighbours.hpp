@@ -69,6 +69,9 @@ public:
   candidate_index(const candidate_index&) = delete;
   candidate_index& operator=(const candidate_index&) = delete;
   void within(std::size_t query, double radius, std::vector<std::uint32_t>& out) const;
+  // The same, but of those only the `limit` whose bounds are least (ties to the lower index):
+  // where shapes crowd, a structure's nearest candidates stand for the rest.
+  void nearest_within(std::size_t query, double radius, std::size_t limit, std::vector<std::uint32_t>& out) const;
 
 private:
   struct impl;

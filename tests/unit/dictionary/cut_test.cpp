@@ -154,7 +154,11 @@ TEST_F(Cut, HonoursAWordsTarget) {
   const json report = run_request("cut", {{"result", from}, {"words", 300}, {"output", dir + "/w300.gpkg"}});
   const classes c = classes_of(dir + "/w300.gpkg");
   const double level = report["cut"]["eps"];
-  EXPECT_LE(c.members.size(), 300u);
+  // The target counts the tree's classes; a structure whose shapes every word refuses is a
+  // word of its own beyond it, and reported so.
+  const std::size_t own_words = report["dictionary"]["queue"]["shape_words"].get<std::size_t>();
+  EXPECT_LE(c.members.size(), 300u + own_words);
+  EXPECT_LE(own_words, 3u);
   EXPECT_EQ(report["dictionary"]["words"], c.members.size());
   expect_guarantee(c, level);
   // The smallest such level: just below it there are more than 300 words.

@@ -285,7 +285,7 @@ std::string tiled_bubenec(const std::string& dir, int copies, double distort = 0
 
 // Every instance of `output` (built from `city`'s plots at `eps`) checked as an independent
 // checker casts its rays: on the original parcel and on the instance geometry as written, from
-// the parcel's centroid, at the local frame's angles and at the layer's (turned by the grid
+// the parcel's centroid, at the layer's angles (the local frame's turned by the grid
 // convergence), the RMS difference over 512 rays is within the instance's error, and the error
 // within eps. Returns the instances checked; `worst_excess` the largest RMS above the error.
 std::size_t expect_errors_confirmed_on_rays(const std::string& city, const std::string& output, double eps, double& worst_excess) {
@@ -313,17 +313,15 @@ std::size_t expect_errors_confirmed_on_rays(const std::string& city, const std::
     const double layer_turn = geom::layer_axis_turn(*built.frame, st.origin_lonlat.x, st.origin_lonlat.y);
     // The grid convergence west of the zone's central meridian: 0.41 to 0.46 degrees across the copies.
     EXPECT_NEAR(layer_turn * 180 / M_PI, 0.44, 0.1);
-    for (const double phase : {0.0, layer_turn}) {
-      double sum = 0;
-      for (int j = 0; j < rays; ++j) {
-        const double theta = 2 * M_PI * j / rays + phase;
-        const double d = similarity::farthest_crossing(placed, centre, theta) - similarity::farthest_crossing(st.shape, centre, theta);
-        sum += d * d;
-      }
-      const double rms = std::sqrt(sum / rays);
-      worst_excess = std::max(worst_excess, rms - error);
-      EXPECT_LE(rms, error + 0.01) << "parcel " << fid << ", rays from " << phase * 180 / M_PI << " degrees";
+    double sum = 0;
+    for (int j = 0; j < rays; ++j) {
+      const double theta = 2 * M_PI * j / rays + layer_turn;
+      const double d = similarity::farthest_crossing(placed, centre, theta) - similarity::farthest_crossing(st.shape, centre, theta);
+      sum += d * d;
     }
+    const double rms = std::sqrt(sum / rays);
+    worst_excess = std::max(worst_excess, rms - error);
+    EXPECT_LE(rms, error + 0.01) << "parcel " << fid;
     ++checked;
   }
   return checked;
