@@ -92,8 +92,9 @@ def run_baseline(baseline, path, layer, eps_list, rays, work):
 def make_city(work, name, parcels, distort):
     path = os.path.join(work, f"{name}.gpkg")
     if not os.path.exists(path):
+        # The tiled city is bench_e2e.sh's (seed 1); the diverse ones are drawn with seed 3.
         args = [PYTHON, os.path.join(HERE, "scripts", "make_tiled_city.py"), os.path.join(HERE, "sample_gpkg", "bubenec.gpkg"),
-                "--layer", "plots", "--parcels", str(parcels), "--seed", "3", "-o", path]
+                "--layer", "plots", "--parcels", str(parcels), "--seed", "3" if distort > 0 else "1", "-o", path]
         if distort > 0:
             args += ["--distort", str(distort)]
         subprocess.run(args, check=True, capture_output=True, text=True)
