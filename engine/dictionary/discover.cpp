@@ -946,6 +946,10 @@ private:
     std::vector<std::uint32_t> held_by(n, none);  // the candidate whose alignment `held` is
     std::vector<bool> alive(candidates, false);
     constexpr int mending_rounds = 8;
+    // Pairs of a structure measured on the shapes when one of its pairs fails: on the diverse
+    // 10 000-plot city (distort 0.05, eps 1 m) 32 gave the words that all of them give (522),
+    // 8 one more; at 100 000 plots, all of them were 7.7 M measurements.
+    constexpr std::size_t mending_budget = 32;
     for (int round = 0;; ++round) {
       std::fill(alive.begin(), alive.end(), false);
       for (const std::uint32_t c : chosen) alive[c] = true;
@@ -967,13 +971,14 @@ private:
           if (!m_o.held_alignment) throw std::logic_error("an instance came out beyond eps");
           entries.erase(entries.begin() + static_cast<std::ptrdiff_t>(i--));
           ++failures;
-          // Where the spectra misjudged one of its pairs they may have misjudged the others: all
-          // are measured on the shapes now, so the mended cover rests on what holds (a round
-          // per failed pair, one pair at a time, left structures without a word at the end).
-          std::size_t kept = 0;
+          // Where the spectra misjudged one of its pairs they may have misjudged the others: the
+          // nearest of them are measured on the shapes now, so the mended cover rests on what
+          // holds (a round per failed pair, one pair at a time, left structures without a word
+          // at the end).
+          std::size_t kept = 0, measured_here = 0;
           for (std::size_t j = 0; j < entries.size(); ++j) {
             cover_entry e = entries[j];
-            if (!e.held && candidate_rep[e.candidate] != s) {
+            if (!e.held && candidate_rep[e.candidate] != s && measured_here++ < mending_budget) {
               const comparison h = instance_under(candidate_rep[e.candidate], s, false);
               ++checks;
               if (!(h.distance <= m_o.eps) || (m_o.admissible && !m_o.admissible(candidate_rep[e.candidate], s, h))) {
