@@ -149,8 +149,9 @@ constexpr double shape_band = 0.25;
 
 // On a large layer, the candidates a structure is compared with in the words' cover: those of
 // least lower bound within reach, at most this many. A diverse city built of distorted copies
-// of a few hundred shapes has ever more of them within eps as it grows (168 a structure at
-// 10 000 plots, some 1 700 at 100 000), and each is a comparison and 16 bytes of the cover.
+// of a few hundred shapes has ever more of them within reach as it grows (168 a structure on
+// average at 10 000 plots; 216 at 100 000 under this limit), and each is a comparison and
+// 16 bytes of the cover.
 constexpr std::size_t crowd_limit = 256;
 
 // The class tree cut at `within`: every structure under its highest node formed within it.
@@ -840,7 +841,7 @@ private:
     // Every candidate within eps of every structure: the candidates whose lower bound is within
     // eps and the shape band beyond it (the shapes can accept what the spectra put a little past
     // eps), from a k-d tree of the candidates' spectra (similarity::candidate_index), then
-    // compare() and the sampled error decide.
+    // compare() decides, and the shapes in the band.
     std::vector<std::vector<cover_entry>> cover(n);
     if (m_o.retire && candidates > 1) {
       const similarity::candidate_index index(m_all, candidate_rep, m_o.compare);
