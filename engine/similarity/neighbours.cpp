@@ -764,45 +764,66 @@ void candidate_index::within(std::size_t query, double radius, std::vector<std::
 
 void candidate_index::nearest_within(std::size_t query, double radius, std::size_t limit, std::vector<std::uint32_t>& out) const {
   out.clear();
-  thread_local std::vector<std::pair<double, std::uint32_t>> bounded;
-  bounded.clear();
   const kd_tree& tree = m->tree;
-  if (tree.nodes().empty()) return;
+  if (tree.nodes().empty() || limit == 0) return;
   const bounds& f = m->features;
   const std::size_t qs = f.slot_of(query);
   const double* fq = f.row(qs);
-  // Depth first: every cell whose bound is within the radius is opened; the order of the
-  // visits does not matter, the answer is sorted. The tree splits at medians, so it is
-  // balanced and the stack never holds more than its depth and one.
-  std::int32_t stack[128];
-  std::size_t depth = 0;
-  stack[depth++] = 0;
-  while (depth > 0) {
-    const auto id = static_cast<std::size_t>(stack[--depth]);
-    if (f.cell(qs, tree.box_distance2(id, fq)) > radius) continue;
-    const kd_tree::node& n = tree.nodes()[id];
-    if (n.left < 0) {
-      for (std::uint32_t first = n.begin; first < n.end; first += bounds::leaf_capacity) {
-        const std::size_t count = std::min<std::size_t>(bounds::leaf_capacity, n.end - first);
-        double prefix[bounds::leaf_capacity], full[bounds::leaf_capacity];
-        f.leaf(qs, first, count, prefix, full);
-        for (std::size_t i = 0; i < count; ++i) {
-          const std::uint32_t j = tree.point(first + i);
-          if (j != query && !(prefix[i] > radius) && !(full[i] > radius)) bounded.emplace_back(full[i], j);
-        }
-      }
+  // Best first: cells in increasing bound; `kept` holds the `limit` of least (bound, index) so
+  // far, the largest on top. A cell whose bound is above the radius, or above the largest kept
+  // once `limit` are kept, holds none of the answer (a candidate's bound is never below its
+  // cell's; at equal bounds a lower index could still enter, so equal cells are opened), so the
+  // answer is the `limit` of least bound within the radius, ties to the lower index, whatever
+  // the order of the visits.
+  using cell_entry = std::pair<double, std::int32_t>;
+  using kept_entry = std::pair<double, std::uint32_t>;
+  thread_local std::vector<cell_entry> cells;
+  thread_local std::vector<kept_entry> kept;
+  cells.clear();
+  kept.clear();
+  const auto nearer_first = [](const cell_entry& a, const cell_entry& b) { return a > b; };
+  const auto beyond = [&](double bound) { return bound > radius || (kept.size() == limit && bound > kept.front().first); };
+  const auto open = [&](std::int32_t id) {
+    const double bound = f.cell(qs, tree.box_distance2(static_cast<std::size_t>(id), fq));
+    if (beyond(bound)) return;
+    cells.emplace_back(bound, id);
+    std::push_heap(cells.begin(), cells.end(), nearer_first);
+  };
+  open(0);
+  while (!cells.empty()) {
+    std::pop_heap(cells.begin(), cells.end(), nearer_first);
+    const cell_entry top = cells.back();
+    cells.pop_back();
+    if (beyond(top.first)) break;  // every cell left is at least as far
+    const kd_tree::node& n = tree.nodes()[static_cast<std::size_t>(top.second)];
+    if (n.left >= 0) {
+      open(n.left);
+      open(n.right);
       continue;
     }
-    stack[depth++] = n.right;
-    stack[depth++] = n.left;
+    for (std::uint32_t first = n.begin; first < n.end; first += bounds::leaf_capacity) {
+      const std::size_t count = std::min<std::size_t>(bounds::leaf_capacity, n.end - first);
+      double prefix[bounds::leaf_capacity], full[bounds::leaf_capacity];
+      f.leaf(qs, first, count, prefix, full);
+      for (std::size_t i = 0; i < count; ++i) {
+        const std::uint32_t j = tree.point(first + i);
+        // (A bound that is not a number bounds nothing: taken as 0, as within() keeps it.)
+        const double bound = std::isnan(full[i]) ? 0.0 : full[i];
+        if (j == query || prefix[i] > radius || bound > radius) continue;
+        const kept_entry candidate{bound, j};
+        if (kept.size() < limit) {
+          kept.push_back(candidate);
+          std::push_heap(kept.begin(), kept.end());
+        } else if (candidate < kept.front()) {
+          std::pop_heap(kept.begin(), kept.end());
+          kept.back() = candidate;
+          std::push_heap(kept.begin(), kept.end());
+        }
+      }
+    }
   }
-  // The `limit` of least bound, ties to the lower index: a fixed choice, whatever the visits.
-  if (bounded.size() > limit) {
-    std::nth_element(bounded.begin(), bounded.begin() + static_cast<std::ptrdiff_t>(limit), bounded.end());
-    bounded.resize(limit);
-  }
-  out.reserve(bounded.size());
-  for (const auto& [bound, j] : bounded) out.push_back(j);
+  out.reserve(kept.size());
+  for (const auto& [bound, j] : kept) out.push_back(j);
   std::sort(out.begin(), out.end());
 }
 

@@ -215,6 +215,13 @@ TEST(Neighbours, CandidateIndexHoldsEveryCandidateWithinItsReach) {
           EXPECT_TRUE(std::is_sorted(near.begin(), near.end()));
           EXPECT_EQ(std::count(near.begin(), near.end(), static_cast<std::uint32_t>(q)), 0);
           given += near.size();
+          // The nearest few: as many as asked (or all there are), all among the others.
+          std::vector<std::uint32_t> few, all_of_them;
+          index.nearest_within(q, radius, 5, few);
+          EXPECT_EQ(few.size(), std::min<std::size_t>(5, near.size()));
+          EXPECT_TRUE(std::includes(near.begin(), near.end(), few.begin(), few.end()));
+          index.nearest_within(q, radius, near.size() + 1, all_of_them);
+          EXPECT_EQ(all_of_them, near);
           for (const std::uint32_t c : among) {
             if (c == q || !(similarity::compare(s.prepared[q], s.prepared[c], o).distance <= radius)) continue;
             ++within;
