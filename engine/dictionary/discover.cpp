@@ -151,7 +151,9 @@ constexpr double shape_band = 0.25;
 // least lower bound within reach, at most this many. A diverse city built of distorted copies
 // of a few hundred shapes has ever more of them within reach as it grows (168 a structure on
 // average at 10 000 plots; 216 at 100 000 under this limit), and each is a comparison and
-// 16 bytes of the cover.
+// 16 bytes of the cover. 128 took a quarter less time at 100 000 plots (distort 0.15, eps
+// 1 m: 69 s against 93.5 s) for 1.8 % more words (5 002 against 4 914), and at 10 000 plots
+// and 2 m 570 words against 558, 4.8 % above the exact minimum's bound instead of 2.6 %.
 constexpr std::size_t crowd_limit = 256;
 
 // The class tree cut at `within`: every structure under its highest node formed within it.
