@@ -1,9 +1,9 @@
 #include "io/fingerprint.hpp"
 
 #include <array>
-#include <cstdio>
 #include <memory>
 
+#include <cpl_vsi.h>
 #include <openssl/evp.h>
 
 #include "core/error.hpp"
@@ -11,7 +11,9 @@
 namespace urbandict::io {
 
 file_fingerprint fingerprint_file(const std::string& path) {
-  std::unique_ptr<FILE, int (*)(FILE*)> file(std::fopen(path.c_str(), "rb"), &std::fclose);
+  // Through GDAL's virtual file system, as GDAL read the source: a path in /vsizip/,
+  // /vsigzip/ or /vsicurl/ is a file too, and its bytes are those GDAL read.
+  std::unique_ptr<VSILFILE, int (*)(VSILFILE*)> file(VSIFOpenL(path.c_str(), "rb"), &VSIFCloseL);
   if (!file) throw error(status::input_open, "cannot read '" + path + "' to fingerprint it");
   std::unique_ptr<EVP_MD_CTX, void (*)(EVP_MD_CTX*)> digest(EVP_MD_CTX_new(), &EVP_MD_CTX_free);
   EVP_DigestInit_ex(digest.get(), EVP_sha256(), nullptr);
@@ -19,7 +21,7 @@ file_fingerprint fingerprint_file(const std::string& path) {
   file_fingerprint result;
   result.path = path;
   std::size_t got = 0;
-  while ((got = std::fread(block.data(), 1, block.size(), file.get())) > 0) {
+  while ((got = VSIFReadL(block.data(), 1, block.size(), file.get())) > 0) {
     EVP_DigestUpdate(digest.get(), block.data(), got);
     result.bytes += got;
   }

@@ -13,7 +13,9 @@ struct file_fingerprint {
   std::string sha256;  // lowercase hex
 };
 
-// Reads the file once, in blocks. Throws urbandict::error(status::input_open) if unreadable.
+// Reads the file once, in blocks, through GDAL's virtual file system (so /vsizip/, /vsigzip/
+// and /vsicurl/ paths are read as GDAL reads them). Throws urbandict::error(status::input_open)
+// if unreadable.
 file_fingerprint fingerprint_file(const std::string& path);
 
 }  // namespace urbandict::io

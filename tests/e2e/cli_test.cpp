@@ -2,10 +2,13 @@
 // GeoPackages out, exit codes, clear errors, untouched inputs, deterministic output.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 #include <ogrsf_frmts.h>
@@ -155,6 +158,39 @@ TEST_F(Cli, BuildWritesTheDictionaryLayersReadableByGdal) {
     ASSERT_EQ(py.exit_code, 0) << py.err;
     EXPECT_EQ(py.out, std::to_string(c.structures) + " True ['dictionary_clusters_features', 'instances_dictionary_features']\n");
   }
+}
+
+// Inputs by GDAL virtual paths, as any GDAL user passes them: a GeoPackage inside a zip and a
+// gzipped GeoJSON are read, fingerprinted through GDAL's virtual file system, and nothing is
+// written beside them (GDAL's /vsigzip/ would keep a ".properties" index beside the .gz).
+TEST_F(Cli, GdalVirtualPathsAreReadAndNothingIsWrittenBesideThem) {
+  const std::string gpkg = dir + "/tenerife.gpkg", zip = dir + "/tenerife.zip", geojson = dir + "/tenerife.geojson";
+  fs::copy_file(sample_data("tenerife.gpkg"), gpkg);
+  ASSERT_EQ(run_command("cd " + shell_quote(dir) + " && /usr/bin/python3 -m zipfile -c tenerife.zip tenerife.gpkg").exit_code, 0);
+  ASSERT_EQ(run_command("ogr2ogr -f GeoJSON " + shell_quote(geojson) + " " + shell_quote(gpkg) + " parcels && gzip -f " + shell_quote(geojson)).exit_code, 0);
+  fs::remove(gpkg);
+  const std::string zip_digest = urbandict::test::digest(zip), gz_digest = urbandict::test::digest(geojson + ".gz");
+  const std::string out = dir + "/out";
+  fs::create_directory(out);
+  const auto zipped = run_command(cli("build --parcels " + shell_quote("/vsizip/" + zip + "/tenerife.gpkg") + " --parcels-layer parcels --eps 1 -q --json -o " +
+                                      shell_quote(out + "/zip.gpkg")));
+  ASSERT_EQ(zipped.exit_code, 0) << zipped.err;
+  const auto gzipped = run_command(cli("build --parcels " + shell_quote("/vsigzip/" + geojson + ".gz") + " --eps 1 -q --json -o " + shell_quote(out + "/gz.gpkg")));
+  ASSERT_EQ(gzipped.exit_code, 0) << gzipped.err;
+  // The same parcels either way, and each input's bytes fingerprinted as GDAL read them.
+  const auto a = nlohmann::json::parse(zipped.out), b = nlohmann::json::parse(gzipped.out);
+  EXPECT_EQ(a["dictionary"]["structures"], 186);
+  EXPECT_EQ(b["dictionary"]["structures"], 186);
+  EXPECT_EQ(a["inputs"]["parcels"]["files"][0]["bytes"].get<std::uintmax_t>(), fs::file_size(sample_data("tenerife.gpkg")));
+  EXPECT_EQ(a["inputs"]["parcels"]["files"][0]["sha256"], urbandict::test::digest(sample_data("tenerife.gpkg")));
+  // Nothing beside the inputs, and the inputs as they were.
+  std::vector<std::string> beside;
+  for (const auto& entry : fs::directory_iterator(dir))
+    if (entry.is_regular_file()) beside.push_back(entry.path().filename().string());
+  std::sort(beside.begin(), beside.end());
+  EXPECT_EQ(beside, (std::vector<std::string>{"tenerife.geojson.gz", "tenerife.zip"}));
+  EXPECT_EQ(urbandict::test::digest(zip), zip_digest);
+  EXPECT_EQ(urbandict::test::digest(geojson + ".gz"), gz_digest);
 }
 
 TEST_F(Cli, SameInputSameBytes) {
