@@ -13,6 +13,17 @@
 namespace urbandict::io {
 namespace {
 
+// Whether a layer's spatial reference is a CRS at all. A GeoPackage's srs_id 0 and -1 are the
+// standard's "undefined geographic" and "undefined Cartesian" SRS, which is what ogr2ogr writes
+// for a source with no CRS; GDAL hands them back as spatial references of those names, and
+// taken as CRSs, every coordinate of a projected layer falls outside the first, so the layer
+// counts as declaring none (assume_crs applies).
+bool declares_a_crs(const OGRSpatialReference* srs) {
+  if (srs == nullptr) return false;
+  const char* name = srs->GetName();
+  return name == nullptr || (!EQUAL(name, "Undefined geographic SRS") && !EQUAL(name, "Undefined Cartesian SRS"));
+}
+
 struct dataset_closer {
   void operator()(GDALDataset* ds) const noexcept { GDALClose(ds); }
 };
@@ -87,7 +98,8 @@ vector_layer read_vector_layer(const std::string& role, const request::vector_so
     throw error(status::input_invalid, what + " holds " + out.geometry_type + " geometries; " + role + " must be polygons");
 
   OGRSpatialReference srs;
-  if (const OGRSpatialReference* declared_srs = layer->GetSpatialRef(); declared_srs != nullptr) {
+  const OGRSpatialReference* declared_srs = declares_a_crs(layer->GetSpatialRef()) ? layer->GetSpatialRef() : nullptr;
+  if (declared_srs != nullptr) {
     srs = *declared_srs;
   } else if (!options.assume_crs.empty()) {
     if (srs.SetFromUserInput(options.assume_crs.c_str()) != OGRERR_NONE)
@@ -97,7 +109,7 @@ vector_layer read_vector_layer(const std::string& role, const request::vector_so
   }
   srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
   out.crs = describe(srs);
-  out.crs.assumed = layer->GetSpatialRef() == nullptr;
+  out.crs.assumed = declared_srs == nullptr;
 
   std::unique_ptr<OGRCoordinateTransformation> to_target;
   if (options.target != nullptr) {

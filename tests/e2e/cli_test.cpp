@@ -193,6 +193,30 @@ TEST_F(Cli, GdalVirtualPathsAreReadAndNothingIsWrittenBesideThem) {
   EXPECT_EQ(urbandict::test::digest(geojson + ".gz"), gz_digest);
 }
 
+// A GeoPackage whose layer has the undefined SRS of the standard (srs_id 0, what ogr2ogr writes
+// for a source with no CRS, or -1) declares no CRS: the run says so, and --assume-crs applies.
+// (Taken as a CRS, srs_id 0 is geographic, and every UTM coordinate was transform_failed.)
+TEST_F(Cli, UndefinedGeoPackageSrsIsNoCrsAndAssumeCrsApplies) {
+  const std::string geojson = dir + "/plain.geojson", zero = dir + "/srs0.gpkg", minus = dir + "/srs-1.gpkg";
+  ASSERT_EQ(run_command("ogr2ogr -f GeoJSON -lco RFC7946=NO " + shell_quote(geojson) + " " + shell_quote(sample_data("tenerife.gpkg")) +
+                        " parcels && /usr/bin/python3 -c \"import json,sys; d=json.load(open(sys.argv[1])); d.pop('crs', None); "
+                        "json.dump(d, open(sys.argv[1], 'w'))\" " + shell_quote(geojson) + " && ogr2ogr -f GPKG -a_srs None " + shell_quote(zero) +
+                        " " + shell_quote(geojson) + " -nln parcels")
+                .exit_code, 0);
+  ASSERT_EQ(run_command("sqlite3 " + shell_quote(zero) + " 'SELECT srs_id FROM gpkg_geometry_columns'").out, "0\n");
+  fs::copy_file(zero, minus);
+  ASSERT_EQ(run_command("sqlite3 " + shell_quote(minus) + " 'UPDATE gpkg_geometry_columns SET srs_id = -1; UPDATE gpkg_contents SET srs_id = -1'").exit_code, 0);
+  for (const std::string& input : {zero, minus}) {
+    const auto refused = run_command(cli("build --parcels " + shell_quote(input) + " --eps 1 -q -o " + shell_quote(dir + "/refused.gpkg")));
+    EXPECT_NE(refused.exit_code, 0) << input;
+    EXPECT_NE(refused.err.find("declares no CRS"), std::string::npos) << refused.err;
+    const auto assumed = run_command(cli("build --parcels " + shell_quote(input) + " --assume-crs EPSG:32628 --eps 1 -q --json --overwrite -o " +
+                                         shell_quote(dir + "/assumed.gpkg")));
+    ASSERT_EQ(assumed.exit_code, 0) << assumed.err;
+    EXPECT_EQ(nlohmann::json::parse(assumed.out)["dictionary"]["structures"], 186) << input;
+  }
+}
+
 TEST_F(Cli, SameInputSameBytes) {
   // Same parameters, output path included (it is recorded in the run table).
   const std::string a = dir + "/a.gpkg";
