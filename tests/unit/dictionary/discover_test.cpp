@@ -359,8 +359,9 @@ TEST(Dictionary, TurnedCopiesAreHeldToTheirShapesAsAnIndependentCheckCastsThemAn
 // set cover finds over every pair within eps at the error instances are held to, computed here
 // from the structures alone (every pair whose compare() distance is within 1.25 eps measured on
 // the shapes, both ways); and every error is confirmed on the rays as an independent check
-// casts them. (With the queue's words and the families' representatives alone as candidates,
-// the dictionary took more words than that greedy cover.)
+// casts them. (Held to each 64-ray grid, with the queue's words alone as candidates above 4 096
+// structures and the spectra's cover pairs, the dictionary took 1 342 words on this city; the
+// greedy cover takes 1 108.)
 TEST(Dictionary, DiverseCityTakesNoMoreWordsThanAGreedyCoverOfEveryPair) {
   const std::string dir = test::scratch_dir("dictionary-diverse");
   const std::string city = tiled_bubenec(dir, 11, 0.15);
