@@ -156,6 +156,12 @@ constexpr double shape_band = 0.25;
 // and 2 m 570 words against 558, 4.8 % above the exact minimum's bound instead of 2.6 %.
 constexpr std::size_t crowd_limit = 256;
 
+// A structure's cover entries, nearest first, ties to the lower candidate: the order its word is
+// chosen and measured in.
+bool nearer_first(const cover_entry& x, const cover_entry& y) {
+  return x.distance < y.distance || (x.distance == y.distance && x.candidate < y.candidate);
+}
+
 // The class tree cut at `within`: every structure under its highest node formed within it.
 struct family_cut {
   std::vector<std::uint32_t> representatives;        // per family, its node's representative
@@ -884,9 +890,7 @@ private:
     for (std::uint32_t s = 0; s < n; ++s) {
       const std::uint32_t c = candidate_of[own[s]];
       if (std::none_of(cover[s].begin(), cover[s].end(), [&](const cover_entry& e) { return e.candidate == c; })) cover[s].push_back({own_error[s], c});
-      std::sort(cover[s].begin(), cover[s].end(), [](const cover_entry& x, const cover_entry& y) {
-        return x.distance < y.distance || (x.distance == y.distance && x.candidate < y.candidate);
-      });
+      std::sort(cover[s].begin(), cover[s].end(), nearer_first);
     }
 
     // The alignment of s under the word represented by r, with the error it is held to: the
@@ -994,9 +998,7 @@ private:
             entries[kept++] = e;
           }
           entries.resize(kept);
-          std::sort(entries.begin(), entries.end(), [](const cover_entry& x, const cover_entry& y) {
-            return x.distance < y.distance || (x.distance == y.distance && x.candidate < y.candidate);
-          });
+          std::sort(entries.begin(), entries.end(), nearer_first);
           i = static_cast<std::size_t>(-1);  // from the nearest again
         }
       });

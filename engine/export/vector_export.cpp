@@ -12,6 +12,7 @@
 #include "core/error.hpp"
 #include "export/result_layers.hpp"
 #include "io/gdal_errors.hpp"
+#include "io/thread_option.hpp"
 #include "request/schemas.hpp"
 
 namespace urbandict::exporting {
@@ -199,12 +200,7 @@ nlohmann::json export_vector_layers(const std::string& result_path, const std::v
                                     bool into_directory, staged_output& out, nlohmann::json& renamed, const progress& progress) {
   const dataset_ptr source = open_result(result_path);
   // GeoPackage records "now" in gpkg_contents; a fixed date keeps the same export the same bytes.
-  const std::string previous = CPLGetThreadLocalConfigOption("OGR_CURRENT_DATE", "");
-  CPLSetThreadLocalConfigOption("OGR_CURRENT_DATE", "2000-01-01T00:00:00.000Z");
-  struct restore_date {
-    std::string value;
-    ~restore_date() { CPLSetThreadLocalConfigOption("OGR_CURRENT_DATE", value.empty() ? nullptr : value.c_str()); }
-  } restore{previous};
+  const io::thread_option fixed_date("OGR_CURRENT_DATE", "2000-01-01T00:00:00.000Z");
   nlohmann::json written = nlohmann::json::array();
   std::unique_ptr<GDALDataset, dataset_deleter> shared;
   if (!into_directory || !one_layer_per_file(format)) shared = create_dataset(format, out.staged_target());

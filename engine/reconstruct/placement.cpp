@@ -239,7 +239,7 @@ const std::vector<double>& member_rays::buildings(int set) {
 namespace {
 
 double shape_error_of(const geom::structure& word, const similarity::prepared& pw, member_rays& member, const similarity::prepared& pm,
-                      const similarity::comparison& c, const similarity::compare_options& o, double enough) {
+                      const similarity::comparison& c, const similarity::compare_options& o) {
   const auto n = static_cast<std::size_t>(pm.sig->samples);
   const geom::point origin = pm.sig->centroid;
   const placement at{pw.sig->centroid, origin, c.rotation_deg, c.mirrored};
@@ -265,7 +265,6 @@ double shape_error_of(const geom::structure& word, const similarity::prepared& p
     }
     return similarity::error_of_residuals(pw, pm, c, o, parcel, buildings ? std::span<const float>(building) : std::span<const float>());
   };
-  static_cast<void>(enough);
   // The layer's rays, where they differ from the local frame's.
   if (!layer_rays_differ(member.layer_turn())) return error_on_rays(0);
   for (auto& shape : placed) shape = place(shape, member.back());
@@ -275,9 +274,9 @@ double shape_error_of(const geom::structure& word, const similarity::prepared& p
 }  // namespace
 
 double shape_error(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
-                   const similarity::comparison& c, const similarity::compare_options& o, double layer_turn, double enough) {
+                   const similarity::comparison& c, const similarity::compare_options& o, double layer_turn) {
   member_rays rays(member, pm, layer_turn);
-  return shape_error_of(word, pw, rays, pm, c, o, enough);
+  return shape_error_of(word, pw, rays, pm, c, o);
 }
 
 double snapped_rotation(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
@@ -331,7 +330,7 @@ similarity::comparison held_alignment(const geom::structure& word, const similar
   auto turned_to = [&](double rotation_deg) {
     similarity::comparison c = found;  // the shape error reads its distance: it is replaced after
     c.rotation_deg = rotation_deg;
-    c.distance = shape_error_of(word, pw, rays, pm, c, o, eps);
+    c.distance = shape_error_of(word, pw, rays, pm, c, o);
     return c;
   };
   const similarity::comparison at_found = turned_to(found.rotation_deg);

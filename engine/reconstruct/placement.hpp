@@ -4,7 +4,6 @@
 // alignment says, in the structure's local metric frame; only then are they taken back to
 // longitude/latitude and into the layer's CRS. Rotating lon/lat or Web-Mercator coordinates
 // directly would be wrong by metres (their units are not the same length in every direction).
-#include <limits>
 #include <optional>
 #include <vector>
 
@@ -41,10 +40,8 @@ geom::local_shape place(const geom::local_shape& word_shape, const placement& p)
 // 10 000-plot cities took 4-8 % more words for a check that no script casts.) `pw`, `pm`: the
 // two structures' prepared signatures. `c` is compare(word, member), its rotation possibly
 // turned: its distance must be compare()'s, whose other terms (image, height) the error keeps.
-// `enough` is kept for the callers: one set of rays is cast whatever it is.
 double shape_error(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
-                   const similarity::comparison& c, const similarity::compare_options& o, double layer_turn,
-                   double enough = std::numeric_limits<double>::infinity());
+                   const similarity::comparison& c, const similarity::compare_options& o, double layer_turn);
 
 // The alignment's rotation (degrees, as in compare()) turned to fit the word's placed vertices
 // onto the member's: each placed vertex is matched to the member's nearest, and the turn about

@@ -3,10 +3,8 @@
 #include <algorithm>
 #include <map>
 #include <optional>
-#include <string>
 
 #include <GeographicLib/Config.h>
-#include <cpl_conv.h>
 #include <gdal.h>
 #include <geos_c.h>
 #include <nlohmann/json.hpp>
@@ -24,6 +22,7 @@
 #include "io/result_source.hpp"
 #include "io/layer_writer.hpp"
 #include "io/raster_source.hpp"
+#include "io/thread_option.hpp"
 #include "io/vector_source.hpp"
 #include "request/request.hpp"
 #include "run/cut_run.hpp"
@@ -186,15 +185,8 @@ std::string execute(const std::string& request_json, const progress& progress) {
   const auto& in = request.inputs;
   io::gdal_error_capture gdal_errors;
   // GDAL's /vsigzip/ keeps an index of a gzipped input in a ".properties" file beside it: that
-  // would be a file written beside an input, which a run never does. Off for this thread while
-  // the run lasts, as it was after.
-  struct no_gzip_properties {
-    std::string previous = CPLGetThreadLocalConfigOption("CPL_VSIL_GZIP_WRITE_PROPERTIES", "");
-    no_gzip_properties() { CPLSetThreadLocalConfigOption("CPL_VSIL_GZIP_WRITE_PROPERTIES", "NO"); }
-    ~no_gzip_properties() { CPLSetThreadLocalConfigOption("CPL_VSIL_GZIP_WRITE_PROPERTIES", previous.empty() ? nullptr : previous.c_str()); }
-    no_gzip_properties(const no_gzip_properties&) = delete;
-    no_gzip_properties& operator=(const no_gzip_properties&) = delete;
-  } gzip_properties_off;
+  // would be a file written beside an input, which a run never does.
+  const io::thread_option no_gzip_properties("CPL_VSIL_GZIP_WRITE_PROPERTIES", "NO");
   geom::proj_context proj;
   geom::geos_context geos;
   json warnings = json::array();
