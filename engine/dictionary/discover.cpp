@@ -809,6 +809,7 @@ private:
 
   void finish(discovery& out) {
     const std::size_t n = m_all.size();
+    stage_clock clock;
     // The queue's words, numbered by representative.
     std::vector<std::uint32_t> queue_rep;
     std::vector<std::int64_t> node_of(n, 0);  // class node of a queue representative
@@ -886,6 +887,7 @@ private:
       });
       m_compares += compares;
     }
+    out.stats.scan_s = clock.lap();
     // The queue's own answer is always there, even where the scan's bounds would have cut it.
     for (std::uint32_t s = 0; s < n; ++s) {
       const std::uint32_t c = candidate_of[own[s]];
@@ -944,6 +946,7 @@ private:
       if (!is_cover(problem, chosen)) throw std::logic_error("the local search lost a structure's word");
     }
 
+    out.stats.cover_s = clock.lap();
     // Every structure under its nearest chosen word whose shapes hold it. The cover's pairs
     // are the spectra's estimate; the nearest chosen word of each structure is measured on the
     // shapes now, and a pair that fails leaves the cover problem, whose cover is then mended
@@ -1009,6 +1012,7 @@ private:
       chosen = complete_cover(problem, std::move(chosen));
       chosen = improve_cover(problem, std::move(chosen));
     }
+    out.stats.mend_s = clock.lap();
     out.stats.retired = queue_words.size() > chosen.size() ? queue_words.size() - chosen.size() : 0;
     auto best_other = [&](std::uint32_t s, std::uint32_t skip) -> const cover_entry* {
       for (const auto& e : cover[s])

@@ -120,6 +120,8 @@ struct statistics {
   std::size_t shape_mended = 0;        // cover pairs the spectra accepted and the shapes refused, taken out before the words were final
   std::size_t words_after_queue = 0;
   double neighbours_s = 0, queue_s = 0, search_s = 0;  // wall time of the stages (reports only)
+  // The search's parts: the cover pairs' scan, the set cover's search, the shapes' checks and mending.
+  double scan_s = 0, cover_s = 0, mend_s = 0;
 };
 
 struct discovery {

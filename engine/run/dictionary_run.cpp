@@ -137,6 +137,9 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   timing["dictionary_neighbours_s"] = d.stats.neighbours_s;
   timing["dictionary_queue_s"] = d.stats.queue_s;
   timing["dictionary_search_s"] = d.stats.search_s;
+  timing["dictionary_scan_s"] = d.stats.scan_s;
+  timing["dictionary_cover_s"] = d.stats.cover_s;
+  timing["dictionary_mend_s"] = d.stats.mend_s;
   // The neighbour search reuses the queries other threads finished, so its comparison count
   // (not its result) depends on their timing: it goes with the timings.
   timing["neighbour_compares"] = d.stats.neighbour_compares;
