@@ -30,10 +30,25 @@ void check_parameters(const nlohmann::json& algorithm, nlohmann::json& parameter
   const auto& declared = schema("algorithms.json")["parameters"];
   const auto& accepted = algorithm["parameters"];
   const std::string id = algorithm["id"];
+  const nlohmann::json lists = algorithm.value("lists", nlohmann::json::object());
   for (const auto& [name, value] : parameters.items()) {
     if (std::find(accepted.begin(), accepted.end(), name) == accepted.end())
       throw error(status::bad_request, "parameters." + shortened(name) + ": is not a parameter of '" + id +
                                            "' (it takes: " + joined_ids(accepted) + ")");
+    if (value.is_array() && lists.contains(name)) {
+      // A list where the algorithm takes one (build's eps): a result per value, so each value
+      // is one the parameter takes, and no two are alike.
+      const std::size_t most = lists[name];
+      if (value.empty() || value.size() > most)
+        throw error(status::bad_request, "parameters." + name + ": a list of 1 to " + std::to_string(most) + " values, not " + std::to_string(value.size()));
+      for (std::size_t i = 0; i < value.size(); ++i) {
+        if (auto violation = first_violation(value[i], declared[name], "parameters." + name + "[" + std::to_string(i) + "]"))
+          throw error(status::bad_request, *violation);
+        for (std::size_t j = 0; j < i; ++j)
+          if (value[j] == value[i]) throw error(status::bad_request, "parameters." + name + ": " + shortened(value[i].dump()) + " is given twice");
+      }
+      continue;
+    }
     if (auto violation = first_violation(value, declared[name], "parameters." + name))
       throw error(status::bad_request, *violation);
     // A path or a name with a NUL in it would be cut there by every C library below.
@@ -90,7 +105,6 @@ run_request parse(const std::string& request_json) {
   in.assume_crs = text_or_empty(parameters, "assume_crs");
   in.min_area_m2 = parameters.value("min_area_m2", in.min_area_m2);
   in.building_share_min = parameters.value("building_share_min", in.building_share_min);
-  parsed.eps = parameters.value("eps", 0.0);
   parsed.output = text_or_empty(parameters, "output");
   parsed.overwrite = parameters.value("overwrite", false);
   parsed.parameters = std::move(parameters);
@@ -108,6 +122,8 @@ nlohmann::json algorithms_description() {
       parameter["id"] = name;
       const auto& required = algorithm["required"];
       parameter["required"] = std::find(required.begin(), required.end(), name) != required.end();
+      if (algorithm.contains("lists") && algorithm["lists"].contains(name.get<std::string>()))
+        parameter["list_max_items"] = algorithm["lists"][name.get<std::string>()];
       entry["parameters"].push_back(std::move(parameter));
     }
     expanded["algorithms"].push_back(std::move(entry));

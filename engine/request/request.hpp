@@ -30,7 +30,6 @@ struct run_request {
   std::string algorithm;
   nlohmann::json parameters;  // as validated, defaults filled in: recorded in reports
   request::inputs inputs;
-  double eps = 0.0;           // build
   std::string output;         // build
   bool overwrite = false;     // build
 };

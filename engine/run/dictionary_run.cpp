@@ -49,31 +49,55 @@ std::size_t geometry_bytes(const geom::geos_context& geos, const GEOSGeometry* g
 
 }  // namespace
 
-json build_dictionary(const json& p, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
-                      const similarity::image_sampler* images, const tree_cut* cut, io::output_dataset& output, json& layers,
-                      const progress& progress) {
+dictionary_layer::dictionary_layer(const json& p, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
+                                   const similarity::image_sampler* images, const progress& progress)
+    : spectra(built.structures.size(), p["angles"].get<int>() * p["oversample"].get<int>()) {
   const auto& structures = built.structures;
   const std::size_t n = structures.size();
   const int angles = p["angles"], oversample = p["oversample"], rings = p["rings"];
-  json timing = json::object();
   stage_clock clock;
-  auto lap = [&](const char* stage) { timing[stage] = clock.lap(); };
-
   // Signatures and spectra, once per structure. From here on only the spectra are read
   // (compare, the bound and the sampled error) and the largest ray (the sites, the image
   // patches): each structure's rays, 4 KB of it, go as soon as its spectra are made, so they
   // are never all held at once (at 1 000 000 structures, 4 GB), and the thread reuses their
   // memory for the next structure's.
   progress.report(0.0, "signatures");
-  std::vector<similarity::signature> sigs(n);
-  const similarity::spectrum_pool spectra(n, angles * oversample);  // the parcel channels, outliving `all`
-  std::vector<similarity::prepared> all(n);
+  sigs.resize(n);
+  all.resize(n);
   parallel_for(n, 0, progress, [&](std::size_t i) {
     sigs[i] = similarity::boundary_signature(structures[i], angles, oversample);
     all[i] = similarity::prepare(sigs[i], spectra.slot(i));
     similarity::release_rays(sigs[i]);
   });
   progress.report(0.05, "signatures");
+  if (images != nullptr && p["image_weight"].get<double>() > 0) {
+    patches.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      patches.push_back(images->sample(structures[i], sigs[i], angles, rings));
+      if (i % 256 == 0) progress.report(0.05 + 0.1 * static_cast<double>(i) / static_cast<double>(n), "image signatures");
+    }
+    for (std::size_t i = 0; i < n; ++i) all[i].image = &patches[i];
+  }
+  timing["signatures_s"] = clock.lap();
+  sites = dictionary::layer_sites(frame, structures, sigs);
+  adjacency = dictionary::adjacency(geos, structures, p["adjacency_gap_m"].get<double>());
+  timing["adjacency_s"] = clock.lap();
+  layer_turn = geom::layer_axis_turns(frame, structures, progress);
+  timing["layer_turns_s"] = clock.lap();
+}
+
+json build_dictionary(const json& p, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
+                      const dictionary_layer& layer, const tree_cut* cut, io::output_dataset& output, json& layers, const progress& progress) {
+  const auto& structures = built.structures;
+  const std::size_t n = structures.size();
+  const auto& sigs = layer.sigs;
+  const auto& all = layer.all;
+  const auto& sites = layer.sites;
+  const auto& adjacency = layer.adjacency;
+  const auto& layer_turn = layer.layer_turn;
+  json timing = layer.timing;
+  stage_clock clock;
+  auto lap = [&](const char* stage) { timing[stage] = clock.lap(); };
   dictionary::options o;
   o.compare = compare_options_from(p);
   o.eps = cut != nullptr ? cut->eps : p["eps"].get<double>();
@@ -82,21 +106,6 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   o.candidates = p["k"];
   o.retire = p["local_search"] == "retire";
   const double min_iou = p["min_iou"];
-  std::vector<similarity::image_signature> patches;
-  if (images != nullptr && o.compare.image_weight > 0) {
-    patches.reserve(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      patches.push_back(images->sample(structures[i], sigs[i], angles, rings));
-      if (i % 256 == 0) progress.report(0.05 + 0.1 * static_cast<double>(i) / static_cast<double>(n), "image signatures");
-    }
-    for (std::size_t i = 0; i < n; ++i) all[i].image = &patches[i];
-  }
-
-  lap("signatures_s");
-  const auto sites = dictionary::layer_sites(frame, structures, sigs);
-  const auto adjacency = dictionary::adjacency(geos, structures, p["adjacency_gap_m"].get<double>());
-
-  lap("adjacency_s");
   // A minimum IoU is checked in the queue itself, so the guarantee covers it too. GEOS
   // contexts are not shared between threads: the check runs under one lock.
   std::mutex iou_lock;
@@ -109,8 +118,8 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
     };
   }
   // Every instance is finally measured on the shapes too (the rays of the word as written
-  // onto the structure), so an independent check of the written layers confirms each error.
-  const std::vector<double> layer_turn = geom::layer_axis_turns(frame, structures, progress);
+  // onto the structure, turned to the layer's axes: layer.layer_turn), so an independent check
+  // of the written layers confirms each error.
   // Each thread keeps the rays of the member it measured last: the words' cover measures one
   // member against several words in a row. Keyed by this run too, so no other run's member
   // (which may sit at the same address) is ever taken for it.

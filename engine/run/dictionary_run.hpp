@@ -10,18 +10,42 @@
 #include "geom/metric_frame.hpp"
 #include "geom/structures.hpp"
 #include "io/layer_writer.hpp"
+#include "dictionary/discover.hpp"
+#include "dictionary/sites.hpp"
 #include "run/cut_run.hpp"
+#include "similarity/align.hpp"
+#include "similarity/signature.hpp"
 #include "similarity/image_signature.hpp"
 
 namespace urbandict::run {
 
+// What a build's dictionary needs of the layer whatever its eps: each structure's signature
+// and spectra (and image patch), its site, the adjacency and the turn of its local frame to the
+// layer's axes. Made once, and shared by every eps of a build given several.
+struct dictionary_layer {
+  dictionary_layer(const nlohmann::json& parameters, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
+                   const similarity::image_sampler* images, const progress& progress);
+  dictionary_layer(const dictionary_layer&) = delete;  // `all` points into `spectra` and `patches`
+  dictionary_layer& operator=(const dictionary_layer&) = delete;
+
+  std::vector<similarity::signature> sigs;             // rays released: centroids, radii
+  similarity::spectrum_pool spectra;                   // the parcel channels, outliving `all`
+  std::vector<similarity::prepared> all;
+  std::vector<similarity::image_signature> patches;    // empty without an image term
+  std::vector<dictionary::site> sites;
+  std::vector<dictionary::adjacency_edge> adjacency;
+  std::vector<double> layer_turn;
+  nlohmann::json timing = nlohmann::json::object();    // the seconds it took, per stage
+};
+
 // Runs the dictionary on `built` with the request's (validated, defaulted) parameters, writes
 // its layers to `output`, appends {name, features} to `layers`, and returns the report's
-// "dictionary" section (the metrics). `images` may be null (no image term). With `cut` (the
-// cut algorithm: `parameters` are then the build's), the stored class tree is cut at its level
-// in place of the neighbour search and the queue; everything else, and every layer, is the same.
+// "dictionary" section (the metrics). `layer` is made from the same parameters and `built`.
+// With `cut` (the cut algorithm: `parameters` are then the build's), the stored class tree is
+// cut at its level in place of the neighbour search and the queue; everything else, and every
+// layer, is the same.
 nlohmann::json build_dictionary(const nlohmann::json& parameters, const geom::assembly& built, const geom::geos_context& geos,
-                                const geom::metric_frame& frame, const similarity::image_sampler* images, const tree_cut* cut,
+                                const geom::metric_frame& frame, const dictionary_layer& layer, const tree_cut* cut,
                                 io::output_dataset& output, nlohmann::json& layers, const progress& progress);
 
 }  // namespace urbandict::run

@@ -1,7 +1,9 @@
 #include "run/run.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <map>
+#include <memory>
 #include <optional>
 
 #include <GeographicLib/Config.h>
@@ -174,6 +176,39 @@ json versions_json() {
           {"geos", GEOSversion()}, {"geographiclib", GEOGRAPHICLIB_VERSION_STRING}, {"sqlite", sqlite3_libversion()}};
 }
 
+// One result a build writes: its parameters (eps one number), output and HTML report.
+struct eps_result {
+  json parameters;
+  std::string output, html;
+};
+
+// A path with "_eps<value>" before its extension: city.gpkg at 0.5 is city_eps0.5.gpkg.
+std::string with_eps(const std::string& path, double eps) {
+  char shortest[32];
+  const auto end = std::to_chars(shortest, shortest + sizeof shortest, eps).ptr;  // 0.5, 1, 2: the shortest that reads back
+  const std::string tag = "_eps" + std::string(shortest, end);
+  const std::size_t slash = path.find_last_of('/');
+  const std::size_t dot = path.find_last_of('.');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash) || dot == (slash == std::string::npos ? 0 : slash + 1))
+    return path + tag;
+  return path.substr(0, dot) + tag + path.substr(dot);
+}
+
+// build with eps a list: a result per eps, each named by it; anything else: the one asked for.
+std::vector<eps_result> eps_results(const request::run_request& request, const std::string& report_html) {
+  const json& eps = request.parameters.contains("eps") ? request.parameters["eps"] : json();
+  if (!eps.is_array()) return {{request.parameters, request.output, report_html}};
+  std::vector<eps_result> out;
+  for (const auto& e : eps) {
+    eps_result r{request.parameters, with_eps(request.output, e.get<double>()), report_html.empty() ? std::string() : with_eps(report_html, e.get<double>())};
+    r.parameters["eps"] = e;
+    r.parameters["output"] = r.output;
+    if (!r.html.empty()) r.parameters["report_html"] = r.html;
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
 }  // namespace
 
 std::string execute(const std::string& request_json, const progress& progress) {
@@ -211,6 +246,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
   const std::string report_html = request.parameters.value("report_html", std::string());
 
   const bool writes = request.algorithm == "build" || request.algorithm == "synthesize";
+  const std::vector<eps_result> results = eps_results(request, report_html);
   if (writes) {
     // Fail at once on a target that cannot be written, not after the whole computation; the
     // files of each source are checked again when the output is created.
@@ -220,11 +256,15 @@ std::string execute(const std::string& request_json, const progress& progress) {
     if (!in.raster.empty()) given.push_back(in.raster);
     if (cut) given.push_back(cut->source.path);
     if (request.parameters.contains("result")) given.push_back(request.parameters["result"]);
-    io::check_output_target(request.output, request.overwrite, given);
-    if (!report_html.empty()) {
-      given.push_back(request.output);
-      io::check_file_target(report_html, request.overwrite, given);
+    for (const auto& r : results) {
+      io::check_output_target(r.output, request.overwrite, given);
+      given.push_back(r.output);
     }
+    for (const auto& r : results)
+      if (!r.html.empty()) {
+        io::check_file_target(r.html, request.overwrite, given);
+        given.push_back(r.html);
+      }
   }
   // synthesize: the dictionary and the parameters it was built with, read before any work.
   const std::optional<style> dictionary_style =
@@ -356,35 +396,68 @@ std::string execute(const std::string& request_json, const progress& progress) {
       tree = resolve_cut(*cut, built);
       report["cut"] = tree->report;
     }
-    io::output_dataset output(request.output, request.overwrite, input_files, frame_layer.crs.wkt);
-    json layers = json::array();
+    // What every eps shares: the signatures, sites, adjacency and frame turns.
+    std::optional<dictionary_layer> layer;
     if (request.algorithm == "build") {
-      layers.push_back({{"name", "structures"}, {"features", output.write_layer("structures", structure_rows(geos, built))}});
-      progress.report(0.82, "wrote structures");
-      lap("summary_and_structures_s");
-      report["dictionary"] = build_dictionary(request.parameters, built, geos, frame, images ? &*images : nullptr, tree ? &*tree : nullptr,
-                                              output, layers, progress.sub(0.82, 0.98));
-      report["dictionary"]["timing"].update(early_timing);
-    } else {
-      report["synthesis"] = synthesize_city(request.parameters, *dictionary_style, built, geos, proj, frame, output, layers, warnings,
-                                            progress.sub(0.8, 0.98));
+      layer.emplace(request.parameters, built, geos, frame, images ? &*images : nullptr, progress.sub(0.82, 0.84));
+      early_timing.update(layer->timing);
     }
-    layers.push_back({{"name", "rejected"}, {"features", output.write_layer("rejected", rejected_rows(built))}});
-    layers.push_back({{"name", "run"}, {"features", 0}});
-    report["output"] = {{"path", request.output}, {"driver", output.driver()}, {"layers", layers}};
-    report["warnings"] = warnings;
-    auto rows = run_rows(asked, report);
-    // A cut's dictionary still comes from its build: the request that a further cut reads.
-    if (cut) rows.push_back({{std::string("build.request"), json({{"algorithm", "build"}, {"parameters", cut->source.build_parameters}}).dump()}, {}});
-    report["output"]["layers"][layers.size() - 1]["features"] = rows.size();
-    output.write_layer("run", rows);
+    // Each result is staged, and all are published together once all are complete.
+    std::vector<std::unique_ptr<io::output_dataset>> outputs;
+    json per_eps = json::array();
+    const json shared_report = report;
+    for (std::size_t k = 0; k < results.size(); ++k) {
+      const eps_result& r = results[k];
+      const double from = 0.84 + 0.14 * static_cast<double>(k) / static_cast<double>(results.size());
+      const double to = 0.84 + 0.14 * static_cast<double>(k + 1) / static_cast<double>(results.size());
+      json one = shared_report;
+      one["parameters"] = results.size() > 1 ? r.parameters : asked.parameters;
+      outputs.push_back(std::make_unique<io::output_dataset>(r.output, request.overwrite, input_files, frame_layer.crs.wkt));
+      io::output_dataset& output = *outputs.back();
+      json layers = json::array();
+      if (request.algorithm == "build") {
+        if (k > 0) clock.lap();  // the time since is the last result's, not this one's
+        layers.push_back({{"name", "structures"}, {"features", output.write_layer("structures", structure_rows(geos, built))}});
+        progress.report(from, "wrote structures");
+        early_timing["summary_and_structures_s"] = clock.lap();
+        one["dictionary"] = build_dictionary(r.parameters, built, geos, frame, *layer, tree ? &*tree : nullptr, output, layers, progress.sub(from, to));
+        one["dictionary"]["timing"].update(early_timing);
+      } else {
+        one["synthesis"] = synthesize_city(request.parameters, *dictionary_style, built, geos, proj, frame, output, layers, warnings,
+                                           progress.sub(0.8, 0.98));
+      }
+      layers.push_back({{"name", "rejected"}, {"features", output.write_layer("rejected", rejected_rows(built))}});
+      layers.push_back({{"name", "run"}, {"features", 0}});
+      one["output"] = {{"path", r.output}, {"driver", output.driver()}, {"layers", layers}};
+      one["warnings"] = warnings;
+      request::run_request recorded = asked;
+      if (results.size() > 1) recorded.parameters = r.parameters;
+      auto rows = run_rows(recorded, one);
+      // A cut's dictionary still comes from its build: the request that a further cut reads.
+      if (cut) rows.push_back({{std::string("build.request"), json({{"algorithm", "build"}, {"parameters", cut->source.build_parameters}}).dump()}, {}});
+      one["output"]["layers"][layers.size() - 1]["features"] = rows.size();
+      output.write_layer("run", rows);
+      per_eps.push_back(std::move(one));
+    }
     // The last progress call comes before the rename: a cancel there still leaves nothing,
-    // and once the output is published no callback can ask to take it back.
+    // and once the outputs are published no callback can ask to take them back.
     progress.report(1.0, "done");
-    output.commit();
+    for (auto& output : outputs) output->commit();
     // Read back from the file just published, so the report shows exactly what it holds. The
     // output is out already: nothing may cancel now.
-    if (!report_html.empty()) report["report"] = write_html_report(io::read_result(request.output), report_html, urbandict::progress());
+    for (std::size_t k = 0; k < results.size(); ++k)
+      if (!results[k].html.empty()) per_eps[k]["report"] = write_html_report(io::read_result(results[k].output), results[k].html, urbandict::progress());
+    if (results.size() == 1) {
+      report = std::move(per_eps[0]);
+    } else {
+      // Several eps: each result's own sections, in the order of the eps given.
+      report["results"] = json::array();
+      for (auto& one : per_eps) {
+        json entry = {{"eps", one["parameters"]["eps"]}, {"output", one["output"]}, {"dictionary", one["dictionary"]}};
+        if (one.contains("report")) entry["report"] = one["report"];
+        report["results"].push_back(std::move(entry));
+      }
+    }
   } else {
     progress.report(1.0, "done");
   }

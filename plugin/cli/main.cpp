@@ -102,6 +102,34 @@ void print_report_summary(const json& report) {
               h["bytes"].get<long long>(), h["metrics"].get<long long>(), h["steps"].get<long long>(), h["thumbnails"].get<long long>());
 }
 
+// A dictionary's metrics.
+void print_dictionary(const json& d) {
+  const std::string unit = d["units"] == "relative" ? "" : " m";
+  std::printf("%-11s%lld words for %lld structures (%s %%), every one within eps %s%s (%s)\n", "dictionary", d["words"].get<long long>(),
+              d["structures"].get<long long>(), figure(100.0 * d["words_per_structure"].get<double>()).c_str(),
+              figure(d["eps"].get<double>()).c_str(), unit.c_str(), d["norm"].get<std::string>().c_str());
+  std::printf("%-11smean %s%s, max %s%s; area-weighted IoU %s (min %s); Hausdorff mean %s m, max %s m\n", "error",
+              figure(d["error"]["mean"].get<double>(), 3).c_str(), unit.c_str(), figure(d["error"]["max"].get<double>(), 3).c_str(), unit.c_str(),
+              figure(d["iou"]["area_weighted_mean"].get<double>(), 3).c_str(), figure(d["iou"]["min"].get<double>(), 3).c_str(),
+              figure(d["hausdorff_m"]["mean"].get<double>(), 3).c_str(), figure(d["hausdorff_m"]["max"].get<double>(), 3).c_str());
+  std::printf("%-11s%lld clusters hold the words (mean radius %s m); geometry %lld -> %lld bytes (%s %%)\n", "word sites",
+              d["word_sites"]["count"].get<long long>(), figure(d["word_sites"]["mean_radius_m"].get<double>()).c_str(),
+              d["geometry_bytes"]["before"].get<long long>(), d["geometry_bytes"]["after"].get<long long>(),
+              figure(100.0 * d["geometry_bytes"]["ratio"].get<double>()).c_str());
+}
+
+// Where a result went: its output file and its HTML report.
+void print_outputs(const json& report) {
+  if (report.contains("output")) {
+    const json& o = report["output"];
+    std::printf("%-11s%s (%s):", "output", o["path"].get<std::string>().c_str(), o["driver"].get<std::string>().c_str());
+    for (const auto& l : o["layers"]) std::printf(" %s %lld", l["name"].get<std::string>().c_str(), l["features"].get<long long>());
+    std::printf("\n");
+  }
+  if (report.contains("report"))
+    std::printf("%-11s%s (%lld bytes)\n", "report", report["report"]["path"].get<std::string>().c_str(), report["report"]["bytes"].get<long long>());
+}
+
 void print_summary(const json& report) {
   if (report["algorithm"] == "report") return print_report_summary(report);
   const json& inputs = report["inputs"];
@@ -176,21 +204,7 @@ void print_summary(const json& report) {
                 figure(c["eps"].get<double>(), 4).c_str(), target.c_str(), figure(c["from_eps"].get<double>(), 4).c_str(),
                 c["kept_merges"].get<long long>());
   }
-  if (report.contains("dictionary")) {
-    const json& d = report["dictionary"];
-    const std::string unit = d["units"] == "relative" ? "" : " m";
-    std::printf("%-11s%lld words for %lld structures (%s %%), every one within eps %s%s (%s)\n", "dictionary", d["words"].get<long long>(),
-                d["structures"].get<long long>(), figure(100.0 * d["words_per_structure"].get<double>()).c_str(),
-                figure(d["eps"].get<double>()).c_str(), unit.c_str(), d["norm"].get<std::string>().c_str());
-    std::printf("%-11smean %s%s, max %s%s; area-weighted IoU %s (min %s); Hausdorff mean %s m, max %s m\n", "error",
-                figure(d["error"]["mean"].get<double>(), 3).c_str(), unit.c_str(), figure(d["error"]["max"].get<double>(), 3).c_str(), unit.c_str(),
-                figure(d["iou"]["area_weighted_mean"].get<double>(), 3).c_str(), figure(d["iou"]["min"].get<double>(), 3).c_str(),
-                figure(d["hausdorff_m"]["mean"].get<double>(), 3).c_str(), figure(d["hausdorff_m"]["max"].get<double>(), 3).c_str());
-    std::printf("%-11s%lld clusters hold the words (mean radius %s m); geometry %lld -> %lld bytes (%s %%)\n", "word sites",
-                d["word_sites"]["count"].get<long long>(), figure(d["word_sites"]["mean_radius_m"].get<double>()).c_str(),
-                d["geometry_bytes"]["before"].get<long long>(), d["geometry_bytes"]["after"].get<long long>(),
-                figure(100.0 * d["geometry_bytes"]["ratio"].get<double>()).c_str());
-  }
+  if (report.contains("dictionary")) print_dictionary(report["dictionary"]);
   if (report.contains("export") && report["export"].contains("crs")) {
     const json& e = report["export"];
     std::printf("%-11s%lld of %lld structures in 3D (%lld words), in %s: %s\n", "export", e["structures"]["exported"].get<long long>(),
@@ -214,14 +228,12 @@ void print_summary(const json& report) {
     std::printf("\n%-11smean %s%s, max %s%s; area-weighted IoU %s\n", "error", figure(y["error"]["mean"].get<double>(), 3).c_str(), unit.c_str(),
                 figure(y["error"]["max"].get<double>(), 3).c_str(), unit.c_str(), figure(y["iou"]["area_weighted_mean"].get<double>(), 3).c_str());
   }
-  if (report.contains("output")) {
-    const json& o = report["output"];
-    std::printf("%-11s%s (%s):", "output", o["path"].get<std::string>().c_str(), o["driver"].get<std::string>().c_str());
-    for (const auto& l : o["layers"]) std::printf(" %s %lld", l["name"].get<std::string>().c_str(), l["features"].get<long long>());
-    std::printf("\n");
+  print_outputs(report);
+  // build with several eps: each result in turn.
+  for (const auto& r : report.value("results", json::array())) {
+    print_dictionary(r["dictionary"]);
+    print_outputs(r);
   }
-  if (report.contains("report"))
-    std::printf("%-11s%s (%lld bytes)\n", "report", report["report"]["path"].get<std::string>().c_str(), report["report"]["bytes"].get<long long>());
 }
 
 // One subcommand's parameters as given on the command line, kept as text until they are
@@ -239,6 +251,8 @@ std::string option_help(const json& p) {
   if (p.contains("exclusiveMinimum")) range += "> " + p["exclusiveMinimum"].dump();
   if (p.contains("maximum")) range += std::string(range.empty() ? "" : ", ") + "<= " + p["maximum"].dump();
   if (!range.empty()) help += " [range: " + range + "]";
+  if (p.contains("list_max_items"))
+    help += " [or a list, a,b,c: up to " + p["list_max_items"].dump() + " values, one result per value, each named with _eps<value> before its extension]";
   if (p.contains("enum")) {
     std::string choices;
     for (const auto& c : p["enum"]) choices += (choices.empty() ? "" : ", ") + c.get<std::string>();
@@ -261,9 +275,21 @@ bool is_utf8(const std::string& text) {
 }
 
 // The JSON value of a parameter given as text, typed by its schema; bad text is a usage error.
+// Where the algorithm takes a list of it (build's eps), "0.5,1,2" is the list.
 json typed_value(const json& p, const std::string& text) {
   const std::string type = p["type"];
   const std::string option = p["cli"];
+  if (p.contains("list_max_items") && text.find(',') != std::string::npos) {
+    json values = json::array();
+    json one = p;
+    one.erase("list_max_items");
+    for (std::size_t from = 0;;) {
+      const std::size_t comma = text.find(',', from);
+      values.push_back(typed_value(one, text.substr(from, comma == std::string::npos ? std::string::npos : comma - from)));
+      if (comma == std::string::npos) return values;
+      from = comma + 1;
+    }
+  }
   if (type == "number" || type == "integer") {
     char* end = nullptr;
     const double v = std::strtod(text.c_str(), &end);
@@ -324,7 +350,7 @@ int main(int argc, char** argv) {
         sub->add_flag(names, values.flags[pid], option_help(p));
       } else {
         CLI::Option* option = sub->add_option(names, values.text[pid], option_help(p));
-        if (p["type"] == "number" || p["type"] == "integer") option->type_name("NUMBER");
+        if (p["type"] == "number" || p["type"] == "integer") option->type_name(p.contains("list_max_items") ? "NUMBER[,NUMBER...]" : "NUMBER");
         if (p.value("required", false)) option->required();
       }
     }

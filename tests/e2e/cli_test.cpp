@@ -227,6 +227,71 @@ TEST_F(Cli, SameInputSameBytes) {
   EXPECT_EQ(urbandict::test::digest(a), first);
 }
 
+// Every feature of a layer as text, in order: its fields and its geometry.
+std::vector<std::string> layer_dump(const std::string& path, const char* name) {
+  std::vector<std::string> rows;
+  GDALDatasetUniquePtr ds(GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY));
+  if (!ds) return {"cannot open " + path};
+  OGRLayer* layer = ds->GetLayerByName(name);
+  if (layer == nullptr) return {"no layer " + std::string(name)};
+  for (const auto& f : *layer) {
+    std::string row = std::to_string(f->GetFID());
+    for (int i = 0; i < f->GetFieldCount(); ++i) row += "|" + std::string(f->GetFieldAsString(i));
+    if (const OGRGeometry* g = f->GetGeometryRef()) {
+      char* wkt = nullptr;
+      g->exportToWkt(&wkt, wkbVariantIso);
+      row += "|" + std::string(wkt);
+      CPLFree(wkt);
+    }
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+// build --eps 0.5,2: one reading of the inputs, one result per eps named by it, each the very
+// layers a build at that eps alone writes, and a run table a cut reads as any build's.
+TEST_F(Cli, SeveralEpsInOneBuildGiveTheResultsOfSeparateBuilds) {
+  const std::string both = dir + "/city.gpkg";
+  const auto r = run_command(cli("build " + bubenec_inputs() + " --eps 0.5,2 --json -q -o " + shell_quote(both)));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto report = nlohmann::json::parse(r.out);
+  ASSERT_EQ(report["results"].size(), 2u);
+  EXPECT_FALSE(report.contains("dictionary"));
+  const std::string report_file = dir + "/report.json";
+  std::ofstream(report_file) << r.out;
+  const auto v = run_command("/usr/bin/python3 -c \"import json,sys,jsonschema; jsonschema.validate(json.load(open(sys.argv[1])), json.load(open(sys.argv[2])))\" " +
+                             shell_quote(report_file) + " " + shell_quote(std::string(URBANDICT_SCHEMAS) + "/report.schema.json"));
+  EXPECT_EQ(v.exit_code, 0) << v.err;
+  for (const auto& [eps, name] : std::vector<std::pair<std::string, std::string>>{{"0.5", "city_eps0.5"}, {"2", "city_eps2"}}) {
+    const std::string one = dir + "/alone" + eps + ".gpkg";
+    ASSERT_TRUE(fs::exists(dir + "/" + name + ".gpkg")) << name;
+    ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps " + eps + " -q -o " + shell_quote(one))).exit_code, 0);
+    for (const char* layer : {"structures", "dictionary", "instances", "instance_buildings", "clusters", "acquisition_sites", "class_tree", "steps", "rejected"})
+      EXPECT_EQ(layer_dump(dir + "/" + name + ".gpkg", layer), layer_dump(one, layer)) << name << " " << layer;
+  }
+  EXPECT_NE(report["results"][0]["dictionary"]["words"], report["results"][1]["dictionary"]["words"]);
+  const auto cut = run_command(cli("cut --result " + shell_quote(dir + "/city_eps2.gpkg") + " --eps 1 -q -o " + shell_quote(dir + "/cut.gpkg")));
+  EXPECT_EQ(cut.exit_code, 0) << cut.err;
+
+  // Refused before any work: a value twice, a list where one is taken, a target that exists.
+  const auto twice = run_command(cli("build " + bubenec_inputs() + " --eps 1,1 -q -o " + shell_quote(dir + "/twice.gpkg")));
+  EXPECT_EQ(twice.exit_code, 2);
+  EXPECT_NE(twice.err.find("parameters.eps: 1.0 is given twice"), std::string::npos) << twice.err;
+  const auto cut_list = run_command(cli("cut --result " + shell_quote(dir + "/city_eps2.gpkg") + " --eps 0.5,1 -q -o " + shell_quote(dir + "/c.gpkg")));
+  EXPECT_EQ(cut_list.exit_code, 2);
+  EXPECT_NE(cut_list.err.find("is not a number"), std::string::npos) << cut_list.err;
+  const auto exists = run_command(cli("build " + bubenec_inputs() + " --eps 1,2 -q -o " + shell_quote(both)));
+  EXPECT_EQ(exists.exit_code, 1);
+  EXPECT_NE(exists.err.find("city_eps2.gpkg"), std::string::npos) << exists.err;
+  EXPECT_FALSE(fs::exists(dir + "/city_eps1.gpkg")) << "a result was written although another could not be";
+
+  // The HTML report too: one per result, named as its output.
+  const auto html = run_command(cli("build " + bubenec_inputs() + " --eps 1,2 -q -o " + shell_quote(dir + "/h.gpkg") + " --html " + shell_quote(dir + "/h.html")));
+  ASSERT_EQ(html.exit_code, 0) << html.err;
+  for (const char* name : {"h_eps1.gpkg", "h_eps1.html", "h_eps2.gpkg", "h_eps2.html"}) EXPECT_TRUE(fs::exists(dir + "/" + name)) << name;
+  EXPECT_NE(html.out.find("report     " + dir + "/h_eps2.html"), std::string::npos) << html.out;
+}
+
 // A build cut from its class tree through the command line, on a copy of the sample: the same
 // layers as build, every instance within the cut's eps, a words target, and the refusals.
 TEST_F(Cli, CutABuildAtASmallerEpsAndAtAWordsTarget) {

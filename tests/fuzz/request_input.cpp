@@ -62,7 +62,7 @@ void request_input(const std::uint8_t* data, std::size_t size) {
     const nlohmann::json again = {{"algorithm", parsed.algorithm}, {"parameters", parsed.parameters}};
     const request::run_request reparsed = request::parse(again.dump());
     require(reparsed.parameters == parsed.parameters, "the validated parameters, sent again, parse differently");
-    require(reparsed.eps == parsed.eps && reparsed.output == parsed.output, "eps/output differ after a round trip");
+    require(reparsed.output == parsed.output, "the output differs after a round trip");
   } catch (const error& e) {
     const std::string message = e.what();
     require(e.code() == status::bad_request, "a request error that is not bad_request: " + message);

@@ -24,13 +24,24 @@ std::string error_of(const std::string& request_json) {
 TEST(Request, ValidBuildGetsDefaults) {
   const auto r = request::parse(R"({"algorithm":"build","parameters":{"parcels":"a.gpkg","eps":1.5,"output":"o.gpkg"}})");
   EXPECT_EQ(r.algorithm, "build");
-  EXPECT_DOUBLE_EQ(r.eps, 1.5);
+  EXPECT_DOUBLE_EQ(r.parameters["eps"].get<double>(), 1.5);
   EXPECT_EQ(r.output, "o.gpkg");
   EXPECT_FALSE(r.overwrite);
   ASSERT_TRUE(r.inputs.parcels);
   EXPECT_EQ(r.inputs.parcels->path, "a.gpkg");
   EXPECT_DOUBLE_EQ(r.inputs.min_area_m2, 1.0);
   EXPECT_DOUBLE_EQ(r.parameters["storey_height_m"].get<double>(), 3.0);
+}
+
+TEST(Request, BuildTakesAListOfEpsAndNoOtherAlgorithmDoes) {
+  const auto r = request::parse(R"({"algorithm":"build","parameters":{"parcels":"a.gpkg","eps":[0.5,1,2],"output":"o.gpkg"}})");
+  EXPECT_EQ(r.parameters["eps"].size(), 3u);
+  EXPECT_NE(error_of(R"({"algorithm":"build","parameters":{"parcels":"a","eps":[0.5,0],"output":"o.gpkg"}})").find("parameters.eps[1]: must be greater than 0"), std::string::npos);
+  EXPECT_NE(error_of(R"({"algorithm":"build","parameters":{"parcels":"a","eps":[1,2,1],"output":"o.gpkg"}})").find("parameters.eps: 1 is given twice"), std::string::npos);
+  EXPECT_NE(error_of(R"({"algorithm":"build","parameters":{"parcels":"a","eps":[],"output":"o.gpkg"}})").find("parameters.eps: a list of 1 to 8 values, not 0"), std::string::npos);
+  EXPECT_NE(error_of(R"({"algorithm":"build","parameters":{"parcels":"a","eps":[1,2,3,4,5,6,7,8,9],"output":"o.gpkg"}})").find("a list of 1 to 8 values, not 9"), std::string::npos);
+  EXPECT_NE(error_of(R"({"algorithm":"build","parameters":{"parcels":"a","eps":["1"],"output":"o.gpkg"}})").find("parameters.eps[0]: must be a number"), std::string::npos);
+  EXPECT_NE(error_of(R"({"algorithm":"cut","parameters":{"result":"r.gpkg","eps":[0.5,1],"output":"o.gpkg"}})").find("parameters.eps: must be a number, not array"), std::string::npos);
 }
 
 TEST(Request, NamesTheBadField) {
