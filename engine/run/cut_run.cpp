@@ -40,6 +40,11 @@ cut_plan plan_cut(const request::run_request& cut) {
       throw error(status::input_open, "the " + std::string(role) + " input '" + input.string() + "' of '" + path +
                                           "' is a relative path not found from here: run the cut in the directory the build ran in");
   }
+  // The cut owns its outputs: the build's own HTML page (its report_html) is never inherited,
+  // neither to be written over nor to be refused as existing; a page is written only when the
+  // cut asks for one.
+  parameters.erase("report_html");
+  if (cut.parameters.contains("report_html")) parameters["report_html"] = cut.parameters["report_html"];
   parameters["output"] = cut.output;
   parameters["overwrite"] = cut.overwrite;
   try {

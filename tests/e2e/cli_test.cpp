@@ -340,6 +340,55 @@ TEST_F(Cli, CutABuildAtASmallerEpsAndAtAWordsTarget) {
   EXPECT_FALSE(fs::exists(dir + "/no.gpkg"));
 }
 
+// A cut after a build that wrote its HTML page: the cut neither trips over that page nor
+// writes over it, and writes a page of its own only when given --html.
+TEST_F(Cli, CutOwnsItsOutputsAfterABuildWithAReport) {
+  const std::string input = dir + "/bubenec.gpkg", built = dir + "/built.gpkg", page = dir + "/built.html";
+  fs::copy_file(sample_data("bubenec.gpkg"), input);
+  const std::string g = shell_quote(input);
+  ASSERT_EQ(run_command(cli("build --parcels " + g + " --parcels-layer plots --buildings " + g + " --buildings-layer buildings --eps 1 -q -o " +
+                            shell_quote(built) + " --html " + shell_quote(page))).exit_code, 0);
+  ASSERT_TRUE(fs::exists(page));
+  const std::string page_digest = urbandict::test::digest(page);
+  auto html_files = [&] {
+    std::set<std::string> found;
+    for (const auto& entry : fs::directory_iterator(dir))
+      if (entry.path().extension() == ".html") found.insert(entry.path().filename().string());
+    return found;
+  };
+
+  // No --html: no page, and the build's is neither refused as existing nor replaced, with or
+  // without --overwrite.
+  const auto plain = run_command(cli("cut --result " + shell_quote(built) + " --eps 0.5 -o " + shell_quote(dir + "/cut.gpkg") + " -q --json"));
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  EXPECT_FALSE(nlohmann::json::parse(plain.out).contains("report")) << plain.out;
+  const auto again = run_command(cli("cut --result " + shell_quote(built) + " --eps 0.5 -o " + shell_quote(dir + "/cut.gpkg") + " -q --overwrite"));
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(again.out.find("report "), std::string::npos) << again.out;
+  EXPECT_EQ(html_files(), std::set<std::string>{"built.html"});
+  EXPECT_EQ(urbandict::test::digest(page), page_digest);
+
+  // --html: the cut's own page, of the cut's dictionary.
+  const std::string cut_page = dir + "/cut.html";
+  const auto with_page = run_command(cli("cut --result " + shell_quote(built) + " --eps 0.5 -o " + shell_quote(dir + "/cut2.gpkg") + " -q --json --html " +
+                                         shell_quote(cut_page)));
+  ASSERT_EQ(with_page.exit_code, 0) << with_page.err;
+  const auto report = nlohmann::json::parse(with_page.out);
+  EXPECT_EQ(report["report"]["path"], cut_page);
+  EXPECT_EQ(report["report"]["bytes"], static_cast<std::int64_t>(fs::file_size(cut_page)));
+  EXPECT_EQ(report["report"]["words"], report["dictionary"]["words"]);
+  EXPECT_EQ(html_files(), (std::set<std::string>{"built.html", "cut.html"}));
+  EXPECT_EQ(urbandict::test::digest(page), page_digest);
+
+  // The cut's --html follows the output rules: an existing page needs --overwrite.
+  const auto exists = run_command(cli("cut --result " + shell_quote(built) + " --eps 0.5 -o " + shell_quote(dir + "/cut3.gpkg") + " -q --html " +
+                                      shell_quote(page)));
+  EXPECT_EQ(exists.exit_code, 1);
+  EXPECT_NE(exists.err.find("exists"), std::string::npos) << exists.err;
+  EXPECT_FALSE(fs::exists(dir + "/cut3.gpkg"));
+  EXPECT_EQ(urbandict::test::digest(page), page_digest);
+}
+
 TEST_F(Cli, OutputRulesAndFormats) {
   const std::string out = dir + "/o.gpkg";
   ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(out))).exit_code, 0);
