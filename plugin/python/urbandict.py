@@ -16,17 +16,20 @@ It needs nothing but the standard library and liburbandict, so it runs with Debi
     print(report["structures"]["count"])
 
 A failed call raises urbandict.Error carrying the engine's message and status code;
-a cancelled run raises urbandict.Interrupted (a subclass).
+a cancelled run raises urbandict.Interrupted (a subclass); a library that cannot be found or
+loaded raises urbandict.LibraryError (a subclass), naming the files tried and any shared
+library they need that is missing.
 """
 
 import ctypes
 import ctypes.util
 import json
 import os
+import re
 import threading
 
 __all__ = [
-    "Error", "Interrupted", "Context", "library_path", "load_library", "version",
+    "Error", "Interrupted", "LibraryError", "Context", "library_path", "load_library", "version",
     "version_number", "abi_version", "errstr", "algorithms", "run",
     "OK", "ERROR", "MISUSE", "NOMEM", "BAD_REQUEST", "INPUT_OPEN", "INPUT_INVALID",
     "OUTPUT", "INTERRUPTED",
@@ -55,6 +58,22 @@ _LIBRARY_NAMES = ("liburbandict.so.1", "liburbandict.so")
 _PROGRESS_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double, ctypes.c_char_p, ctypes.c_void_p)
 
 
+# The words of each status code, as ud_errstr() gives them (the binding test checks that the
+# two agree). An Error words its status from here, not from the library: the library may be
+# the very thing that failed to load, and an error must never fail to say what it is.
+_STATUS_WORDS = {
+    OK: "ok",
+    ERROR: "internal error",
+    MISUSE: "misuse of the interface",
+    NOMEM: "out of memory",
+    BAD_REQUEST: "bad request",
+    INPUT_OPEN: "input cannot be opened",
+    INPUT_INVALID: "input cannot be used",
+    OUTPUT: "output cannot be written",
+    INTERRUPTED: "user interrupt",
+}
+
+
 class Error(Exception):
     """A failed urbandict call: ``message`` is the engine's text, ``code`` its status code."""
 
@@ -65,8 +84,8 @@ class Error(Exception):
 
     @property
     def status(self):
-        """The status code in words (ud_errstr), e.g. 'bad request'."""
-        return errstr(self.code)
+        """The status code in words (as ud_errstr gives them), e.g. 'bad request'."""
+        return _STATUS_WORDS.get(self.code, "unknown status")
 
     def __str__(self):
         return "%s (%s, status %d)" % (self.message, self.status, self.code)
@@ -74,6 +93,26 @@ class Error(Exception):
 
 class Interrupted(Error):
     """The run was cancelled (by the progress callback or Context.cancel()); no output was left."""
+
+
+class LibraryError(Error):
+    """liburbandict was not found, or the dynamic linker could not load it.
+
+    ``message`` says which files were tried and why each failed; ``missing`` lists the shared
+    libraries the linker named as not found (e.g. ['libGeographicLib.so.23']), so that a host
+    can say what to install.
+    """
+
+    def __init__(self, message, missing=()):
+        self.missing = list(missing)
+        super().__init__(message, ERROR)
+
+    def __str__(self):
+        return self.message
+
+
+# How glibc's dynamic linker names a dependency it cannot find.
+_MISSING_LIBRARY = re.compile(r"([^\s:]+\.so[.0-9]*): cannot open shared object file")
 
 
 def _candidates():
@@ -112,21 +151,32 @@ def load_library():
             return _lib
         candidates = _candidates()
         if not candidates:
-            raise Error("liburbandict not found: set URBANDICT_LIBRARY to its path, or put "
-                        "liburbandict.so.1 next to %s" % os.path.abspath(__file__), ERROR)
+            raise LibraryError("liburbandict not found: set URBANDICT_LIBRARY to its path, or put "
+                               "liburbandict.so.1 next to %s" % os.path.abspath(__file__))
         failures = []
+        missing = []
         for path in candidates:
             try:
                 lib = ctypes.CDLL(path)
                 break
             except OSError as e:
                 failures.append("%s: %s" % (path, e))
+                missing += [m for m in _MISSING_LIBRARY.findall(str(e)) if m not in missing]
         else:
-            raise Error("liburbandict cannot be loaded: " + "; ".join(failures), ERROR)
-        _declare(lib)
+            message = "liburbandict cannot be loaded: " + "; ".join(failures)
+            if missing:
+                message += (". It needs %s, which the dynamic linker does not find: install the "
+                            "package that provides %s (on Debian: apt-file search %s)"
+                            % (", ".join(missing), "it" if len(missing) == 1 else "them",
+                               missing[0]))
+            raise LibraryError(message, missing)
+        try:
+            _declare(lib)
+        except AttributeError as e:
+            raise LibraryError("%s is not a liburbandict this module can use: %s" % (path, e))
         if lib.ud_abi_version() < ABI_VERSION:
-            raise Error("%s has ABI version %d; this module needs %d or later"
-                        % (path, lib.ud_abi_version(), ABI_VERSION), ERROR)
+            raise LibraryError("%s has ABI version %d; this module needs %d or later"
+                               % (path, lib.ud_abi_version(), ABI_VERSION))
         _lib = lib
         return lib
 

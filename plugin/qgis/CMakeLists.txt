@@ -26,6 +26,27 @@ else()
   set(copy_library ${CMAKE_COMMAND} -E copy $<TARGET_FILE:urbandict> ${stage}/libs/liburbandict.so.1)
 endif()
 
+# The shared libraries the library needs that no package of QGIS's dependencies brings (the
+# test qgis.zip_libraries checks every NEEDED of the zip against `apt-cache depends --recurse
+# qgis`) go in beside it under their sonames, found through the library's $ORIGIN RUNPATH
+# (plugin/capi/CMakeLists.txt): GeographicLib and KISS FFT. Not linked statically: Debian
+# ships KISS FFT as a shared library only, and its libGeographicLib.a is not position
+# independent (a shared library linked with it fails: "relocation R_X86_64_PC32 ... recompile
+# with -fPIC").
+# GeographicLib comes as the path of its .so (cmake/geographiclib.cmake): its soname is read
+# from the file the path resolves to.
+get_filename_component(geographiclib_real ${GeographicLib_LIBRARIES} REALPATH)
+execute_process(COMMAND objdump -p ${geographiclib_real} OUTPUT_VARIABLE geographiclib_dynamic)
+string(REGEX MATCH "SONAME +([^\n ]+)" geographiclib_match "${geographiclib_dynamic}")
+if(NOT CMAKE_MATCH_1)
+  message(FATAL_ERROR "cannot read the soname of ${geographiclib_real} (objdump -p)")
+endif()
+set(geographiclib_soname ${CMAKE_MATCH_1})
+set(copy_bundled
+  COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:kissfft::kissfft-float>
+          ${stage}/libs/$<TARGET_SONAME_FILE_NAME:kissfft::kissfft-float>
+  COMMAND ${CMAKE_COMMAND} -E copy ${geographiclib_real} ${stage}/libs/${geographiclib_soname})
+
 add_custom_command(
   OUTPUT ${URBANDICT_QGIS_ZIP}
   COMMAND ${CMAKE_COMMAND} -E rm -rf ${stage}
@@ -34,6 +55,7 @@ add_custom_command(
   COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/plugin/python/urbandict.py ${stage}/libs/urbandict.py
   COMMAND ${CMAKE_COMMAND} -E touch ${stage}/libs/__init__.py
   COMMAND ${copy_library}
+  ${copy_bundled}
   COMMAND ${CMAKE_COMMAND} -E rm -f ${URBANDICT_QGIS_ZIP}
   COMMAND ${CMAKE_COMMAND} -E chdir ${URBANDICT_QGIS_STAGE} ${CMAKE_COMMAND} -E tar cf ${URBANDICT_QGIS_ZIP} --format=zip urbandict
   DEPENDS ${URBANDICT_QGIS_SOURCES} ${PROJECT_SOURCE_DIR}/plugin/python/urbandict.py urbandict

@@ -26,10 +26,14 @@ if(EXISTS /usr/bin/qgis_process.bin)
     URBANDICT_QGIS_ZIP=${URBANDICT_QGIS_ZIP})
   add_test(NAME qgis.process COMMAND ${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/qgis_process_test.py)
   add_test(NAME qgis.pyqgis COMMAND ${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/pyqgis_test.py)
+  # The zip on a machine with QGIS only: its libraries' needs, and loading with the system's
+  # GeographicLib and KISS FFT hidden.
+  add_test(NAME qgis.zip_libraries COMMAND ${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/zip_libraries_test.py)
+  set_tests_properties(qgis.zip_libraries PROPERTIES ENVIRONMENT "${qgis_env}" TIMEOUT 600)
   # qgis.process starts QGIS once per case (some 15 cases, about 1.5 min on an idle machine);
   # on a loaded one it took 9 min: the limit leaves room for that, not for a hang.
   set_tests_properties(qgis.process qgis.pyqgis PROPERTIES ENVIRONMENT "${qgis_env}" TIMEOUT 1800)
-  list(APPEND host_tests qgis.process qgis.pyqgis)
+  list(APPEND host_tests qgis.process qgis.pyqgis qgis.zip_libraries)
 else()
   # setup.sh installs QGIS; without it these tests would only fail to start.
   message(WARNING "QGIS (qgis_process.bin) is not installed: the QGIS tests are not registered. "

@@ -67,6 +67,10 @@ class Library(Scratch):
         self.assertEqual(urbandict.errstr(urbandict.INTERRUPTED), "user interrupt")
         self.assertEqual(urbandict.errstr(urbandict.BAD_REQUEST), "bad request")
         self.assertEqual(urbandict.errstr(12345), "unknown status")
+        # An Error words its status without the library (which may be what failed to load),
+        # in the library's own words.
+        for code in list(range(-1, 50)) + [12345]:
+            self.assertEqual(urbandict.Error("x", code).status, urbandict.errstr(code), code)
 
     def test_algorithms_are_described(self):
         algorithms = {a["id"]: a for a in urbandict.algorithms()}

@@ -18,6 +18,10 @@ class UrbandictPlugin:
 
     def initGui(self):  # noqa: N802
         self.initProcessing()
+        if self.provider.error() and self.iface is not None:
+            # The desktop user sees why the toolbox has no urbandict algorithms at once, not
+            # only in the log panel.
+            self.iface.messageBar().pushCritical("urbandict", self.provider.error())
 
     def unload(self):
         if self.provider is not None:

@@ -2,7 +2,7 @@
 
 import os
 
-from qgis.core import QgsProcessingProvider
+from qgis.core import Qgis, QgsMessageLog, QgsProcessingProvider
 from qgis.PyQt.QtGui import QIcon
 
 from .algorithm import EngineAlgorithm
@@ -32,15 +32,21 @@ class UrbandictProvider(QgsProcessingProvider):
     def versionInfo(self):  # noqa: N802
         return self.longName()
 
+    def error(self):
+        """Why the provider has no algorithms ('' when it has them): shown by the plugin."""
+        return self._error
+
     def loadAlgorithms(self):  # noqa: N802
+        self._error = ""
         try:
             with ud.Context() as ctx:
                 descriptions = ctx.algorithms()
         except ud.Error as e:
-            # Logged by QGIS with the provider; the toolbox then shows no urbandict algorithms.
-            self._error = str(e)
-            from qgis.core import QgsMessageLog, Qgis
-            QgsMessageLog.logMessage("urbandict: %s" % e, "Processing", Qgis.Critical)
+            # The provider stays registered, with no algorithms, and says why: in the log
+            # panel (which qgis_process prints on its standard error), and in the desktop's
+            # message bar (plugin.py). str(e) never calls into the library that failed.
+            self._error = "the urbandict algorithms are not available: %s" % e
+            QgsMessageLog.logMessage("urbandict: %s" % self._error, "Processing", Qgis.Critical)
             return
         for description in descriptions:
             self.addAlgorithm(EngineAlgorithm(description))
