@@ -24,6 +24,7 @@ os.environ.update(qs.qgis_environment(_home))
 from qgis.core import (  # noqa: E402
     QgsApplication,
     QgsExpression,
+    QgsLayerTreeLayer,
     QgsProcessingContext,
     QgsProcessingException,
     QgsProcessingFeedback,
@@ -145,7 +146,11 @@ class ProviderTest(unittest.TestCase):
             layer = context.getMapLayer(layer_id)
             self.assertIsNotNone(layer, details.name)
             loaded[details.name] = layer
-        self.assertEqual(sorted(loaded), sorted(u.split("layername=")[1] for u in results["LAYERS"]))
+        # Every layer with geometry is queued; the attribute tables are in LAYERS, not the map.
+        tables = {"class_tree", "steps", "run"}
+        written = [u.split("layername=")[1] for u in results["LAYERS"]]
+        self.assertTrue(tables <= set(written), written)
+        self.assertEqual(sorted(loaded), sorted(set(written) - tables))
         self.assertEqual(loaded["structures"].featureCount(), 406)
         structures = loaded["structures"].renderer()
         self.assertIsInstance(structures, QgsSingleSymbolRenderer)
@@ -155,6 +160,39 @@ class ProviderTest(unittest.TestCase):
             self.assertEqual(colour_expression(loaded[name]).split("(")[0], "color_hsva", name)
         del loaded, queued, structures
         context = None
+
+    def test_run_and_load_results_stacks_the_map(self):
+        # What the toolbox does after Build: processing.runAndLoadResults runs the algorithm,
+        # then QGIS's own handleAlgorithmResults adds the queued layers to the project.
+        project = QgsProject.instance()
+        root = project.layerTreeRoot()
+        map_order = ["instance_buildings", "dictionary", "instances", "clusters",
+                     "acquisition_sites", "rejected", "structures"]
+        for run, name in enumerate(("bubenec-map", "bubenec-again")):
+            out = os.path.join(self.dir, name + ".gpkg")
+            results = processing.runAndLoadResults(
+                "urbandict:build", {"PARCELS": BUBENEC + "|layername=plots",
+                                    "BUILDINGS": BUBENEC + "|layername=buildings",
+                                    "EPS": 1.0, "OUTPUT": out})
+            self.assertEqual(results["OUTPUT"], out)
+            # One group per run, named after the output, the newest run on top.
+            self.assertEqual([c.name() for c in root.children()],
+                             ["bubenec-again", "bubenec-map"][1 - run:])
+            group = root.findGroup(name)
+            self.assertEqual([c.name() for c in group.children()], map_order)
+            self.assertTrue(all(isinstance(c, QgsLayerTreeLayer) for c in group.children()))
+            # The drawing order is the tree's: buildings over parcels, the structures at the
+            # bottom; the acquisition sites (the clusters' geometry, opaque) are off.
+            self.assertEqual([l.name() for l in root.layerOrder()][:len(map_order)], map_order)
+            checked = {c.name(): c.itemVisibilityChecked() for c in group.children()}
+            self.assertEqual([n for n, on in checked.items() if not on], ["acquisition_sites"])
+            # Only layers with geometry are in the project: no class_tree, steps or run table.
+            in_project = [l for l in project.mapLayers().values()]
+            self.assertEqual(len(in_project), len(map_order) * (run + 1))
+            self.assertTrue(all(l.isSpatial() for l in in_project))
+            self.assertFalse({"class_tree", "steps", "run"} & {l.name() for l in in_project})
+            del in_project, group
+        root.removeAllChildren()
 
     def test_layers_opened_by_hand_get_the_stored_default_style(self):
         # The build goes through the plugin; each layer is then opened as a user would, with a

@@ -7,9 +7,12 @@ import threading
 from qgis.core import (
     QgsProcessingAlgorithm,
     QgsProcessingContext,
+    QgsLayerTreeLayer,
     QgsProcessingException,
+    QgsProcessingLayerPostProcessorInterface,
     QgsProcessingOutputMultipleLayers,
     QgsProcessingOutputString,
+    QgsProject,
     QgsVectorLayer,
 )
 
@@ -226,7 +229,7 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
         path = written.get("path", request[output["id"]])
         declared = self._description.get("outputs") or []
         names = [layer["name"] for layer in written.get("layers", [])]
-        # The algorithm's declared order first (the most useful layer on top), then any other.
+        # The algorithm's declared order (the order of the map, top first), then any other.
         names = [n for n in declared if n in names] + [n for n in names if n not in declared]
         for layer in written.get("layers", []):
             feedback.pushInfo("wrote %s: %d features" % (layer["name"], layer.get("features", 0)))
@@ -240,15 +243,82 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
         if self._written is None or context.project() is None:
             return {}
         path, names = self._written
-        for order, name in enumerate(names):
+        placement = _MapPlacement(os.path.splitext(os.path.basename(path))[0], names)
+        for name in names:
             layer = QgsVectorLayer("%s|layername=%s" % (path, name), name, "ogr")
             if not layer.isValid():
                 feedback.reportError("cannot load layer %s of %s" % (name, path))
+                continue
+            if not layer.isSpatial():
+                # An attribute table (class_tree, steps, run): it is in the file and in LAYERS,
+                # but a map has nothing to draw of it.
                 continue
             # No styling here: the engine stored each layer's default style in the file
             # (layer_styles), and QGIS applied it when it opened the layer.
             context.temporaryLayerStore().addMapLayer(layer)
             details = QgsProcessingContext.LayerDetails(name, context.project(), name)
-            details.layerSortKey = order
+            details.setPostProcessor(placement.post_processor(name))
             context.addLayerToLoadOnCompletion(layer.id(), details)
         return {}
+
+
+# Layers hidden when loaded: acquisition_sites has the geometry of clusters (the same word
+# sites, ranked), drawn opaque; shown at once it would cover the clusters' own colours.
+_HIDDEN_ON_LOAD = {"acquisition_sites"}
+
+# The post-processors of every run, kept alive here: QGIS holds them by a bare C++ pointer
+# until it has loaded the layers (after this algorithm returned), and a Python object that
+# nothing references would be collected before that. A few small objects per run.
+_KEEP_ALIVE = []
+
+
+class _MapPlacement:
+    """Puts the layers of one run into one layer-tree group named after the output, stacked in
+    the algorithm's declared order (top first).
+
+    QGIS 3.22 loads the layers of a run in the order of their layer ids (alphabetical, as its
+    layersToLoadOnCompletion is a map) and puts each new one on top, and it has no
+    LayerDetails.layerSortKey. So each layer, as it is loaded, is moved into the group at the
+    place its rank gives among those of the run already there, whatever order they come in.
+    """
+
+    def __init__(self, group_name, order):
+        self.group_name = group_name
+        self.order = list(order)
+        self.group = None
+        self.rank_of_layer = {}  # layer id -> rank in order, for the layers placed so far
+
+    def post_processor(self, name):
+        processor = _PlaceLayer(self, name)
+        _KEEP_ALIVE.append(processor)
+        return processor
+
+    def place(self, layer, name, project):
+        root = project.layerTreeRoot()
+        node = root.findLayer(layer.id())
+        if node is None:
+            return
+        parent = node.parent()
+        if self.group is None or root.findGroup(self.group_name) is None:
+            # Where QGIS put the layer: the root, or the results group of the Processing options.
+            self.group = parent.insertGroup(0, self.group_name)
+        rank = self.order.index(name) if name in self.order else len(self.order)
+        index = sum(1 for child in self.group.children()
+                    if isinstance(child, QgsLayerTreeLayer)
+                    and self.rank_of_layer.get(child.layerId(), len(self.order) + 1) <= rank)
+        moved = node.clone()
+        moved.setItemVisibilityChecked(name not in _HIDDEN_ON_LOAD)
+        self.group.insertChildNode(index, moved)
+        parent.removeChildNode(node)
+        self.rank_of_layer[layer.id()] = rank
+
+
+class _PlaceLayer(QgsProcessingLayerPostProcessorInterface):
+    def __init__(self, placement, name):
+        super().__init__()
+        self.placement = placement
+        self.name = name
+
+    def postProcessLayer(self, layer, context, feedback):  # noqa: N802
+        project = context.project() or QgsProject.instance()
+        self.placement.place(layer, self.name, project)
