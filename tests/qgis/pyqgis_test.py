@@ -260,6 +260,24 @@ class ProviderTest(unittest.TestCase):
             self.assertEqual(colour_expression(layer), word_colour, format_)
             self.assertEqual(layer.featureCount(), self.layer(result + "|layername=dictionary", "words").featureCount())
 
+    def test_temporary_exports_in_every_format(self):
+        # [Save to temporary file], the form's default for EXPORT_OUTPUT: QGIS names the file
+        # with the first filter's extension (.gpkg), and the file takes FORMAT's instead.
+        result = os.path.join(self.dir, "temporary-result.gpkg")
+        processing.run("urbandict:build", {"PARCELS": BUBENEC + "|layername=plots",
+                                           "BUILDINGS": BUBENEC + "|layername=buildings",
+                                           "EPS": 1.0, "OUTPUT": result})
+        algorithm = registry().algorithmById("urbandict:export")
+        formats = algorithm.parameterDefinition("FORMAT").options()
+        for index, format_ in enumerate(formats):
+            for value in (format_, index):  # by name and by index
+                out = processing.run("urbandict:export", {
+                    "RESULT": result, "FORMAT": value, "DEFAULT_HEIGHT_M": 9,
+                    "EXPORT_OUTPUT": "TEMPORARY_OUTPUT"})["EXPORT_OUTPUT"]
+                extension = {"shapefile": ".shp", "cityjson": ".city.json"}.get(format_, "." + format_)
+                self.assertTrue(out.endswith(os.sep + "EXPORT_OUTPUT" + extension), (format_, out))
+                self.assertGreater(os.path.getsize(out), 0, (format_, out))
+
     def test_shapefile_layer_input(self):
         shapefile = self.layer(SHAPEFILE, "alexandria")
         out = os.path.join(self.dir, "alexandria.gpkg")
@@ -294,13 +312,22 @@ class ProviderTest(unittest.TestCase):
         self.assertEqual(os.listdir(self.dir), [])
 
     def test_engine_error_is_a_processing_exception(self):
+        # EPS=0 is at the schema's exclusive minimum: refused by the form's check, before the
+        # engine runs, naming the parameter as the form does.
         out = os.path.join(self.dir, "zero.gpkg")
         feedback = QgsProcessingFeedback()
         with self.assertRaises(QgsProcessingException) as caught:
             processing.run("urbandict:build", {"PARCELS": BUBENEC + "|layername=plots", "EPS": 0,
                                                "OUTPUT": out}, feedback=feedback)
-        self.assertEqual(str(caught.exception), "urbandict build: parameters.eps: must be greater "
-                                                "than 0, not 0.0 (bad request)")
+        self.assertEqual(str(caught.exception), "Unable to execute algorithm\nError bound ε (m) (EPS) "
+                                                "must be greater than 0, not 0")
+        self.assertEqual(os.listdir(self.dir), [])
+        # The engine's own refusal, with its parameter named as QGIS names it.
+        with self.assertRaises(QgsProcessingException) as caught:
+            processing.run("urbandict:cut", {"RESULT": BUBENEC, "EPS": 1, "OUTPUT": out},
+                           feedback=feedback)
+        self.assertTrue(str(caught.exception).startswith("urbandict cut: "), str(caught.exception))
+        self.assertNotIn("--", str(caught.exception))
         self.assertEqual(os.listdir(self.dir), [])
 
     def test_missing_required_parameter(self):

@@ -100,10 +100,18 @@ class QgisProcessTest(unittest.TestCase):
             r = self.qgis("help", "urbandict:" + algorithm)
             self.assertEqual(r.returncode, 0, r.stderr)
             for p in description["parameters"]:
-                if p["role"] == "layer_name":
-                    continue  # taken from the layer's URI, not asked for
-                self.assertIn("\n%s: " % p["id"].upper(), r.stdout, (algorithm, p["id"]))
-                self.assertIn(p["description"][:60], r.stdout, (algorithm, p["id"]))
+                if p["role"] in ("layer_name", "overwrite"):
+                    continue  # taken from the layer's URI / the save dialog, not asked for
+                # Labelled with the schema's title, the description printed once, then the
+                # default and range.
+                self.assertIn("\n%s: %s\n" % (p["id"].upper(), p["title"]), r.stdout, (algorithm, p["id"]))
+                self.assertEqual(r.stdout.count(p["description"][:60]), 1, (algorithm, p["id"]))
+            self.assertNotIn("\nOVERWRITE: ", r.stdout)
+        r = self.qgis("help", "urbandict:build")
+        self.assertIn("MIN_IOU: Minimum IoU\n", r.stdout)
+        self.assertIn("(Default 0; at least 0; at most 1.)", r.stdout)
+        self.assertIn("<b>Error bound ε (m)</b> (EPS): greater than 0; at most 10000", r.stdout)
+        self.assertIn("(Default rms; one of 0: rms, 1: max.)", r.stdout)
 
     def test_build_on_the_sample_geopackage(self):
         out = os.path.join(self.dir, "bubenec.gpkg")
@@ -322,7 +330,7 @@ class QgisProcessTest(unittest.TestCase):
         code, _, log = self.qgis.run_json("urbandict:build", PARCELS=BUBENEC + "|layername=plots",
                                           EPS=0, OUTPUT=out)
         self.assertNotEqual(code, 0)
-        self.assertIn("urbandict build: parameters.eps: must be greater than 0", log)
+        self.assertIn("Error bound ε (m) (EPS) must be greater than 0, not 0", log)
         self.assertFalse(os.path.exists(out))
         code, _, log = self.qgis.run_json("urbandict:build", PARCELS=BUBENEC + "|layername=plots",
                                           EPS=1, OUTPUT=BUBENEC)
@@ -340,8 +348,31 @@ class QgisProcessTest(unittest.TestCase):
         code, _, log = self.qgis.run_json("urbandict:build", PARCELS="/nowhere/plots.gpkg",
                                           EPS=1, OUTPUT=out)
         self.assertNotEqual(code, 0)
-        self.assertIn("PARCELS", log)
+        self.assertIn("Parcels (PARCELS): the file '/nowhere/plots.gpkg' does not exist", log)
+        code, _, log = self.qgis.run_json("urbandict:build", PARCELS=BUBENEC + "|layername=nope",
+                                          EPS=1, OUTPUT=out)
+        self.assertNotEqual(code, 0)
+        self.assertIn("Parcels (PARCELS): '%s' has no layer 'nope' (its layers: " % BUBENEC, log)
         self.assertEqual(os.listdir(self.dir), [])
+
+    def test_qgis_conventions(self):
+        # A destination QGIS has confirmed is replaced: a second build to the same file works.
+        out = os.path.join(self.dir, "again.gpkg")
+        for _ in range(2):
+            result = self.build_bubenec(1.0, out, ERROR_NORM=1)
+        # An option by its index is that option.
+        self.assertEqual(json.loads(result["results"]["REPORT"])["parameters"]["error_norm"], "max")
+        # [Save to temporary file] for every export format: the file takes FORMAT's extension.
+        extensions = next(p for p in self.descriptions["export"]["parameters"]
+                          if p["id"] == "export_output")["extension_by_format"]
+        for format_, extension in extensions.items():
+            code, exported, log = self.qgis.run_json(
+                "urbandict:export", RESULT=out, FORMAT=format_, DEFAULT_HEIGHT_M=9,
+                EXPORT_OUTPUT="TEMPORARY_OUTPUT")
+            self.assertEqual(code, 0, (format_, log))
+            # (qgis_process deletes its temporary folder as it exits: qgis.pyqgis reads the files.)
+            path = exported["results"]["EXPORT_OUTPUT"]
+            self.assertTrue(path.endswith(extension), (format_, path))
 
 
 if __name__ == "__main__":

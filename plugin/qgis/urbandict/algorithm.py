@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import threading
 
 from qgis.core import (
@@ -12,6 +13,7 @@ from qgis.core import (
     QgsProcessingLayerPostProcessorInterface,
     QgsProcessingOutputMultipleLayers,
     QgsProcessingOutputString,
+    QgsProcessingUtils,
     QgsProject,
     QgsVectorLayer,
 )
@@ -60,20 +62,29 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
         return self._description.get("description", "")
 
     def shortHelpString(self):  # noqa: N802
+        # Each parameter's description is its own help (qgis_process prints it under the
+        # parameter, the form shows it as the tooltip): here only the title, name and limits,
+        # so that no description is printed twice.
         lines = [self._description.get("description", "")]
         for p in self._description["parameters"]:
             if params.is_hidden(p):
                 continue
-            lines.append("<b>%s</b> (%s): %s" % (params.label(p), params.qgis_name(p["id"]),
-                                                   params.help_text(p)))
-        hidden = [p["id"] for p in self._description["parameters"] if params.is_hidden(p)]
+            limits = params.constraints(p)
+            lines.append("<b>%s</b> (%s)%s" % (params.label(p), params.qgis_name(p["id"]),
+                                               ": " + limits if limits else ""))
+        hidden = [p["id"] for p in self._description["parameters"]
+                  if params.is_hidden(p) and not params.is_overwrite(p)]
         if hidden:
             lines.append("The layer of each vector input (%s) is the one chosen in QGIS, taken "
                          "from the layer's source." % ", ".join(hidden))
+        if any(params.is_overwrite(p) for p in self._description["parameters"]):
+            lines.append("An output file that exists is replaced, as the save dialog confirmed "
+                         "(never an input).")
         outputs = self._description.get("outputs") or []
         if outputs:
             lines.append("Writes the layers %s to the output file, each with its default style "
-                         "stored in the file, and loads them." % ", ".join(outputs))
+                         "stored in the file; the layers with geometry are loaded into one group "
+                         "named after the file, in that order from the top." % ", ".join(outputs))
         lines.append("The JSON report is returned as %s." % REPORT)
         return "<br><br>".join(lines)
 
@@ -104,6 +115,11 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
         requires = self._description.get("requires", {})
         for p in self._description["parameters"]:
             pid, name, role, kind = p["id"], params.qgis_name(p["id"]), p.get("role"), p.get("type")
+            if params.is_overwrite(p):
+                # QGIS's save dialog has asked before replacing a file; a typed path or a
+                # script means it too, as with QGIS's own algorithms. Inputs stay protected.
+                out[pid] = True
+                continue
             if params.is_hidden(p):
                 continue
             if role == "vector_input":
@@ -134,6 +150,9 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
                     out[pid] = crs.authid() or crs.toWkt()
             elif role == "vector_output" or role == "file_output":
                 value = self.parameterAsFileOutput(parameters, name, context)
+                if value and p.get("extension_by_format") and _is_temporary(value):
+                    # QGIS named it with the default extension; the engine wants FORMAT's.
+                    value = params.with_extension(value, p["extension_by_format"], out.get("format"))
                 if value:
                     out[pid] = value
             elif role == "file_input":
@@ -145,7 +164,9 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
             elif kind == "boolean":
                 out[pid] = self.parameterAsBool(parameters, name, context)
             elif "enum" in p:
-                out[pid] = self.parameterAsEnumString(parameters, name, context)
+                index = params.enum_index(parameters.get(name), p["enum"])
+                out[pid] = (p["enum"][index] if index is not None
+                            else self.parameterAsEnumString(parameters, name, context))
             elif kind == "integer":
                 # parameterAsInt is a C int; FIDs are 64-bit.
                 out[pid] = int(round(self.parameterAsDouble(parameters, name, context)))
@@ -156,6 +177,46 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
                 if value:
                     out[pid] = value
         return out
+
+    def checkParameterValues(self, parameters, context):  # noqa: N802
+        """QGIS's checks, with what the schema says that a QgsProcessingParameter cannot: an
+        option given by its index (ERROR_NORM=1) is the option, a value at an exclusive minimum
+        is refused, and an input that cannot be opened says which file and why."""
+        checked = dict(parameters)
+        for p in self._description["parameters"]:
+            if params.is_hidden(p):
+                continue
+            name = params.qgis_name(p["id"])
+            value = parameters.get(name)
+            if value is None or isinstance(value, bool):
+                continue
+            what = "%s (%s)" % (params.label(p), name)
+            if "enum" in p:
+                index = params.enum_index(value, p["enum"])
+                if index is not None:
+                    checked[name] = p["enum"][index]
+            elif "exclusiveMinimum" in p and isinstance(value, (int, float, str)):
+                try:
+                    number = float(value)
+                except ValueError:
+                    continue  # QGIS says it is not a number
+                if number <= p["exclusiveMinimum"]:
+                    return False, "%s must be greater than %g, not %g" % (what, p["exclusiveMinimum"], number)
+            elif p.get("role") in ("vector_input", "raster_input") and isinstance(value, str) and value:
+                if QgsProcessingUtils.mapLayerFromString(value, context) is None:
+                    return False, "%s: %s" % (what, params.source_problem(value, p["role"]))
+        return super().checkParameterValues(checked, context)
+
+    def _host_words(self, message):
+        """An engine message as QGIS names things: its parameter ids (parameters.eps) and CLI
+        options (assume_crs (--assume-crs ...)) become the form's title and name."""
+        for p in self._description["parameters"]:
+            pid = p["id"]
+            words = "%s (%s)" % (params.label(p), params.qgis_name(pid))
+            if p.get("cli"):
+                message = re.sub(r"\b%s \(%s\b[^)]*\)" % (re.escape(pid), re.escape(p["cli"])), words, message)
+            message = re.sub(r"\bparameters\.%s\b" % re.escape(pid), words, message)
+        return message
 
     # -- running ------------------------------------------------------------------------------
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
@@ -207,7 +268,7 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
             feedback.pushInfo("Cancelled: urbandict wrote no output.")
             return {}
         except ud.Error as e:
-            raise QgsProcessingException("urbandict %s: %s (%s)" % (self.name(), e.message, e.status))
+            raise QgsProcessingException("urbandict %s: %s (%s)" % (self.name(), self._host_words(e.message), e.status))
         finally:
             finished.set()
             watcher.join()
@@ -260,6 +321,12 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
             details.setPostProcessor(placement.post_processor(name))
             context.addLayerToLoadOnCompletion(layer.id(), details)
         return {}
+
+
+def _is_temporary(path):
+    """Whether QGIS chose this output path ([Save to temporary file]): it is in its temp folder."""
+    folder = os.path.realpath(QgsProcessingUtils.tempFolder())
+    return os.path.realpath(path).startswith(folder + os.sep)
 
 
 # Layers hidden when loaded: acquisition_sites has the geometry of clusters (the same word

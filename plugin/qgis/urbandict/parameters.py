@@ -1,10 +1,11 @@
 """QGIS parameter definitions generated from the engine's algorithm descriptions.
 
-Every parameter comes from ud_algorithms_json() (schemas/v1/algorithms.json): its type, default,
-range, choices, role and description. Nothing here names a particular parameter except for a
-few labels, which the JSON does not carry; a parameter added to the schema appears in the
-QGIS forms without a change here.
+Every parameter comes from ud_algorithms_json() (schemas/v1/algorithms.json): its title (the
+label), type, default, range, choices, role and description. Nothing here names a particular
+parameter; a parameter added to the schema appears in the QGIS forms without a change here.
 """
+
+import os
 
 from qgis.core import (
     QgsProcessing,
@@ -23,18 +24,6 @@ from qgis.core import (
     QgsProviderRegistry,
 )
 
-# Labels for ids that do not read well spelled out; every other label is the id in words.
-_LABELS = {
-    "eps": "Error bound ε (m)",
-    "fid": "Structure FID",
-    "fid_a": "First structure FID",
-    "fid_b": "Second structure FID",
-    "k": "Number of neighbours k",
-    "angles": "Search angles K",
-    "rings": "Image signature rings R",
-    "assume_crs": "CRS to assume for inputs without one",
-}
-
 # Integer parameters beyond this magnitude (FIDs span int64) lose nothing by having no bound
 # in the form: QGIS holds numbers as doubles, and the engine checks the real range.
 _EXACT_DOUBLE = 2 ** 53
@@ -46,33 +35,54 @@ def qgis_name(parameter_id):
 
 
 def label(parameter):
-    pid = parameter["id"]
-    if pid in _LABELS:
-        return _LABELS[pid]
-    words = pid.split("_")
-    unit = {"m": "(m)", "m2": "(m²)"}.get(words[-1])
-    if unit:
-        words = words[:-1] + [unit]
-    text = " ".join(words)
+    """The label of the form: the parameter's title in the schema (the id in words if none)."""
+    if parameter.get("title"):
+        return parameter["title"]
+    text = parameter["id"].replace("_", " ")
     return text[0].upper() + text[1:]
 
 
-def help_text(parameter):
-    """The parameter's description with the constraints a form cannot show."""
-    text = parameter.get("description", "")
-    notes = []
+def _number(value):
+    return "%g" % value if isinstance(value, float) else str(value)
+
+
+def constraints(parameter):
+    """The default and the range of a parameter in words ('' when it has neither)."""
+    parts = []
+    default = parameter.get("default")
+    if default is not None and parameter.get("type") != "boolean":
+        parts.append("default %s" % _number(default))
+    low, high = parameter.get("minimum"), parameter.get("maximum")
     if "exclusiveMinimum" in parameter:
-        notes.append("greater than %g" % parameter["exclusiveMinimum"])
+        parts.append("greater than %s" % _number(parameter["exclusiveMinimum"]))
+    elif low is not None and abs(low) < _EXACT_DOUBLE:
+        parts.append("at least %s" % _number(low))
+    if high is not None and abs(high) < _EXACT_DOUBLE:
+        parts.append("at most %s" % _number(high))
     if "multipleOf" in parameter:
-        notes.append("a multiple of %g" % parameter["multipleOf"])
-    if notes:
-        text += " Must be " + " and ".join(notes) + "."
-    return text
+        parts.append("a multiple of %s" % _number(parameter["multipleOf"]))
+    if "enum" in parameter:
+        parts.append("one of %s" % ", ".join("%d: %s" % (i, v) for i, v in enumerate(parameter["enum"])))
+    return "; ".join(parts)
+
+
+def help_text(parameter):
+    """The parameter's description, then its default and range."""
+    text = parameter.get("description", "")
+    limits = constraints(parameter)
+    return "%s (%s.)" % (text, limits[0].upper() + limits[1:]) if limits else text
+
+
+def is_overwrite(parameter):
+    """The permission to replace an existing output: not asked for in QGIS, whose save dialog
+    has confirmed the file already; the provider passes it as true."""
+    return parameter.get("role") == "overwrite"
 
 
 def is_hidden(parameter):
-    """Layer names are not asked for: they come from the chosen layer's source (its URI)."""
-    return parameter.get("role") == "layer_name"
+    """Not in the form: layer names come from the chosen layer's source (its URI), and the
+    permission to overwrite from QGIS's save dialog."""
+    return parameter.get("role") == "layer_name" or is_overwrite(parameter)
 
 
 def definition(parameter, algorithm):
@@ -118,6 +128,8 @@ def definition(parameter, algorithm):
         number_type = (QgsProcessingParameterNumber.Integer if kind == "integer"
                        else QgsProcessingParameterNumber.Double)
         d = QgsProcessingParameterNumber(name, text, number_type, default, optional)
+        # An exclusive minimum is the form's minimum too, and the value equal to it is refused
+        # by EngineAlgorithm.checkParameterValues: the form says why, before the engine runs.
         low = parameter.get("minimum", parameter.get("exclusiveMinimum"))
         high = parameter.get("maximum")
         if low is not None and abs(low) < _EXACT_DOUBLE:
@@ -135,6 +147,58 @@ def definition(parameter, algorithm):
     if default is not None and role in ("number", "integer", "choice"):
         d.setFlags(d.flags() | QgsProcessingParameterDefinition.FlagAdvanced)
     return d
+
+
+def enum_index(value, options):
+    """The index of an option given by its index (1, '1') or None: QGIS's form gives the
+    option's string, qgis_process and scripts may give either."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int) or (isinstance(value, str) and value.strip().isdigit()):
+        index = int(value)
+        if 0 <= index < len(options):
+            return index
+    return None
+
+
+def with_extension(path, extensions, chosen):
+    """path with the extension of the chosen value (extension_by_format) in place of its own."""
+    extension = extensions.get(chosen)
+    if not extension:
+        return path
+    folder, name = os.path.split(path)
+    return os.path.join(folder, name.split(".", 1)[0] + extension)
+
+
+def source_problem(value, role):
+    """Why a vector or raster input given as a path is not a layer QGIS can load, naming the
+    file and the layer ('path|layername=name' as QGIS writes sources)."""
+    from osgeo import gdal
+    path, _, options = value.partition("|")
+    layer_name = None
+    for option in options.split("|"):
+        key, _, v = option.partition("=")
+        if key == "layername":
+            layer_name = v
+    if not path.startswith("/vsi") and not os.path.exists(path):
+        return "the file '%s' does not exist" % path
+    vector = role == "vector_input"
+    flags = gdal.OF_VECTOR if vector else gdal.OF_RASTER
+    with_exceptions = gdal.GetUseExceptions()
+    gdal.UseExceptions()
+    try:
+        ds = gdal.OpenEx(path, flags | gdal.OF_READONLY)
+    except RuntimeError as e:
+        return "'%s' cannot be opened as a %s: %s" % (path, "vector source" if vector else "raster", e)
+    finally:
+        if not with_exceptions:
+            gdal.DontUseExceptions()
+    if vector and layer_name is not None:
+        names = [ds.GetLayer(i).GetName() for i in range(ds.GetLayerCount())]
+        if layer_name not in names:
+            return "'%s' has no layer '%s' (its layers: %s)" % (path, layer_name, ", ".join(names))
+    ds = None
+    return "'%s' cannot be loaded as a %s layer" % (value, "vector" if vector else "raster")
 
 
 def _provider_path(layer, provider_key, what):
