@@ -1,19 +1,30 @@
 #pragma once
-// An export's files appear complete or not at all. Everything is written into a staging
-// directory beside the target; commit() renames it over a directory target, or moves a file
-// target's files out of it (a Shapefile's sidecars first, the file readers open last), so no
-// reader ever sees a part of a set. Until commit() the destructor removes what was written.
+// An export's files appear complete or not at all, and it publishes only the files it wrote.
+// Everything is written into a staging directory first; commit() then publishes (one
+// io::publication, file_output.hpp):
+//  - a file target: each staged file beside the target (a Shapefile's sidecars first, the
+//    file readers open last);
+//  - a new directory target: the staging directory itself, renamed into place in one atomic
+//    no-replace step;
+//  - an existing directory target (empty, or anything with overwrite): the staging directory
+//    is made inside it, and each staged file is published into it. Files the export did not
+//    write are never touched, never removed: a directory holding the result, or anything else
+//    of the user's, keeps it.
+// No staged file is published onto an input (the result) or its sidecars. Until commit() the
+// destructor removes what was written.
 #include <string>
 #include <vector>
+
+#include "io/file_output.hpp"
 
 namespace urbandict::exporting {
 
 class staged_output {
 public:
   // target: the file (or, when as_directory, the directory) to publish. Refuses an existing
-  // target unless `overwrite`, and any target that is one of `input_files`. Throws
-  // urbandict::error(status::output).
-  staged_output(const std::string& target, bool as_directory, bool overwrite, const std::vector<std::string>& input_files);
+  // file target unless `overwrite`, an existing non-empty directory unless `overwrite`, and
+  // any target that is one of the `inputs`. Throws urbandict::error(status::output).
+  staged_output(const std::string& target, bool as_directory, bool overwrite, const io::input_files& inputs);
   ~staged_output();
   staged_output(const staged_output&) = delete;
   staged_output& operator=(const staged_output&) = delete;
@@ -22,6 +33,8 @@ public:
   std::string staged(const std::string& filename) const;
   // The staged path of the target itself (a file target), or the staging directory.
   std::string staged_target() const;
+  // Where a file named `filename` of the staging directory is published.
+  std::string published(const std::string& filename) const;
 
   void commit();
 
@@ -31,6 +44,9 @@ private:
   std::string m_target;
   std::string m_staging;
   bool m_directory;
+  bool m_into_existing = false;  // a directory target that exists: its files are published one by one
+  bool m_overwrite;
+  io::input_files m_inputs;
   bool m_committed = false;
 };
 

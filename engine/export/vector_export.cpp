@@ -182,6 +182,21 @@ const char* extension_of(vector_format format) {
   return ".gpkg";
 }
 
+std::vector<std::string> files_written(vector_format format, const std::vector<std::string>& layers, bool into_directory,
+                                       const std::string& target) {
+  std::vector<std::string> stems;
+  if (into_directory) stems = layers;
+  else stems.push_back(std::filesystem::path(target).stem().string());
+  std::vector<std::string> sidecars = {extension_of(format)};
+  if (format == vector_format::shapefile) sidecars.insert(sidecars.end(), {".shx", ".dbf", ".prj", ".cpg"});
+  if (format == vector_format::csv) sidecars.insert(sidecars.end(), {".csvt", ".prj"});
+  if (format != vector_format::gpkg) sidecars.push_back(".qml");
+  std::vector<std::string> names;
+  for (const auto& stem : stems)
+    for (const auto& ext : sidecars) names.push_back(stem + ext);
+  return names;
+}
+
 std::vector<std::string> layers_to_export(const std::string& result_path, const std::string& which) {
   if (which == "dictionary") return {"dictionary"};
   static const nlohmann::json declared = nlohmann::json::parse(request::embedded_schema("layers.json"))["layers"];

@@ -29,6 +29,12 @@ bool one_layer_per_file(vector_format format);
 // The extension a file of that format has (".shp").
 const char* extension_of(vector_format format);
 
+// The names of the files export_vector_layers() may write for `layers` (a directory's, or
+// those beside a file `target`): each layer's file with the sidecars its driver makes (a
+// Shapefile's .shx/.dbf/.prj/.cpg, a CSV's .csvt/.prj) and its .qml style.
+std::vector<std::string> files_written(vector_format format, const std::vector<std::string>& layers, bool into_directory,
+                                       const std::string& target);
+
 // Copies `layers` of the result into `out` (its target: one file; or, for one_layer_per_file
 // formats with several layers, a directory of <layer><extension>). Returns the report's
 // output.layers entries and fills `renamed` with the Shapefile field names changed per layer.

@@ -62,23 +62,14 @@ format_choice format_for(const fs::path& target) {
 
 }  // namespace
 
-void sync_file(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
-}
-
-void check_output_target(const std::string& target, bool overwrite, const std::vector<std::string>& input_files) {
+void check_output_target(const std::string& target, bool overwrite, const input_files& inputs) {
   format_for(fs::path(target));
-  check_file_target(target, overwrite, input_files);
+  check_file_target(target, overwrite, inputs);
 }
 
-output_dataset::output_dataset(const std::string& target, bool overwrite, const std::vector<std::string>& input_files,
-                               const std::string& crs_wkt)
-    : m_target(target), m_crs_wkt(crs_wkt) {
-  check_output_target(target, overwrite, input_files);
+output_dataset::output_dataset(const std::string& target, bool overwrite, const input_files& inputs, const std::string& crs_wkt)
+    : m_target(target), m_crs_wkt(crs_wkt), m_overwrite(overwrite), m_inputs(inputs) {
+  check_output_target(target, overwrite, inputs);
   const fs::path path(target);
   const format_choice format = format_for(path);
   m_driver = format.driver;
@@ -284,18 +275,23 @@ void write_styles(GDALDataset& ds, const std::vector<std::string>& layers, const
 
 }  // namespace
 
-void output_dataset::commit() {
+void output_dataset::finish(publication& out) {
   write_styles(*m_ds, m_layers, m_target);
   gdal_error_capture gdal_errors;
   GDALClose(m_ds);
   m_ds = nullptr;
   if (!gdal_errors.last_error().empty()) throw error(status::output, "cannot finish writing '" + m_target + "'" + gdal_says(gdal_errors));
   if (m_driver == "GPKG" && !m_relations.empty()) write_relations(m_temporary, m_target, m_relations);
-  sync_file(m_temporary);
-  std::error_code ec;
-  fs::rename(m_temporary, m_target, ec);
-  if (ec) throw error(status::output, "cannot move the finished output to '" + m_target + "': " + ec.message());
+  sync_file(m_temporary, m_target);
+  // The publication removes the temporary from here on, unless it publishes it.
+  out.add(m_temporary, m_target);
   m_committed = true;
+}
+
+void output_dataset::commit() {
+  publication out(m_inputs, m_overwrite);
+  finish(out);
+  out.publish();
 }
 
 }  // namespace urbandict::io

@@ -1,6 +1,7 @@
 #pragma once
 // Writing output layers through OGR. The output appears complete or not at all: everything is
-// written to a temporary file beside the target, which is renamed over it only by commit().
+// written to a temporary file beside the target, which is published (file_output.hpp) only by
+// commit(), or handed by finish() to a publication that publishes it with a run's other files.
 // Layers and fields are created from schemas/v1/layers.json, the one place that declares them.
 #include <cstdint>
 #include <string>
@@ -8,9 +9,12 @@
 #include <variant>
 #include <vector>
 
+#include "io/file_output.hpp"
+
 class GDALDataset;
 
 namespace urbandict::io {
+
 
 using field_value = std::variant<std::monostate, std::int64_t, double, std::string>;
 
@@ -22,18 +26,14 @@ struct output_row {
 // The checks output_dataset makes before it writes anything (format, directory, an existing
 // file, an input), to be run before a long computation so a bad target fails at once.
 // Throws urbandict::error(status::output).
-void check_output_target(const std::string& target, bool overwrite, const std::vector<std::string>& input_files);
-
-// Flushes a file to disk, so a rename publishes bytes that are really there.
-void sync_file(const std::string& path);
+void check_output_target(const std::string& target, bool overwrite, const input_files& inputs);
 
 class output_dataset {
 public:
   // Picks the OGR driver by the target's extension, refuses an existing target unless
-  // `overwrite`, and any target that is one of `input_files`. Throws urbandict::error(status::output).
-  output_dataset(const std::string& target, bool overwrite, const std::vector<std::string>& input_files,
-                 const std::string& crs_wkt);
-  ~output_dataset();  // removes the temporary file unless committed
+  // `overwrite`, and any target that is one of the `inputs`. Throws urbandict::error(status::output).
+  output_dataset(const std::string& target, bool overwrite, const input_files& inputs, const std::string& crs_wkt);
+  ~output_dataset();  // removes the temporary file unless committed or handed over
   output_dataset(const output_dataset&) = delete;
   output_dataset& operator=(const output_dataset&) = delete;
 
@@ -48,8 +48,10 @@ public:
   void add_relation(relation r);
 
   // Writes the default style of each layer written that schemas/v1/styles names (the
-  // layer_styles table QGIS reads), closes the dataset, writes the relations, and renames it
-  // over the target.
+  // layer_styles table QGIS reads), closes the dataset, writes the relations, flushes it to
+  // disk and hands the complete temporary file to `out`, to be published at the target.
+  void finish(publication& out);
+  // finish() into a publication of this file alone, published at once.
   void commit();
 
   const std::string& driver() const noexcept { return m_driver; }
@@ -62,7 +64,9 @@ private:
   std::string m_driver;
   std::string m_crs_wkt;
   GDALDataset* m_ds = nullptr;
-  bool m_committed = false;
+  bool m_overwrite = false;
+  input_files m_inputs;
+  bool m_committed = false;  // or handed over by finish()
   std::string m_previous_current_date;
   std::vector<relation> m_relations;
   std::vector<std::string> m_layers;  // written, in order

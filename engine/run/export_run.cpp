@@ -69,7 +69,9 @@ json export_result(const request::run_request& request, const progress& progress
   json report;
   describe_result(result, report);
   json section = {{"format", format}};
-  const std::vector<std::string> inputs = {result};
+  // The result and every file GDAL reads with it: no file the export writes may be one.
+  io::input_files inputs;
+  inputs.add_dataset(result);
 
   static const std::map<std::string, exporting::vector_format> vector_formats = {
       {"gpkg", exporting::vector_format::gpkg}, {"shapefile", exporting::vector_format::shapefile},
@@ -79,6 +81,15 @@ json export_result(const request::run_request& request, const progress& progress
     const bool directory = exporting::one_layer_per_file(v->second) && which == "all";
     if (!directory) check_extension(target, format, {exporting::extension_of(v->second)});
     exporting::staged_output out(target, directory, request.overwrite, inputs);
+    // Every file the export will write (a Shapefile's sidecars, the .qml styles), checked
+    // before any work: none is an input, and beside a file target none exists without overwrite.
+    for (const auto& name : exporting::files_written(v->second, layers, directory, target)) {
+      const std::string file = out.published(name);
+      io::check_not_input(file, inputs);
+      std::error_code ec;
+      if (!directory && !request.overwrite && fs::exists(fs::symlink_status(file, ec)))
+        throw error(status::output, "output '" + target + "': '" + file + "', a file it writes, exists; give overwrite (--overwrite) to replace it");
+    }
     json renamed = json::object();
     const json written = exporting::export_vector_layers(result, layers, v->second, directory, out, renamed, progress.sub(0.0, 0.98));
     progress.report(1.0, "done");
@@ -104,12 +115,12 @@ json export_result(const request::run_request& request, const progress& progress
     if (cityjson) {
       const std::string text = exporting::city_json(model, title).dump();
       progress.report(1.0, "done");
-      io::write_file(target, text);
+      io::write_file(target, text, request.overwrite, inputs);
     } else {
       geom::geos_context geos;
       const auto bytes = exporting::glb(geos, model, title);
       progress.report(1.0, "done");
-      io::write_file(target, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+      io::write_file(target, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), request.overwrite, inputs);
     }
     section["crs"] = {{"name", model.crs.name}, {"authority", model.crs.authority}, {"from_result", model.crs.from_result}, {"reason", model.crs.reason}};
     section["default_height_m"] = p["default_height_m"];

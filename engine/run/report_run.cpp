@@ -113,7 +113,7 @@ std::vector<std::pair<std::string, std::string>> facts_of(const io::result_datas
 
 }  // namespace
 
-json write_html_report(const io::result_dataset& r, const std::string& html_path, const progress& progress) {
+json write_html_report(const io::result_dataset& r, const std::string& html_path, io::publication& out, const progress& progress) {
   progress.report(0.0, "report");
   geom::proj_context proj;
   geom::geos_context geos;
@@ -176,7 +176,7 @@ json write_html_report(const io::result_dataset& r, const std::string& html_path
   }
   const std::string page = report::html(c);
   progress.report(0.95, "report: writing");
-  io::write_file(html_path, page);
+  out.add_bytes(html_path, page);
   return {{"path", html_path},
           {"bytes", page.size()},
           {"structures", c.structures},
@@ -189,7 +189,9 @@ json write_html_report(const io::result_dataset& r, const std::string& html_path
 
 json report_algorithm(const json& p, const progress& progress) {
   const std::string result_path = p["result"], html_path = p["report_html"];
-  io::check_file_target(html_path, p.value("overwrite", false), {result_path});
+  io::input_files inputs;
+  inputs.add_dataset(result_path);
+  io::check_file_target(html_path, p.value("overwrite", false), inputs);
   const io::result_dataset r = io::read_result(result_path);
   progress.report(0.3, "result read");
   json by_reason = json::object();
@@ -202,7 +204,9 @@ json report_algorithm(const json& p, const progress& progress) {
                  {"inputs", {{"result", {{"path", result_path}, {"files", json::array({{{"path", file.path}, {"bytes", file.bytes}, {"sha256", file.sha256}}})}}}}},
                  {"structures", {{"count", r.structures.size()}}},
                  {"rejected", {{"count", rejected.empty() ? 0 : std::stoll(rejected)}, {"by_reason", by_reason}}}};
-  report["report"] = write_html_report(r, html_path, progress.sub(0.3, 1.0));
+  io::publication out(inputs, p.value("overwrite", false));
+  report["report"] = write_html_report(r, html_path, out, progress.sub(0.3, 1.0));
+  out.publish();
   return report;
 }
 

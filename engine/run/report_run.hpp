@@ -2,6 +2,7 @@
 // The planners' report of a result of build (or cut): the result read back (io/result_source),
 // its shapes laid out in ground metres, and report/html_report's self-contained HTML written
 // whole or not at all.
+#include "io/file_output.hpp"
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -11,9 +12,11 @@
 
 namespace urbandict::run {
 
-// Writes the HTML report of `result` to `html_path` (already checked as a target) and returns
-// the JSON report's "report" section: what the page shows, in figures.
-nlohmann::json write_html_report(const io::result_dataset& result, const std::string& html_path, const progress& progress);
+// Writes the HTML report of `result` complete to a temporary, added to `out` to be published
+// at `html_path` (already checked as a target) with the run's other outputs, and returns the
+// JSON report's "report" section: what the page shows, in figures.
+nlohmann::json write_html_report(const io::result_dataset& result, const std::string& html_path, io::publication& out,
+                                 const progress& progress);
 
 // The report algorithm on validated parameters (result, report_html, overwrite): the JSON
 // report without the versions and GDAL's warnings, which execute() adds.

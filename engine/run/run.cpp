@@ -247,23 +247,30 @@ std::string execute(const std::string& request_json, const progress& progress) {
 
   const bool writes = request.algorithm == "build" || request.algorithm == "synthesize";
   const std::vector<eps_result> results = eps_results(request, report_html);
+  // Every file the inputs are made of (GDAL's file lists, with their sidecars): no output may
+  // be one of them.
+  io::input_files inputs;
   if (writes) {
     // Fail at once on a target that cannot be written, not after the whole computation; the
     // files of each source are checked again when the output is created.
-    std::vector<std::string> given;
     for (const auto& source : {in.parcels, in.buildings})
-      if (source) given.push_back(source->path);
-    if (!in.raster.empty()) given.push_back(in.raster);
-    if (cut) given.push_back(cut->source.path);
-    if (request.parameters.contains("result")) given.push_back(request.parameters["result"]);
+      if (source) inputs.add_dataset(source->path);
+    inputs.add_dataset(in.raster);
+    if (cut) inputs.add_dataset(cut->source.path);
+    if (request.parameters.contains("result")) inputs.add_dataset(request.parameters["result"]);
+    // Nor may one output be another, or one of its journals.
+    io::input_files output_files;
     for (const auto& r : results) {
-      io::check_output_target(r.output, request.overwrite, given);
-      given.push_back(r.output);
+      io::check_output_target(r.output, request.overwrite, inputs);
+      if (!output_files.clash(r.output).empty()) throw error(status::output, "output '" + r.output + "' would be another output of this run");
+      output_files.add_file(r.output);
     }
     for (const auto& r : results)
       if (!r.html.empty()) {
-        io::check_file_target(r.html, request.overwrite, given);
-        given.push_back(r.html);
+        io::check_file_target(r.html, request.overwrite, inputs);
+        if (!output_files.clash(r.html).empty())
+          throw error(status::output, "output '" + r.html + "' (the HTML report) would be an output GeoPackage of this run or one of its journals");
+        output_files.add_file(r.html);
       }
   }
   // synthesize: the dictionary and the parameters it was built with, read before any work.
@@ -386,11 +393,11 @@ std::string execute(const std::string& request_json, const progress& progress) {
       const std::string result = request.parameters["result"];
       report["inputs"]["result"] = {{"path", result}, {"files", files_json({io::fingerprint_file(result)})}};
     }
-    std::vector<std::string> input_files;
+    // The files each source was read from, as its reader listed them (the same as the check
+    // before the work found, unless a file appeared meanwhile).
     for (const char* role : {"parcels", "buildings", "raster", "result"})
       if (report["inputs"].contains(role))
-        for (const auto& f : report["inputs"][role]["files"]) input_files.push_back(f["path"]);
-    if (cut) input_files.push_back(cut->source.path);
+        for (const auto& f : report["inputs"][role]["files"]) inputs.add_file(f["path"]);
     std::optional<tree_cut> tree;
     if (cut) {
       tree = resolve_cut(*cut, built);
@@ -412,7 +419,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
       const double to = 0.84 + 0.14 * static_cast<double>(k + 1) / static_cast<double>(results.size());
       json one = shared_report;
       one["parameters"] = results.size() > 1 ? r.parameters : asked.parameters;
-      outputs.push_back(std::make_unique<io::output_dataset>(r.output, request.overwrite, input_files, frame_layer.crs.wkt));
+      outputs.push_back(std::make_unique<io::output_dataset>(r.output, request.overwrite, inputs, frame_layer.crs.wkt));
       io::output_dataset& output = *outputs.back();
       json layers = json::array();
       if (request.algorithm == "build") {
@@ -439,14 +446,21 @@ std::string execute(const std::string& request_json, const progress& progress) {
       output.write_layer("run", rows);
       per_eps.push_back(std::move(one));
     }
+    // The GeoPackages and their HTML reports are published together, once all are complete,
+    // or none is: a report that cannot be written leaves no GeoPackage either.
+    io::publication published(inputs, request.overwrite);
+    for (auto& output : outputs) output->finish(published);
+    // Read back from the complete file, so the report shows exactly what it holds.
+    for (std::size_t k = 0; k < results.size(); ++k) {
+      if (results[k].html.empty()) continue;
+      io::result_dataset written = io::read_result(published.temporary_of(results[k].output));
+      written.path = results[k].output;
+      per_eps[k]["report"] = write_html_report(written, results[k].html, published, urbandict::progress());
+    }
     // The last progress call comes before the rename: a cancel there still leaves nothing,
     // and once the outputs are published no callback can ask to take them back.
     progress.report(1.0, "done");
-    for (auto& output : outputs) output->commit();
-    // Read back from the file just published, so the report shows exactly what it holds. The
-    // output is out already: nothing may cancel now.
-    for (std::size_t k = 0; k < results.size(); ++k)
-      if (!results[k].html.empty()) per_eps[k]["report"] = write_html_report(io::read_result(results[k].output), results[k].html, urbandict::progress());
+    published.publish();
     if (results.size() == 1) {
       report = std::move(per_eps[0]);
     } else {

@@ -600,7 +600,7 @@ TEST_F(Cli, ReportOfAResultIsOneHtmlFileAndClearErrors) {
   // build --html checks the page's target before any work, and never takes the output's name.
   const auto same = run_command(cli("build " + bubenec_inputs() + " --eps 1 -q --overwrite -o " + shell_quote(result) + " --html " + shell_quote(result)));
   EXPECT_EQ(same.exit_code, 1);
-  EXPECT_NE(same.err.find("is one of the inputs"), std::string::npos) << same.err;
+  EXPECT_NE(same.err.find("would be the output GeoPackage"), std::string::npos) << same.err;
 }
 
 // synthesize through the command line: a build's result and Tenerife's parcels in, its layers
@@ -681,6 +681,89 @@ TEST_F(Cli, HelpComesFromTheSchema) {
   EXPECT_NE(r.out.find("--storey-height"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("Height of one storey in metres"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("[default: 3.0]"), std::string::npos) << r.out;
+}
+
+// ------------------------------------------------------------------ no output on an input
+
+// Every file of the input set of each source, sidecars included (a Shapefile's .shx/.dbf/.prj/
+// .cpg, a raster's .ovr and .aux.xml, a GeoPackage's -wal/-shm, present or not, and a hard
+// link to one), named as every output of the commands that read it: each run is refused
+// before anything is written, and every file stays byte-identical, nothing appears.
+TEST_F(Cli, NoOutputLandsOnAnInputOrItsSidecars) {
+  for (const char* ext : {".shp", ".shx", ".dbf", ".prj", ".cpg"})
+    fs::copy_file(test_data(std::string("alexandria_buildings_ftus") + ext), dir + "/parcels" + ext);
+  // A raster with external overviews (.ovr) and statistics (.aux.xml) beside it.
+  ASSERT_EQ(run_command("gdal_translate -q " + shell_quote(sample_data("alexandria_hag.tif")) + " " + shell_quote(dir + "/hag.tif")).exit_code, 0);
+  ASSERT_EQ(run_command("gdaladdo -q -ro " + shell_quote(dir + "/hag.tif") + " 2").exit_code, 0);
+  ASSERT_EQ(run_command("gdalinfo -stats " + shell_quote(dir + "/hag.tif") + " > /dev/null").exit_code, 0);
+  ASSERT_TRUE(fs::exists(dir + "/hag.tif.ovr") && fs::exists(dir + "/hag.tif.aux.xml"));
+  const std::string build = "build -q --parcels " + shell_quote(dir + "/parcels.shp") + " --raster " + shell_quote(dir + "/hag.tif") + " --eps 1";
+  const std::string result = dir + "/result.gpkg";
+  ASSERT_EQ(run_command(cli(build + " -o " + shell_quote(result))).exit_code, 0);
+  fs::create_hard_link(dir + "/parcels.dbf", dir + "/linked.gpkg");
+  const auto before = urbandict::test::digest_tree(dir);
+  std::vector<std::string> build_inputs, result_files = {result, result + "-wal", result + "-shm", result + "-journal"};
+  for (const auto& entry : fs::directory_iterator(dir))
+    if (entry.path() != result) build_inputs.push_back(entry.path().string());
+  ASSERT_EQ(build_inputs.size(), 9u);  // 5 of the Shapefile, 3 of the raster, the link
+  std::vector<std::string> refused;
+  auto expect_refused = [&](const std::string& args, const std::string& target) {
+    const auto r = run_command(cli(args));
+    refused.push_back(target);
+    EXPECT_EQ(r.exit_code, 1) << args << "\n" << r.err;
+    EXPECT_NE(r.err.find("is one of the inputs"), std::string::npos) << args << "\n" << r.err;
+  };
+  const std::string out = dir + "/new.gpkg";
+  for (const auto& f : build_inputs) {
+    expect_refused(build + " --overwrite -o " + shell_quote(out) + " --html " + shell_quote(f), f);
+    if (fs::path(f).extension() == ".gpkg") expect_refused(build + " --overwrite -o " + shell_quote(f), f);
+  }
+  for (const auto& f : result_files) {
+    expect_refused("report -q --overwrite --result " + shell_quote(result) + " --html " + shell_quote(f), f);
+  }
+  expect_refused("export -q --overwrite --result " + shell_quote(result) + " --format gpkg -o " + shell_quote(result), result);
+  // An export whose file, or a sidecar it writes, would be the result: a result named like
+  // the CSV export's .prj, exported beside it.
+  fs::copy_file(result, dir + "/dictionary.prj");
+  expect_refused("export -q --overwrite --result " + shell_quote(dir + "/dictionary.prj") + " --format csv -o " + shell_quote(dir + "/dictionary.csv"),
+                 dir + "/dictionary.prj");
+  fs::remove(dir + "/dictionary.prj");
+  EXPECT_EQ(before, urbandict::test::digest_tree(dir)) << "an input changed, or a file appeared";
+  EXPECT_FALSE(fs::exists(out));
+  RecordProperty("refused", static_cast<int>(refused.size()));
+}
+
+// export --layers all --overwrite into a directory that holds the result and a file of the
+// user's: both stay, byte for byte; the export's files are replaced and nothing else is.
+TEST_F(Cli, DirectoryExportWritesOnlyItsOwnFiles) {
+  const std::string out = dir + "/out";
+  fs::create_directory(out);
+  const std::string result = out + "/city.gpkg";
+  ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(result))).exit_code, 0);
+  std::ofstream(out + "/notes.txt") << "the user's notes";
+  const std::string result_digest = urbandict::test::digest(result), notes_digest = urbandict::test::digest(out + "/notes.txt");
+  const std::string args = "export -q --result " + shell_quote(result) + " --format geojson --layers all -o " + shell_quote(out);
+  // Not empty, no --overwrite: refused, nothing written.
+  const auto refused = run_command(cli(args));
+  EXPECT_EQ(refused.exit_code, 1) << refused.err;
+  EXPECT_NE(refused.err.find("is not empty; give overwrite"), std::string::npos) << refused.err;
+  for (int round = 0; round < 2; ++round) {  // the second replaces the first's files
+    const auto r = run_command(cli(args + " --overwrite"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(urbandict::test::digest(result), result_digest);
+    EXPECT_EQ(urbandict::test::digest(out + "/notes.txt"), notes_digest);
+    std::set<std::string> names;
+    for (const auto& e : fs::directory_iterator(out)) names.insert(e.path().filename().string());
+    EXPECT_TRUE(names.count("dictionary.geojson") && names.count("dictionary.qml") && names.count("run.geojson")) << round;
+    for (const auto& name : names)
+      EXPECT_TRUE(name == "city.gpkg" || name == "notes.txt" || fs::path(name).extension() == ".geojson" || fs::path(name).extension() == ".qml")
+          << "unexpected " << name;
+  }
+  GDALAllRegister();
+  GDALDataset* ds = GDALDataset::Open((out + "/dictionary.geojson").c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  ASSERT_NE(ds, nullptr);
+  EXPECT_EQ(ds->GetLayer(0)->GetFeatureCount(), 273);
+  GDALClose(ds);
 }
 
 }  // namespace

@@ -90,8 +90,10 @@ TEST_F(Export, TwoDimensionalFormatsReadBackWithOgrKeepingCrsAndFields) {
     const char* file;
     const char* members_field;
   };
-  for (const auto& c : {format_case{"gpkg", "d.gpkg", "member_count"}, format_case{"shapefile", "d.shp", "members"},
-                        format_case{"geojson", "d.geojson", "member_count"}, format_case{"csv", "d.csv", "member_count"}}) {
+  for (const auto& c : {format_case{"gpkg", "d.gpkg", "member_count"}, format_case{"shapefile", "d_shp.shp", "members"},
+                        format_case{"geojson", "d_geojson.geojson", "member_count"}, format_case{"csv", "d_csv.csv", "member_count"}}) {
+    // One stem each: a CSV's .prj and .qml would be a Shapefile's, which an export without
+    // overwrite never replaces.
     SCOPED_TRACE(c.format);
     const std::string out = *dir + "/" + c.file;
     const auto report = export_json("--result " + shell_quote(tenerife()) + " --format " + c.format + " -o " + shell_quote(out));
@@ -122,7 +124,7 @@ TEST_F(Export, TwoDimensionalFormatsReadBackWithOgrKeepingCrsAndFields) {
   EXPECT_EQ(count(*dir + "/shp_all/instance_buildings.shp", nullptr), result.ds->GetLayerByName("instance_buildings")->GetFeatureCount());
   EXPECT_EQ(count(*dir + "/shp_all/steps.dbf", nullptr), result.ds->GetLayerByName("steps")->GetFeatureCount());
   // The default QGIS style of each spatial layer goes beside its file (and into a GeoPackage's layer_styles).
-  EXPECT_TRUE(fs::exists(*dir + "/d.qml"));
+  EXPECT_TRUE(fs::exists(*dir + "/d_geojson.qml"));
   EXPECT_TRUE(fs::exists(*dir + "/shp_all/instances.qml"));
   EXPECT_FALSE(fs::exists(*dir + "/shp_all/steps.qml"));
   EXPECT_EQ(count(*dir + "/d.gpkg", "layer_styles"), 1);

@@ -12,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -203,6 +204,47 @@ TEST(Faults, SigkillLeavesTheTargetAbsentOrComplete) {
   EXPECT_EQ(urbandict::test::digest(output), replaced_bytes);
   fs::remove_all(dir);
   fs::remove_all(keep);
+}
+
+// --------------------------------------------------------------------- two runs, one new path
+
+// Four builds started at once to one new path without --overwrite: exactly one exits 0, each
+// other exits 1 saying the output exists, and the file is a complete output with the bytes of
+// a whole run; no temporary file is left. The runs pass the check before the work together
+// (they start together), so most lose at the publishing rename itself ("appeared while this
+// run was working"): the existence check and the publish are one atomic step.
+TEST(Faults, ConcurrentBuildsToOneNewPathOneWins) {
+  const std::string dir = urbandict::test::scratch_dir("race");
+  const std::string output = dir + "/city.gpkg";
+  ASSERT_EQ(urbandict::test::run_bounded(small_build(output, false), 120s).exit_code, 0);
+  const std::string whole_bytes = urbandict::test::digest(output);
+  int lost_at_publish = 0;
+  constexpr int rounds = 3, runs = 4;
+  for (int round = 0; round < rounds; ++round) {
+    fs::remove(output);
+    std::vector<std::unique_ptr<urbandict::test::child_process>> children;
+    for (int i = 0; i < runs; ++i) children.push_back(std::make_unique<urbandict::test::child_process>(small_build(output, false)));
+    int won = 0;
+    for (auto& child : children) {
+      const auto r = child->wait(120s);
+      ASSERT_TRUE(r.exited) << "signal " << r.signal;
+      if (r.exit_code == 0) {
+        ++won;
+        continue;
+      }
+      EXPECT_EQ(r.exit_code, 1) << r.err;
+      EXPECT_NE(r.err.find("output '" + output + "' exists"), std::string::npos) << r.err;
+      if (r.err.find("appeared while this run was working") != std::string::npos) ++lost_at_publish;
+    }
+    EXPECT_EQ(won, 1) << "round " << round << ": exactly one run may publish a new path";
+    EXPECT_TRUE(complete_output(output));
+    EXPECT_EQ(urbandict::test::digest(output), whole_bytes) << "not the bytes of a whole run";
+    EXPECT_EQ(directory_entries(dir), std::vector<std::string>{"city.gpkg"}) << "a temporary file was left";
+  }
+  std::printf("%d concurrent builds x %d rounds: %d lost at the publishing rename, the others at the check before the work\n", runs, rounds,
+              lost_at_publish);
+  RecordProperty("lost_at_publish", lost_at_publish);
+  fs::remove_all(dir);
 }
 
 // --------------------------------------------------------------------- full disk, no permission

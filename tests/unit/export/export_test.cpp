@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include <nlohmann/json.hpp>
 #include <ogr_spatialref.h>
@@ -69,6 +70,11 @@ TEST(ExportShapefile, EveryDeclaredFieldGetsAUniqueNameOfTenCharacters) {
   EXPECT_EQ(exporting::shapefile_field_name("synthetic_error_m", {"synthetic_"}), "synthetic1");
 }
 
+std::string read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
 TEST(ExportStaging, NothingAppearsWithoutCommitAndASetAppearsWhole) {
   const std::string dir = test::scratch_dir("staging");
   {
@@ -85,19 +91,26 @@ TEST(ExportStaging, NothingAppearsWithoutCommitAndASetAppearsWhole) {
   }
   EXPECT_TRUE(fs::exists(dir + "/a.shp") && fs::exists(dir + "/a.dbf"));
   EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 2) << "the staging directory is gone";
-  // An existing target needs overwrite; a directory target replaces the old one whole.
+  // An existing target needs overwrite. Into an existing directory, overwrite replaces only
+  // the files the export writes: a file of the user's there stays, byte for byte.
   EXPECT_THROW(exporting::staged_output(dir + "/a.shp", false, false, {}), error);
   fs::create_directory(dir + "/layers");
   std::ofstream(dir + "/layers/old.csv") << "old";
+  std::ofstream(dir + "/layers/new.csv") << "an earlier export";
+  EXPECT_THROW(exporting::staged_output(dir + "/layers", true, false, {}), error) << "a directory that is not empty needs overwrite";
   {
     exporting::staged_output out(dir + "/layers", true, true, {});
     std::ofstream(out.staged("new.csv")) << "new";
     out.commit();
   }
-  EXPECT_TRUE(fs::exists(dir + "/layers/new.csv"));
-  EXPECT_FALSE(fs::exists(dir + "/layers/old.csv"));
-  // The input itself is never a target.
-  EXPECT_THROW(exporting::staged_output(dir + "/a.shp", false, true, {dir + "/a.shp"}), error);
+  EXPECT_EQ(read_text(dir + "/layers/new.csv"), "new");
+  EXPECT_EQ(read_text(dir + "/layers/old.csv"), "old");
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir + "/layers"), fs::directory_iterator()), 2) << "no staging directory left";
+  // The input itself, or a sidecar of it, is never a target.
+  io::input_files inputs;
+  inputs.add_file(dir + "/a.shp");
+  EXPECT_THROW(exporting::staged_output(dir + "/a.shp", false, true, inputs), error);
+  EXPECT_THROW(exporting::staged_output(dir + "/a.dbf", false, true, inputs), error);
   fs::remove_all(dir);
 }
 
