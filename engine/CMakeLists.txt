@@ -12,6 +12,7 @@ add_library(urbandict_engine STATIC
   io/layer_writer.cpp
   io/layer_styles.cpp
   io/file_output.cpp
+  io/checked_vsi.cpp
   io/raster_source.cpp
   io/result_source.cpp
   io/vector_source.cpp

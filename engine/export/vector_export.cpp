@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <fstream>
 #include <map>
 
 #include <cpl_conv.h>
@@ -11,6 +10,7 @@
 
 #include "core/error.hpp"
 #include "export/result_layers.hpp"
+#include "io/checked_vsi.hpp"
 #include "io/gdal_errors.hpp"
 #include "io/thread_option.hpp"
 #include "request/schemas.hpp"
@@ -111,13 +111,34 @@ struct dataset_deleter {
   }
 };
 
+// The file formats are written through the checked file system (io/checked_vsi.hpp), which
+// sees the failed writes GDAL's drivers do not report; a GeoPackage is SQLite's, which does.
 std::unique_ptr<GDALDataset, dataset_deleter> create_dataset(vector_format format, const std::string& path) {
   io::gdal_error_capture gdal_errors;
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName(driver_for(format).driver);
   if (driver == nullptr) throw error(status::output, std::string("GDAL has no ") + driver_for(format).driver + " driver");
-  std::unique_ptr<GDALDataset, dataset_deleter> ds(driver->Create(path.c_str(), 0, 0, 0, GDT_Unknown, nullptr));
+  const std::string written = format == vector_format::gpkg ? path : io::checked_path(path);
+  std::unique_ptr<GDALDataset, dataset_deleter> ds(driver->Create(written.c_str(), 0, 0, 0, GDT_Unknown, nullptr));
   if (!ds) throw error(status::output, "cannot create '" + path + "'" + io::gdal_says(gdal_errors));
   return ds;
+}
+
+// Closes a written dataset: what GDAL says while it flushes and closes (SQLite's "database or
+// disk is full") is an error, not lost in a destructor.
+void close_dataset(std::unique_ptr<GDALDataset, dataset_deleter>& ds, const std::string& target) {
+  if (!ds) return;
+  io::gdal_error_capture gdal_errors;
+  ds->FlushCache();
+  GDALClose(ds.release());
+  if (!gdal_errors.last_error().empty()) throw error(status::output, "cannot write output '" + target + "'" + io::gdal_says(gdal_errors));
+}
+
+// A small file of the export (a .qml) through the checked file system.
+void write_small_file(const std::string& path, const std::string& bytes, const std::string& target) {
+  VSILFILE* f = VSIFOpenL(io::checked_path(path).c_str(), "wb");
+  if (f == nullptr) throw error(status::output, "cannot write output '" + target + "': cannot create '" + path + "'");
+  VSIFWriteL(bytes.data(), 1, bytes.size(), f);  // a failure is recorded by the checked file system
+  VSIFCloseL(f);
 }
 
 // The result's default QGIS styles go with the layers: in a GeoPackage as its layer_styles
@@ -151,7 +172,7 @@ void copy_styles(GDALDataset& source, const std::vector<std::string>& layers, ve
       const std::string layer = row->GetFieldAsString("f_table_name");
       const std::string file = into_directory ? out.staged(layer + ".qml")
                                               : (std::filesystem::path(out.staged_target()).replace_extension(".qml")).string();
-      std::ofstream(file, std::ios::binary) << row->GetFieldAsString("styleQML");
+      write_small_file(file, row->GetFieldAsString("styleQML"), out.target());
     }
   }
   styles->SetAttributeFilter(nullptr);
@@ -214,27 +235,37 @@ std::vector<std::string> layers_to_export(const std::string& result_path, const 
 nlohmann::json export_vector_layers(const std::string& result_path, const std::vector<std::string>& layers, vector_format format,
                                     bool into_directory, staged_output& out, nlohmann::json& renamed, const progress& progress) {
   const dataset_ptr source = open_result(result_path);
+  const io::checked_writes checked(std::filesystem::path(out.staged("x")).parent_path().string());
   // GeoPackage records "now" in gpkg_contents; a fixed date keeps the same export the same bytes.
   const io::thread_option fixed_date("OGR_CURRENT_DATE", "2000-01-01T00:00:00.000Z");
   nlohmann::json written = nlohmann::json::array();
-  std::unique_ptr<GDALDataset, dataset_deleter> shared;
-  if (!into_directory || !one_layer_per_file(format)) shared = create_dataset(format, out.staged_target());
-  for (std::size_t i = 0; i < layers.size(); ++i) {
-    const std::string& name = layers[i];
-    OGRLayer* layer = source->GetLayerByName(name.c_str());
-    if (layer == nullptr) throw error(status::input_invalid, "result '" + result_path + "': has no layer '" + name + "'");
-    const auto step = progress.sub(static_cast<double>(i) / static_cast<double>(layers.size()), static_cast<double>(i + 1) / static_cast<double>(layers.size()));
-    std::int64_t count = 0;
-    if (shared) {
-      count = copy_layer(*layer, *shared, name, format, renamed, step);
-    } else {
-      auto own = create_dataset(format, out.staged(name + extension_of(format)));
-      count = copy_layer(*layer, *own, name, format, renamed, step);
+  // A driver that fails on a full disk says something of its own ("cannot be written", "file
+  // is corrupt"): the OS error the checked file system recorded is the cause, and is reported.
+  try {
+    std::unique_ptr<GDALDataset, dataset_deleter> shared;
+    if (!into_directory || !one_layer_per_file(format)) shared = create_dataset(format, out.staged_target());
+    for (std::size_t i = 0; i < layers.size(); ++i) {
+      const std::string& name = layers[i];
+      OGRLayer* layer = source->GetLayerByName(name.c_str());
+      if (layer == nullptr) throw error(status::input_invalid, "result '" + result_path + "': has no layer '" + name + "'");
+      const auto step = progress.sub(static_cast<double>(i) / static_cast<double>(layers.size()), static_cast<double>(i + 1) / static_cast<double>(layers.size()));
+      std::int64_t count = 0;
+      if (shared) {
+        count = copy_layer(*layer, *shared, name, format, renamed, step);
+      } else {
+        auto own = create_dataset(format, out.staged(name + extension_of(format)));
+        count = copy_layer(*layer, *own, name, format, renamed, step);
+        close_dataset(own, out.target());
+      }
+      written.push_back({{"name", name}, {"features", count}});
     }
-    written.push_back({{"name", name}, {"features", count}});
+    copy_styles(*source, layers, format, into_directory, out, shared.get());
+    close_dataset(shared, out.target());
+    checked.check(out.target());
+  } catch (const error&) {
+    checked.check(out.target());
+    throw;
   }
-  copy_styles(*source, layers, format, into_directory, out, shared.get());
-  shared.reset();
   return written;
 }
 

@@ -16,13 +16,16 @@ void gdal_error_capture::handler(int error_class, int, const char* message) {
   const std::string text = message != nullptr ? message : "";
   if (error_class >= CE_Failure) {
     self->m_last_error = text;
+    if (self->m_first_error.empty()) self->m_first_error = text;
   } else if (error_class == CE_Warning && self->m_warnings.size() < 100) {
     self->m_warnings.push_back(text);
   }
 }
 
 std::string gdal_says(const gdal_error_capture& errors) {
-  return errors.last_error().empty() ? std::string() : " (GDAL: " + errors.last_error() + ")";
+  if (errors.last_error().empty()) return std::string();
+  if (errors.first_error().empty() || errors.first_error() == errors.last_error()) return " (GDAL: " + errors.last_error() + ")";
+  return " (GDAL: " + errors.first_error() + "; then: " + errors.last_error() + ")";
 }
 
 }  // namespace urbandict::io

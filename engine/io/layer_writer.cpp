@@ -60,6 +60,15 @@ format_choice format_for(const fs::path& target) {
                                   "then ogr2ogr a layer to the format you need");
 }
 
+// What a rollback after a failed statement said, as a second error ("" if nothing). SQLite
+// rolls a transaction back itself on a full disk: that the rollback then finds none says
+// nothing more, and is left out.
+std::string rollback_says(const gdal_error_capture& errors) {
+  const std::string& e = errors.last_error();
+  if (e.empty() || e.find("no transaction is active") != std::string::npos) return std::string();
+  return "; rolling back then failed too: " + e;
+}
+
 }  // namespace
 
 void check_output_target(const std::string& target, bool overwrite, const input_files& inputs) {
@@ -149,8 +158,13 @@ std::int64_t output_dataset::write_layer(const std::string& name, const std::vec
       }
     }
     if (layer->CreateFeature(&feature) != OGRERR_NONE) {
+      // The insert's own error (SQLite's "database or disk is full") is the one to report; a
+      // rollback SQLite already made itself then fails too, and comes second.
+      const std::string why = gdal_says(gdal_errors);
+      gdal_errors.clear();
       m_ds->RollbackTransaction();
-      throw error(status::output, "cannot write feature " + std::to_string(written + 1) + " of layer '" + name + "' to '" + m_target + "'" + gdal_says(gdal_errors));
+      throw error(status::output, "cannot write feature " + std::to_string(written + 1) + " of layer '" + name + "' to '" + m_target + "'" + why +
+                                      rollback_says(gdal_errors));
     }
     ++written;
   }
@@ -266,8 +280,10 @@ void write_styles(GDALDataset& ds, const std::vector<std::string>& layers, const
     row.SetField("owner", "");
     row.SetField("update_time", 2000, 1, 1, 0, 0, 0.0f, 100);
     if (table->CreateFeature(&row) != OGRERR_NONE) {
+      const std::string why = gdal_says(gdal_errors);
+      gdal_errors.clear();
       ds.RollbackTransaction();
-      throw error(status::output, "cannot write the style of layer '" + name + "' to '" + target + "'" + gdal_says(gdal_errors));
+      throw error(status::output, "cannot write the style of layer '" + name + "' to '" + target + "'" + why + rollback_says(gdal_errors));
     }
   }
   if (ds.CommitTransaction() != OGRERR_NONE) throw error(status::output, "cannot write the layer styles to '" + target + "'" + gdal_says(gdal_errors));

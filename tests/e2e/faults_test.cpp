@@ -293,6 +293,64 @@ TEST(Faults, FullDiskGivesAClearErrorAndNoPartialOutput) {
   }
 }
 
+// Fills the disk mounted at `dir` but for `free_kib` KiB, with a file named "filler".
+void fill_leaving(const std::string& dir, std::uintmax_t free_kib) {
+  fs::remove(dir + "/filler");
+  std::ofstream filler(dir + "/filler", std::ios::binary);
+  const std::string block(4096, 'x');
+  for (auto left = fs::space(dir).available; left > free_kib * 1024; left -= block.size()) filler << block;
+}
+
+// Every command and format on a full disk: the exports (GeoJSON, CSV, Shapefile, every layer;
+// GDAL's drivers do not check their writes), the HTML report, build --html (room for the
+// GeoPackage, on another disk, not for the page), cut and synthesize. Each exits 1 saying the disk is full,
+// never "cannot rollback", and leaves nothing but the filler.
+TEST(Faults, FullDiskFailsEveryCommandAndFormatClearly) {
+  scratch_mount disk(0, "size=2m");
+  if (!disk.mounted()) GTEST_SKIP() << disk.why_not();
+  const std::string inputs = urbandict::test::scratch_dir("full-inputs"), result = inputs + "/city.gpkg";
+  ASSERT_EQ(urbandict::test::run_bounded(small_build(result, false), 120s).exit_code, 0);
+  const std::string cli = URBANDICT_CLI, out = disk.dir();
+  struct fault_case {
+    std::string what;
+    std::vector<std::string> argv;
+    std::vector<std::uintmax_t> free_kib;
+  };
+  std::vector<fault_case> cases;
+  for (const char* format : {"geojson", "csv", "shapefile"}) {
+    cases.push_back({std::string("export ") + format + " --layers all",
+                     {cli, "export", "-q", "--result", result, "--format", format, "--layers", "all", "-o", out + "/layers"}, {16, 64, 160}});
+  }
+  cases.push_back({"export geojson", {cli, "export", "-q", "--result", result, "--format", "geojson", "-o", out + "/d.geojson"}, {8, 24}});
+  cases.push_back({"report --html", {cli, "report", "-q", "--result", result, "--html", out + "/r.html"}, {8, 24}});
+  // The GeoPackage on a disk with room, the page on the full one: the GeoPackage, complete,
+  // must not be published without its page.
+  const std::string roomy = urbandict::test::scratch_dir("full-roomy");
+  auto build_html = small_build(roomy + "/city.gpkg", false);
+  build_html.insert(build_html.end(), {"--html", out + "/city.html"});
+  cases.push_back({"build --html", build_html, {8, 24}});
+  cases.push_back({"cut", {cli, "cut", "-q", "--result", result, "--eps", "0.5", "-o", out + "/cut.gpkg"}, {32, 128, 224}});
+  cases.push_back({"synthesize", {cli, "synthesize", "-q", "--result", result, "--parcels", sample_data("tenerife.gpkg"), "--parcels-layer", "parcels",
+                                  "--eps", "2", "-o", out + "/synthetic.gpkg"}, {32, 96}});
+  for (const auto& c : cases) {
+    for (const auto free_kib : c.free_kib) {
+      SCOPED_TRACE(c.what + ", " + std::to_string(free_kib) + " KiB free");
+      fill_leaving(out, free_kib);
+      const auto r = urbandict::test::run_bounded(c.argv, 60s);
+      ASSERT_TRUE(r.exited) << "signal " << r.signal;
+      EXPECT_EQ(r.exit_code, 1) << r.err;
+      EXPECT_TRUE(r.err.find("disk full") != std::string::npos || r.err.find("disk is full") != std::string::npos) << r.err;
+      EXPECT_EQ(r.err.find("cannot rollback"), std::string::npos) << r.err;
+      EXPECT_EQ(directory_entries(out), std::vector<std::string>{"filler"}) << "an output or temporary file was left";
+      EXPECT_TRUE(directory_entries(roomy).empty()) << "the GeoPackage was published without its page";
+      for (const auto& name : directory_entries(out))
+        if (name != "filler") fs::remove_all(out + "/" + name);
+    }
+  }
+  fs::remove_all(inputs);
+  fs::remove_all(roomy);
+}
+
 TEST(Faults, ReadOnlyOutputDirectoryGivesAClearError) {
   scratch_mount disk(MS_RDONLY, "size=1m");
   if (!disk.mounted()) GTEST_SKIP() << disk.why_not();
