@@ -45,7 +45,11 @@ verdict accept(const geos_context& geos, const metric_frame& frame, const io::ve
                const assembly_options& options) {
   verdict v;
   auto reject = [&](std::string reason, std::string detail) {
-    v.rejected = rejected_feature{source, f.fid, std::move(reason), std::move(detail), f.wkb};
+    // A NaN or infinite ordinate never reaches a writer: GDAL would put it in the layer's
+    // extent (SQL "max_y = Inf"), and no reader could draw it. Such a feature is listed
+    // without its geometry; the detail and the source FID say which it was.
+    const bool drawable = reason != "non_finite_coordinate";
+    v.rejected = rejected_feature{source, f.fid, std::move(reason), std::move(detail), drawable ? f.wkb : std::vector<unsigned char>{}};
     return std::move(v);
   };
   if (!f.problem.empty()) return reject("transform_failed", f.problem);
@@ -62,7 +66,15 @@ verdict accept(const geos_context& geos, const metric_frame& frame, const io::ve
                   "ground area " + figure(u.measure.area_m2) + " m2 is below min_area_m2 = " + figure(options.min_area_m2));
   v.repaired = r.repaired;
   u.geometry = std::move(r.geometry);
-  if (f.value && std::isfinite(*f.value) && *f.value >= 0) u.height_m = *f.value * options.height_per_unit;
+  if (f.value && std::isfinite(*f.value) && *f.value >= 0) {
+    // A height past any real building (the tallest is 828 m) is a broken value, not a tower:
+    // 1e308 m or 2^63 floors would reach the 3D exports as inf and null z.
+    const double height = *f.value * options.height_per_unit;
+    if (!(height <= max_height_m))
+      return reject("height_out_of_range", "height " + figure(height) + " m (field value " + figure(*f.value) + ") is above the plausible " +
+                                               figure(max_height_m) + " m");
+    u.height_m = height;
+  }
   v.kept = std::move(u);
   return v;
 }

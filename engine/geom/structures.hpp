@@ -14,6 +14,10 @@
 
 namespace urbandict::geom {
 
+// The largest building height taken from a height or floors field, in metres: above it a
+// building is rejected (height_out_of_range). The tallest building standing is 828 m.
+inline constexpr double max_height_m = 1000.0;
+
 struct rejected_feature {
   std::string source;              // "parcels" or "buildings"
   std::int64_t fid = 0;

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <set>
 #include <string>
 #include <vector>
@@ -764,6 +765,27 @@ TEST_F(Cli, DirectoryExportWritesOnlyItsOwnFiles) {
   ASSERT_NE(ds, nullptr);
   EXPECT_EQ(ds->GetLayer(0)->GetFeatureCount(), 273);
   GDALClose(ds);
+}
+
+// A height of 1e308 m, or a floors value near 2^63, is rejected at input (height_out_of_range,
+// naming the value), never carried into the 3D exports as inf heights and null z.
+TEST_F(Cli, AbsurdHeightsAreRejectedWithTheValue) {
+  const std::string tall = dir + "/tall.gpkg";
+  ASSERT_EQ(run_command("ogr2ogr -q -f GPKG " + shell_quote(tall) + " " + shell_quote(sample_data("alexandria.gpkg")) +
+                        " -sql 'SELECT *, 3.0 AS floors FROM buildings LIMIT 20' -nln buildings").exit_code, 0);
+  ASSERT_EQ(run_command("ogrinfo -q " + shell_quote(tall) + " -sql 'UPDATE buildings SET HEIGHT = 1e308, floors = 9.2e18 WHERE fid = 1'").exit_code, 0);
+  for (const std::string field : {"--height-field HEIGHT", "--floors-field floors"}) {
+    const auto r = run_command(cli("build -q --json --buildings " + shell_quote(tall) + " " + field + " --eps 1 --overwrite -o " + shell_quote(dir + "/out.gpkg")));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto report = nlohmann::json::parse(r.out);
+    EXPECT_EQ(report["rejected"]["by_reason"]["height_out_of_range"], 1) << field;
+    EXPECT_NE(report["rejected"]["examples"][0]["detail"].get<std::string>().find("is above the plausible 1000 m"), std::string::npos) << field;
+    const auto city = run_command(cli("export -q --overwrite --result " + shell_quote(dir + "/out.gpkg") + " --format cityjson -o " + shell_quote(dir + "/city.json")));
+    ASSERT_EQ(city.exit_code, 0) << city.err;
+    std::ifstream in(dir + "/city.json");
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(text.find("null"), std::string::npos) << field << ": a null in the CityJSON";
+  }
 }
 
 }  // namespace
