@@ -251,8 +251,10 @@ class ProviderTest(unittest.TestCase):
                                            "EPS": 1.0, "OUTPUT": result})
         word_colour = 'color_hsva(floor("word_id" * 137.508) % 360, 59, 82, 255)'
         for format_, target, uri in (("gpkg", "words.gpkg", "words.gpkg|layername=dictionary"),
-                                     ("shapefile", "words.shp", "words.shp"),
-                                     ("geojson", "words.geojson", "words.geojson")):
+                                     ("shapefile", "words_shp.shp", "words_shp.shp"),
+                                     # a stem of its own: the Shapefile's words_shp.qml is not
+                                     # replaced without overwrite
+                                     ("geojson", "words_geojson.geojson", "words_geojson.geojson")):
             out = processing.run("urbandict:export", {"RESULT": result, "FORMAT": format_,
                                                       "EXPORT_OUTPUT": os.path.join(self.dir, target)})
             self.assertEqual(out["EXPORT_OUTPUT"], os.path.join(self.dir, target))
