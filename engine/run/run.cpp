@@ -268,8 +268,8 @@ std::string execute(const std::string& request_json, const progress& progress) {
     for (const auto& r : results)
       if (!r.html.empty()) {
         io::check_file_target(r.html, request.overwrite, inputs);
-        if (!output_files.clash(r.html).empty())
-          throw error(status::output, "output '" + r.html + "' (the HTML report) would be an output GeoPackage of this run or one of its journals");
+        if (const std::string clash = output_files.clash(r.html); !clash.empty())
+          throw error(status::output, "output '" + r.html + "' (the HTML report) would be the output GeoPackage '" + clash + "' or one of its journals");
         output_files.add_file(r.html);
       }
   }
