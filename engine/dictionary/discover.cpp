@@ -156,6 +156,14 @@ constexpr double shape_band = 0.25;
 // and 2 m 570 words against 558, 4.8 % above the exact minimum's bound instead of 2.6 %.
 constexpr std::size_t crowd_limit = 256;
 
+// On a large layer, the shapes measure the pairs in the band past eps only for a structure with
+// fewer cover entries than this: 325 000 measurements of the band on the diverse 10 000-plot
+// city (distort 0.15, eps 1 m) gave 861 pairs, and one choice more for a structure that has
+// many changes little. With 16 the diverse 10 000-plot cities (distort 0.05 and 0.15, eps 0.5,
+// 1 and 2 m) took between 2 words fewer and 2 more than with every pair measured, in half the
+// scan's time.
+constexpr std::size_t band_hungry = 16;
+
 // A structure's cover entries, nearest first, ties to the lower candidate: the order its word is
 // chosen and measured in.
 bool nearer_first(const cover_entry& x, const cover_entry& y) {
@@ -859,6 +867,7 @@ private:
       const double reach = (m_o.eps + band) * (1 + bound_slack);
       parallel_for(n, m_o.threads, m_p, [&](std::size_t s) {
         thread_local std::vector<std::uint32_t> near;
+        thread_local std::vector<std::pair<comparison, std::uint32_t>> in_band;  // (its compare(), candidate)
         std::vector<cover_entry> mine;
         std::size_t local = 0;
         auto consider = [&](std::uint32_t c) {
@@ -870,18 +879,25 @@ private:
           if (m.within) {
             mine.push_back({m.error, c});
           } else if (band > 0 && found.distance <= m_o.eps + band && !(m.distance <= m_o.eps && m.error <= m_o.eps)) {
-            // Just past eps the spectra cannot tell: the shapes decide (at the spectra's angle or
-            // the vertices'; and on a small layer also turned, which rescues a pair within 2 % of
-            // eps for 80 measurements: the Bubenec plots and buildings at 1 m reach their exact
-            // minimum with the turns and take a word more without; on the 10 000 and 100 000
-            // tiled cities they gave one word fewer for a long search).
-            const comparison held = m_o.held_alignment(r, s, found, full);
-            if (held.distance <= m_o.eps && (!m_o.admissible || m_o.admissible(r, s, held))) mine.push_back({held.distance, c, true});
+            in_band.emplace_back(found, c);
           }
         };
+        in_band.clear();
         if (candidate_of[s] != none) mine.push_back({0.0, candidate_of[s]});
         index.nearest_within(s, reach, full ? std::numeric_limits<std::size_t>::max() : crowd_limit, near);
         for (const std::uint32_t r : near) consider(candidate_of[r]);
+        // Just past eps the spectra cannot tell: the shapes decide (at the spectra's angle or the
+        // vertices'; and on a small layer also turned, which rescues a pair within 2 % of eps for
+        // 80 measurements: the Bubenec plots and buildings at 1 m reach their exact minimum with
+        // the turns and take a word more without; on the 10 000 and 100 000 tiled cities they
+        // gave one word fewer for a long search). On a large layer only for a structure that
+        // has few words to choose from: one more choice matters where there are few.
+        if (full || mine.size() < band_hungry)
+          for (const auto& [found, c] : in_band) {
+            const std::uint32_t r = candidate_rep[c];
+            const comparison held = m_o.held_alignment(r, s, found, full);
+            if (held.distance <= m_o.eps && (!m_o.admissible || m_o.admissible(r, s, held))) mine.push_back({held.distance, c, true});
+          }
         cover[s] = std::move(mine);
         compares += local;
       });
