@@ -424,6 +424,8 @@ std::string execute(const std::string& request_json, const progress& progress) {
       json layers = json::array();
       if (request.algorithm == "build") {
         if (k > 0) clock.lap();  // the time since is the last result's, not this one's
+        // The rows are made again for each result rather than kept: at city scale their WKB is
+        // half a kilobyte a structure, not to be held through the dictionary's search.
         layers.push_back({{"name", "structures"}, {"features", output.write_layer("structures", structure_rows(geos, built))}});
         progress.report(from, "wrote structures");
         early_timing["summary_and_structures_s"] = clock.lap();
