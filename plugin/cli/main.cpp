@@ -274,6 +274,30 @@ bool is_utf8(const std::string& text) {
   return true;
 }
 
+// Whether text is a plain decimal number: an optional sign, digits with an optional fraction
+// (at least one digit in all), and an optional exponent of digits. Nothing else, no spaces.
+bool is_plain_decimal(const std::string& text) {
+  std::size_t i = 0;
+  const auto digits = [&] {
+    const std::size_t from = i;
+    while (i < text.size() && text[i] >= '0' && text[i] <= '9') ++i;
+    return i - from;
+  };
+  if (i < text.size() && (text[i] == '+' || text[i] == '-')) ++i;
+  std::size_t mantissa = digits();
+  if (i < text.size() && text[i] == '.') {
+    ++i;
+    mantissa += digits();
+  }
+  if (mantissa == 0) return false;
+  if (i < text.size() && (text[i] == 'e' || text[i] == 'E')) {
+    ++i;
+    if (i < text.size() && (text[i] == '+' || text[i] == '-')) ++i;
+    if (digits() == 0) return false;
+  }
+  return i == text.size();
+}
+
 // The JSON value of a parameter given as text, typed by its schema; bad text is a usage error.
 // Where the algorithm takes a list of it (build's eps), "0.5,1,2" is the list.
 json typed_value(const json& p, const std::string& text) {
@@ -291,6 +315,9 @@ json typed_value(const json& p, const std::string& text) {
     }
   }
   if (type == "number" || type == "integer") {
+    // Plain decimal only, as the docs say: strtod alone would also take "0x10" (16),
+    // "inf", "nan" and leading spaces, and a typo would run with a value never meant.
+    if (!is_plain_decimal(text)) throw CLI::ValidationError(option, "'" + text + "' is not a number (give a plain decimal, such as 0.5 or 2e3)");
     char* end = nullptr;
     const double v = std::strtod(text.c_str(), &end);
     if (text.empty() || end == nullptr || *end != '\0' || !std::isfinite(v))
