@@ -3,6 +3,7 @@
 #include <gdal_priv.h>
 
 #include "core/error.hpp"
+#include "io/file_output.hpp"
 #include "io/gdal_errors.hpp"
 
 namespace urbandict::exporting {
@@ -13,6 +14,7 @@ void dataset_closer::operator()(GDALDataset* ds) const noexcept {
 
 dataset_ptr open_result(const std::string& path) {
   io::gdal_error_capture gdal_errors;
+  io::check_not_special_file(path, "result");
   const char* const drivers[] = {"GPKG", "SQLite", nullptr};
   dataset_ptr ds(GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY, drivers, nullptr, nullptr));
   if (!ds) throw error(status::input_open, "result '" + path + "': cannot open it as a GeoPackage written by urbandict build" + io::gdal_says(gdal_errors));

@@ -143,6 +143,18 @@ std::string input_files::source_of(const std::string& path) const {
 
 // ------------------------------------------------------------------------------ checks
 
+void check_not_special_file(const std::string& path, const std::string& what) {
+  if (path.empty() || is_virtual(path)) return;
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0 || S_ISREG(st.st_mode) || S_ISDIR(st.st_mode)) return;
+  const char* kind = S_ISFIFO(st.st_mode)   ? "a FIFO (named pipe)"
+                     : S_ISCHR(st.st_mode)  ? "a character device"
+                     : S_ISBLK(st.st_mode)  ? "a block device"
+                     : S_ISSOCK(st.st_mode) ? "a socket"
+                                            : "not a regular file";
+  throw error(status::input_open, what + " '" + path + "' is " + kind + ", not a file: give a regular file or a directory");
+}
+
 void check_not_input(const std::string& target, const input_files& inputs) {
   const std::string input = inputs.clash(target);
   if (input.empty()) return;

@@ -49,6 +49,13 @@ private:
   std::vector<entry> m_entries;
 };
 
+// Refuses an input that is not a regular file or a directory: a FIFO, a character or block
+// device or a socket. GDAL opening one would wait forever for a writer (a FIFO) or read
+// without end (/dev/zero). Only plain paths are checked; a GDAL virtual path (/vsi...) and a
+// path that does not exist are left to the reader, which names them. `what` names the
+// parameter ("parcels", "raster", "result"). Throws urbandict::error(status::input_open).
+void check_not_special_file(const std::string& path, const std::string& what);
+
 // Throws urbandict::error(status::output) when `target` is one of the `inputs`, naming it.
 void check_not_input(const std::string& target, const input_files& inputs);
 

@@ -102,6 +102,7 @@ result_dataset read_result(const std::string& path) {
   gdal_error_capture gdal_errors;
   VSIStatBufL stat{};
   if (VSIStatL(path.c_str(), &stat) != 0) throw error(status::input_open, "result '" + path + "' does not exist");
+  check_not_special_file(path, "result");
   std::unique_ptr<GDALDataset, dataset_closer> ds(
       GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY | GDAL_OF_VERBOSE_ERROR, nullptr, nullptr, nullptr));
   if (!ds) throw error(status::input_open, "result '" + path + "' cannot be opened as a vector data source" + gdal_says(gdal_errors));

@@ -8,6 +8,7 @@
 #include <ogrsf_frmts.h>
 
 #include "core/error.hpp"
+#include "io/file_output.hpp"
 #include "io/gdal_errors.hpp"
 
 namespace urbandict::io {
@@ -80,6 +81,7 @@ vector_layer read_vector_layer(const std::string& role, const request::vector_so
   VSIStatBufL stat{};
   if (VSIStatL(source.path.c_str(), &stat) != 0 && source.path.find(':') == std::string::npos)
     throw error(status::input_open, file_what + " does not exist");
+  check_not_special_file(source.path, role);
   std::unique_ptr<GDALDataset, dataset_closer> ds(GDALDataset::Open(
       source.path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY | GDAL_OF_VERBOSE_ERROR, nullptr, nullptr, nullptr));
   if (!ds) throw error(status::input_open, file_what + " cannot be opened as a vector data source" + gdal_says(gdal_errors));

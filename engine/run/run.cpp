@@ -213,6 +213,10 @@ std::vector<eps_result> eps_results(const request::run_request& request, const s
 
 std::string execute(const std::string& request_json, const progress& progress) {
   const request::run_request asked = request::parse(request_json);
+  // Before anything opens an input: a FIFO or a device would block the run forever.
+  for (const char* name : {"parcels", "buildings", "raster", "result"})
+    if (asked.parameters.contains(name) && asked.parameters[name].is_string())
+      io::check_not_special_file(asked.parameters[name].get<std::string>(), name);
   // A cut goes through the build's pipeline on the build's own inputs and parameters, with the
   // stored class tree cut in place of the neighbour search and the queue.
   const std::optional<cut_plan> cut = asked.algorithm == "cut" ? std::optional<cut_plan>(plan_cut(asked)) : std::nullopt;

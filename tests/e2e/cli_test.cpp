@@ -789,3 +789,39 @@ TEST_F(Cli, AbsurdHeightsAreRejectedWithTheValue) {
 }
 
 }  // namespace
+
+namespace {
+
+// A run under `timeout`: an input that makes the tool wait shows as exit 124, not a hung test.
+urbandict::test::command_result bounded(const std::string& args) { return run_command("timeout 60 " + cli(args)); }
+
+}  // namespace
+
+// A FIFO, a character device: GDAL opening one would wait for a writer forever (or read
+// /dev/zero without end). Each input parameter refuses them at once, naming itself and the path.
+TEST_F(Cli, SpecialFilesAreRefusedNotWaitedOn) {
+  const std::string fifo = dir + "/pipe.gpkg";
+  ASSERT_EQ(run_command("mkfifo " + shell_quote(fifo)).exit_code, 0);
+  const std::string sample = shell_quote(sample_data("tenerife.gpkg"));
+  const std::string out = " -o " + shell_quote(dir + "/out.gpkg");
+  for (const std::string& special : {fifo, std::string("/dev/zero")}) {
+    const std::string s = shell_quote(special);
+    const std::vector<std::pair<std::string, std::string>> runs = {
+        {"parcels", "inspect -q --parcels " + s},
+        {"buildings", "build -q --buildings " + s + " --eps 1" + out},
+        {"raster", "inspect -q --parcels " + sample + " --parcels-layer parcels --raster " + s},
+        {"result", "export -q --result " + s + " --format geojson -o " + shell_quote(dir + "/out.geojson")},
+        {"result", "cut -q --result " + s + " --words 5" + out},
+        {"result", "report -q --result " + s + " --html " + shell_quote(dir + "/r.html")},
+        {"result", "synthesize -q --result " + s + " --parcels " + sample + " --parcels-layer parcels" + out},
+    };
+    for (const auto& [parameter, args] : runs) {
+      const auto r = bounded(args);
+      EXPECT_EQ(r.exit_code, 1) << args << "\n" << r.err;
+      const std::string kind = special == fifo ? "is a FIFO (named pipe), not a file" : "is a character device, not a file";
+      EXPECT_NE(r.err.find(parameter + " '" + special + "' " + kind), std::string::npos) << args << "\n" << r.err;
+    }
+  }
+  EXPECT_FALSE(fs::exists(dir + "/out.gpkg"));
+}
+
