@@ -1,12 +1,19 @@
 #include "io/result_source.hpp"
 
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <map>
 #include <memory>
+#include <vector>
 
 #include <cpl_vsi.h>
 #include <gdal_priv.h>
 #include <ogrsf_frmts.h>
 
 #include "core/error.hpp"
+#include "core/utf8.hpp"
+#include "io/file_output.hpp"
 #include "io/gdal_errors.hpp"
 
 namespace urbandict::io {
@@ -25,6 +32,7 @@ public:
     m_layer = ds.GetLayerByName(name.c_str());
     if (m_layer == nullptr)
       throw error(status::input_invalid, "'" + path + "' is not a urbandict result: it has no layer '" + name + "' (write one with urbandict build)");
+    check_numbers(ds, path);
   }
 
   int field(const char* name) const {
@@ -48,6 +56,48 @@ public:
 
   OGRLayer& layer() { return *m_layer; }
   const std::string& what() const { return m_what; }
+
+private:
+  // SQLite keeps any value in any column, and OGR reads a text in a numeric column as 0: a
+  // result changed after urbandict wrote it would be read as numbers it never held. So every
+  // numeric field of the layer is checked to hold numbers (or null) only, and the first value
+  // that does not is named by table, row and field. Results are GeoPackages, so the SQL is
+  // SQLite's own.
+  void check_numbers(GDALDataset& ds, const std::string& path) {
+    OGRFeatureDefn* defn = m_layer->GetLayerDefn();
+    std::string columns, condition;
+    std::vector<std::string> names;
+    for (int i = 0; i < defn->GetFieldCount(); ++i) {
+      const OGRFieldType type = defn->GetFieldDefn(i)->GetType();
+      if (type != OFTInteger && type != OFTInteger64 && type != OFTReal) continue;
+      const std::string name = defn->GetFieldDefn(i)->GetNameRef();
+      const std::string column = "\"" + name + "\"";
+      const std::string allowed = type == OFTReal ? "('real', 'integer', 'null')" : "('integer', 'null')";
+      const std::string k = std::to_string(names.size());
+      columns += ", (typeof(" + column + ") NOT IN " + allowed + ") AS bad_" + k + ", quote(" + column + ") AS text_" + k;
+      condition += std::string(condition.empty() ? "" : " OR ") + "typeof(" + column + ") NOT IN " + allowed;
+      names.push_back(name);
+    }
+    if (names.empty()) return;
+    const char* fid = m_layer->GetFIDColumn();
+    const std::string fid_column = fid != nullptr && *fid != '\0' ? std::string(fid) : "rowid";
+    // Every column aliased, so OGR takes none of them as the FID of its result set.
+    const std::string sql = "SELECT CAST(\"" + fid_column + "\" AS TEXT) AS row_id" + columns + " FROM \"" + m_name + "\" WHERE " + condition + " LIMIT 1";
+    OGRLayer* found = ds.ExecuteSQL(sql.c_str(), nullptr, "NATIVE");
+    if (found == nullptr) return;  // not SQLite underneath: the readers' own checks apply
+    std::unique_ptr<OGRFeature> row(found->GetNextFeature());
+    std::string message;
+    if (row) {
+      for (std::size_t k = 0; k < names.size() && message.empty(); ++k)
+        if (row->GetFieldAsInteger(("bad_" + std::to_string(k)).c_str()) != 0)
+          message = "result '" + path + "', table '" + m_name + "', row " + row->GetFieldAsString("row_id") + ", field '" + names[k] + "': " +
+                    as_utf8(row->GetFieldAsString(("text_" + std::to_string(k)).c_str())) + " is not a number (the file was changed after urbandict wrote it)";
+    }
+    ds.ReleaseResultSet(found);
+    if (!message.empty()) throw error(status::input_invalid, message);
+  }
+
+public:
 
 private:
   std::string m_name, m_what;
@@ -78,10 +128,45 @@ std::string crs_wkt_of(OGRLayer& layer) {
   return out;
 }
 
+}  // namespace
+
+std::optional<std::int64_t> run_count(const std::string& text) {
+  if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos) return std::nullopt;
+  errno = 0;
+  char* end = nullptr;
+  const long long v = std::strtoll(text.c_str(), &end, 10);
+  if (errno != 0 || *end != '\0') return std::nullopt;
+  return v;
+}
+
+std::optional<double> run_eps(const std::string& text) {
+  if (text.empty() || text.find_first_not_of("0123456789.eE+-") != std::string::npos) return std::nullopt;
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (*end != '\0' || !std::isfinite(v) || v <= 0) return std::nullopt;
+  return v;
+}
+
+namespace {
+
 void read_run(GDALDataset& ds, const std::string& path, result_dataset& out, const gdal_error_capture& gdal_errors) {
   layer_reader run(ds, path, "run");
   const int key = run.field("key"), value = run.field("value");
-  run.each(gdal_errors, [&](const OGRFeature& f) { out.run[f.GetFieldAsString(key)] = f.GetFieldAsString(value); });
+  std::map<std::string, GIntBig> row_of;
+  run.each(gdal_errors, [&](const OGRFeature& f) {
+    out.run[f.GetFieldAsString(key)] = f.GetFieldAsString(value);
+    row_of[f.GetFieldAsString(key)] = f.GetFID();
+  });
+  // The rows read back as numbers (the counts, the eps a cut or synthesize starts from) are
+  // checked here, once, so no reader meets a value it cannot convert.
+  for (const auto& [name, text] : out.run) {
+    const bool count = name.rfind("count.", 0) == 0;
+    if (!count && name != "metric.eps") continue;
+    const std::string where = "result '" + path + "', table 'run', row " + std::to_string(row_of[name]) + " ('" + name + "'), field 'value': '" + text + "'";
+    if (count ? !run_count(text) : !run_eps(text))
+      throw error(status::input_invalid, where + (count ? " is not a count (a whole number, 0 or more)" : " is not a positive number") +
+                                             " (the file was changed after urbandict wrote it)");
+  }
   auto parsed = [&](const std::string& name) {
     const auto found = out.run.find(name);
     if (found == out.run.end()) return nlohmann::json();

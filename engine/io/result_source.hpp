@@ -96,4 +96,10 @@ struct result_dataset {
 // is not a urbandict result (a layer, a field or the run table's request missing or unreadable).
 result_dataset read_result(const std::string& path);
 
+// The run table's numeric rows as read_result checks them: a count ("count.*") is a whole
+// number of decimal digits that fits in 64 bits; the eps ("metric.eps") a finite positive
+// number. nullopt when the text is not one.
+std::optional<std::int64_t> run_count(const std::string& text);
+std::optional<double> run_eps(const std::string& text);
+
 }  // namespace urbandict::io

@@ -71,6 +71,8 @@ void check_same_inputs(const cut_plan& plan, const json& inputs) {
       throw error(status::input_invalid, "result '" + plan.source.path + "': its run row " + key + " cannot be matched to the inputs read");
     const json& now = inputs[role]["files"];
     for (const auto& file : recorded) {
+      if (!file.is_object() || !file.contains("path") || !file["path"].is_string())
+        throw error(status::input_invalid, "result '" + plan.source.path + "', table 'run', row '" + key + "', field 'value': an entry is not a file {path, bytes, sha256}");
       bool same = false;
       for (const auto& f : now) same = same || (f["path"] == file["path"] && f["bytes"] == file["bytes"] && f["sha256"] == file["sha256"]);
       if (!same)
@@ -100,6 +102,17 @@ tree_cut resolve_cut(const cut_plan& plan, const geom::assembly& built) {
                                              std::to_string(t.representative) + ") is not that structure of the inputs");
     out.tree.push_back({t.node, t.parent, rep->second, static_cast<std::size_t>(t.members), t.formed_at_error_m, t.step});
   }
+  // The tree's rows are its nodes 1..N in order, and a parent is a later node of it (0 or
+  // null: a root), as discover writes it; anything else cannot be cut, and would index
+  // outside the tree.
+  for (std::size_t i = 0; i < out.tree.size(); ++i) {
+    const auto& t = out.tree[i];
+    const std::string row = what + ", row " + std::to_string(i + 1);
+    if (t.node != static_cast<std::int64_t>(i + 1))
+      throw error(status::input_invalid, row + ", field 'node': " + std::to_string(t.node) + " where node " + std::to_string(i + 1) + " was written (the file was changed after urbandict wrote it)");
+    if (t.parent < 0 || t.parent > static_cast<std::int64_t>(out.tree.size()) || (t.parent != 0 && t.parent <= t.node))
+      throw error(status::input_invalid, row + ", field 'parent': " + std::to_string(t.parent) + " is not a node of the tree (the file was changed after urbandict wrote it)");
+  }
   for (const auto& t : out.tree)
     if (t.parent > 0 && static_cast<std::size_t>(t.parent) <= out.tree.size() && t.formed_at_error > out.tree[static_cast<std::size_t>(t.parent) - 1].formed_at_error)
       ++above_parent;
@@ -107,7 +120,7 @@ tree_cut resolve_cut(const cut_plan& plan, const geom::assembly& built) {
 
   const auto eps_row = source.run.find("metric.eps");
   if (eps_row == source.run.end()) throw error(status::input_invalid, "run table of '" + source.path + "' has no metric.eps row");
-  const double from_eps = std::stod(eps_row->second);
+  const double from_eps = *io::run_eps(eps_row->second);  // read_result checked it
   const std::vector<double> levels = dictionary::tree_levels(out.tree);
   if (plan.eps) {
     if (*plan.eps > from_eps)

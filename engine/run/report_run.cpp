@@ -196,14 +196,14 @@ json report_algorithm(const json& p, const progress& progress) {
   progress.report(0.3, "result read");
   json by_reason = json::object();
   for (const auto& [key, value] : r.run)
-    if (key.rfind("count.rejected.", 0) == 0) by_reason[key.substr(15)] = std::stoll(value);
+    if (key.rfind("count.rejected.", 0) == 0) by_reason[key.substr(15)] = *io::run_count(value);  // read_result checked the counts
   const std::string rejected = run_value(r, "count.rejected");
   const auto file = io::fingerprint_file(result_path);
   json report = {{"algorithm", "report"},
                  {"parameters", p},
                  {"inputs", {{"result", {{"path", result_path}, {"files", json::array({{{"path", file.path}, {"bytes", file.bytes}, {"sha256", file.sha256}}})}}}}},
                  {"structures", {{"count", r.structures.size()}}},
-                 {"rejected", {{"count", rejected.empty() ? 0 : std::stoll(rejected)}, {"by_reason", by_reason}}}};
+                 {"rejected", {{"count", rejected.empty() ? 0 : *io::run_count(rejected)}, {"by_reason", by_reason}}}};
   io::publication out(inputs, p.value("overwrite", false));
   report["report"] = write_html_report(r, html_path, out, progress.sub(0.3, 1.0));
   out.publish();

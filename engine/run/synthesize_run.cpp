@@ -97,13 +97,18 @@ style read_style(const json& request_parameters) {
   out.result = io::read_result(request_parameters["result"]);
   const std::string& path = out.result.path;
   out.build_parameters = out.result.build_parameters;
-  for (const char* needed : {"eps", "angles", "oversample"})
+  for (const char* needed : {"eps", "angles", "oversample"}) {
     if (!out.build_parameters.contains(needed))
       throw error(status::input_invalid, "result '" + path + "': the request it was built with has no " + std::string(needed));
+    const json& v = out.build_parameters[needed];
+    if (!v.is_number() || (std::string(needed) != "eps" && !v.is_number_integer()))
+      throw error(status::input_invalid, "result '" + path + "', table 'run', row 'request', field 'value': parameters." + needed + " is " + v.dump() +
+                                             ", not a number (the file was changed after urbandict wrote it)");
+  }
   // The dictionary's own eps (a cut's is below its build's), unless the request gives one.
   const auto metric = out.result.run.find("metric.eps");
   out.eps = request_parameters.contains("eps") ? request_parameters["eps"].get<double>()
-            : metric != out.result.run.end()   ? std::stod(metric->second)
+            : metric != out.result.run.end()   ? *io::run_eps(metric->second)  // read_result checked it
                                                : out.build_parameters["eps"].get<double>();
   if (out.result.words.empty()) throw error(status::input_invalid, "result '" + path + "' holds no words");
   return out;

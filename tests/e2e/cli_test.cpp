@@ -825,3 +825,49 @@ TEST_F(Cli, SpecialFilesAreRefusedNotWaitedOn) {
   EXPECT_FALSE(fs::exists(dir + "/out.gpkg"));
 }
 
+// Every value read back from a result is checked: a result changed after urbandict wrote it
+// gets an error naming the table, the row and the field, never "internal error: stod" nor a
+// text read as 0.
+TEST_F(Cli, ATamperedResultIsNamedByTableRowAndField) {
+  const std::string built = dir + "/built.gpkg";
+  const std::string g = shell_quote(sample_data("tenerife.gpkg"));
+  const auto b = run_command(cli("build -q --parcels " + g + " --parcels-layer parcels --eps 1 -o " + shell_quote(built)));
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  struct tamper {
+    std::string name, sql, args, says;
+  };
+  const std::vector<tamper> cases = {
+      {"eps_text", "UPDATE run SET value = 'abc' WHERE key = 'metric.eps'", "cut -q --words 5 --result {r} -o {o}",
+       "table 'run', row "},
+      {"count_text", "UPDATE run SET value = 'many' WHERE key = 'count.structures'", "report -q --result {r} --html {o}.html",
+       "('count.structures'), field 'value': 'many' is not a count"},
+      {"parent_not_a_node", "UPDATE class_tree SET parent = 99999999 WHERE fid = (SELECT max(fid) FROM class_tree WHERE parent IS NOT NULL)",
+       "cut -q --words 5 --result {r} -o {o}", "field 'parent': 99999999 is not a node of the tree"},
+      {"field_text", "UPDATE dictionary SET max_error_m = 'abc' WHERE fid = (SELECT min(fid) FROM dictionary)",
+       "report -q --result {r} --html {o}.html", "table 'dictionary', row "},
+      {"request_eps_text", "UPDATE run SET value = replace(value, '\"eps\":1.0', '\"eps\":\"x\"') WHERE key = 'request'",
+       "synthesize -q --result {r} --parcels " + g + " --parcels-layer parcels -o {o}", "parameters.eps"},
+  };
+  for (const auto& c : cases) {
+    const std::string copy = dir + "/" + c.name + ".gpkg";
+    fs::copy_file(built, copy);
+    const auto u = run_command("ogrinfo -q " + shell_quote(copy) + " -sql " + shell_quote(c.sql));
+    ASSERT_EQ(u.exit_code, 0) << c.name << ": " << u.err;
+    std::string args = c.args;
+    args.replace(args.find("{r}"), 3, shell_quote(copy));
+    args.replace(args.find("{o}"), 3, shell_quote(dir + "/" + c.name + "_out.gpkg"));
+    const auto r = bounded(args);
+    EXPECT_EQ(r.exit_code, 1) << c.name << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.says), std::string::npos) << c.name << "\n" << r.err;
+    EXPECT_NE(r.err.find(copy), std::string::npos) << c.name << ": the file is not named\n" << r.err;
+    EXPECT_EQ(r.err.find("internal error"), std::string::npos) << c.name << "\n" << r.err;
+    EXPECT_FALSE(fs::exists(dir + "/" + c.name + "_out.gpkg")) << c.name;
+    EXPECT_FALSE(fs::exists(dir + "/" + c.name + "_out.gpkg.html")) << c.name;
+  }
+  // The text eps and the text field name their field too.
+  const auto eps = bounded("cut -q --words 5 --result " + shell_quote(dir + "/eps_text.gpkg") + " -o " + shell_quote(dir + "/x.gpkg"));
+  EXPECT_NE(eps.err.find("('metric.eps'), field 'value': 'abc' is not a positive number"), std::string::npos) << eps.err;
+  const auto field = bounded("report -q --result " + shell_quote(dir + "/field_text.gpkg") + " --html " + shell_quote(dir + "/x.html"));
+  EXPECT_NE(field.err.find("field 'max_error_m': 'abc' is not a number"), std::string::npos) << field.err;
+}
+
