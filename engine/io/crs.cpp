@@ -3,13 +3,15 @@
 #include <ogr_spatialref.h>
 
 #include "core/error.hpp"
+#include "core/utf8.hpp"
 #include "io/gdal_errors.hpp"
 
 namespace urbandict::io {
 
 crs_description describe(const OGRSpatialReference& srs) {
   crs_description d;
-  d.name = srs.GetName() != nullptr ? srs.GetName() : "unnamed";
+  // A description only (a .prj may name its CRS in Latin-1): made UTF-8, as the report holds nothing else.
+  d.name = as_utf8(srs.GetName() != nullptr ? srs.GetName() : "unnamed");
   const char* authority = srs.GetAuthorityName(nullptr);
   const char* code = srs.GetAuthorityCode(nullptr);
   if (authority != nullptr && code != nullptr) d.authority = std::string(authority) + ":" + code;

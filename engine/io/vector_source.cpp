@@ -8,6 +8,7 @@
 #include <ogrsf_frmts.h>
 
 #include "core/error.hpp"
+#include "core/utf8.hpp"
 #include "io/file_output.hpp"
 #include "io/gdal_errors.hpp"
 
@@ -29,7 +30,24 @@ struct dataset_closer {
   void operator()(GDALDataset* ds) const noexcept { GDALClose(ds); }
 };
 
-std::string in_quotes(const std::string& s) { return "'" + s + "'"; }
+// A name in quotes for a message, each byte that is not part of well-formed UTF-8 shown as
+// \xNN: a message is UTF-8, and the escape shows the user which bytes are wrong.
+std::string in_quotes(const std::string& s) {
+  std::string out = "'";
+  for (std::size_t i = 0; i < s.size();) {
+    const std::size_t n = utf8_sequence_length(s, i);
+    if (n == 0) {
+      static const char hex[] = "0123456789ABCDEF";
+      const auto byte = static_cast<unsigned char>(s[i]);
+      out += std::string("\\x") + hex[byte >> 4] + hex[byte & 0xF];
+      ++i;
+    } else {
+      out.append(s, i, n);
+      i += n;
+    }
+  }
+  return out + "'";
+}
 
 bool is_polygonal_or_unknown(OGRwkbGeometryType type) {
   switch (wkbFlatten(type)) {
@@ -91,6 +109,11 @@ vector_layer read_vector_layer(const std::string& role, const request::vector_so
   out.role = role;
   out.path = source.path;
   out.layer = layer->GetName();
+  // The layer's name goes into the report (JSON) and the result's run table, which hold UTF-8
+  // only: a name in another encoding is refused here, before anything is written.
+  if (!is_utf8(out.layer))
+    throw error(status::input_invalid, file_what + ": its layer name " + in_quotes(out.layer) +
+                                           " is not UTF-8 (rename the layer, e.g. with ogr2ogr -nln, or give the encoding GDAL should read it in)");
   out.driver = ds->GetDriver() != nullptr ? ds->GetDriver()->GetDescription() : "";
   const std::string what = role + " layer " + in_quotes(out.layer) + " of " + in_quotes(source.path);
   const OGRwkbGeometryType declared = layer->GetGeomType();

@@ -14,6 +14,7 @@
 #include <sqlite3.h>
 
 #include "core/error.hpp"
+#include "core/utf8.hpp"
 #include "core/stage_clock.hpp"
 #include "core/version.hpp"
 #include "geom/geos.hpp"
@@ -207,6 +208,19 @@ std::vector<eps_result> eps_results(const request::run_request& request, const s
     out.push_back(std::move(r));
   }
   return out;
+}
+
+}  // namespace
+
+namespace {
+
+// The report as the text a run returns, with its warnings and GDAL's. GDAL's messages may
+// quote bytes of an input that are not UTF-8: those are replaced (U+FFFD), as JSON holds
+// nothing else.
+std::string finished_report(json& report, const json& warnings, const io::gdal_error_capture& gdal_errors) {
+  report["warnings"] = warnings;
+  for (const auto& w : gdal_errors.warnings()) report["warnings"].push_back("GDAL: " + as_utf8(w));
+  return report.dump(2);
 }
 
 }  // namespace
@@ -466,7 +480,6 @@ std::string execute(const std::string& request_json, const progress& progress) {
     // The last progress call comes before the rename: a cancel there still leaves nothing,
     // and once the outputs are published no callback can ask to take them back.
     progress.report(1.0, "done");
-    published.publish();
     if (results.size() == 1) {
       report = std::move(per_eps[0]);
     } else {
@@ -478,12 +491,15 @@ std::string execute(const std::string& request_json, const progress& progress) {
         report["results"].push_back(std::move(entry));
       }
     }
-  } else {
-    progress.report(1.0, "done");
+    // The report is complete text before anything is published: nothing that can still fail
+    // (a name that is not UTF-8 reaching JSON) comes after the rename, so an error never
+    // leaves an output behind.
+    const std::string text = finished_report(report, warnings, gdal_errors);
+    published.publish();
+    return text;
   }
-  report["warnings"] = warnings;
-  for (const auto& w : gdal_errors.warnings()) report["warnings"].push_back("GDAL: " + w);
-  return report.dump(2);
+  progress.report(1.0, "done");
+  return finished_report(report, warnings, gdal_errors);
 }
 
 }  // namespace urbandict::run

@@ -871,3 +871,22 @@ TEST_F(Cli, ATamperedResultIsNamedByTableRowAndField) {
   EXPECT_NE(field.err.find("field 'max_error_m': 'abc' is not a number"), std::string::npos) << field.err;
 }
 
+// A layer name in another encoding than UTF-8 (here Latin-1 "café") is refused, naming the file
+// and the name with its bad byte escaped, and the run leaves no output: the report was
+// "internal error: [json.exception...]" after the GeoPackage was already published.
+TEST_F(Cli, ANameThatIsNotUtf8IsRefusedAndLeavesNoOutput) {
+  const std::string latin1 = dir + "/latin1.gpkg";
+  ASSERT_EQ(run_command("ogr2ogr -q -f GPKG " + shell_quote(latin1) + " " + shell_quote(sample_data("tenerife.gpkg")) +
+                        " parcels -nln \"$(printf 'caf\\351')\"").exit_code, 0);
+  const std::string out_dir = dir + "/out";
+  fs::create_directory(out_dir);
+  for (const std::string& command : {"inspect -q --parcels " + shell_quote(latin1),
+                                    "build -q --parcels " + shell_quote(latin1) + " --eps 1 -o " + shell_quote(out_dir + "/x.gpkg") +
+                                        " --html " + shell_quote(out_dir + "/x.html")}) {
+    const auto r = bounded(command);
+    EXPECT_EQ(r.exit_code, 1) << command << "\n" << r.err;
+    EXPECT_NE(r.err.find("parcels source '" + latin1 + "': its layer name 'caf\\xE9' is not UTF-8"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+  }
+  EXPECT_TRUE(fs::is_empty(out_dir)) << "an output was left behind";
+}
