@@ -215,7 +215,7 @@ export_crs choose_export_crs(const std::string& layer_wkt, geom::point centre) {
   const int zone = std::clamp(static_cast<int>(std::floor((c.x + 180.0) / 6.0)) + 1, 1, 60);
   const int epsg = (c.y >= 0 ? 32600 : 32700) + zone;
   OGRSpatialReference utm;
-  if (utm.importFromEPSG(epsg) != OGRERR_NONE) throw error(status::internal, "PROJ does not know EPSG:" + std::to_string(epsg));
+  if (utm.importFromEPSG(epsg) != OGRERR_NONE) throw error(status::input_open, "PROJ does not know EPSG:" + std::to_string(epsg) + ": its database (proj.db) is missing or incomplete; check PROJ_DATA");
   chosen.wkt = wkt_of(utm);
   chosen.name = utm.GetName() ? utm.GetName() : "";
   chosen.authority = "EPSG:" + std::to_string(epsg);

@@ -45,7 +45,8 @@ std::vector<std::array<geom::point, 3>> triangles_of(const geom::geos_context& g
   }
   const auto shape = reconstruct::local_geometry(geos, {polygon});
   const auto tin = shape ? geom::own(geos, GEOSConstrainedDelaunayTriangulation_r(geos.handle(), shape.get())) : geom::geometry_ptr(nullptr, {geos.handle()});
-  if (!tin) throw error(status::internal, "word " + std::to_string(word_id) + ": GEOS cannot triangulate a building's footprint: " + geos.last_error());
+  // The footprint comes from the result: one GEOS cannot triangulate is the data's, not a bug.
+  if (!tin) throw error(status::input_invalid, "word " + std::to_string(word_id) + ": GEOS cannot triangulate a building's footprint: " + geos.last_error());
   std::vector<std::array<geom::point, 3>> out;
   const int n = GEOSGetNumGeometries_r(geos.handle(), tin.get());
   for (int i = 0; i < n; ++i) {

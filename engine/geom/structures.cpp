@@ -300,7 +300,8 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
         for (std::size_t p : members) parts.push_back(GEOSGeom_clone_r(h, parcel_list[p].geometry.get()));
         geometry_ptr collection = own(geos, GEOSGeom_createCollection_r(h, GEOS_GEOMETRYCOLLECTION, parts.data(), static_cast<unsigned>(parts.size())));
         geometry_ptr merged = own(geos, GEOSUnaryUnion_r(h, collection.get()));
-        if (!merged) throw error(status::internal, "GEOS could not join parcels " + std::to_string(s.source_fid) + "...: " + geos.last_error());
+        // The parcels are the user's: a union GEOS cannot form is theirs to see, not a bug.
+        if (!merged) throw error(status::input_invalid, "GEOS could not join parcels " + std::to_string(s.source_fid) + "...: " + geos.last_error());
         s.geometry = as_multipolygon(geos, std::move(merged));
       }
       footing f{members.size() == 1 ? &parcel_list[root] : nullptr, {}};

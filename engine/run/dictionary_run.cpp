@@ -179,7 +179,8 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
       instance_shapes& out = shapes[s];
       out.fit = reconstruct::measure_fit(w->geos, structures[s].shape, placed);
       out.wkb = reconstruct::layer_wkb(w->geos, w->frame, placed, structures[s].origin_lonlat);
-      if (out.wkb.empty()) throw error(status::internal, "structure " + std::to_string(structures[s].id) + ": PROJ could not take its instance back into the layer's CRS");
+      // An instance placed beyond where the layer's CRS is defined: the data's, not a bug.
+      if (out.wkb.empty()) throw error(status::input_invalid, "structure " + std::to_string(structures[s].id) + ": PROJ could not take its instance back into the layer's CRS");
       out.bytes_before = geometry_bytes(w->geos, structures[s].geometry.get());
       for (const auto& building : structures[r].building_shapes)
         out.building_wkb.push_back(reconstruct::layer_wkb(w->geos, w->frame, reconstruct::place(building, at), structures[s].origin_lonlat));

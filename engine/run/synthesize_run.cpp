@@ -187,7 +187,7 @@ json synthesize_city(const json& parameters, const style& source, const geom::as
     for (std::size_t b = 0; b < c.buildings.size(); ++b) {
       auto bw = reconstruct::layer_wkb(geos, frame, c.buildings[b], s.origin_lonlat);
       if (bw.empty())
-        throw error(status::internal, "parcel " + std::to_string(s.source_fid) + ": PROJ could not take a placed building back into the layer's CRS");
+        throw error(status::input_invalid, "parcel " + std::to_string(s.source_fid) + ": PROJ could not take a placed building back into the layer's CRS (placed beyond where it is defined)");
       building_rows.push_back({{s.source_fid, w.word_id, w.building_fids[b], optional_field(w.height_m)}, std::move(bw)});
       ++placed;
     }

@@ -43,6 +43,13 @@ void register_gdal_drivers() {
   std::call_once(once, [] { GDALAllRegister(); });
 }
 
+// Every error a user can cause is an urbandict::error with its own status and message; what
+// reaches here otherwise (a C++ exception, status::internal) is a bug in urbandict, and the
+// message says so, so the user reports it rather than hunting for a mistake of theirs.
+const std::string bug_report =
+    "internal error, a bug in urbandict: please report it at the project's issue tracker, with the command, its "
+    "version (urbandict --version) and the input if you can: ";
+
 void remember(ud_context* ctx, int code, const char* message) {
   if (ctx == nullptr) return;
   ctx->code = code;
@@ -60,16 +67,21 @@ int guarded(ud_context* ctx, Fn&& fn) noexcept {
     remember(ctx, UD_OK, "");
     return UD_OK;
   } catch (const urbandict::error& e) {
+    // status::internal is reserved for what no input can cause: it is worded as a bug.
+    if (e.code() == status::internal) {
+      remember(ctx, UD_ERROR, (bug_report + e.what()).c_str());
+      return UD_ERROR;
+    }
     remember(ctx, static_cast<int>(e.code()), e.what());
     return static_cast<int>(e.code());
   } catch (const std::bad_alloc&) {
     remember(ctx, UD_NOMEM, "out of memory");
     return UD_NOMEM;
   } catch (const std::exception& e) {
-    remember(ctx, UD_ERROR, (std::string("internal error: ") + e.what()).c_str());
+    remember(ctx, UD_ERROR, (bug_report + e.what()).c_str());
     return UD_ERROR;
   } catch (...) {
-    remember(ctx, UD_ERROR, "internal error: unknown exception");
+    remember(ctx, UD_ERROR, (bug_report + "an unknown exception").c_str());
     return UD_ERROR;
   }
 }

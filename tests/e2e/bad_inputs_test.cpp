@@ -188,6 +188,8 @@ TEST_P(BadInput, ThroughTheCli) {
   if (expected_exit != 0) {
     const std::string says = c.value("cli_says", c.value("says", ""));
     EXPECT_NE(r.err.find(expand(says, out_dir)), std::string::npos) << "expected the message to say: " << says << "\nit said: " << shortened(r.err);
+    // Bad input is the user's to fix: never worded as a bug of urbandict.
+    EXPECT_EQ(r.err.find("internal error"), std::string::npos) << shortened(r.err);
   } else if (r.exit_code == 0 && std::find(argv.begin(), argv.end(), "--json") != argv.end()) {
     check_report(c, json::parse(r.out));
   }
@@ -226,6 +228,7 @@ TEST_P(BadInput, ThroughTheCApi) {
     EXPECT_EQ(report, nullptr) << "no report on failure";
     EXPECT_NE(message.find(expand(c["says"], out_dir)), std::string::npos) << "expected: " << c["says"] << "\ngot: " << shortened(message);
     EXPECT_LT(message.size(), 4096u) << "the message must stay readable, not echo a 10 MB value";
+    EXPECT_NE(status, UD_ERROR) << "bad input reported as a bug of urbandict: " << shortened(message);
   }
   ud_free(status == UD_OK ? report : nullptr);
   ud_context_free(ctx);
