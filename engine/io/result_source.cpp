@@ -32,7 +32,7 @@ public:
     m_layer = ds.GetLayerByName(name.c_str());
     if (m_layer == nullptr)
       throw error(status::input_invalid, "'" + path + "' is not a urbandict result: it has no layer '" + name + "' (write one with urbandict build)");
-    check_numbers(ds, path);
+    check_numeric_fields(ds, path, name);
   }
 
   int field(const char* name) const {
@@ -56,48 +56,6 @@ public:
 
   OGRLayer& layer() { return *m_layer; }
   const std::string& what() const { return m_what; }
-
-private:
-  // SQLite keeps any value in any column, and OGR reads a text in a numeric column as 0: a
-  // result changed after urbandict wrote it would be read as numbers it never held. So every
-  // numeric field of the layer is checked to hold numbers (or null) only, and the first value
-  // that does not is named by table, row and field. Results are GeoPackages, so the SQL is
-  // SQLite's own.
-  void check_numbers(GDALDataset& ds, const std::string& path) {
-    OGRFeatureDefn* defn = m_layer->GetLayerDefn();
-    std::string columns, condition;
-    std::vector<std::string> names;
-    for (int i = 0; i < defn->GetFieldCount(); ++i) {
-      const OGRFieldType type = defn->GetFieldDefn(i)->GetType();
-      if (type != OFTInteger && type != OFTInteger64 && type != OFTReal) continue;
-      const std::string name = defn->GetFieldDefn(i)->GetNameRef();
-      const std::string column = "\"" + name + "\"";
-      const std::string allowed = type == OFTReal ? "('real', 'integer', 'null')" : "('integer', 'null')";
-      const std::string k = std::to_string(names.size());
-      columns += ", (typeof(" + column + ") NOT IN " + allowed + ") AS bad_" + k + ", quote(" + column + ") AS text_" + k;
-      condition += std::string(condition.empty() ? "" : " OR ") + "typeof(" + column + ") NOT IN " + allowed;
-      names.push_back(name);
-    }
-    if (names.empty()) return;
-    const char* fid = m_layer->GetFIDColumn();
-    const std::string fid_column = fid != nullptr && *fid != '\0' ? std::string(fid) : "rowid";
-    // Every column aliased, so OGR takes none of them as the FID of its result set.
-    const std::string sql = "SELECT CAST(\"" + fid_column + "\" AS TEXT) AS row_id" + columns + " FROM \"" + m_name + "\" WHERE " + condition + " LIMIT 1";
-    OGRLayer* found = ds.ExecuteSQL(sql.c_str(), nullptr, "NATIVE");
-    if (found == nullptr) return;  // not SQLite underneath: the readers' own checks apply
-    std::unique_ptr<OGRFeature> row(found->GetNextFeature());
-    std::string message;
-    if (row) {
-      for (std::size_t k = 0; k < names.size() && message.empty(); ++k)
-        if (row->GetFieldAsInteger(("bad_" + std::to_string(k)).c_str()) != 0)
-          message = "result '" + path + "', table '" + m_name + "', row " + row->GetFieldAsString("row_id") + ", field '" + names[k] + "': " +
-                    as_utf8(row->GetFieldAsString(("text_" + std::to_string(k)).c_str())) + " is not a number (the file was changed after urbandict wrote it)";
-    }
-    ds.ReleaseResultSet(found);
-    if (!message.empty()) throw error(status::input_invalid, message);
-  }
-
-public:
 
 private:
   std::string m_name, m_what;
@@ -129,6 +87,54 @@ std::string crs_wkt_of(OGRLayer& layer) {
 }
 
 }  // namespace
+
+// SQLite keeps any value in any column, and OGR reads a text in a numeric column as 0: a
+// result changed after urbandict wrote it would be read as numbers it never held. So every
+// numeric field of the layer is checked to hold numbers (or null) only, and the first value
+// that does not is named by table, row and field. Results are GeoPackages, so the SQL is
+// SQLite's own.
+void check_numeric_fields(GDALDataset& ds, const std::string& path, const std::string& table) {
+  OGRLayer* layer = ds.GetLayerByName(table.c_str());
+  if (layer == nullptr) return;
+  // An SQL identifier, its quotes doubled: a changed file may name a table or field anyhow.
+  const auto quoted = [](const std::string& name) {
+    std::string out = "\"";
+    for (const char c : name) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+    return out + "\"";
+  };
+  OGRFeatureDefn* defn = layer->GetLayerDefn();
+  std::string columns, condition;
+  std::vector<std::string> names;
+  for (int i = 0; i < defn->GetFieldCount(); ++i) {
+    const OGRFieldType type = defn->GetFieldDefn(i)->GetType();
+    if (type != OFTInteger && type != OFTInteger64 && type != OFTReal) continue;
+    const std::string name = defn->GetFieldDefn(i)->GetNameRef();
+    const std::string column = quoted(name);
+    const std::string allowed = type == OFTReal ? "('real', 'integer', 'null')" : "('integer', 'null')";
+    const std::string k = std::to_string(names.size());
+    columns += ", (typeof(" + column + ") NOT IN " + allowed + ") AS bad_" + k + ", quote(" + column + ") AS text_" + k;
+    condition += std::string(condition.empty() ? "" : " OR ") + "typeof(" + column + ") NOT IN " + allowed;
+    names.push_back(name);
+  }
+  if (names.empty()) return;
+  const char* fid = layer->GetFIDColumn();
+  const std::string fid_column = fid != nullptr && *fid != '\0' ? std::string(fid) : "rowid";
+  // Every column aliased, so OGR takes none of them as the FID of its result set.
+  const std::string sql = "SELECT CAST(" + quoted(fid_column) + " AS TEXT) AS row_id" + columns + " FROM " + quoted(table) + " WHERE " + condition + " LIMIT 1";
+  OGRLayer* found = ds.ExecuteSQL(sql.c_str(), nullptr, "NATIVE");
+  if (found == nullptr) return;  // not SQLite underneath: the readers' own checks apply
+  std::unique_ptr<OGRFeature> row(found->GetNextFeature());
+  std::string message;
+  if (row) {
+    for (std::size_t k = 0; k < names.size() && message.empty(); ++k)
+      if (row->GetFieldAsInteger(("bad_" + std::to_string(k)).c_str()) != 0)
+        message = "result '" + path + "', table '" + table + "', row " + row->GetFieldAsString("row_id") + ", field '" + names[k] + "': " +
+                  as_utf8(row->GetFieldAsString(("text_" + std::to_string(k)).c_str())) + " is not a number (the file was changed after urbandict wrote it)";
+  }
+  ds.ReleaseResultSet(found);
+  if (!message.empty()) throw error(status::input_invalid, message);
+}
+
 
 std::optional<std::int64_t> run_count(const std::string& text) {
   if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos) return std::nullopt;

@@ -11,6 +11,8 @@
 
 #include <nlohmann/json.hpp>
 
+class GDALDataset;
+
 namespace urbandict::io {
 
 using wkb_bytes = std::vector<unsigned char>;  // empty: no geometry
@@ -95,6 +97,12 @@ struct result_dataset {
 // if it cannot be opened, status::input_invalid naming the file, the layer and the field when it
 // is not a urbandict result (a layer, a field or the run table's request missing or unreadable).
 result_dataset read_result(const std::string& path);
+
+// Throws urbandict::error(status::input_invalid) naming the table, row and field of the first
+// value in a numeric field of `layer` that is not a number (or null): SQLite keeps a text in
+// any column, and OGR reads it as 0. read_result checks every layer it reads; an export that
+// copies layers checks them all. A layer that is not there is not checked.
+void check_numeric_fields(GDALDataset& ds, const std::string& path, const std::string& layer);
 
 // The run table's numeric rows as read_result checks them: a count ("count.*") is a whole
 // number of decimal digits that fits in 64 bits; the eps ("metric.eps") a finite positive

@@ -869,6 +869,15 @@ TEST_F(Cli, ATamperedResultIsNamedByTableRowAndField) {
   EXPECT_NE(eps.err.find("('metric.eps'), field 'value': 'abc' is not a positive number"), std::string::npos) << eps.err;
   const auto field = bounded("report -q --result " + shell_quote(dir + "/field_text.gpkg") + " --html " + shell_quote(dir + "/x.html"));
   EXPECT_NE(field.err.find("field 'max_error_m': 'abc' is not a number"), std::string::npos) << field.err;
+  // An export copies the layers: the text is named, not copied as the 0 OGR reads it as.
+  for (const std::string& format : {std::string("geojson"), std::string("gpkg")}) {
+    const std::string to = dir + "/export." + format;
+    const auto e = bounded("export -q --result " + shell_quote(dir + "/field_text.gpkg") + " --format " + format + " -o " + shell_quote(to));
+    EXPECT_EQ(e.exit_code, 1) << format << "\n" << e.err;
+    EXPECT_NE(e.err.find("table 'dictionary', row "), std::string::npos) << format << "\n" << e.err;
+    EXPECT_NE(e.err.find("field 'max_error_m': 'abc' is not a number"), std::string::npos) << format << "\n" << e.err;
+    EXPECT_FALSE(fs::exists(to)) << format;
+  }
 }
 
 // A layer name in another encoding than UTF-8 (here Latin-1 "café") is refused, naming the file
