@@ -5,7 +5,9 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <map>
 #include <memory>
 
 #include <cpl_conv.h>
@@ -236,11 +238,38 @@ void write_relations(const std::string& path, const std::string& target, const s
 // QGIS's layer_styles table, as QGIS 3.22 creates it (same columns, types and widths), one
 // default row per styled layer. Keyed by table and geometry column, as QGIS looks a layer's
 // default up; update_time is fixed, like gpkg_contents' dates, so the bytes stay the same.
-void write_styles(GDALDataset& ds, const std::vector<std::string>& layers, const std::string& target) {
+// The facts of the result that layer `name`'s style asks for (styles.json's categories or
+// graduated), read back from the layers written: the categorised field's values by count, the
+// most used first (ties by value, so a result always gets the same classes), or the graduated
+// field's range. A layer not written counts as empty.
+style_facts facts_for(GDALDataset& ds, const std::string& name) {
+  style_facts facts;
+  const facts_wanted wanted = wanted_facts(name);
+  if (wanted.field.empty()) return facts;
+  OGRLayer* layer = ds.GetLayerByName(wanted.counted_in.c_str());
+  if (layer == nullptr) return facts;
+  const int field = layer->GetLayerDefn()->GetFieldIndex(wanted.field.c_str());
+  if (field < 0) throw error(status::internal, "style of layer '" + name + "': layer '" + wanted.counted_in + "' has no field '" + wanted.field + "'");
+  std::map<std::int64_t, std::int64_t> counts;
+  layer->ResetReading();
+  for (auto& feature : *layer)
+    if (feature->IsFieldSetAndNotNull(field)) ++counts[feature->GetFieldAsInteger64(field)];
+  if (counts.empty()) return facts;
+  if (wanted.range) {
+    facts.range = std::pair{counts.begin()->first, counts.rbegin()->first};
+    return facts;
+  }
+  facts.counts.assign(counts.begin(), counts.end());
+  std::stable_sort(facts.counts.begin(), facts.counts.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+  return facts;
+}
+
+// Returns the styles written, by layer.
+std::vector<std::pair<std::string, layer_style>> write_styles(GDALDataset& ds, const std::vector<std::string>& layers, const std::string& target) {
   std::vector<std::pair<std::string, layer_style>> styled;
   for (const auto& name : layers)
-    if (auto style = default_style(name)) styled.emplace_back(name, std::move(*style));
-  if (styled.empty()) return;
+    if (auto style = default_style(name, facts_for(ds, name))) styled.emplace_back(name, std::move(*style));
+  if (styled.empty()) return styled;
   gdal_error_capture gdal_errors;
   CPLStringList options;
   options.AddString("FID=id");
@@ -287,6 +316,7 @@ void write_styles(GDALDataset& ds, const std::vector<std::string>& layers, const
     }
   }
   if (ds.CommitTransaction() != OGRERR_NONE) throw error(status::output, "cannot write the layer styles to '" + target + "'" + gdal_says(gdal_errors));
+  return styled;
 }
 
 }  // namespace

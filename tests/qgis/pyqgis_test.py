@@ -23,12 +23,16 @@ os.environ.update(qs.qgis_environment(_home))
 
 from qgis.core import (  # noqa: E402
     QgsApplication,
+    QgsCategorizedSymbolRenderer,
+    QgsDefaultVectorLayerLegend,
     QgsExpression,
+    QgsGraduatedSymbolRenderer,
     QgsLayerTreeLayer,
     QgsProcessingContext,
     QgsProcessingException,
     QgsProcessingFeedback,
     QgsProject,
+    QgsRenderContext,
     QgsSingleSymbolRenderer,
     QgsSymbolLayer,
     QgsSymbolLayerUtils,
@@ -156,8 +160,10 @@ class ProviderTest(unittest.TestCase):
         self.assertIsInstance(structures, QgsSingleSymbolRenderer)
         self.assertEqual(structures.symbol().color().name(), "#f1e6d2")
         self.assertEqual(loaded["rejected"].renderer().symbol().color().name(), "#d7301f")
-        for name in ("dictionary", "instances", "instance_buildings", "clusters"):
+        for name in ("instance_buildings", "clusters"):
             self.assertEqual(colour_expression(loaded[name]).split("(")[0], "color_hsva", name)
+        for name in ("dictionary", "instances"):
+            self.assertIsInstance(loaded[name].renderer(), QgsCategorizedSymbolRenderer, name)
         del loaded, queued, structures
         context = None
 
@@ -207,10 +213,6 @@ class ProviderTest(unittest.TestCase):
             expected = {
                 "structures": ("#f1e6d2", "#8c7b63", ""),
                 "rejected": ("#d7301f", "#d7301f", ""),
-                "dictionary": ("#fdae61", "#000000",
-                               'color_hsva(floor("word_id" * 137.508) % 360, 59, 82, 255)'),
-                "instances": ("#abd9e9", "#4d4d4d",
-                              'color_hsva(floor("word_id" * 137.508) % 360, 59, 82, 170)'),
                 "instance_buildings": ("#636363", "#252525",
                                        'color_hsva(floor("word_id" * 137.508) % 360, 59, 82, 255)'),
                 "clusters": ("#bcbddc", "#3f007d",
@@ -234,11 +236,59 @@ class ProviderTest(unittest.TestCase):
                             str(key))).evaluate())
                     self.assertEqual(colour.hue(), int(key * 137.508) % 360, (extension, name))
                 del renderer, fill_layer
-            # The acquisition sites: reds by rank, the darkest to survey first.
-            sites = self.layer("%s|layername=acquisition_sites" % out, "acquisition_sites")
-            self.assertEqual(colour_expression(sites),
-                             "ramp_color('YlOrRd', 1 - (\"rank\" - 1) / max(1, maximum(\"rank\") - 1))")
-            del sites
+            self.check_legends(out, extension)
+
+    def check_legends(self, out, extension):
+        """The words most used in this result have a class and a legend entry each, "other
+        words" last; the dictionary is labelled by word_id; the sites are graduated by rank."""
+        instances = self.layer("%s|layername=instances" % out, "instances")
+        uses = {}
+        for feature in instances.getFeatures():
+            uses[feature["word_id"]] = uses.get(feature["word_id"], 0) + 1
+        top = sorted(uses, key=lambda w: (-uses[w], w))[:12]
+        self.assertGreater(len(uses), 12, "bubenec has more words than classes: 'other words' is used")
+        for name in ("dictionary", "instances"):
+            layer = self.layer("%s|layername=%s" % (out, name), name)
+            renderer = layer.renderer()
+            self.assertIsInstance(renderer, QgsCategorizedSymbolRenderer, (extension, name))
+            self.assertEqual(renderer.classAttribute(), "word_id")
+            self.assertEqual([c.value() for c in renderer.categories()], [str(w) for w in top] + [""])
+            legend = QgsDefaultVectorLayerLegend(layer).createLayerTreeModelLegendNodes(QgsLayerTreeLayer(layer))
+            labels = [n.data(0) for n in legend]
+            self.assertEqual(labels, ["word %d" % w for w in top] + ["other words"], (extension, name))
+            # A word outside the top 12 is drawn with the "other words" symbol, not left out.
+            context = QgsRenderContext()
+            renderer.startRender(context, layer.fields())
+            rare = next(f for f in layer.getFeatures() if f["word_id"] not in top)
+            common = next(f for f in layer.getFeatures() if f["word_id"] == top[0])
+            self.assertEqual(renderer.symbolForFeature(rare, context).color().name(), "#bdbdbd")
+            # The golden-angle colour of the word, as in every layer and in the HTML report.
+            word_colour = QgsSymbolLayerUtils.decodeColor(QgsExpression(
+                "color_hsva(%d, 59, 82, 255)" % (int(top[0] * 137.508) % 360)).evaluate())
+            self.assertEqual(renderer.symbolForFeature(common, context).color().name(), word_colour.name())
+            renderer.stopRender(context)
+            self.assertEqual(layer.labelsEnabled(), name == "dictionary", (extension, name))
+            if name == "dictionary":
+                self.assertEqual(layer.labeling().settings().fieldName, "word_id")
+            del renderer, legend, layer
+        # The acquisition sites: reds by rank, the darkest (rank 1) to survey first.
+        sites = self.layer("%s|layername=acquisition_sites" % out, "acquisition_sites")
+        renderer = sites.renderer()
+        self.assertIsInstance(renderer, QgsGraduatedSymbolRenderer, extension)
+        self.assertEqual(renderer.classAttribute(), "rank")
+        ranks = [f["rank"] for f in sites.getFeatures()]
+        ranges = renderer.ranges()
+        self.assertEqual(len(ranges), min(5, max(ranks) - min(ranks) + 1))
+        self.assertTrue(ranges[0].label().startswith("rank 1"), ranges[0].label())
+        # Every site falls in exactly one class.
+        for rank in ranks:
+            self.assertEqual(sum(1 for r in ranges if r.lowerValue() < rank < r.upperValue()), 1, rank)
+        self.assertEqual(ranges[0].symbol().color().name(), "#bd0026")
+        self.assertLess(ranges[0].lowerValue(), min(ranks))
+        self.assertGreater(ranges[-1].upperValue(), max(ranks))
+        legend = QgsDefaultVectorLayerLegend(sites).createLayerTreeModelLegendNodes(QgsLayerTreeLayer(sites))
+        self.assertEqual(len(legend), len(ranges))
+        del renderer, ranges, legend, sites, instances
 
     def test_exported_layers_keep_the_default_style(self):
         # A GeoPackage export carries the layer_styles rows; a Shapefile or GeoJSON the .qml
@@ -249,7 +299,8 @@ class ProviderTest(unittest.TestCase):
         processing.run("urbandict:build", {"PARCELS": copy + "|layername=plots",
                                            "BUILDINGS": copy + "|layername=buildings",
                                            "EPS": 1.0, "OUTPUT": result})
-        word_colour = 'color_hsva(floor("word_id" * 137.508) % 360, 59, 82, 255)'
+        words = self.layer(result + "|layername=dictionary", "words")
+        classes = [c.value() for c in words.renderer().categories()]
         for format_, target, uri in (("gpkg", "words.gpkg", "words.gpkg|layername=dictionary"),
                                      ("shapefile", "words_shp.shp", "words_shp.shp"),
                                      # a stem of its own: the Shapefile's words_shp.qml is not
@@ -259,7 +310,8 @@ class ProviderTest(unittest.TestCase):
                                                       "EXPORT_OUTPUT": os.path.join(self.dir, target)})
             self.assertEqual(out["EXPORT_OUTPUT"], os.path.join(self.dir, target))
             layer = self.layer(os.path.join(self.dir, uri), "dictionary")
-            self.assertEqual(colour_expression(layer), word_colour, format_)
+            self.assertIsInstance(layer.renderer(), QgsCategorizedSymbolRenderer, format_)
+            self.assertEqual([c.value() for c in layer.renderer().categories()], classes, format_)
             self.assertEqual(layer.featureCount(), self.layer(result + "|layername=dictionary", "words").featureCount())
 
     def test_temporary_exports_in_every_format(self):

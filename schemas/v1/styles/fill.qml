@@ -1,11 +1,13 @@
 <!DOCTYPE qgis PUBLIC 'http://mrcc.com/qgis.dtd' 'SYSTEM'>
 <!-- urbandict's default style of a polygon layer: one fill symbol, its colour optionally an
      expression (per word or per cluster). Written into the output's layer_styles table with
-     the placeholders filled from styles.json. Symbology only: fields and forms keep QGIS's. -->
+     the placeholders filled from styles.json. A layer that styles.json categorises or
+     graduates gets its renderer-v2 replaced by one built from this symbol (layer_styles.cpp),
+     one symbol per class. Symbology and labels only: fields and forms keep QGIS's. -->
 <qgis version="3.22.16-Białowieża" styleCategories="Symbology">
  <renderer-v2 type="singleSymbol" symbollevels="0" forceraster="0" enableorderby="0" referencescale="-1">
   <symbols>
-   <symbol name="0" type="fill" alpha="1" clip_to_extent="1" force_rhr="0">
+   <symbol name="{{symbol_name}}" type="fill" alpha="1" clip_to_extent="1" force_rhr="0">
     <data_defined_properties>
      <Option type="Map">
       <Option name="name" type="QString" value=""/>

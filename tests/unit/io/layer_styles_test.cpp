@@ -83,13 +83,74 @@ TEST(LayerStyles, OneDefaultPerStyledLayerInGeoPackageAndSpatiaLite) {
       // QGIS looks a layer's default up by table and geometry column, as the driver names it.
       EXPECT_EQ(row.geometry_column, geometry_column) << file;
       EXPECT_EQ(row.qml.find("{{"), std::string::npos) << "a placeholder left in the QML of " << name;
-      EXPECT_NE(row.qml.find("type=\"singleSymbol\""), std::string::npos);
       EXPECT_NE(row.sld.find("<se:Name>" + std::string(name) + "</se:Name>"), std::string::npos);
     }
-    EXPECT_NE(rows.at("dictionary").qml.find("color_hsva(floor(&quot;word_id&quot; * 137.508) % 360, 59, 82, 255)"), std::string::npos);
+    EXPECT_NE(rows.at("structures").qml.find("type=\"singleSymbol\""), std::string::npos);
+    EXPECT_NE(rows.at("dictionary").qml.find("type=\"categorizedSymbol\""), std::string::npos);
     EXPECT_NE(rows.at("structures").qml.find("value=\"241,230,210,255\""), std::string::npos);
     EXPECT_NE(rows.at("structures").qml.find("<Option name=\"active\" type=\"bool\" value=\"false\"/>"), std::string::npos);
   }
+}
+
+// The values of attribute `name` of every element `element` of `qml`, in document order.
+std::vector<std::string> attribute_values(const std::string& qml, const std::string& element, const std::string& name) {
+  std::vector<std::string> values;
+  for (std::size_t at = qml.find("<" + element + " "); at != std::string::npos; at = qml.find("<" + element + " ", at + 1)) {
+    const std::size_t end = qml.find('>', at);
+    const std::size_t key = qml.find(" " + name + "=\"", at);
+    if (key == std::string::npos || key > end) continue;
+    const std::size_t open = key + name.size() + 3;
+    values.push_back(qml.substr(open, qml.find('"', open) - open));
+  }
+  return values;
+}
+
+TEST(LayerStyles, WordsAreCategorisedByUseAndSitesGraduatedByRankPerResult) {
+  // 14 words, word w used by 20 - w instances: the 12 most used get a class each, the most
+  // used first, then "other words"; the dictionary is labelled by word_id. Ranks 1..7 fall in
+  // 5 classes of equal width, the darkest first.
+  const std::string path = test::scratch_dir("styles-classes") + "/out.gpkg";
+  {
+    io::output_dataset out(path, false, {}, utm_33n);
+    std::vector<io::output_row> instances, words, sites;
+    for (std::int64_t w = 1; w <= 14; ++w) {
+      words.push_back({{w}, square_wkb()});
+      for (std::int64_t i = 0; i < 20 - w; ++i) instances.push_back({{std::int64_t{1}, std::int64_t{1}, std::monostate{}, w}, square_wkb()});
+    }
+    for (std::int64_t rank = 1; rank <= 7; ++rank) sites.push_back({{rank}, square_wkb()});
+    out.write_layer("dictionary", words);
+    out.write_layer("instances", instances);
+    out.write_layer("acquisition_sites", sites);
+    out.commit();
+  }
+  const auto rows = stored_styles(path);
+  std::vector<std::string> expected;
+  for (int w = 1; w <= 12; ++w) expected.push_back(std::to_string(w));
+  expected.push_back("");
+  for (const char* name : {"dictionary", "instances"}) {
+    const std::string& qml = rows.at(name).qml;
+    EXPECT_NE(qml.find("<renderer-v2 type=\"categorizedSymbol\" attr=\"word_id\""), std::string::npos) << name;
+    EXPECT_EQ(attribute_values(qml, "category", "value"), expected) << name;
+    const auto labels = attribute_values(qml, "category", "label");
+    ASSERT_EQ(labels.size(), 13u);
+    EXPECT_EQ(labels.front(), "word 1");
+    EXPECT_EQ(labels.back(), "other words");
+    EXPECT_EQ(attribute_values(qml, "symbol", "name").size(), 13u) << "one symbol per class";
+    EXPECT_EQ(qml.find("{{"), std::string::npos);
+  }
+  // The word's class has the word's golden-angle colour (#56d179 for word 1), at the layer's alpha.
+  EXPECT_NE(rows.at("dictionary").qml.find("value=\"86,209,121,255\""), std::string::npos);
+  EXPECT_NE(rows.at("instances").qml.find("value=\"86,209,121,170\""), std::string::npos);
+  EXPECT_NE(rows.at("dictionary").qml.find("labelsEnabled=\"1\""), std::string::npos);
+  EXPECT_NE(rows.at("dictionary").qml.find("<text-style fieldName=\"word_id\""), std::string::npos);
+  EXPECT_EQ(rows.at("instances").qml.find("<labeling"), std::string::npos) << "thousands of instances are not labelled";
+  const std::string& sites = rows.at("acquisition_sites").qml;
+  EXPECT_NE(sites.find("<renderer-v2 type=\"graduatedSymbol\" attr=\"rank\""), std::string::npos);
+  EXPECT_EQ(attribute_values(sites, "range", "label"),
+            (std::vector<std::string>{"rank 1", "rank 2", "rank 3\u20134", "rank 5", "rank 6\u20137"}));
+  EXPECT_EQ(attribute_values(sites, "range", "lower").front(), "0.5");
+  EXPECT_EQ(attribute_values(sites, "range", "upper").back(), "7.5");
+  EXPECT_NE(sites.find("value=\"189,0,38,200\""), std::string::npos) << "rank 1 in the darkest red";
 }
 
 TEST(LayerStyles, EverySpatialLayerOfLayersJsonHasAStyleThatFillsItsTemplate) {
