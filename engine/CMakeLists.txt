@@ -11,6 +11,7 @@ add_library(urbandict_engine STATIC
   io/gdal_errors.cpp
   io/layer_writer.cpp
   io/layer_styles.cpp
+  io/qgis_project.cpp
   io/file_output.cpp
   io/checked_vsi.cpp
   io/raster_source.cpp

@@ -19,6 +19,7 @@
 #include "io/file_output.hpp"
 #include "io/gdal_errors.hpp"
 #include "io/layer_styles.hpp"
+#include "io/qgis_project.hpp"
 #include "request/schemas.hpp"
 
 namespace urbandict::io {
@@ -322,12 +323,25 @@ std::vector<std::pair<std::string, layer_style>> write_styles(GDALDataset& ds, c
 }  // namespace
 
 void output_dataset::finish(publication& out) {
-  write_styles(*m_ds, m_layers, m_target);
+  const auto styled = write_styles(*m_ds, m_layers, m_target);
   gdal_error_capture gdal_errors;
   GDALClose(m_ds);
   m_ds = nullptr;
   if (!gdal_errors.last_error().empty()) throw error(status::output, "cannot finish writing '" + m_target + "'" + gdal_says(gdal_errors));
   if (m_driver == "GPKG" && !m_relations.empty()) write_relations(m_temporary, m_target, m_relations);
+  if (m_driver == "GPKG") {
+    // The map as a QGIS project in the file, named after it (qgis_project.hpp).
+    std::vector<project_layer> top_first;
+    for (const auto& name : map_order(m_layers))
+      for (const auto& [styled_name, style] : styled)
+        if (styled_name == name) top_first.push_back({name, style.qml});
+    if (!top_first.empty()) {
+      const fs::path target(m_target);
+      const std::string project = target.stem().string();
+      store_qgis_project(m_temporary, m_target, project,
+                         qgz_bytes(project, qgis_project_xml(project, target.filename().string(), m_crs_wkt, top_first)));
+    }
+  }
   sync_file(m_temporary, m_target);
   // The publication removes the temporary from here on, unless it publishes it.
   out.add(m_temporary, m_target);

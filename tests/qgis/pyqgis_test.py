@@ -28,6 +28,8 @@ from qgis.core import (  # noqa: E402
     QgsExpression,
     QgsGraduatedSymbolRenderer,
     QgsLayerTreeLayer,
+    QgsMapRendererParallelJob,
+    QgsMapSettings,
     QgsProcessingContext,
     QgsProcessingException,
     QgsProcessingFeedback,
@@ -38,6 +40,9 @@ from qgis.core import (  # noqa: E402
     QgsSymbolLayerUtils,
     QgsVectorLayer,
 )
+
+from qgis.PyQt.QtCore import QSize  # noqa: E402
+from qgis.PyQt.QtGui import QColor  # noqa: E402
 
 QGS = QgsApplication([], False)
 QGS.initQgis()
@@ -289,6 +294,62 @@ class ProviderTest(unittest.TestCase):
         legend = QgsDefaultVectorLayerLegend(sites).createLayerTreeModelLegendNodes(QgsLayerTreeLayer(sites))
         self.assertEqual(len(legend), len(ranges))
         del renderer, ranges, legend, sites, instances
+
+    def test_the_geopackage_alone_opens_as_a_map(self):
+        # A planner who receives only the .gpkg (copied elsewhere, without the inputs) opens the
+        # project stored in it and sees the map: the layers valid, in the map's order, styled,
+        # related; and QGIS renders it to something that is not blank.
+        built = os.path.join(self.dir, "bubenec.gpkg")
+        processing.run("urbandict:build", {"PARCELS": BUBENEC + "|layername=plots",
+                                           "BUILDINGS": BUBENEC + "|layername=buildings",
+                                           "EPS": 1.0, "OUTPUT": built})
+        received = os.path.join(self.dir, "received")
+        os.makedirs(received)
+        gpkg = os.path.join(received, "bubenec.gpkg")
+        shutil.move(built, gpkg)
+        project = QgsProject.instance()
+        project.clear()
+        self.assertTrue(project.read("geopackage:%s?projectName=bubenec" % gpkg), project.error())
+        map_order = ["instance_buildings", "dictionary", "instances", "clusters",
+                     "acquisition_sites", "rejected", "structures"]
+        group = project.layerTreeRoot().findGroup("bubenec")
+        self.assertIsNotNone(group)
+        self.assertEqual([c.name() for c in group.children()], map_order)
+        layers = [c.layer() for c in group.children()]
+        self.assertTrue(all(l is not None and l.isValid() for l in layers))
+        # The sources are the received file: its paths were relative to it.
+        self.assertTrue(all(os.path.samefile(l.source().split("|")[0], gpkg) for l in layers))
+        self.assertEqual([c.name() for c in group.children() if not c.itemVisibilityChecked()],
+                         ["acquisition_sites"])
+        by_name = {l.name(): l for l in layers}
+        self.assertIsInstance(by_name["dictionary"].renderer(), QgsCategorizedSymbolRenderer)
+        self.assertEqual(len(by_name["dictionary"].renderer().categories()), 13)
+        self.assertTrue(by_name["dictionary"].labelsEnabled())
+        self.assertIsInstance(by_name["acquisition_sites"].renderer(), QgsGraduatedSymbolRenderer)
+        relations = {(r.referencingLayer().name(), r.referencedLayer().name(), list(r.fieldPairs())[0])
+                     for r in project.relationManager().relations().values() if r.isValid()}
+        self.assertEqual(relations, {("instances", "dictionary", "word_id"), ("dictionary", "clusters", "cluster_id")})
+        # Render the visible layers, in the tree's order, as the map canvas would.
+        settings = QgsMapSettings()
+        settings.setLayers([l for l in project.layerTreeRoot().layerOrder()
+                            if project.layerTreeRoot().findLayer(l.id()).isVisible()])
+        settings.setDestinationCrs(project.crs())
+        settings.setExtent(by_name["structures"].extent())
+        settings.setOutputSize(QSize(800, 800))
+        settings.setBackgroundColor(QColor(255, 255, 255))
+        settings.setFlag(QgsMapSettings.DrawLabeling, True)
+        job = QgsMapRendererParallelJob(settings)
+        job.start()
+        job.waitForFinished()
+        image = job.renderedImage()
+        png = os.path.join(qs.scratch_dir("pyqgis-render"), "stored_project.png")
+        self.assertTrue(image.save(png, "PNG"))
+        print("rendered the stored project to", png)
+        drawn = sum(1 for y in range(0, image.height(), 4) for x in range(0, image.width(), 4)
+                    if image.pixel(x, y) & 0xFFFFFF != 0xFFFFFF)
+        self.assertGreater(drawn, (image.width() // 4) * (image.height() // 4) // 4, "the render is mostly blank")
+        del layers, by_name, group, job
+        project.clear()
 
     def test_exported_layers_keep_the_default_style(self):
         # A GeoPackage export carries the layer_styles rows; a Shapefile or GeoJSON the .qml
