@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <map>
 
 #include "core/error.hpp"
+#include "core/markup.hpp"
 #include "dictionary/discover.hpp"
 #include "geom/geos.hpp"
 #include "geom/metric_frame.hpp"
@@ -185,6 +187,42 @@ json write_html_report(const io::result_dataset& r, const std::string& html_path
           {"thumbnails", c.thumbnails.size()},
           {"steps", c.steps.size()},
           {"metrics", c.metrics.size()}};
+}
+
+json write_synthesis_html(const json& s, const std::string& output_path, const std::string& html_path, io::publication& out) {
+  auto e = [](const std::string& text) { return markup_escaped(text); };
+  // Figures as a planner reads them: whole numbers as they are, measures to 3 decimals.
+  auto number = [](const json& v) {
+    if (!v.is_number_float()) return v.is_string() ? v.get<std::string>() : v.dump();
+    char text[32];
+    std::snprintf(text, sizeof text, "%.3f", v.get<double>());
+    return std::string(text);
+  };
+  const std::string unit = s.value("units", "metres") == "metres" ? " m" : " (relative)";
+  std::string rows;
+  auto row = [&](const std::string& label, const std::string& value) { rows += "<tr><th>" + e(label) + "</th><td>" + e(value) + "</td></tr>\n"; };
+  row("Dictionary", s.value("result", ""));
+  row("Words in the dictionary", number(s["words"]));
+  row("Parcels", number(s["parcels"]));
+  row("Parcels given a word", number(s["fitted"]));
+  row("Parcels no word fits", number(s["unfitted"]));
+  for (const auto& [reason, count] : s["unfitted_by_reason"].items()) row("  of which " + reason, number(count));
+  row("Different words used", number(s["words_used"]));
+  row("Buildings placed", number(s["buildings"]));
+  row("Error bound (eps)", number(s["eps"]) + unit);
+  row("Mean error of a fitted parcel", number(s["error"]["mean"]) + unit);
+  row("Largest error", number(s["error"]["max"]) + unit);
+  row("Overlap of word and parcel (area-weighted IoU)", number(s["iou"]["area_weighted_mean"]));
+  row("Setback of buildings from the parcel edge", number(s["setback_m"]) + " m");
+  const std::string title = std::filesystem::path(output_path).filename().string();
+  const std::string page = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" + e(title) +
+                           "</title>\n<style>body{font-family:sans-serif;margin:2em;max-width:50em}th{text-align:left;font-weight:normal;"
+                           "padding-right:2em}td{font-weight:bold}</style></head>\n<body><h1>Synthesis: " + e(title) +
+                           "</h1>\n<p>Each parcel was given the dictionary's word that fits it best within the error bound, its buildings kept "
+                           "inside the parcel and away from its edge; parcels no word fits are listed in the layer <code>unfitted</code> with the "
+                           "reason.</p>\n<table>\n" + rows + "</table>\n</body></html>\n";
+  out.add_bytes(html_path, page);
+  return {{"path", html_path}, {"bytes", page.size()}};
 }
 
 json report_algorithm(const json& p, const progress& progress) {

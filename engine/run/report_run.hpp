@@ -18,6 +18,12 @@ namespace urbandict::run {
 nlohmann::json write_html_report(const io::result_dataset& result, const std::string& html_path, io::publication& out,
                                  const progress& progress);
 
+// Writes the HTML page of a synthesize run (its JSON report's "synthesis" section, in figures)
+// complete to a temporary, added to `out` to be published at `html_path` with the GeoPackage;
+// returns the JSON report's "report" section (path, bytes).
+nlohmann::json write_synthesis_html(const nlohmann::json& synthesis, const std::string& output_path, const std::string& html_path,
+                                    io::publication& out);
+
 // The report algorithm on validated parameters (result, report_html, overwrite): the JSON
 // report without the versions and GDAL's warnings, which execute() adds.
 nlohmann::json report_algorithm(const nlohmann::json& parameters, const progress& progress);

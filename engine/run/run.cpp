@@ -473,6 +473,10 @@ std::string execute(const std::string& request_json, const progress& progress) {
     // Read back from the complete file, so the report shows exactly what it holds.
     for (std::size_t k = 0; k < results.size(); ++k) {
       if (results[k].html.empty()) continue;
+      if (request.algorithm == "synthesize") {
+        per_eps[k]["report"] = write_synthesis_html(per_eps[k]["synthesis"], results[k].output, results[k].html, published);
+        continue;
+      }
       io::result_dataset written = io::read_result(published.temporary_of(results[k].output));
       written.path = results[k].output;
       per_eps[k]["report"] = write_html_report(written, results[k].html, published, urbandict::progress());

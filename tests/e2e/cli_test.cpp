@@ -604,6 +604,50 @@ TEST_F(Cli, ReportOfAResultIsOneHtmlFileAndClearErrors) {
   EXPECT_NE(same.err.find("would be the output GeoPackage"), std::string::npos) << same.err;
 }
 
+// synthesize owns its outputs as cut does: after a build that wrote a page, no page unless
+// --html is given (the build's is neither refused nor replaced), and --html writes its own page
+// of the synthesis, published with the GeoPackage and following the output rules.
+TEST_F(Cli, SynthesizeOwnsItsOutputsAndItsOptionalPage) {
+  const std::string result = dir + "/style.gpkg", page = dir + "/style.html";
+  ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(result) + " --html " + shell_quote(page))).exit_code, 0);
+  const std::string page_digest = urbandict::test::digest(page);
+  const std::string tenerife = "--parcels " + shell_quote(sample_data("tenerife.gpkg")) + " --parcels-layer parcels";
+  auto synthesize = [&](const std::string& out, const std::string& extra) {
+    return run_command(cli("synthesize -q --json --result " + shell_quote(result) + " " + tenerife + " --eps 2 --setback 0.5 -o " + shell_quote(dir + "/" + out) +
+                           " " + extra));
+  };
+  auto html_files = [&] {
+    std::set<std::string> found;
+    for (const auto& entry : fs::directory_iterator(dir))
+      if (entry.path().extension() == ".html") found.insert(entry.path().filename().string());
+    return found;
+  };
+  const auto plain = synthesize("a.gpkg", "--overwrite");
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  EXPECT_FALSE(nlohmann::json::parse(plain.out).contains("report")) << plain.out;
+  EXPECT_EQ(html_files(), std::set<std::string>{"style.html"});
+  EXPECT_EQ(urbandict::test::digest(page), page_digest);
+
+  const std::string own = dir + "/synthetic.html";
+  const auto with_page = synthesize("b.gpkg", "--html " + shell_quote(own));
+  ASSERT_EQ(with_page.exit_code, 0) << with_page.err;
+  const auto report = nlohmann::json::parse(with_page.out);
+  EXPECT_EQ(report["report"]["path"], own);
+  EXPECT_EQ(report["report"]["bytes"], static_cast<std::int64_t>(fs::file_size(own)));
+  std::ifstream page_file(own);
+  const std::string text((std::istreambuf_iterator<char>(page_file)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("<h1>Synthesis: b.gpkg</h1>"), std::string::npos);
+  EXPECT_NE(text.find("<tr><th>Parcels given a word</th><td>" + report["synthesis"]["fitted"].dump() + "</td></tr>"), std::string::npos) << text;
+  EXPECT_EQ(html_files(), (std::set<std::string>{"style.html", "synthetic.html"}));
+
+  // An existing page needs --overwrite, and then nothing is written at all.
+  const auto exists = synthesize("c.gpkg", "--html " + shell_quote(page));
+  EXPECT_EQ(exists.exit_code, 1);
+  EXPECT_NE(exists.err.find("exists"), std::string::npos) << exists.err;
+  EXPECT_FALSE(fs::exists(dir + "/c.gpkg"));
+  EXPECT_EQ(urbandict::test::digest(page), page_digest);
+}
+
 // synthesize through the command line: a build's result and Tenerife's parcels in, its layers
 // out (fields as layers.json declares them), a summary that adds up, a report its schema
 // accepts, the same bytes twice, and a clear refusal of what is not a result.
