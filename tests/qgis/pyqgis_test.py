@@ -482,11 +482,29 @@ class ProviderTest(unittest.TestCase):
 
     def test_inspect_returns_the_report(self):
         import json
-        results = processing.run("urbandict:inspect", {"PARCELS": BUBENEC})
+        feedback = QgsProcessingFeedback()
+        results = processing.run("urbandict:inspect", {"PARCELS": BUBENEC}, feedback=feedback)
         # A GeoPackage given without a layer name is read as QGIS shows it: its first layer.
         report = json.loads(results["REPORT"])
         self.assertEqual(report["inputs"]["parcels"]["layer"], "plots")
         self.assertEqual(report["structures"]["count"], 406)
+        # The log has the key figures, as the CLI prints them, not the JSON (REPORT has that).
+        # processing.run itself then logs "Results: {...}", the outputs' values: QGIS's line.
+        log = feedback.textLog().split("\nResults: ")[0]
+        self.assertIn("parcels: %s, layer 'plots': %d features" % (BUBENEC, report["inputs"]["parcels"]["features"]), log)
+        self.assertIn("structures: 406", log)
+        self.assertNotIn('"algorithm"', log)
+
+    def test_neighbours_log_lists_the_nearest(self):
+        feedback = QgsProcessingFeedback()
+        results = processing.run("urbandict:neighbours", {"PARCELS": BUBENEC + "|layername=plots", "FID": 1, "K": 3},
+                                 feedback=feedback)
+        import json
+        nearest = json.loads(results["REPORT"])["neighbours"]["neighbours"]
+        log = feedback.textLog().split("\nResults: ")[0]
+        self.assertIn("neighbours: %d nearest of structure" % len(nearest), log)
+        self.assertIn("  structure %d (fid %d): " % (nearest[0]["structure_id"], nearest[0]["source_fid"]), log)
+        self.assertNotIn('"neighbours"', log)
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ from qgis.core import (
 
 from . import parameters as params
 from .binding import ud
+from .summary import summary_lines
 
 # Display names for the toolbox; an algorithm not listed shows its id.
 _DISPLAY_NAMES = {
@@ -283,8 +284,10 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
                 results[params.qgis_name(p["id"])] = request[p["id"]]
         output = self._output_parameter()
         if output is None:
-            # Nothing written: the report is the result, shown in the log as well.
-            feedback.pushInfo(results[REPORT])
+            # Nothing written: the report is the result (REPORT, the whole JSON); the log shows
+            # its key figures, as the CLI's summary does.
+            for line in summary_lines(report):
+                feedback.pushInfo(line)
             return results
         written = report.get("output", {})
         path = written.get("path", request[output["id"]])
