@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Every test: installs what is missing, builds, and runs the whole suite with CTest.
-#   scripts/test.sh [CTEST ARGS...]         the CI run: ./build, the whole suite
+#   scripts/test.sh [CTEST ARGS...]         the CI run: ./build, the whole suite (and a Release
+#                                           compile in ./build-release), warnings as errors
 #   scripts/test.sh --asan [CTEST ARGS...]  the whole suite under ASan + UBSan, in ./build-asan
 #   scripts/test.sh --tsan [CTEST ARGS...]  the concurrency tests under TSan, in ./build-tsan
 # (docs/fuzzing-and-sanitizers.md: what they cover, how long they take, what they found.)
@@ -9,7 +10,12 @@ here="$(cd "$(dirname "$0")/.." && pwd)"
 case "${1:-}" in
   --asan|--tsan) ;;
   *)
-    "$here/scripts/setup.sh"
+    # CI holds the code to no warnings: -Werror here, off by default for everyone else.
+    URBANDICT_CMAKE_ARGS="-DURBANDICT_WERROR=ON ${URBANDICT_CMAKE_ARGS:-}" "$here/scripts/setup.sh"
+    # And the Release build users and packagers make (its optimiser warns where -O2 -g does
+    # not): compiled with -Werror in ./build-release, the library and the CLI only.
+    URBANDICT_BUILD_DIR="$here/build-release" URBANDICT_BUILD_TYPE=Release URBANDICT_CMAKE_ARGS="-DURBANDICT_WERROR=ON" \
+      URBANDICT_BUILD_TARGETS="urbandict_cli urbandict" "$here/scripts/setup.sh"
     ctest --test-dir "$here/build" --output-on-failure -j"$(nproc)" "$@"
     exit ;;
 esac
