@@ -31,6 +31,27 @@ std::string bubenec_inputs() {
   return "--parcels " + g + " --parcels-layer plots --buildings " + g + " --buildings-layer buildings";
 }
 
+// Every feature of a layer as text, in order: its fields and its geometry.
+std::vector<std::string> layer_dump(const std::string& path, const char* name) {
+  std::vector<std::string> rows;
+  GDALDatasetUniquePtr ds(GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY));
+  if (!ds) return {"cannot open " + path};
+  OGRLayer* layer = ds->GetLayerByName(name);
+  if (layer == nullptr) return {"no layer " + std::string(name)};
+  for (const auto& f : *layer) {
+    std::string row = std::to_string(f->GetFID());
+    for (int i = 0; i < f->GetFieldCount(); ++i) row += "|" + std::string(f->GetFieldAsString(i));
+    if (const OGRGeometry* g = f->GetGeometryRef()) {
+      char* wkt = nullptr;
+      g->exportToWkt(&wkt, wkbVariantIso);
+      row += "|" + std::string(wkt);
+      CPLFree(wkt);
+    }
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
 class Cli : public ::testing::Test {
 protected:
   void SetUp() override {
@@ -194,6 +215,39 @@ TEST_F(Cli, GdalVirtualPathsAreReadAndNothingIsWrittenBesideThem) {
   EXPECT_EQ(urbandict::test::digest(geojson + ".gz"), gz_digest);
 }
 
+// The other virtual file systems a GDAL user names: a GeoPackage inside a tar, and one served
+// over HTTP (/vsicurl/, as /vsis3/ reads too) by a server on 127.0.0.1 that answers byte
+// ranges as real servers do. Each is read, fingerprinted by its bytes, and gives the build.
+TEST_F(Cli, TarAndHttpInputsAreReadThroughGdal) {
+  const std::string served = dir + "/served", gpkg = served + "/tenerife.gpkg", tar = dir + "/tenerife.tar";
+  fs::create_directory(served);
+  fs::copy_file(sample_data("tenerife.gpkg"), gpkg);
+  ASSERT_EQ(run_command("tar -C " + shell_quote(served) + " -cf " + shell_quote(tar) + " tenerife.gpkg").exit_code, 0);
+  const std::string port_file = dir + "/port";
+  // The server outlives no test: it is stopped at the end, and by timeout if the test dies.
+  ASSERT_EQ(run_command("timeout 300 /usr/bin/python3 " + shell_quote(std::string(URBANDICT_SOURCE_DIR) + "/tests/support/range_http_server.py") + " " +
+                        shell_quote(served) + " " + shell_quote(port_file) + " > /dev/null 2>&1 &")
+                .exit_code, 0);
+  for (int i = 0; i < 100 && !fs::exists(port_file); ++i) run_command("sleep 0.1");
+  ASSERT_TRUE(fs::exists(port_file)) << "the HTTP server did not start";
+  std::string port, pid;
+  std::ifstream(port_file) >> port >> pid;
+  const std::string url = "/vsicurl/http://127.0.0.1:" + port + "/tenerife.gpkg";
+  const auto from_tar = run_command(cli("build --parcels " + shell_quote("/vsitar/" + tar + "/tenerife.gpkg") + " --parcels-layer parcels --eps 1 -q --json -o " +
+                                        shell_quote(dir + "/tar.gpkg")));
+  const auto from_http = run_command(cli("build --parcels " + shell_quote(url) + " --parcels-layer parcels --eps 1 -q --json -o " + shell_quote(dir + "/http.gpkg")));
+  run_command("kill " + pid + " 2> /dev/null");
+  ASSERT_EQ(from_tar.exit_code, 0) << from_tar.err;
+  ASSERT_EQ(from_http.exit_code, 0) << from_http.err;
+  for (const auto& r : {nlohmann::json::parse(from_tar.out), nlohmann::json::parse(from_http.out)}) {
+    EXPECT_EQ(r["dictionary"]["structures"], 186);
+    EXPECT_EQ(r["inputs"]["parcels"]["files"][0]["sha256"], urbandict::test::digest(sample_data("tenerife.gpkg")));
+  }
+  EXPECT_EQ(nlohmann::json::parse(from_http.out)["inputs"]["parcels"]["files"][0]["path"], url);
+  // The same words either way: the bytes are the same.
+  EXPECT_EQ(layer_dump(dir + "/tar.gpkg", "instances"), layer_dump(dir + "/http.gpkg", "instances"));
+}
+
 // A GeoPackage whose layer has the undefined SRS of the standard (srs_id 0, what ogr2ogr writes
 // for a source with no CRS, or -1) declares no CRS: the run says so, and --assume-crs applies.
 // (Taken as a CRS, srs_id 0 is geographic, and every UTM coordinate was transform_failed.)
@@ -226,27 +280,6 @@ TEST_F(Cli, SameInputSameBytes) {
   fs::remove(a);
   ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(a))).exit_code, 0);
   EXPECT_EQ(urbandict::test::digest(a), first);
-}
-
-// Every feature of a layer as text, in order: its fields and its geometry.
-std::vector<std::string> layer_dump(const std::string& path, const char* name) {
-  std::vector<std::string> rows;
-  GDALDatasetUniquePtr ds(GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY));
-  if (!ds) return {"cannot open " + path};
-  OGRLayer* layer = ds->GetLayerByName(name);
-  if (layer == nullptr) return {"no layer " + std::string(name)};
-  for (const auto& f : *layer) {
-    std::string row = std::to_string(f->GetFID());
-    for (int i = 0; i < f->GetFieldCount(); ++i) row += "|" + std::string(f->GetFieldAsString(i));
-    if (const OGRGeometry* g = f->GetGeometryRef()) {
-      char* wkt = nullptr;
-      g->exportToWkt(&wkt, wkbVariantIso);
-      row += "|" + std::string(wkt);
-      CPLFree(wkt);
-    }
-    rows.push_back(std::move(row));
-  }
-  return rows;
 }
 
 // build --eps 0.5,2: one reading of the inputs, one result per eps named by it, each the very
