@@ -83,13 +83,7 @@ json export_result(const request::run_request& request, const progress& progress
     exporting::staged_output out(target, directory, request.overwrite, inputs);
     // Every file the export will write (a Shapefile's sidecars, the .qml styles), checked
     // before any work: none is an input, and beside a file target none exists without overwrite.
-    for (const auto& name : exporting::files_written(v->second, layers, directory, target)) {
-      const std::string file = out.published(name);
-      io::check_not_input(file, inputs);
-      std::error_code ec;
-      if (!directory && !request.overwrite && fs::exists(fs::symlink_status(file, ec)))
-        throw error(status::output, "output '" + target + "': '" + file + "', a file it writes, exists; give overwrite (--overwrite) to replace it");
-    }
+    for (const auto& name : exporting::files_written(v->second, layers, directory, target)) out.check_writable(name);
     json renamed = json::object();
     const json written = exporting::export_vector_layers(result, layers, v->second, directory, out, renamed, progress.sub(0.0, 0.98));
     progress.report(1.0, "done");

@@ -811,37 +811,80 @@ TEST_F(Cli, NoOutputLandsOnAnInputOrItsSidecars) {
   RecordProperty("refused", static_cast<int>(refused.size()));
 }
 
-// export --layers all --overwrite into a directory that holds the result and a file of the
-// user's: both stay, byte for byte; the export's files are replaced and nothing else is.
+// A directory export writes only into a new or empty directory, or one an earlier export wrote
+// (its manifest, urbandict-export.json, lists the files it may replace). A directory of the
+// user's, holding the result and notes, is refused with or without --overwrite and stays byte
+// for byte; in an export's directory the user's own files stay, and a file of the user's under
+// a name the export writes is never replaced.
 TEST_F(Cli, DirectoryExportWritesOnlyItsOwnFiles) {
-  const std::string out = dir + "/out";
-  fs::create_directory(out);
-  const std::string result = out + "/city.gpkg";
+  const std::string mine = dir + "/mine";
+  fs::create_directory(mine);
+  const std::string result = mine + "/city.gpkg";
   ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q -o " + shell_quote(result))).exit_code, 0);
+  std::ofstream(mine + "/notes.txt") << "the user's notes";
+  const auto before = urbandict::test::digest_tree(mine);
+  const std::string export_all = "export -q --result " + shell_quote(result) + " --format geojson --layers all -o ";
+  for (const std::string overwrite : {"", " --overwrite"}) {
+    const auto refused = run_command(cli(export_all + shell_quote(mine) + overwrite));
+    EXPECT_EQ(refused.exit_code, 1) << refused.err;
+    EXPECT_NE(refused.err.find("holds other files and no earlier urbandict export"), std::string::npos) << refused.err;
+  }
+  EXPECT_EQ(urbandict::test::digest_tree(mine), before) << "the user's directory changed";
+
+  const std::string out = dir + "/out";
+  ASSERT_EQ(run_command(cli(export_all + shell_quote(out))).exit_code, 0);
   std::ofstream(out + "/notes.txt") << "the user's notes";
-  const std::string result_digest = urbandict::test::digest(result), notes_digest = urbandict::test::digest(out + "/notes.txt");
-  const std::string args = "export -q --result " + shell_quote(result) + " --format geojson --layers all -o " + shell_quote(out);
-  // Not empty, no --overwrite: refused, nothing written.
-  const auto refused = run_command(cli(args));
-  EXPECT_EQ(refused.exit_code, 1) << refused.err;
-  EXPECT_NE(refused.err.find("is not empty; give overwrite"), std::string::npos) << refused.err;
-  for (int round = 0; round < 2; ++round) {  // the second replaces the first's files
-    const auto r = run_command(cli(args + " --overwrite"));
+  const std::string notes_digest = urbandict::test::digest(out + "/notes.txt");
+  // An export's directory, no --overwrite: refused, nothing written.
+  const auto again = run_command(cli(export_all + shell_quote(out)));
+  EXPECT_EQ(again.exit_code, 1) << again.err;
+  EXPECT_NE(again.err.find("holds an earlier export; give overwrite"), std::string::npos) << again.err;
+  for (int round = 0; round < 2; ++round) {  // each replaces the earlier export's files
+    const auto r = run_command(cli(export_all + shell_quote(out) + " --overwrite"));
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    EXPECT_EQ(urbandict::test::digest(result), result_digest);
     EXPECT_EQ(urbandict::test::digest(out + "/notes.txt"), notes_digest);
     std::set<std::string> names;
     for (const auto& e : fs::directory_iterator(out)) names.insert(e.path().filename().string());
     EXPECT_TRUE(names.count("dictionary.geojson") && names.count("dictionary.qml") && names.count("run.geojson")) << round;
     for (const auto& name : names)
-      EXPECT_TRUE(name == "city.gpkg" || name == "notes.txt" || fs::path(name).extension() == ".geojson" || fs::path(name).extension() == ".qml")
+      EXPECT_TRUE(name == "notes.txt" || name == "urbandict-export.json" || fs::path(name).extension() == ".geojson" || fs::path(name).extension() == ".qml")
           << "unexpected " << name;
+    std::ifstream in(out + "/urbandict-export.json");
+    const auto manifest = nlohmann::json::parse(in);
+    std::set<std::string> listed(manifest["files"].begin(), manifest["files"].end());
+    names.erase("notes.txt");
+    names.erase("urbandict-export.json");
+    EXPECT_EQ(listed, names) << round;
   }
   GDALAllRegister();
   GDALDataset* ds = GDALDataset::Open((out + "/dictionary.geojson").c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
   ASSERT_NE(ds, nullptr);
   EXPECT_EQ(ds->GetLayer(0)->GetFeatureCount(), 273);
   GDALClose(ds);
+
+  // A file of the user's under a name the export writes, not in the manifest: refused, kept.
+  const std::string part = dir + "/part";
+  ASSERT_EQ(run_command(cli(export_all + shell_quote(part))).exit_code, 0);
+  fs::remove(part + "/dictionary.geojson");
+  std::ifstream in(part + "/urbandict-export.json");
+  auto manifest = nlohmann::json::parse(in);
+  in.close();
+  nlohmann::json files = nlohmann::json::array();
+  for (const auto& f : manifest["files"])
+    if (f != "dictionary.geojson") files.push_back(f);
+  manifest["files"] = files;
+  std::ofstream(part + "/urbandict-export.json") << manifest.dump();
+  std::ofstream(part + "/dictionary.geojson") << "the user's own file";
+  const auto part_before = urbandict::test::digest_tree(part);
+  const auto clash = run_command(cli(export_all + shell_quote(part) + " --overwrite"));
+  EXPECT_EQ(clash.exit_code, 1) << clash.err;
+  EXPECT_NE(clash.err.find("dictionary.geojson' exists and is not a file an earlier export wrote"), std::string::npos) << clash.err;
+  EXPECT_EQ(urbandict::test::digest_tree(part), part_before);
+  // A manifest naming a path outside the directory is no manifest of this tool's.
+  std::ofstream(part + "/urbandict-export.json") << R"({"files": ["../mine/notes.txt"]})";
+  const auto forged = run_command(cli(export_all + shell_quote(part) + " --overwrite"));
+  EXPECT_EQ(forged.exit_code, 1) << forged.err;
+  EXPECT_NE(forged.err.find("no earlier urbandict export"), std::string::npos) << forged.err;
 }
 
 // A height of 1e308 m, or a floors value near 2^63, is rejected at input (height_out_of_range,

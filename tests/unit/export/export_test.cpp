@@ -11,6 +11,7 @@
 #include <ogr_spatialref.h>
 
 #include "core/error.hpp"
+#include "core/version.hpp"
 #include "export/city_model.hpp"
 #include "export/staged_output.hpp"
 #include "export/vector_export.hpp"
@@ -91,21 +92,34 @@ TEST(ExportStaging, NothingAppearsWithoutCommitAndASetAppearsWhole) {
   }
   EXPECT_TRUE(fs::exists(dir + "/a.shp") && fs::exists(dir + "/a.dbf"));
   EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 2) << "the staging directory is gone";
-  // An existing target needs overwrite. Into an existing directory, overwrite replaces only
-  // the files the export writes: a file of the user's there stays, byte for byte.
+  // An existing target needs overwrite. A directory of the user's is never written into; an
+  // earlier export's directory, with overwrite, gets only the files the export writes, and a
+  // file of the user's there stays, byte for byte.
   EXPECT_THROW(exporting::staged_output(dir + "/a.shp", false, false, {}), error);
-  fs::create_directory(dir + "/layers");
+  fs::create_directory(dir + "/users");
+  std::ofstream(dir + "/users/old.csv") << "old";
+  EXPECT_THROW(exporting::staged_output(dir + "/users", true, true, {}), error) << "a directory of the user's";
+  {
+    exporting::staged_output out(dir + "/layers", true, false, {});
+    std::ofstream(out.staged("new.csv")) << "an earlier export";
+    out.check_writable("new.csv");
+    out.commit();
+  }
+  EXPECT_EQ(read_text(dir + "/layers/" + exporting::export_manifest_name), "{\n  \"about\": \"the files urbandict export wrote into this directory; "
+            "a later export with --overwrite replaces only these\",\n  \"files\": [\n    \"new.csv\"\n  ],\n  \"written_by\": \"urbandict " +
+            std::string(version_string()) + "\"\n}\n");
   std::ofstream(dir + "/layers/old.csv") << "old";
-  std::ofstream(dir + "/layers/new.csv") << "an earlier export";
-  EXPECT_THROW(exporting::staged_output(dir + "/layers", true, false, {}), error) << "a directory that is not empty needs overwrite";
+  EXPECT_THROW(exporting::staged_output(dir + "/layers", true, false, {}), error) << "an earlier export's directory needs overwrite";
   {
     exporting::staged_output out(dir + "/layers", true, true, {});
+    EXPECT_THROW(out.check_writable("old.csv"), error) << "old.csv is the user's, not the export's";
+    out.check_writable("new.csv");
     std::ofstream(out.staged("new.csv")) << "new";
     out.commit();
   }
   EXPECT_EQ(read_text(dir + "/layers/new.csv"), "new");
   EXPECT_EQ(read_text(dir + "/layers/old.csv"), "old");
-  EXPECT_EQ(std::distance(fs::directory_iterator(dir + "/layers"), fs::directory_iterator()), 2) << "no staging directory left";
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir + "/layers"), fs::directory_iterator()), 3) << "no staging directory left";
   // The input itself, or a sidecar of it, is never a target.
   io::input_files inputs;
   inputs.add_file(dir + "/a.shp");
