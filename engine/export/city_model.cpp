@@ -229,17 +229,25 @@ city_model read_city_model(const std::string& result_path, double default_height
   progress.report(0.3, "3D: result read");
   const std::string where = "result '" + result_path + "'";
   if (result.instances.empty()) throw error(status::input_invalid, where + ": its instances layer is empty");
-  // The centre of the instances decides the export CRS (and its UTM zone).
+  // The centre of the instances decides the export CRS (and its UTM zone). In longitude it is
+  // the mean of the instances' centres taken as directions: a city across the antimeridian
+  // (instances at 179.99 and at -179.99) is centred there, not at 0.
+  const OGRSpatialReference source = srs_from_wkt(result.crs_wkt);
   OGREnvelope extent;
+  double east = 0, north = 0;
   for (const auto& inst : result.instances) {
     const auto g = geometry_in(inst.geometry, nullptr, where + ", layer instances, feature " + std::to_string(inst.fid));
     OGREnvelope e;
     g->getEnvelope(&e);
     extent.Merge(e);
+    const double lon = 0.5 * (e.MinX + e.MaxX) * M_PI / 180.0;
+    east += std::cos(lon);
+    north += std::sin(lon);
   }
+  const double centre_x = source.IsGeographic() ? std::atan2(north, east) * 180.0 / M_PI : 0.5 * (extent.MinX + extent.MaxX);
   city_model model;
-  model.crs = choose_export_crs(result.crs_wkt, {0.5 * (extent.MinX + extent.MaxX), 0.5 * (extent.MinY + extent.MaxY)});
-  const OGRSpatialReference source = srs_from_wkt(result.crs_wkt), target = srs_from_wkt(model.crs.wkt);
+  model.crs = choose_export_crs(result.crs_wkt, {centre_x, 0.5 * (extent.MinY + extent.MaxY)});
+  const OGRSpatialReference target = srs_from_wkt(model.crs.wkt);
   transform_ptr to_export;
   if (!model.crs.from_result) {
     to_export.reset(OGRCreateCoordinateTransformation(&source, &target));

@@ -188,6 +188,11 @@ std::vector<lonlat_ring> from_local(const metric_frame& frame, const local_shape
     for (std::size_t i = 0; i < pts.size(); ++i) {
       double azimuth = 0, scale = 0;
       aeqd.Reverse(lat0, lon0, pts[i].x, pts[i].y, ring.lat[i], ring.lon[i], azimuth, scale);
+      // GeographicLib gives longitudes in [-180, 180): a shape across the antimeridian would
+      // come back with vertices at both ends of the world. Each stays on the side of the
+      // frame's centre (180.001 beside 179.999, as the layer has it), which PROJ takes into
+      // any CRS the same way.
+      ring.lon[i] = lon0 + std::remainder(ring.lon[i] - lon0, 360.0);
     }
     rings.push_back(std::move(ring));
   };

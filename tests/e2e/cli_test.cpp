@@ -887,6 +887,52 @@ TEST_F(Cli, DirectoryExportWritesOnlyItsOwnFiles) {
   EXPECT_NE(forged.err.find("no earlier urbandict export"), std::string::npos) << forged.err;
 }
 
+// A city on the antimeridian, in longitude/latitude: the Bubeneč sample moved to 180° E, once
+// with the longitudes past 180 as they run (179.994 to 180.006), once with each feature wrapped
+// into [-180, 180] by its centroid, as many data sets hold such a place. Every instance is
+// written on its structure's side of the line (none spans the world), the sites are measured
+// across it, and the 3D export picks the UTM zone there (60 or 1), not that of longitude 0.
+TEST_F(Cli, ACityOnTheAntimeridianStaysOnItsSide) {
+  const std::string lonlat = dir + "/lonlat.gpkg";
+  for (const std::string layer : {"plots", "buildings"})
+    ASSERT_EQ(run_command("ogr2ogr -q -f GPKG -update -append " + shell_quote(lonlat) + " " + shell_quote(sample_data("bubenec.gpkg")) + " " + layer +
+                          " -t_srs EPSG:4326 -nln " + layer).exit_code, 0);
+  const std::map<std::string, std::string> placements = {
+      {"past", "ShiftCoords(geom, 165.596, 0)"},
+      {"wrapped", "CASE WHEN ST_X(ST_Centroid(geom)) > 14.404 THEN ShiftCoords(geom, 165.596 - 360, 0) ELSE ShiftCoords(geom, 165.596, 0) END"}};
+  for (const auto& [name, moved] : placements) {
+    const std::string city = dir + "/" + name + ".gpkg", result = dir + "/" + name + "-result.gpkg";
+    for (const std::string layer : {"plots", "buildings"})
+      ASSERT_EQ(run_command("ogr2ogr -q -f GPKG " + std::string(layer == "plots" ? "" : "-update ") + shell_quote(city) + " " + shell_quote(lonlat) + " -dialect sqlite -sql " +
+                            shell_quote("SELECT " + moved + " AS geom FROM " + layer) + " -nln " + layer).exit_code, 0) << name;
+    const auto built = run_command(cli("build -q --json --parcels " + shell_quote(city) + " --parcels-layer plots --buildings " + shell_quote(city) +
+                                       " --buildings-layer buildings --eps 1 -o " + shell_quote(result)));
+    ASSERT_EQ(built.exit_code, 0) << built.err;
+    // Each instance beside its structure: its extent a few metres wide, its centre within
+    // 30 m of the structure's (a ten-thousandth of a degree of longitude here is 7 m).
+    const auto q = run_command("ogrinfo -q -ro " + shell_quote(result) + " -sql " +
+                               shell_quote("SELECT count(*) AS n, sum(ST_MaxX(i.geom) - ST_MinX(i.geom) > 0.01) AS wide, "
+                                           "sum(abs((ST_MinX(i.geom) + ST_MaxX(i.geom)) - (ST_MinX(s.geom) + ST_MaxX(s.geom))) / 2 > 0.0004) AS away, "
+                                           "sum(ST_MinX(i.geom) < 0) AS west FROM instances i JOIN structures s ON s.structure_id = i.structure_id"));
+    ASSERT_EQ(q.exit_code, 0) << q.err;
+    EXPECT_NE(q.out.find("n (Integer) = 406"), std::string::npos) << name << q.out;
+    EXPECT_NE(q.out.find("wide (Integer) = 0"), std::string::npos) << name << ": an instance spans the world\n" << q.out;
+    EXPECT_NE(q.out.find("away (Integer) = 0"), std::string::npos) << name << ": an instance is off its structure\n" << q.out;
+    if (name == "past") EXPECT_NE(q.out.find("west (Integer) = 0"), std::string::npos) << q.out;
+    else EXPECT_EQ(q.out.find("west (Integer) = 0"), std::string::npos) << "the wrapped city has structures west of the line\n" << q.out;
+    // The word sites are metres apart, not an ocean: a cluster's radius stays a city block's.
+    const auto report = nlohmann::json::parse(built.out);
+    EXPECT_LT(report["dictionary"]["word_sites"]["mean_radius_m"].get<double>(), 500.0) << name << built.out;
+    const auto exported = run_command(cli("export -q --json --default-height 10 --result " + shell_quote(result) + " --format cityjson -o " +
+                                          shell_quote(dir + "/" + name + ".city.json")));
+    ASSERT_EQ(exported.exit_code, 0) << exported.err;
+    const auto section = nlohmann::json::parse(exported.out)["export"];
+    const std::string zone = section["crs"]["authority"];
+    EXPECT_TRUE(zone == "EPSG:32660" || zone == "EPSG:32601") << name << ": " << zone;
+    EXPECT_LT(section["placement"]["max_residual_m"].get<double>(), 0.01) << name;
+  }
+}
+
 // A height of 1e308 m, or a floors value near 2^63, is rejected at input (height_out_of_range,
 // naming the value), never carried into the 3D exports as inf heights and null z.
 TEST_F(Cli, AbsurdHeightsAreRejectedWithTheValue) {

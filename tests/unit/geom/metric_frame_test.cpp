@@ -10,6 +10,7 @@
 #include <GeographicLib/PolygonArea.hpp>
 #include <ogrsf_frmts.h>
 
+#include "dictionary/sites.hpp"
 #include "support/engine_support.hpp"
 #include "support/test_support.hpp"
 
@@ -148,6 +149,33 @@ TEST(MetricFrame, LayerAxisTurnIsTheGridConvergence) {
   EXPECT_NEAR(geom::layer_axis_turn(frame_of(3857), lon, lat), 0.0, 1e-9);
   EXPECT_NEAR(geom::layer_axis_turn(frame_of(4326), lon, lat), 0.0, 1e-9);
   EXPECT_NEAR(geom::layer_axis_turn(frame_of(32633), 15.0, lat), 0.0, 1e-6);
+}
+
+
+// On the antimeridian, in lon/lat: a square of 20 m laid out about a centre at 179.9999 E comes
+// back with every vertex on the centre's side (past 180, not at -179.9998), and two structures
+// either side of the line, wrapped into [-180, 180], are sites 71.6 m apart (0.001 degrees at
+// 50 N), as they are on the ground, not half the world.
+TEST(MetricFrame, TheAntimeridianIsCrossedNotWrapped) {
+  geom::proj_context proj;
+  OGRSpatialReference srs;
+  ASSERT_EQ(srs.importFromEPSG(4326), OGRERR_NONE);
+  char* wkt = nullptr;
+  srs.exportToWkt(&wkt, nullptr);
+  const geom::metric_frame frame(proj, wkt, "EPSG:4326");
+  CPLFree(wkt);
+  const geom::local_shape square = {geom::local_polygon{{{-10, -10}, {10, -10}, {10, 10}, {-10, 10}, {-10, -10}}, {}}};
+  for (const double lon0 : {179.9999, -179.9999}) {
+    const auto rings = geom::from_local(frame, square, lon0, 50.0);
+    ASSERT_EQ(rings.size(), 1u);
+    for (const double lon : rings[0].lon) EXPECT_LT(std::abs(lon - lon0), 0.001) << lon0 << ": a vertex at " << lon;
+  }
+  std::vector<geom::structure> structures(2);
+  structures[0].origin_lonlat = {179.9995, 50.0};
+  structures[1].origin_lonlat = {-179.9995, 50.0};
+  const std::vector<similarity::signature> signatures(2);
+  const auto sites = dictionary::layer_sites(frame, structures, signatures);
+  EXPECT_NEAR(std::hypot(sites[0].x - sites[1].x, sites[0].y - sites[1].y), 71.6, 0.5);
 }
 
 }  // namespace
