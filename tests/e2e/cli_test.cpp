@@ -1064,4 +1064,21 @@ TEST_F(Cli, ANameThatIsNotUtf8IsRefusedAndLeavesNoOutput) {
     EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
   }
   EXPECT_TRUE(fs::is_empty(out_dir)) << "an output was left behind";
+
+  // A field name in Latin-1 ("h\xF6he", renamed by SQLite itself, as an old tool would write
+  // it): asked for in UTF-8 it is missing, and the fields on offer are named with the byte
+  // escaped; a build that reads other fields of the layer succeeds, its report valid JSON.
+  const std::string fields = dir + "/fields.gpkg";
+  ASSERT_EQ(run_command("ogr2ogr -q -f GPKG " + shell_quote(fields) + " " + shell_quote(sample_data("alexandria.gpkg")) +
+                        " -sql 'SELECT *, 3.0 AS floors FROM buildings LIMIT 30' -nln buildings").exit_code, 0);
+  ASSERT_EQ(run_command("printf 'ALTER TABLE buildings RENAME COLUMN floors TO \"h\\366he\";' | sqlite3 " + shell_quote(fields)).exit_code, 0);
+  const std::string buildings = " --parcels " + shell_quote(sample_data("alexandria.gpkg")) + " --buildings " + shell_quote(fields) +
+                                " --buildings-layer buildings --eps 1 -q -o " + shell_quote(out_dir + "/y.gpkg");
+  const auto missing = bounded("build --floors-field h\303\266he" + buildings);
+  EXPECT_EQ(missing.exit_code, 1) << missing.err;
+  EXPECT_NE(missing.err.find("has no field 'h\303\266he' (its fields: 'HEIGHT', 'SQMETERS', 'h\\xF6he')"), std::string::npos) << missing.err;
+  EXPECT_TRUE(fs::is_empty(out_dir)) << "an output was left behind";
+  const auto other = bounded("build --json --height-field HEIGHT" + buildings);
+  ASSERT_EQ(other.exit_code, 0) << other.err;
+  EXPECT_TRUE(nlohmann::json::accept(other.out)) << other.out;
 }
