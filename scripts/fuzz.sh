@@ -1,16 +1,16 @@
 #!/usr/bin/env bash
 # Builds one libFuzzer target in ./build-fuzz (clang, ASan + UBSan) and fuzzes it for SECONDS.
-#   scripts/fuzz.sh request|geometry|run SECONDS [LIBFUZZER OPTIONS...]
+#   scripts/fuzz.sh request|geometry|run|vsi|result SECONDS [LIBFUZZER OPTIONS...]
 # The corpus it grows is kept in build-fuzz/fuzz-<target>/corpus (the committed seeds in
 # tests/fuzz/corpus/<target> are only read); crash, leak and timeout inputs land in
 # build-fuzz/fuzz-<target>/crashes. Keep each one found as a regression test: copy it to
 # tests/fuzz/regressions/<target>/ (docs/fuzzing-and-sanitizers.md).
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
-usage() { echo "usage: $0 request|geometry|run SECONDS [LIBFUZZER OPTIONS...]" >&2; exit 2; }
+usage() { echo "usage: $0 request|geometry|run|vsi|result SECONDS [LIBFUZZER OPTIONS...]" >&2; exit 2; }
 [ $# -ge 2 ] || usage
 target="$1"; seconds="$2"; shift 2
-case "$target" in request|geometry|run) ;; *) usage ;; esac
+case "$target" in request|geometry|run|vsi|result) ;; *) usage ;; esac
 [[ "$seconds" =~ ^[0-9]+$ ]] || usage
 
 command -v clang++ > /dev/null || "$here/scripts/setup.sh"  # clang and libFuzzer are in its packages
@@ -33,6 +33,8 @@ case "$target" in
   request)  options+=(-dict="$here/tests/fuzz/request.dict" -max_len=16384 -timeout=10) ;;
   geometry) options+=(-max_len=4096 -timeout=20) ;;
   run)      options+=(-max_len=1024 -timeout=60) ;;
+  vsi)      options+=(-max_len=1025 -timeout=60) ;;
+  result)   options+=(-max_len=512 -timeout=60) ;;
 esac
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"

@@ -32,4 +32,12 @@ void geometry_input(const std::uint8_t* data, std::size_t size);
 // to a GeoPackage in a temporary directory, then a whole `build` through ud_run().
 void run_input(const std::uint8_t* data, std::size_t size);
 
+// [container][run encoding] -> the same city as a GeoPackage in a zip, a gzip, a tar or in
+// memory, whole or with one byte changed, read through GDAL's virtual file systems by `build`.
+void vsi_input(const std::uint8_t* data, std::size_t size);
+
+// [command][edits] -> a real result changed by the edits (any table, row, column, value), then
+// cut, export, report or synthesize on it (result_input.cpp says how).
+void result_input(const std::uint8_t* data, std::size_t size);
+
 }  // namespace urbandict::fuzz

@@ -101,9 +101,32 @@ def runs(parcels, buildings):
                     data += q
                     break
         write("run", "tenerife_group_%d" % seed, data)
+        # The same city held in a zip, a gzip, a tar and in memory; the last two seeds with one
+        # byte of the archive changed.
+        container = seed % 4 | (4 if seed >= 4 else 0) | (seed * 5) << 3
+        write("vsi", "tenerife_group_%d_in_%s" % (seed, ["zip", "gzip", "tar", "memory"][seed % 4]), bytes([container & 0xFF]) + data)
+
+
+def edit(table, row, column, kind, value=b""):
+    return bytes([table, row, column, kind, len(value)]) + value
+
+
+def results():
+    # command: 0 cut (eps 0.1 + bits 2-7 / 8), 1 export (format bits 2-4, all layers bit 5),
+    # 2 report, 3 synthesize; then edits [table][row][column][kind][n][value] (result_input.cpp).
+    write("result", "cut_unchanged", bytes([0 | 11 << 2]))
+    write("result", "export_geojson_all_unchanged", bytes([1 | 1 << 2 | 1 << 5]))
+    write("result", "export_cityjson_unchanged", bytes([1 | 4 << 2]))
+    write("result", "report_unchanged", bytes([2]))
+    write("result", "synthesize_unchanged", bytes([3]))
+    write("result", "cut_text_in_a_number", bytes([0 | 3 << 2]) + edit(0, 3, 5, 3, b"abc") + edit(7, 1, 2, 3, b"\xff\xfe"))
+    write("result", "export_nan_and_null", bytes([1 | 5 << 2]) + edit(1, 0, 3, 2, b"\x00\x00\x00\x00\x00\x00\xf8\x7f") + edit(2, 5, 4, 0))
+    write("result", "report_rows_deleted", bytes([2]) + edit(3, 0, 0, 5) + edit(4, 9, 0, 6))
+    write("result", "synthesize_geometry_blob", bytes([3]) + edit(1, 2, 1, 4, b"GP\x00\x01garbage") + edit(5, 0, 2, 7, b"\x02"))
 
 
 requests()
 parcels, buildings = features("parcels"), features("buildings")
 geometry(parcels, buildings)
 runs(parcels, buildings)
+results()

@@ -48,5 +48,7 @@ void replay(const std::string& target, entry_point entry) {
 TEST(FuzzRegressions, Request) { replay("request", &urbandict::fuzz::request_input); }
 TEST(FuzzRegressions, Geometry) { replay("geometry", &urbandict::fuzz::geometry_input); }
 TEST(FuzzRegressions, Run) { replay("run", &urbandict::fuzz::run_input); }
+TEST(FuzzRegressions, Vsi) { replay("vsi", &urbandict::fuzz::vsi_input); }
+TEST(FuzzRegressions, Result) { replay("result", &urbandict::fuzz::result_input); }
 
 }  // namespace
