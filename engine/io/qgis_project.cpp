@@ -63,6 +63,19 @@ void put32(std::string& out, std::uint32_t v) {
 
 }  // namespace
 
+std::vector<layer_relation> layer_relations(const std::vector<std::string>& present) {
+  static const json layers = json::parse(request::embedded_schema("layers.json"))["layers"];
+  const std::set<std::string> here(present.begin(), present.end());
+  std::vector<layer_relation> out;
+  for (const auto& [name, layer] : layers.items()) {
+    if (!here.count(name)) continue;
+    for (const auto& field : layer["fields"])
+      if (field.contains("references") && here.count(field["references"].get<std::string>()))
+        out.push_back({name, field["name"].get<std::string>(), field["references"].get<std::string>()});
+  }
+  return out;
+}
+
 std::vector<std::string> map_order(const std::vector<std::string>& written) {
   static const json algorithms = json::parse(request::embedded_schema("algorithms.json"))["algorithms"];
   const std::set<std::string> have(written.begin(), written.end());
@@ -96,17 +109,13 @@ std::string qgis_project_xml(const std::string& project_name, const std::string&
               "</id>\n   <datasource>" + source(l.name) + "</datasource>\n   <layername>" + escaped(l.name) +
               "</layername>\n   <srs>" + srs + "</srs>\n   <provider encoding=\"UTF-8\">ogr</provider>\n" + body + "\n  </maplayer>\n";
   }
-  // QGIS relations (the attribute form of a word lists its instances, a cluster its words):
-  // referencing layer and field, referenced layer and field.
-  struct rel {
-    const char *from, *field, *to;
-  };
+  // QGIS relations (the attribute form of a word lists its instances, a cluster its words).
   std::string relations;
-  for (const rel& r : {rel{"instances", "word_id", "dictionary"}, rel{"dictionary", "cluster_id", "clusters"}})
-    if (present.count(r.from) && present.count(r.to))
-      relations += std::string("  <relation id=\"") + r.from + "_" + r.to + "\" name=\"" + r.from + " of " + r.to + "\" referencingLayer=\"" +
-                   layer_id(r.from) + "\" referencedLayer=\"" + layer_id(r.to) + "\" strength=\"Association\">\n   <fieldRef referencingField=\"" +
-                   r.field + "\" referencedField=\"" + r.field + "\"/>\n  </relation>\n";
+  for (const layer_relation& r : layer_relations(std::vector<std::string>(present.begin(), present.end())))
+    relations += "  <relation id=\"" + r.referencing + "_" + r.referenced + "\" name=\"" + r.referencing + " of " + r.referenced +
+                 "\" referencingLayer=\"" + layer_id(r.referencing) + "\" referencedLayer=\"" + layer_id(r.referenced) +
+                 "\" strength=\"Association\">\n   <fieldRef referencingField=\"" + r.field + "\" referencedField=\"" + r.field +
+                 "\"/>\n  </relation>\n";
   return "<!DOCTYPE qgis PUBLIC 'http://mrcc.com/qgis.dtd' 'SYSTEM'>\n"
          "<qgis version=\"3.22.16-Bia\u0142owie\u017ca\" projectname=\"" + escaped(project_name) + "\">\n"
          " <homePath path=\"\"/>\n <title>" + escaped(project_name) + "</title>\n"

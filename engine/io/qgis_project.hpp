@@ -15,6 +15,17 @@ struct project_layer {
   std::string qml;  // the layer's default style (layer_styles.hpp), embedded in the project
 };
 
+// A field of one output layer that holds the id of a feature of another, by the same name
+// (the `references` of a field in schemas/v1/layers.json): a word's instances, a cluster's words.
+struct layer_relation {
+  std::string referencing;  // the layer holding the field
+  std::string field;        // in both layers
+  std::string referenced;   // the layer whose features it names
+};
+
+// The relations between layers that are all among `present`, by the referencing layer's name.
+std::vector<layer_relation> layer_relations(const std::vector<std::string>& present);
+
 // The layers of `written` that go on the map, top first: in the order of the algorithm of
 // schemas/v1/algorithms.json whose `outputs` hold most of them, and only those with a style
 // (the layers with geometry; attribute tables stay out of the map).

@@ -22,6 +22,7 @@
 #include "geom/structures.hpp"
 #include "io/file_output.hpp"
 #include "io/gdal_errors.hpp"
+#include "io/qgis_project.hpp"
 #include "io/result_source.hpp"
 #include "io/layer_writer.hpp"
 #include "io/raster_source.hpp"
@@ -456,6 +457,14 @@ std::string execute(const std::string& request_json, const progress& progress) {
       layers.push_back({{"name", "rejected"}, {"features", output.write_layer("rejected", rejected_rows(built))}});
       layers.push_back({{"name", "run"}, {"features", 0}});
       one["output"] = {{"path", r.output}, {"driver", output.driver()}, {"layers", layers}};
+      // Which layer's field names which other's features, for a host that loads the layers
+      // (the QGIS toolbox makes them project relations, as the project in the file has them).
+      std::vector<std::string> names;
+      for (const auto& l : layers) names.push_back(l["name"]);
+      json relations = json::array();
+      for (const auto& rel : io::layer_relations(names))
+        relations.push_back({{"referencing", rel.referencing}, {"field", rel.field}, {"referenced", rel.referenced}});
+      one["output"]["relations"] = relations;
       one["warnings"] = warnings;
       request::run_request recorded = asked;
       if (results.size() > 1) recorded.parameters = r.parameters;

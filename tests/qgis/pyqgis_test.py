@@ -197,6 +197,18 @@ class ProviderTest(unittest.TestCase):
             self.assertEqual([l.name() for l in root.layerOrder()][:len(map_order)], map_order)
             checked = {c.name(): c.itemVisibilityChecked() for c in group.children()}
             self.assertEqual([n for n, on in checked.items() if not on], ["acquisition_sites"])
+            # The relations of the run's own layers, as in the project stored in the file: a
+            # word's form lists its instances, a cluster's its words.
+            ids = {c.layerId(): c.name() for c in group.children()}
+            relations = {(ids[r.referencingLayerId()], ids[r.referencedLayerId()], list(r.fieldPairs().items())[0])
+                         for r in project.relationManager().relations().values()
+                         if r.isValid() and r.referencingLayerId() in ids and r.referencedLayerId() in ids}
+            self.assertEqual(relations, {("instances", "dictionary", ("word_id", "word_id")),
+                                         ("dictionary", "clusters", ("cluster_id", "cluster_id"))})
+            word = next(group.findLayer(i).layer() for i, n in ids.items() if n == "dictionary").getFeature(1)
+            rel = next(r for r in project.relationManager().relations().values()
+                       if r.referencedLayerId() in ids and ids[r.referencedLayerId()] == "dictionary")
+            self.assertEqual(len(list(rel.getRelatedFeatures(word))), word["member_count"])
             # Only layers with geometry are in the project: no class_tree, steps or run table.
             in_project = [l for l in project.mapLayers().values()]
             self.assertEqual(len(in_project), len(map_order) * (run + 1))

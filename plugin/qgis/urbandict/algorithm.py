@@ -15,6 +15,7 @@ from qgis.core import (
     QgsProcessingOutputString,
     QgsProcessingUtils,
     QgsProject,
+    QgsRelation,
     QgsVectorLayer,
 )
 
@@ -299,15 +300,15 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
             feedback.pushInfo("wrote %s: %d features" % (layer["name"], layer.get("features", 0)))
         results[params.qgis_name(output["id"])] = path
         results[LAYERS] = ["%s|layername=%s" % (path, n) for n in names]
-        self._written = (path, names)
+        self._written = (path, names, written.get("relations", []))
         return results
 
     def postProcessAlgorithm(self, context, feedback):  # noqa: N802
         # Runs on the main thread, where layers may be made for the project.
         if self._written is None or context.project() is None:
             return {}
-        path, names = self._written
-        placement = _MapPlacement(os.path.splitext(os.path.basename(path))[0], names)
+        path, names, relations = self._written
+        placement = _MapPlacement(os.path.splitext(os.path.basename(path))[0], names, relations)
         for name in names:
             layer = QgsVectorLayer("%s|layername=%s" % (path, name), name, "ogr")
             if not layer.isValid():
@@ -352,11 +353,13 @@ class _MapPlacement:
     place its rank gives among those of the run already there, whatever order they come in.
     """
 
-    def __init__(self, group_name, order):
+    def __init__(self, group_name, order, relations):
         self.group_name = group_name
         self.order = list(order)
+        self.relations = list(relations)  # the report's output.relations
         self.group = None
         self.rank_of_layer = {}  # layer id -> rank in order, for the layers placed so far
+        self.layer_of_name = {}  # name -> layer, for the layers placed so far
 
     def post_processor(self, name):
         processor = _PlaceLayer(self, name)
@@ -381,6 +384,29 @@ class _MapPlacement:
         self.group.insertChildNode(index, moved)
         parent.removeChildNode(node)
         self.rank_of_layer[layer.id()] = rank
+        self.layer_of_name[name] = layer
+        self.relate(name, project)
+
+    def relate(self, name, project):
+        """Adds each relation of the run whose two layers are now both loaded, the last being
+        `name`, as a project relation: a word's form lists its instances, a cluster's its words,
+        as in the project the engine stores in the GeoPackage."""
+        for r in self.relations:
+            if name not in (r["referencing"], r["referenced"]):
+                continue
+            referencing = self.layer_of_name.get(r["referencing"])
+            referenced = self.layer_of_name.get(r["referenced"])
+            if referencing is None or referenced is None:
+                continue
+            relation = QgsRelation()
+            relation.setId("%s_%s_%s" % (r["referencing"], r["referenced"], referencing.id()))
+            relation.setName("%s of %s (%s)" % (r["referencing"], r["referenced"], self.group_name))
+            relation.setReferencingLayer(referencing.id())
+            relation.setReferencedLayer(referenced.id())
+            relation.addFieldPair(r["field"], r["field"])
+            relation.setStrength(QgsRelation.Association)
+            if relation.isValid():
+                project.relationManager().addRelation(relation)
 
 
 class _PlaceLayer(QgsProcessingLayerPostProcessorInterface):
