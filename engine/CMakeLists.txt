@@ -39,6 +39,7 @@ add_library(urbandict_engine STATIC
   export/cityjson.cpp
   export/gltf.cpp
   run/run.cpp
+  run/build_progress.cpp
   run/similarity_run.cpp
   run/dictionary_run.cpp
   run/cut_run.cpp

@@ -41,6 +41,7 @@ add_executable(urbandict_unit_tests
   unit/dictionary/acquisition_sites_test.cpp
   unit/synthesize/synthesize_test.cpp
   unit/capi/capi_test.cpp
+  unit/run/build_progress_test.cpp
   support/engine_support.cpp
   support/test_support.cpp)
 target_include_directories(urbandict_unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

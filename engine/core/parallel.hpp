@@ -17,21 +17,25 @@ namespace urbandict {
 // threads 0: one per hardware thread. p.check() runs between chunks (cancel is honoured).
 // make() runs once on each thread that takes part, before its first index, and its result is
 // that thread's own state for fn(state, i): a GEOS or PROJ context, which threads may not share.
+// With a `message`, the calling thread also reports the share of indices handed out so far
+// (the callback is called on that thread alone, as the C ABI promises).
 template <class Make, class Fn>
-void parallel_for_with(std::size_t n, int threads, const progress& p, Make&& make, Fn&& fn, std::size_t chunk = 32) {
+void parallel_for_with(std::size_t n, int threads, const progress& p, Make&& make, Fn&& fn, std::size_t chunk = 32,
+                       const char* message = nullptr) {
   std::size_t count = threads > 0 ? static_cast<std::size_t>(threads) : std::max(1u, std::thread::hardware_concurrency());
   count = std::max<std::size_t>(1, std::min(count, n / (2 * chunk) + 1));
   std::atomic<std::size_t> next{0};
   std::atomic<bool> stop{false};
   std::mutex guard;
   std::exception_ptr failure;
-  auto work = [&] {
+  auto work = [&](bool caller) {
     try {
       auto state = make();
       while (!stop.load(std::memory_order_relaxed)) {
         const std::size_t begin = next.fetch_add(chunk);
         if (begin >= n) break;
-        p.check();
+        if (caller && message != nullptr) p.report(static_cast<double>(begin) / static_cast<double>(n), message);
+        else p.check();
         for (std::size_t i = begin; i < std::min(n, begin + chunk); ++i) fn(state, i);
       }
     } catch (...) {
@@ -42,18 +46,18 @@ void parallel_for_with(std::size_t n, int threads, const progress& p, Make&& mak
   };
   std::vector<std::thread> workers;
   try {
-    for (std::size_t t = 1; t < count; ++t) workers.emplace_back(work);
+    for (std::size_t t = 1; t < count; ++t) workers.emplace_back(work, false);
   } catch (...) {
     // Could not start a thread: the ones that did, and this one, do the work.
   }
-  work();
+  work(true);
   for (auto& w : workers) w.join();
   if (failure) std::rethrow_exception(failure);
 }
 
 template <class Fn>
-void parallel_for(std::size_t n, int threads, const progress& p, Fn&& fn, std::size_t chunk = 32) {
-  parallel_for_with(n, threads, p, [] { return 0; }, [&](int, std::size_t i) { fn(i); }, chunk);
+void parallel_for(std::size_t n, int threads, const progress& p, Fn&& fn, std::size_t chunk = 32, const char* message = nullptr) {
+  parallel_for_with(n, threads, p, [] { return 0; }, [&](int, std::size_t i) { fn(i); }, chunk, message);
 }
 
 }  // namespace urbandict

@@ -28,6 +28,14 @@ using similarity::comparison;
 constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
 constexpr std::uint32_t dead = std::numeric_limits<std::uint32_t>::max();  // a slot's stamp once merged away
 constexpr std::size_t check_every = 256;
+// Where discovery's progress stands after each of its stages: the neighbour search, the queue,
+// then the words' search (its scan of the candidates, then the cover and its mending). Each is
+// its measured share of the time (the report's dictionary_neighbours_s, dictionary_queue_s,
+// dictionary_scan_s...; scripts/progress_shares.py), much the same on the sample cities and on
+// cities of 10 000 structures: the mean of the two.
+constexpr double searched_neighbours = 0.54;
+constexpr double queue_drained = 0.565;
+constexpr double candidates_scanned = 0.875;
 
 // compare() is computed in double from single-precision spectra; a pair whose distance comes
 // out a hair above eps through that rounding is still within it. Bounds that prune candidates
@@ -215,7 +223,7 @@ public:
     initialise(out);
     offer_merges(out);
     lap(out.stats.neighbours_s);
-    m_p.report(0.5, "queue");
+    m_p.report(searched_neighbours, "queue");
     offer_joins(adjacency);
     drain(out);
     // The queue's pair caches are done with; what comes next reuses their memory.
@@ -223,7 +231,7 @@ public:
     std::vector<std::vector<aligned_entry>>().swap(m_aligned);
     lap(out.stats.queue_s);
     out.stats.words_after_queue = live_classes();
-    m_p.report(0.8, "retiring words");
+    m_p.report(queue_drained, "retiring words");
     finish(out);
     lap(out.stats.search_s);
     out.stats.compares = m_compares;
@@ -442,7 +450,7 @@ private:
     knn.compare = m_o.compare;
     knn.threads = m_o.threads;
     similarity::knn_statistics stats;
-    auto found = similarity::nearest_neighbours(m_all, knn, m_p.sub(0.0, 0.5), &stats);
+    auto found = similarity::nearest_neighbours(m_all, knn, m_p.sub(0.0, searched_neighbours), &stats);
     out.stats.neighbour_compares = stats.compares;
     // One entry per pair within eps, from whichever list holds it (a pair may be in one list
     // only: the relation is not symmetric); both ends hold the same distance, compare being
@@ -756,7 +764,7 @@ private:
       m_queue.pop();
       if (++popped % check_every == 0) {
         m_p.check();
-        m_p.report(0.5 + 0.3 * (1.0 - static_cast<double>(m_live_classes) / start), "queue");
+        m_p.report(searched_neighbours + (queue_drained - searched_neighbours) * (1.0 - static_cast<double>(m_live_classes) / start), "queue");
       }
       if (stale(op)) continue;
       if (op.join) {
@@ -865,7 +873,7 @@ private:
       std::atomic<std::size_t> compares{0};
       const double band = m_o.held_alignment ? shape_band * m_o.eps : 0.0;
       const double reach = (m_o.eps + band) * (1 + bound_slack);
-      parallel_for(n, m_o.threads, m_p, [&](std::size_t s) {
+      parallel_for(n, m_o.threads, m_p.sub(queue_drained, candidates_scanned), [&](std::size_t s) {
         thread_local std::vector<std::uint32_t> near;
         thread_local std::vector<std::pair<comparison, std::uint32_t>> in_band;  // (its compare(), candidate)
         std::vector<cover_entry> mine;
@@ -900,10 +908,11 @@ private:
           }
         cover[s] = std::move(mine);
         compares += local;
-      });
+      }, 32, "searching words");
       m_compares += compares;
     }
     out.stats.scan_s = clock.lap();
+    m_p.report(candidates_scanned, "covering");
     // The queue's own answer is always there, even where the scan's bounds would have cut it.
     for (std::uint32_t s = 0; s < n; ++s) {
       const std::uint32_t c = candidate_of[own[s]];

@@ -87,7 +87,13 @@ dictionary_layer::dictionary_layer(const json& p, const geom::assembly& built, c
 }
 
 json build_dictionary(const json& p, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
-                      const dictionary_layer& layer, const tree_cut* cut, io::output_dataset& output, json& layers, const progress& progress) {
+                      const dictionary_layer& layer, const tree_cut* cut, io::output_dataset& output, json& layers,
+                      const build_progress_plan& plan, const progress& progress) {
+  // This result's share of the bar: its structures layer (written before this is called), its
+  // search, its instances (the fits, then the rows), then its layers written.
+  const double structures_written = plan.structures_end_within_result(), searched = plan.search_end_within_result(),
+               instanced = plan.instances_end_within_result();
+  const double rows_from = searched + 0.8 * (instanced - searched);
   const auto& structures = built.structures;
   const std::size_t n = structures.size();
   const auto& sigs = layer.sigs;
@@ -139,10 +145,11 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
     }
     return reconstruct::held_alignment(structures[word], all[word], *last.rays, all[member], found, o.compare, o.eps, turns);
   };
-  const dictionary::discovery d = cut != nullptr ? dictionary::cut(all, sites, adjacency, cut->tree, cut->steps, o, progress.sub(0.15, 0.75))
-                                                 : dictionary::discover(all, sites, adjacency, o, progress.sub(0.15, 0.75));
+  const dictionary::discovery d = cut != nullptr ? dictionary::cut(all, sites, adjacency, cut->tree, cut->steps, o, progress.sub(structures_written, searched))
+                                                 : dictionary::discover(all, sites, adjacency, o, progress.sub(structures_written, searched));
 
   lap("dictionary_s");
+  progress.report(searched, "fitting instances");
   timing["dictionary_neighbours_s"] = d.stats.neighbours_s;
   timing["dictionary_queue_s"] = d.stats.queue_s;
   timing["dictionary_search_s"] = d.stats.search_s;
@@ -187,7 +194,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
     }, 16);
   }
   lap("instances_s");
-  progress.report(0.83, "instances");
+  progress.report(rows_from, "instances");
   for (std::size_t s = 0; s < n; ++s) {
     progress.check();
     const auto& inst = d.instances[s];
@@ -213,7 +220,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
                                std::move(bw)});
     }
     std::vector<std::vector<unsigned char>>().swap(shapes[s].building_wkb);
-    if (s % 512 == 0) progress.report(0.83 + 0.07 * static_cast<double>(s) / static_cast<double>(n), "instances");
+    if (s % 512 == 0) progress.report(rows_from + (instanced - rows_from) * static_cast<double>(s) / static_cast<double>(n), "instances");
   }
 
   lap("instance_rows_s");
@@ -274,7 +281,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
                           s.word_sites > 0 ? static_cast<double>(n) / static_cast<double>(s.word_sites) : 0.0},
                          {}});
 
-  progress.report(0.92, "writing");
+  progress.report(instanced, "writing");
   layers.push_back({{"name", "dictionary"}, {"features", output.write_layer("dictionary", word_rows)}});
   layers.push_back({{"name", "instances"}, {"features", output.write_layer("instances", instance_rows)}});
   layers.push_back({{"name", "instance_buildings"}, {"features", output.write_layer("instance_buildings", building_rows)}});

@@ -12,6 +12,7 @@
 #include "io/layer_writer.hpp"
 #include "dictionary/discover.hpp"
 #include "dictionary/sites.hpp"
+#include "run/build_progress.hpp"
 #include "run/cut_run.hpp"
 #include "similarity/align.hpp"
 #include "similarity/signature.hpp"
@@ -43,9 +44,11 @@ struct dictionary_layer {
 // "dictionary" section (the metrics). `layer` is made from the same parameters and `built`.
 // With `cut` (the cut algorithm: `parameters` are then the build's), the stored class tree is
 // cut at its level in place of the neighbour search and the queue; everything else, and every
-// layer, is the same.
+// layer, is the same. `progress` covers this result alone, shared among its stages as `plan`
+// says.
 nlohmann::json build_dictionary(const nlohmann::json& parameters, const geom::assembly& built, const geom::geos_context& geos,
                                 const geom::metric_frame& frame, const dictionary_layer& layer, const tree_cut* cut,
-                                io::output_dataset& output, nlohmann::json& layers, const progress& progress);
+                                io::output_dataset& output, nlohmann::json& layers, const build_progress_plan& plan,
+                                const progress& progress);
 
 }  // namespace urbandict::run

@@ -29,6 +29,7 @@
 #include "io/thread_option.hpp"
 #include "io/vector_source.hpp"
 #include "request/request.hpp"
+#include "run/build_progress.hpp"
 #include "run/cut_run.hpp"
 #include "run/dictionary_run.hpp"
 #include "run/export_run.hpp"
@@ -303,21 +304,24 @@ std::string execute(const std::string& request_json, const progress& progress) {
   json early_timing = json::object();
   auto lap = [&](const char* stage) { early_timing[stage] = clock.lap(); };
   inputs_read read;
-  const double input_end = in.buildings ? 0.2 : 0.35;
+  build_progress_plan plan;
+  const auto [read_from, read_to] = plan.span(build_stage::read);
+  const double input_end = in.buildings && in.parcels ? read_from + 0.6 * (read_to - read_from) : read_to;
   if (in.parcels) {
     io::read_options options;
     options.assume_crs = in.assume_crs;
-    read.parcels = io::read_vector_layer("parcels", *in.parcels, options, progress.sub(0.0, input_end));
+    read.parcels = io::read_vector_layer("parcels", *in.parcels, options, progress.sub(read_from, input_end));
   }
   if (in.buildings) {
     io::read_options options;
     options.assume_crs = in.assume_crs;
     options.numeric_field = !in.height_field.empty() ? in.height_field : in.floors_field;
     options.target = read.parcels ? &read.parcels->crs : nullptr;
-    read.buildings = io::read_vector_layer("buildings", *in.buildings, options, progress.sub(input_end, 0.35));
+    read.buildings = io::read_vector_layer("buildings", *in.buildings, options, progress.sub(in.parcels ? input_end : read_from, read_to));
   }
   lap("read_s");
   const io::vector_layer& frame_layer = read.parcels ? *read.parcels : *read.buildings;
+  plan.set_structures(frame_layer.features.size());
   const std::string frame_what = frame_layer.role + " layer '" + frame_layer.layer + "' of '" + frame_layer.path + "'";
   const geom::metric_frame frame(proj, (read.parcels ? read.parcels->crs : read.buildings->crs).wkt, frame_what);
 
@@ -326,7 +330,8 @@ std::string execute(const std::string& request_json, const progress& progress) {
   assembly_options.building_share_min = in.building_share_min;
   assembly_options.height_per_unit = in.floors_field.empty() ? 1.0 : in.storey_height_m;
   const geom::assembly built = geom::assemble(geos, frame, read.parcels ? &*read.parcels : nullptr,
-                                              read.buildings ? &*read.buildings : nullptr, assembly_options, progress.sub(0.35, 0.75));
+                                              read.buildings ? &*read.buildings : nullptr, assembly_options,
+                                              progress.sub(plan.span(build_stage::assembly).first, plan.span(build_stage::assembly).second));
   lap("assembly_s");
   if (built.structures.empty()) {
     if (frame_layer.features.empty()) throw error(status::input_invalid, frame_what + " has no features");
@@ -374,7 +379,8 @@ std::string execute(const std::string& request_json, const progress& progress) {
       warnings.push_back("the raster covers none of the structures (no centroid falls on a valid pixel)");
   }
   if (cut) check_same_inputs(*cut, report["inputs"]);
-  progress.report(0.8, "inputs summarised");
+  const double summarised = plan.span(build_stage::assembly).second;
+  progress.report(summarised, "inputs summarised");
   // Nothing reads the features as read from here on: the structures hold their own geometry,
   // the rejected features a copy of theirs. At city scale the WKB is half a kilobyte a parcel,
   // freed before the signatures and the queue are made in its place.
@@ -403,7 +409,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
     if (request.algorithm == "compare") {
       report["comparison"] = compare_section(request.parameters, built, images ? &*images : nullptr);
     } else {
-      report["neighbours"] = neighbours_section(request.parameters, built, images ? &*images : nullptr, progress.sub(0.8, 0.99));
+      report["neighbours"] = neighbours_section(request.parameters, built, images ? &*images : nullptr, progress.sub(summarised, 0.99));
     }
   }
 
@@ -425,7 +431,8 @@ std::string execute(const std::string& request_json, const progress& progress) {
     // What every eps shares: the signatures, sites, adjacency and frame turns.
     std::optional<dictionary_layer> layer;
     if (request.algorithm == "build") {
-      layer.emplace(request.parameters, built, geos, frame, images ? &*images : nullptr, progress.sub(0.82, 0.84));
+      layer.emplace(request.parameters, built, geos, frame, images ? &*images : nullptr,
+                    progress.sub(plan.span(build_stage::layer).first, plan.span(build_stage::layer).second));
       early_timing.update(layer->timing);
     }
     // Each result is staged, and all are published together once all are complete.
@@ -434,8 +441,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
     const json shared_report = report;
     for (std::size_t k = 0; k < results.size(); ++k) {
       const eps_result& r = results[k];
-      const double from = 0.84 + 0.14 * static_cast<double>(k) / static_cast<double>(results.size());
-      const double to = 0.84 + 0.14 * static_cast<double>(k + 1) / static_cast<double>(results.size());
+      const auto [from, to] = request.algorithm == "build" ? plan.result_span(k, results.size()) : std::pair<double, double>{summarised, 0.98};
       json one = shared_report;
       one["parameters"] = results.size() > 1 ? r.parameters : asked.parameters;
       outputs.push_back(std::make_unique<io::output_dataset>(r.output, request.overwrite, inputs, frame_layer.crs.wkt));
@@ -446,13 +452,14 @@ std::string execute(const std::string& request_json, const progress& progress) {
         // The rows are made again for each result rather than kept: at city scale their WKB is
         // half a kilobyte a structure, not to be held through the dictionary's search.
         layers.push_back({{"name", "structures"}, {"features", output.write_layer("structures", structure_rows(geos, built))}});
-        progress.report(from, "wrote structures");
+        progress.sub(from, to).report(plan.structures_end_within_result(), "wrote structures");
         early_timing["summary_and_structures_s"] = clock.lap();
-        one["dictionary"] = build_dictionary(r.parameters, built, geos, frame, *layer, tree ? &*tree : nullptr, output, layers, progress.sub(from, to));
+        one["dictionary"] = build_dictionary(r.parameters, built, geos, frame, *layer, tree ? &*tree : nullptr, output, layers, plan,
+                                             progress.sub(from, to));
         one["dictionary"]["timing"].update(early_timing);
       } else {
         one["synthesis"] = synthesize_city(request.parameters, *dictionary_style, built, geos, proj, frame, output, layers, warnings,
-                                           progress.sub(0.8, 0.98));
+                                           progress.sub(from, to));
       }
       layers.push_back({{"name", "rejected"}, {"features", output.write_layer("rejected", rejected_rows(built))}});
       layers.push_back({{"name", "run"}, {"features", 0}});
