@@ -28,6 +28,7 @@ _DISPLAY_NAMES = {
     "inspect": "Inspect inputs",
     "build": "Build dictionary",
     "cut": "Cut dictionary",
+    "export": "Export result",
     "compare": "Compare two structures",
     "neighbours": "Nearest structures",
     "report": "Report for planners (HTML)",
