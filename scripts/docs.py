@@ -218,8 +218,9 @@ def layers_table(schema, args):
     rows = ["| layer | geometry | what |", "|---|---|---|"]
     for name in algorithm(schema, args[0])["outputs"]:
         spec = layers[name]
-        geometry = {None: "none (a table)", "Geometry": "any (as read)"}.get(
-            spec.get("geometry"), spec.get("geometry"))
+        geometry = spec.get("geometry")
+        geometry = {None: "none (a table)", "None": "none (a table)",
+                    "Geometry": "any (as read)"}.get(geometry, geometry)
         rows.append(f"| `{name}` | {cell(geometry)} | "
                     f"{cell(spec['description'])} |")
     return rows
@@ -317,7 +318,8 @@ def process(path, cli, schema):
             where = i
             if kind == "console":
                 if i >= len(lines) or not FENCE.match(lines[i]):
-                    raise DocError(f"{path}:{where}: a console block needs a fence on the next line")
+                    raise DocError(f"{path}:{where}: a console block needs a fence on the "
+                                   "next line")
                 fence = FENCE.match(lines[i]).group(1)
                 end = i + 1
                 while end < len(lines) and lines[end].rstrip() != fence:
