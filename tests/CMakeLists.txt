@@ -71,6 +71,15 @@ else()
   message(WARNING "chromium is not installed: the HTML report's rendering test is not registered. Run scripts/setup.sh.")
 endif()
 
+# The docs' generated blocks (scripts/docs.py): every quoted command output is rerun with the
+# built CLI and every options or algorithms table remade from schemas/v1/algorithms.json; the
+# test fails naming each block that differs, with a diff. It needs ogrinfo and sqlite3
+# (scripts/setup.sh installs both).
+math(EXPR docs_limit "240 * ${limit_scale}")
+add_test(NAME Docs.GeneratedBlocksAreCurrent
+  COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/docs.py --check --cli $<TARGET_FILE:urbandict_cli>)
+set_tests_properties(Docs.GeneratedBlocksAreCurrent PROPERTIES TIMEOUT ${docs_limit})
+
 # The bad-input corpus and the fault tests (docs/robustness.md): the CLI as a separate process
 # (signals and hangs are seen, not suffered) and the C ABI in process.
 add_executable(urbandict_robustness_tests e2e/bad_inputs_test.cpp e2e/faults_test.cpp support/process.cpp support/test_support.cpp)
