@@ -7,6 +7,9 @@ A generated block starts with an HTML comment on a line of its own:
                                        `\\` continuation lines) are commands; everything else
                                        in the fence is their output, which is rewritten.
   <!-- generated: console fails -->   the same, for commands that are meant to exit non-zero.
+  <!-- generated: include PATH -->    followed by a fenced block: the file PATH (from the
+                                       repository root), so a program the docs show is the one
+                                       their commands compile.
   <!-- generated: options ALG -->     the options table of algorithm ALG, up to
                                        <!-- end generated -->.
   <!-- generated: algorithms -->      the table of every algorithm, up to <!-- end generated -->.
@@ -21,7 +24,9 @@ Commands run with bash from the repository root, in the order they appear in eac
 file at a time (a block may use what an earlier block of the same file wrote). `urbandict`
 and `build/plugin/cli/urbandict` are the CLI given by --cli. Everything a command writes
 under /tmp/ goes to a private temporary directory instead (one per Markdown file), removed
-afterwards; stdout and stderr are quoted together. Normalisations, applied to every output
+afterwards; stdout and stderr are quoted together. `build/plugin/` (and `$PWD/build/plugin/`)
+in a command is the build directory of that CLI, so the C ABI example links the library the
+CLI was built with. Normalisations, applied to every output
 and nothing else:
   - the private temporary directory is shown as /tmp;
   - a size printed as `(N bytes)` is shown as `(… bytes)`: such a file (the HTML report)
@@ -51,7 +56,8 @@ LAYERS_SCHEMA = os.path.join(ROOT, "schemas", "v1", "layers.json")
 QGIS_ALGORITHM_PY = os.path.join(ROOT, "plugin", "qgis", "urbandict", "algorithm.py")
 DOC_CLI = "build/plugin/cli/urbandict"
 
-MARK = re.compile(r"^<!-- generated: ([a-z-]+)((?: [A-Za-z0-9_-]+)*) -->$")
+MARK = re.compile(r"^<!-- generated: ([a-z-]+)((?: [A-Za-z0-9_./-]+)*) -->$")
+BUILD_PLUGIN = re.compile(r"(?:\$PWD/)?build/plugin/")
 END = "<!-- end generated -->"
 FENCE = re.compile(r"^(```+|~~~+)")
 BYTES = re.compile(r"\(\d+ bytes\)")
@@ -244,6 +250,7 @@ class Runner:
 
     def __init__(self, cli):
         self.cli = cli
+        self.build_plugin = os.path.dirname(os.path.dirname(cli)) + "/"
         self.tmp = tempfile.mkdtemp(prefix="urbandict-docs-")
         self.bin = os.path.join(self.tmp, ".bin")
         os.mkdir(self.bin)
@@ -255,7 +262,8 @@ class Runner:
         shutil.rmtree(self.tmp, ignore_errors=True)
 
     def run(self, command, may_fail):
-        text = command.replace(DOC_CLI, self.cli).replace("/tmp/", self.tmp + "/")
+        text = command.replace("/tmp/", self.tmp + "/").replace(DOC_CLI, "\0")
+        text = BUILD_PLUGIN.sub(lambda m: self.build_plugin, text).replace("\0", self.cli)
         # The folders a command writes into under /tmp exist, as they would on a machine
         # where the reader made them.
         for path in re.findall(re.escape(self.tmp) + r"/[^\s'\"]+", text):
@@ -268,6 +276,7 @@ class Runner:
             raise DocError(f"`{command}` exited {proc.returncode} (mark the block "
                            f"'console fails' if it is meant to):\n{out}")
         out = out.replace(self.tmp, "/tmp").replace(self.cli, DOC_CLI)
+        out = out.replace(self.build_plugin, "build/plugin/")
         out = BYTES.sub("(… bytes)", out)
         return [line.rstrip() for line in out.splitlines()]
 
@@ -286,6 +295,13 @@ def commands_of(body):
     if current is not None:
         commands.append(current)
     return commands
+
+
+def included(args):
+    if len(args) != 1:
+        raise DocError("include takes one path")
+    with open(os.path.join(ROOT, args[0]), encoding="utf-8") as f:
+        return f.read().rstrip("\n").split("\n")
 
 
 def console_block(runner, body, may_fail):
@@ -316,7 +332,7 @@ def process(path, cli, schema):
                 continue
             kind, args = m.group(1), m.group(2).split()
             where = i
-            if kind == "console":
+            if kind in ("console", "include"):
                 if i >= len(lines) or not FENCE.match(lines[i]):
                     raise DocError(f"{path}:{where}: a console block needs a fence on the "
                                    "next line")
@@ -327,9 +343,12 @@ def process(path, cli, schema):
                 if end == len(lines):
                     raise DocError(f"{path}:{where}: the fence is not closed")
                 old = lines[i + 1:end]
-                if runner is None:
-                    runner = Runner(cli)
-                new = console_block(runner, old, "fails" in args)
+                if kind == "include":
+                    new = included(args)
+                else:
+                    if runner is None:
+                        runner = Runner(cli)
+                    new = console_block(runner, old, "fails" in args)
                 out.append(lines[i])
                 out.extend(new)
                 out.append(lines[end])
