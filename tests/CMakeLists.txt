@@ -74,11 +74,13 @@ endif()
 # The docs' generated blocks (scripts/docs.py): every quoted command output is rerun with the
 # built CLI and every options or algorithms table remade from schemas/v1/algorithms.json; the
 # test fails naming each block that differs, with a diff. It needs ogrinfo and sqlite3
-# (scripts/setup.sh installs both).
-math(EXPR docs_limit "240 * ${limit_scale}")
-add_test(NAME Docs.GeneratedBlocksAreCurrent
-  COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/docs.py --check --cli $<TARGET_FILE:urbandict_cli>)
-set_tests_properties(Docs.GeneratedBlocksAreCurrent PROPERTIES TIMEOUT ${docs_limit})
+# (scripts/setup.sh installs both). Not in the sanitizer builds: there the docs' C example would
+# link the instrumented library without the sanitizer's runtime.
+if(NOT URBANDICT_SANITIZER)
+  add_test(NAME Docs.GeneratedBlocksAreCurrent
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/docs.py --check --cli $<TARGET_FILE:urbandict_cli>)
+  set_tests_properties(Docs.GeneratedBlocksAreCurrent PROPERTIES TIMEOUT 240)
+endif()
 
 # The bad-input corpus and the fault tests (docs/robustness.md): the CLI as a separate process
 # (signals and hangs are seen, not suffered) and the C ABI in process.
