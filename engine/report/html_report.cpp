@@ -265,6 +265,8 @@ p.lead { color: #555; margin: 0 0 16px; }
 .cards { display: flex; flex-wrap: wrap; gap: 10px; }
 .card { border: 1px solid #ddd; border-radius: 6px; padding: 8px 12px; min-width: 120px; background: #fafafa; }
 .card .value { font-size: 22px; font-weight: bold; } .card .name { color: #555; font-size: 12px; }
+.card { max-width: 260px; } .card .hint { color: #666; font-size: 11px; margin-top: 4px; }
+p.explain { max-width: 900px; } .notes { font-size: 12px; color: #555; margin-top: 32px; border-top: 1px solid #ddd; }
 table { border-collapse: collapse; } td, th { padding: 2px 10px 2px 0; text-align: left; vertical-align: top; }
 th { font-weight: normal; color: #555; } td.number { text-align: right; font-variant-numeric: tabular-nums; }
 .charts { display: flex; flex-wrap: wrap; gap: 16px; }
@@ -292,27 +294,35 @@ std::string html(const content& c) {
   out += "<p class=\"lead\">" + std::to_string(c.words) + " words re-instantiate all " + std::to_string(c.structures) +
          " structures, each within the error bound &#949; = " + figure(c.eps) + markup_escaped(unit) + ".</p>\n";
 
-  // The headline figures, then every metric of the run table.
+  // The headline figures, each with what it means for someone who plans a city rather than
+  // reads the paper; then every metric of the run table.
   struct card {
     const char* key;
     const char* name;
     std::string suffix;
     double factor;
+    const char* hint;
   };
-  const card cards[] = {{"metric.structures", "structures", "", 1},
-                        {"metric.words", "words", "", 1},
-                        {"metric.words_per_structure", "words per structure", " %", 100},
-                        {"metric.error.mean", "mean error", unit, 1},
-                        {"metric.error.max", "largest error", unit, 1},
-                        {"metric.iou.area_weighted_mean", "area-weighted IoU", "", 1},
-                        {"metric.word_sites.count", "word sites", "", 1},
-                        {"metric.geometry_bytes.ratio", "geometry kept", " %", 100}};
+  const card cards[] = {
+      {"metric.structures", "structures", "", 1, "The parcels read, each with the buildings standing on it."},
+      {"metric.words", "words", "", 1,
+       "Real parcels kept as models: every structure is one of them, turned and moved into place."},
+      {"metric.words_per_structure", "words per structure", " %", 100,
+       "Models needed per structure: the lower, the more the city repeats the same plots."},
+      {"metric.error.mean", "mean error", unit, 1, "How far a copied outline lies from the real one, on average."},
+      {"metric.error.max", "largest error", unit, 1, "The same at worst; never more than the error bound."},
+      {"metric.iou.area_weighted_mean", "area-weighted IoU", "", 1,
+       "How much each copy overlaps its real parcel (1 = exactly), larger parcels counting more."},
+      {"metric.word_sites.count", "word sites", "", 1, "Compact places holding the models: where to survey."},
+      {"metric.geometry_bytes.ratio", "geometry kept", " %", 100,
+       "Size of the models plus each structure's placement, against all the outlines: under 100 % the "
+       "dictionary is the smaller; over 100 % when most structures are models of their own."}};
   out += "<h2>Summary</h2>\n<div class=\"cards\">\n";
   for (const auto& k : cards) {
     const double v = number_of(c, k.key);
     if (!std::isfinite(v)) continue;
     out += "<div class=\"card\" data-key=\"" + std::string(k.key) + "\"><div class=\"value\">" + figure(v * k.factor) + markup_escaped(k.suffix) +
-           "</div><div class=\"name\">" + k.name + "</div></div>\n";
+           "</div><div class=\"name\">" + k.name + "</div><div class=\"hint\">" + k.hint + "</div></div>\n";
   }
   out += "</div>\n<div class=\"tables\">\n<section>\n<h2>Metrics</h2>\n<table class=\"metrics\">\n";
   for (const auto& m : c.metrics) {
@@ -352,8 +362,8 @@ std::string html(const content& c) {
   words.log_y = c.words > 0 && static_cast<double>(c.structures) / static_cast<double>(c.words) > 20;
   if (words.log_y) words.y_label = "words (log)";
 
-  // The paper's Fig. 8: benefit and cost of both operations over the steps, each normalised
-  // by its largest value so they share one axis.
+  // Benefit and cost of both kinds of step (the paper's Fig. 8, cited in the notes), each
+  // normalised by its largest value so they share one axis.
   auto normalised = [](std::vector<point> points) {
     double top = 0;
     for (const auto& p : points) top = std::max(top, p.y);
@@ -377,19 +387,28 @@ std::string html(const content& c) {
   }
   const auto [instancing_n, instancing_top] = normalised(instancing);
   const auto [clustering_n, clustering_top] = normalised(clustering);
-  chart benefit{"benefit", "Benefit per step (Fig. 8a)", "step", "benefit / its largest", {}, std::nullopt, "", 1.0};
+  chart benefit{"benefit", "What each step gains [1]", "step", "benefit / its largest", {}, std::nullopt, "", 1.0};
   benefit.lines = {{"instancing: structures per word (max " + figure(instancing_top) + ")", "#2c7bb6", instancing_n, false},
                    {"clustering: served per site (max " + figure(clustering_top) + ")", "#d7191c", clustering_n, false}};
   const auto [threshold_n, threshold_top] = normalised(threshold);
   const auto [radius_n, radius_top] = normalised(site_radius);
   const auto [merge_n, merge_top] = normalised(merge_costs);
   const auto [join_n, join_top] = normalised(join_costs);
-  chart cost{"cost", "Cost per step (Fig. 8b)", "step", "cost / its largest", {}, std::nullopt, "", 1.0};
+  chart cost{"cost", "What each step costs [1]", "step", "cost / its largest", {}, std::nullopt, "", 1.0};
   cost.lines = {{"merge: error reached (max " + figure(threshold_top) + unit + ")", "#2c7bb6", threshold_n, false},
                 {"join: mean site radius (max " + figure(radius_top) + " m)", "#d7191c", radius_n, false},
                 {"each merge's error (max " + figure(merge_top) + unit + ")", "#74add1", merge_n, true},
                 {"each join's radius (max " + figure(join_top) + " m)", "#f4a582", join_n, true}};
-  out += "<h2>Error and the steps of the queue</h2>\n<div class=\"charts\">\n" + svg_chart(words) + svg_chart(benefit) + svg_chart(cost) + "</div>\n";
+  out += "<h2>How the dictionary was found</h2>\n<p class=\"explain\">The dictionary is found step by step. A "
+         "<em>merge</em> lets two groups of alike structures share one model, which raises the error "
+         "a little; a <em>join</em> puts two neighbouring word sites together, which makes the places to "
+         "survey fewer but larger. <em>Words against error</em> is the price of a smaller dictionary: "
+         "where the curve falls steeply, accepting a slightly larger error saves many models. "
+         "<em>What each step gains</em> shows the structures each model serves and the structures "
+         "each site serves; <em>what each step costs</em> shows the error reached and the size of "
+         "the sites. Each curve is drawn against its own largest value, given in its legend.</p>\n"
+         "<div class=\"charts\">\n" +
+         svg_chart(words) + svg_chart(benefit) + svg_chart(cost) + "</div>\n";
 
   out += "<h2>Where the words stand</h2>\n<p>Word sites (the clusters that hold words, as hulls) and the words' parcels, north up, "
          "in ground metres (an azimuthal equidistant projection about the words' centre). " +
@@ -405,7 +424,9 @@ std::string html(const content& c) {
            "<figcaption>word " + std::to_string(w.word_id) + ": " + std::to_string(w.members) + (w.members == 1 ? " member" : " members") +
            "<br>error max " + figure(w.max_error) + markup_escaped(unit) + ", mean " + figure(w.mean_error) + markup_escaped(unit) + "<br>" + figure(w.area_m2) +
            " m&#178;</figcaption></figure>\n";
-  out += "</div>\n</body>\n</html>\n";
+  out += "</div>\n<section class=\"notes\">\n<p>[1] The two step charts follow Fig. 8 of the paper this "
+         "tool implements, &#8220;Urban Dictionaries: Modeling and Simplifying City Environments&#8221;, "
+         "where a merge is an instancing step and a join a clustering step.</p>\n</section>\n</body>\n</html>\n";
   return out;
 }
 
