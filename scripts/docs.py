@@ -26,9 +26,9 @@ and `build/plugin/cli/urbandict` are the CLI given by --cli. Everything a comman
 under /tmp/ goes to a private temporary directory instead (one per Markdown file), removed
 afterwards; stdout and stderr are quoted together. `build/plugin/` (and `$PWD/build/plugin/`)
 in a command is the build directory of that CLI, so the C ABI example links the library the
-CLI was built with. Normalisations, applied to every output
-and nothing else:
+CLI was built with. Normalisations, applied to every output and nothing else:
   - the private temporary directory is shown as /tmp;
+  - blanks at the end of a line are dropped (Markdown does not show them);
   - a size printed as `(N bytes)` is shown as `(… bytes)`: such a file (the HTML report)
     records the path it was written to, so its size depends on the temporary directory.
 Nothing else is changed: what a block shows is what the command prints, bit for bit.
