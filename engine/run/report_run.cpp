@@ -127,9 +127,10 @@ json write_html_report(const io::result_dataset& r, const std::string& html_path
   c.facts = facts_of(r);
   for (const auto& [key, label] : metric_labels())
     if (r.run.count(key)) c.metrics.push_back({key, label, r.run.at(key)});
-  for (const auto& [key, value] : r.run) {
+  for (const auto& entry : r.run) {
+    const std::string& key = entry.first;  // a named reference: clang 14 cannot capture a structured binding
     const bool listed = std::any_of(metric_labels().begin(), metric_labels().end(), [&](const auto& l) { return l.first == key; });
-    if (key.rfind("metric.", 0) == 0 && !listed) c.metrics.push_back({key, key.substr(7), value});
+    if (key.rfind("metric.", 0) == 0 && !listed) c.metrics.push_back({key, key.substr(7), entry.second});
   }
   c.error_unit = run_value(r, "metric.units") == "relative" ? "" : "m";
   c.eps = r.build_parameters.value("eps", 0.0);
