@@ -12,6 +12,7 @@
 #include "export/result_layers.hpp"
 #include "io/checked_vsi.hpp"
 #include "io/gdal_errors.hpp"
+#include "io/qgis_project.hpp"
 #include "io/thread_option.hpp"
 #include "request/schemas.hpp"
 
@@ -143,11 +144,13 @@ void write_small_file(const std::string& path, const std::string& bytes, const s
 
 // The result's default QGIS styles go with the layers: in a GeoPackage as its layer_styles
 // rows (QGIS applies them on load); beside a file as <file>.qml, the default style QGIS
-// looks for next to any file layer. A result without styles exports without them.
-void copy_styles(GDALDataset& source, const std::vector<std::string>& layers, vector_format format, bool into_directory,
-                 const staged_output& out, GDALDataset* shared) {
+// looks for next to any file layer. A result without styles exports without them. Returns
+// each copied layer's style (QML).
+std::map<std::string, std::string> copy_styles(GDALDataset& source, const std::vector<std::string>& layers, vector_format format,
+                                               bool into_directory, const staged_output& out, GDALDataset* shared) {
+  std::map<std::string, std::string> copied;
   OGRLayer* styles = source.GetLayerByName("layer_styles");
-  if (styles == nullptr) return;
+  if (styles == nullptr) return copied;
   io::gdal_error_capture gdal_errors;
   std::string filter;
   for (const auto& name : layers) filter += (filter.empty() ? "" : ",") + ("'" + name + "'");
@@ -163,6 +166,7 @@ void copy_styles(GDALDataset& source, const std::vector<std::string>& layers, ve
       if (target->CreateField(defn->GetFieldDefn(i), FALSE) != OGRERR_NONE)
         throw error(status::output, "layer 'layer_styles': cannot create its fields" + io::gdal_says(gdal_errors));
     for (auto& row : *styles) {
+      copied[row->GetFieldAsString("f_table_name")] = row->GetFieldAsString("styleQML");
       OGRFeature copy(target->GetLayerDefn());
       copy.SetFrom(row.get(), FALSE);
       if (target->CreateFeature(&copy) != OGRERR_NONE) throw error(status::output, "layer 'layer_styles': cannot be written" + io::gdal_says(gdal_errors));
@@ -170,12 +174,40 @@ void copy_styles(GDALDataset& source, const std::vector<std::string>& layers, ve
   } else {
     for (auto& row : *styles) {
       const std::string layer = row->GetFieldAsString("f_table_name");
+      copied[layer] = row->GetFieldAsString("styleQML");
       const std::string file = into_directory ? out.staged(layer + ".qml")
                                               : (std::filesystem::path(out.staged_target()).replace_extension(".qml")).string();
       write_small_file(file, row->GetFieldAsString("styleQML"), out.target());
     }
   }
   styles->SetAttributeFilter(nullptr);
+  return copied;
+}
+
+// A GeoPackage export carries the map as the build's result does: a QGIS project in the file,
+// named after it, of the exported layers that have a style (qgis_project.hpp), so a planner
+// who receives only the export opens it as a map.
+void store_project(GDALDataset& source, const std::vector<std::string>& layers, const std::map<std::string, std::string>& styles,
+                   const staged_output& out) {
+  std::vector<io::project_layer> top_first;
+  std::string crs_wkt;
+  for (const auto& name : io::map_order(layers)) {
+    const auto style = styles.find(name);
+    if (style == styles.end()) continue;
+    top_first.push_back({name, style->second});
+    OGRLayer* layer = source.GetLayerByName(name.c_str());
+    if (crs_wkt.empty() && layer != nullptr && layer->GetSpatialRef() != nullptr) {
+      char* wkt = nullptr;
+      layer->GetSpatialRef()->exportToWkt(&wkt, nullptr);
+      crs_wkt = wkt != nullptr ? wkt : "";
+      CPLFree(wkt);
+    }
+  }
+  if (top_first.empty()) return;
+  const std::filesystem::path target(out.target());
+  const std::string project = target.stem().string();
+  io::store_qgis_project(out.staged_target(), out.target(), project,
+                         io::qgz_bytes(project, io::qgis_project_xml(project, target.filename().string(), crs_wkt, top_first)));
 }
 
 }  // namespace
@@ -259,8 +291,9 @@ nlohmann::json export_vector_layers(const std::string& result_path, const std::v
       }
       written.push_back({{"name", name}, {"features", count}});
     }
-    copy_styles(*source, layers, format, into_directory, out, shared.get());
+    const auto styles = copy_styles(*source, layers, format, into_directory, out, shared.get());
     close_dataset(shared, out.target());
+    if (format == vector_format::gpkg) store_project(*source, layers, styles, out);
     checked.check(out.target());
   } catch (const error&) {
     checked.check(out.target());

@@ -386,6 +386,18 @@ class ProviderTest(unittest.TestCase):
             self.assertIsInstance(layer.renderer(), QgsCategorizedSymbolRenderer, format_)
             self.assertEqual([c.value() for c in layer.renderer().categories()], classes, format_)
             self.assertEqual(layer.featureCount(), self.layer(result + "|layername=dictionary", "words").featureCount())
+        # The GeoPackage export also carries the map, as the result does: a project named after
+        # the file, of the exported layers, styled.
+        project = QgsProject()
+        self.assertTrue(project.read("geopackage:%s?projectName=words" % os.path.join(self.dir, "words.gpkg")), project.error())
+        group = project.layerTreeRoot().findGroup("words")
+        self.assertIsNotNone(group)
+        self.assertEqual([c.name() for c in group.children()], ["dictionary"])
+        stored = group.children()[0].layer()
+        self.assertTrue(stored.isValid())
+        self.assertTrue(os.path.samefile(stored.source().split("|")[0], os.path.join(self.dir, "words.gpkg")))
+        self.assertEqual([c.value() for c in stored.renderer().categories()], classes)
+        del stored, group, project
 
     def test_temporary_exports_in_every_format(self):
         # [Save to temporary file], the form's default for EXPORT_OUTPUT: QGIS names the file
