@@ -13,8 +13,8 @@
 //            infinities too), 3 text (any bytes, UTF-8 or not), 4 a blob, 5 the row deleted,
 //            6 a whole table emptied, 7 one of 0, -1, 1e308, -1e-300, 2^63 (by the first byte)
 // Promises: the changed result is never modified by the command; the command succeeds, or is
-// refused as an input's fault (never an internal error) with a non-empty UTF-8 message and no
-// output left; a success leaves only its output.
+// refused as an input's or the request's fault (never an internal error) with a non-empty UTF-8
+// message and no output left; a success leaves only its output.
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -187,7 +187,8 @@ void result_input(const std::uint8_t* data, std::size_t size) {
     require(after == before, "the command left files beside its output");
     return;
   }
-  require(outcome.status == UD_INPUT_OPEN || outcome.status == UD_INPUT_INVALID,
+  // A cut above the result's eps is refused as the request's fault, which only the result can tell.
+  require(outcome.status == UD_INPUT_OPEN || outcome.status == UD_INPUT_INVALID || outcome.status == UD_BAD_REQUEST,
           "status " + std::to_string(outcome.status) + " (not an input's fault): " + outcome.message);
   require(!outcome.message.empty() && is_utf8(outcome.message), "a bad error message: " + outcome.message);
   require(after == before, "a failed command left files behind");
