@@ -1,9 +1,10 @@
 // The bad-input corpus (tests/e2e/bad_input_cases.json, files in tests/data/bad/ written by
-// tests/data/make_bad_inputs.py): every case through the CLI, and the request cases through the
-// C ABI too, each within a time bound. A case passes when the program ended by itself (no
-// signal, no hang), with the expected exit status or C ABI status and message (or, for a run
-// that completes, the expected accepted, repaired and rejected counts), leaving its output
-// directory holding only a complete output or nothing, and every input file as it was.
+// tests/data/make_bad_inputs.py): the command-line cases through the CLI and the request cases
+// through the C ABI (a case may have both), each within a time bound. A case passes when the
+// program ended by itself (no signal, no hang), with the expected exit status or C ABI status
+// and message (or, for a run that completes, the expected accepted, repaired and rejected
+// counts), leaving its output directory holding only a complete output or nothing, and every
+// input file as it was.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -164,14 +165,33 @@ void check_output(const json& c, const std::string& out_dir, bool completed) {
   GDALClose(ds);
 }
 
+bool has_cli(const json& c) { return c.contains("cli"); }
+bool has_request(const json& c) { return c.contains("request") || c.contains("request_text"); }
+
+// The indices of the manifest's cases of one form: each suite is instantiated with its own
+// cases only, so none of them skips.
+std::vector<std::size_t> cases_with(bool (*form)(const json&)) {
+  std::vector<std::size_t> indices;
+  for (std::size_t i = 0; i < manifest().size(); ++i)
+    if (form(manifest()[i])) indices.push_back(i);
+  return indices;
+}
+
+// The cases given as a command line.
 class BadInput : public ::testing::TestWithParam<std::size_t> {
+protected:
+  const json& the_case() const { return manifest()[GetParam()]; }
+};
+
+// The cases given as a request (JSON, or text that may not parse), run through ud_run().
+class BadRequest : public ::testing::TestWithParam<std::size_t> {
 protected:
   const json& the_case() const { return manifest()[GetParam()]; }
 };
 
 TEST_P(BadInput, ThroughTheCli) {
   const json& c = the_case();
-  if (!c.contains("cli")) GTEST_SKIP() << "a request the command line cannot express (checked through the C ABI)";
+  ASSERT_TRUE(has_cli(c)) << c["name"];
   const std::string out_dir = urbandict::test::scratch_dir("bad");
   std::vector<std::string> argv = {URBANDICT_CLI};
   for (const auto& a : c["cli"]) argv.push_back(expand(a.get<std::string>(), out_dir));
@@ -199,9 +219,9 @@ TEST_P(BadInput, ThroughTheCli) {
   fs::remove_all(out_dir);
 }
 
-TEST_P(BadInput, ThroughTheCApi) {
+TEST_P(BadRequest, ThroughTheCApi) {
   const json& c = the_case();
-  if (!c.contains("request") && !c.contains("request_text")) GTEST_SKIP() << "an input case (run through the CLI)";
+  ASSERT_TRUE(has_request(c)) << c["name"];
   const std::string out_dir = urbandict::test::scratch_dir("bad");
   const std::string request = c.contains("request") ? expand_json(c["request"], out_dir).dump() : expand(c["request_text"], out_dir);
   const auto inputs = c.contains("request") ? strings_of(expand_json(c["request"], out_dir)) : std::vector<std::string>{};
@@ -245,22 +265,18 @@ std::string case_name(const ::testing::TestParamInfo<std::size_t>& info) {
   return name;
 }
 
-std::vector<std::size_t> case_indices() {
-  std::vector<std::size_t> indices(manifest().size());
-  for (std::size_t i = 0; i < indices.size(); ++i) indices[i] = i;
-  return indices;
-}
+INSTANTIATE_TEST_SUITE_P(Corpus, BadInput, ::testing::ValuesIn(cases_with(has_cli)), case_name);
+INSTANTIATE_TEST_SUITE_P(Corpus, BadRequest, ::testing::ValuesIn(cases_with(has_request)), case_name);
 
-INSTANTIATE_TEST_SUITE_P(Corpus, BadInput, ::testing::ValuesIn(case_indices()), case_name);
-
-// The corpus covers what issue 7 lists, and every case says what it expects.
+// The corpus covers what issue 7 lists, and every case has a form (so runs in a suite) and says
+// what it expects.
 TEST(BadInputCorpus, IsCompleteAndWellFormed) {
   std::set<std::string> names;
   for (const auto& c : manifest()) {
     EXPECT_TRUE(names.insert(c["name"]).second) << "two cases named " << c["name"];
-    EXPECT_TRUE(c.contains("cli") || c.contains("request") || c.contains("request_text")) << c["name"];
-    if (c.contains("cli")) { EXPECT_TRUE(c.contains("exit")) << c["name"]; }
-    if (c.contains("request") || c.contains("request_text")) { EXPECT_TRUE(c.contains("status") && c.contains("says")) << c["name"]; }
+    EXPECT_TRUE(has_cli(c) || has_request(c)) << c["name"];
+    if (has_cli(c)) { EXPECT_TRUE(c.contains("exit")) << c["name"]; }
+    if (has_request(c)) { EXPECT_TRUE(c.contains("status") && c.contains("says")) << c["name"]; }
     if (c.contains("exit") && c["exit"] != 0) { EXPECT_TRUE(c.contains("says") || c.contains("cli_says")) << c["name"]; }
   }
   EXPECT_GE(manifest().size(), 30u);
