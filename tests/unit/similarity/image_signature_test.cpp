@@ -11,12 +11,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <iostream>
 #include <optional>
 
 #include <GeographicLib/AzimuthalEquidistant.hpp>
@@ -706,19 +704,23 @@ TEST(ImageSignature, RasterWithNoPlaceOnEarthIsAClearError) {
   }
 }
 
-TEST(ImageSignature, TimePerSignature) {
+// A sampler holds one PROJ transformation and reads through GDAL's block cache: a structure
+// sampled again, after all the others, gives the same patch to the bit. (Its time per patch is
+// BM_ImageSignaturePerStructure in tests/bench/compare_bench.cpp.)
+TEST(ImageSignature, SamplingAgainGivesTheSamePatch) {
   patches p;
   make(p, {test::sample_data("atlanta.gpkg"), "buildings"}, test::sample_data("atlanta.tif"));
-  const int rounds = 10;
-  const auto start = std::chrono::steady_clock::now();
-  double sink = 0;
-  for (int round = 0; round < rounds; ++round)
-    for (std::size_t i = 0; i < p.images.size(); ++i) sink += p.sampler->sample(p.built.result.structures[i], p.bounds[i], K, R).coverage;
-  const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count() /
-                    (rounds * static_cast<double>(p.images.size()));
-  EXPECT_GT(sink, 0);
-  std::cout << "[ image    ] " << us << " us per image signature (K " << K << ", R " << R << ")\n";
-  RecordProperty("us_per_image_signature", std::to_string(us));
+  ASSERT_FALSE(p.images.empty());
+  double coverage = 0;
+  for (std::size_t i = p.images.size(); i-- > 0;) {
+    const auto again = p.sampler->sample(p.built.result.structures[i], p.bounds[i], K, R);
+    EXPECT_EQ(again.values, p.images[i].values) << "structure " << i;
+    EXPECT_EQ(again.valid, p.images[i].valid) << "structure " << i;
+    EXPECT_EQ(again.level, p.images[i].level) << "structure " << i;
+    EXPECT_EQ(again.coverage, p.images[i].coverage) << "structure " << i;
+    coverage += again.coverage;
+  }
+  EXPECT_GT(coverage, 0) << "the Atlanta footprints lie on the Atlanta image";
 }
 
 }  // namespace
