@@ -43,7 +43,8 @@ add_executable(urbandict_unit_tests
   unit/capi/capi_test.cpp
   unit/run/build_progress_test.cpp
   support/engine_support.cpp
-  support/test_support.cpp)
+  support/test_support.cpp
+  support/tiled_city.cpp)
 target_include_directories(urbandict_unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(urbandict_unit_tests PRIVATE
   URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")
@@ -103,7 +104,7 @@ if(URBANDICT_BUILD_BENCHMARKS)
     URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")
   target_link_libraries(urbandict_bench PRIVATE urbandict::engine benchmark::benchmark kissfft::kissfft urbandict_warnings)
   # Its own executable: the k-nearest benchmark generates and caches large tiled layers in /tmp.
-  add_executable(urbandict_neighbours_bench bench/neighbours_bench.cpp support/engine_support.cpp support/test_support.cpp)
+  add_executable(urbandict_neighbours_bench bench/neighbours_bench.cpp support/engine_support.cpp support/test_support.cpp support/tiled_city.cpp)
   target_include_directories(urbandict_neighbours_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(urbandict_neighbours_bench PRIVATE
     URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")

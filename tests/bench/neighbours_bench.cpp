@@ -23,14 +23,11 @@
 #include "similarity/signature.hpp"
 #include "support/engine_support.hpp"
 #include "support/test_support.hpp"
+#include "support/tiled_city.hpp"
 
 namespace {
 
 using namespace urbandict;
-
-void move(OGRGeometry* g, double angle, double cx, double cy, double dx, double dy) {
-  test::move_rings(g, angle, cx, cy, dx, dy);
-}
 
 // The first `count` parcels of a sample layer tiled (whole copies of the block, each turned by a
 // random angle, the last one cut), written once as the layer "parcels" of a GeoPackage.
@@ -38,46 +35,20 @@ std::string tiled_layer(std::size_t count, const std::string& sample, const char
   const std::string path =
       (std::filesystem::temp_directory_path() / ("urbandict-bench-" + sample + "-" + std::to_string(count) + ".gpkg")).string();
   if (std::filesystem::exists(path)) return path;
+  test::tiling t;
+  t.sample = sample + ".gpkg";
+  t.layer = layer_name;
+  t.output_layer = "parcels";
+  t.max_features = count;
+  t.seed = 20240611u;
+  // The block's size, for the number of copies.
   GDALAllRegister();
-  GDALDataset* src = GDALDataset::Open(test::sample_data(sample + ".gpkg").c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
+  GDALDataset* src = GDALDataset::Open(test::sample_data(t.sample).c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
   if (src == nullptr) throw std::runtime_error("cannot open the " + sample + " sample");
-  OGRLayer* parcels = src->GetLayerByName(layer_name);
-  std::vector<std::unique_ptr<OGRGeometry>> originals;
-  OGREnvelope block;
-  for (auto& f : *parcels) {
-    originals.emplace_back(f->GetGeometryRef()->clone());
-    OGREnvelope e;
-    originals.back()->getEnvelope(&e);
-    block.Merge(e);
-  }
-  const double cx = 0.5 * (block.MinX + block.MaxX), cy = 0.5 * (block.MinY + block.MaxY);
-  const double cell = std::hypot(block.MaxX - block.MinX, block.MaxY - block.MinY) + 1000.0;
-  const std::size_t copies = (count + originals.size() - 1) / originals.size();
-  const auto columns = static_cast<std::size_t>(std::ceil(std::sqrt(static_cast<double>(copies))));
-  // Written under another name and renamed when complete, so a killed run leaves no half layer.
-  const std::string partial = path + ".partial.gpkg";
-  std::filesystem::remove(partial);
-  GDALDataset* out = GetGDALDriverManager()->GetDriverByName("GPKG")->Create(partial.c_str(), 0, 0, 0, GDT_Unknown, nullptr);
-  OGRLayer* layer = out->CreateLayer("parcels", parcels->GetSpatialRef(), wkbMultiPolygon, nullptr);
-  if (layer->StartTransaction() != OGRERR_NONE) throw std::runtime_error("cannot write " + partial);
-  std::mt19937 random(20240611u);
-  std::uniform_real_distribution<double> turn(0.0, 2 * M_PI);
-  std::size_t written = 0;
-  for (std::size_t c = 0; c < copies; ++c) {
-    const double angle = turn(random);
-    const double dx = cell * static_cast<double>(c % columns), dy = -cell * static_cast<double>(c / columns);
-    for (std::size_t i = 0; i < originals.size() && written < count; ++i, ++written) {
-      std::unique_ptr<OGRGeometry> g(originals[i]->clone());
-      move(g.get(), angle, cx, cy, dx, dy);
-      OGRFeature f(layer->GetLayerDefn());
-      f.SetGeometry(g.get());
-      if (layer->CreateFeature(&f) != OGRERR_NONE) throw std::runtime_error("cannot write " + partial);
-    }
-  }
-  if (layer->CommitTransaction() != OGRERR_NONE) throw std::runtime_error("cannot write " + partial);
-  GDALClose(out);
+  const auto block = static_cast<std::size_t>(src->GetLayerByName(layer_name)->GetFeatureCount());
   GDALClose(src);
-  std::filesystem::rename(partial, path);
+  t.copies = (count + block - 1) / block;
+  test::write_tiled_city(path, t);
   return path;
 }
 

@@ -14,17 +14,17 @@
 #include <nlohmann/json.hpp>
 #include <ogrsf_frmts.h>
 
+#include "support/cli.hpp"
 #include "support/test_support.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using urbandict::test::cli;
 using urbandict::test::run_command;
 using urbandict::test::sample_data;
 using urbandict::test::shell_quote;
 using urbandict::test::test_data;
-
-std::string cli(const std::string& args) { return shell_quote(URBANDICT_CLI) + " " + args; }
 
 std::string bubenec_inputs() {
   const std::string g = shell_quote(sample_data("bubenec.gpkg"));

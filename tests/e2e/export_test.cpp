@@ -11,17 +11,18 @@
 #include <nlohmann/json.hpp>
 #include <ogrsf_frmts.h>
 
+#include "support/cli.hpp"
 #include "support/test_support.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using urbandict::test::cli;
 using urbandict::test::digest;
 using urbandict::test::run_command;
 using urbandict::test::sample_data;
 using urbandict::test::shell_quote;
 
-std::string cli(const std::string& args) { return shell_quote(URBANDICT_CLI) + " " + args; }
 std::string tools(const std::string& name) { return std::string(URBANDICT_SOURCE_DIR) + "/tests/export/" + name; }
 
 // Results built once for all tests: Tenerife with floors (UTM), Bubeneč without heights (Web

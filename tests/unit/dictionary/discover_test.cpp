@@ -25,6 +25,7 @@
 #include "similarity/signature.hpp"
 #include "support/engine_support.hpp"
 #include "support/test_support.hpp"
+#include "support/tiled_city.hpp"
 
 namespace urbandict {
 namespace {
@@ -230,56 +231,16 @@ TEST(Dictionary, EveryInstanceIsWithinEpsAndItsErrorIsTheAlignedDistance) {
 // first stretched by factors in [1 - D, 1 + D] along x and y and sheared by up to D / 2 about
 // the centre, so no two copies of a shape are alike: a diverse city, not a city of copies.
 std::string tiled_bubenec(const std::string& dir, int copies, double distort = 0.0) {
-  GDALDataset* src = GDALDataset::Open(test::sample_data("bubenec.gpkg").c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
-  OGRLayer* plots = src->GetLayerByName("plots");
-  OGRSpatialReference utm;
-  utm.importFromEPSG(32633);
-  utm.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
-  std::unique_ptr<OGRCoordinateTransformation> to_utm(OGRCreateCoordinateTransformation(plots->GetSpatialRef(), &utm));
-  if (!to_utm) throw std::runtime_error("no transformation into UTM 33N");
-  std::vector<std::unique_ptr<OGRGeometry>> originals;
-  OGREnvelope block;
-  for (auto& f : *plots) {
-    originals.emplace_back(f->GetGeometryRef()->clone());
-    if (originals.back()->transform(to_utm.get()) != OGRERR_NONE) throw std::runtime_error("cannot take a plot into UTM 33N");
-    OGREnvelope e;
-    originals.back()->getEnvelope(&e);
-    block.Merge(e);
-  }
-  const double cx = 0.5 * (block.MinX + block.MaxX), cy = 0.5 * (block.MinY + block.MaxY);
-  const double cell = std::hypot(block.MaxX - block.MinX, block.MaxY - block.MinY) + 200.0;
+  test::tiling t;
+  t.sample = "bubenec.gpkg";
+  t.layer = t.output_layer = "plots";
+  t.copies = static_cast<std::size_t>(copies);
+  t.epsg = 32633;
+  t.gap = 200.0;
+  t.distort = distort;
+  t.seed = 20261220u;
   const std::string path = dir + "/tiled.gpkg";
-  GDALDataset* out = GetGDALDriverManager()->GetDriverByName("GPKG")->Create(path.c_str(), 0, 0, 0, GDT_Unknown, nullptr);
-  OGRLayer* layer = out->CreateLayer("plots", &utm, wkbMultiPolygon, nullptr);
-  std::mt19937 random(20261220u);
-  std::uniform_real_distribution<double> turn(0.0, 2 * M_PI), stretch(1.0 - distort, 1.0 + distort), shear(-distort / 2, distort / 2);
-  if (layer->StartTransaction() != OGRERR_NONE) throw std::runtime_error("cannot write " + path);
-  for (int c = 0; c < copies; ++c) {
-    const double angle = turn(random);
-    const double sx = distort > 0 ? stretch(random) : 1.0, sy = distort > 0 ? stretch(random) : 1.0, k = distort > 0 ? shear(random) : 0.0;
-    for (const auto& original : originals) {
-      std::unique_ptr<OGRGeometry> g(original->clone());
-      if (distort > 0) {
-        OGRMultiPolygon* mp = g->getGeometryType() == wkbPolygon ? nullptr : g->toMultiPolygon();
-        const auto distorted = [&](OGRPolygon* polygon) {
-          for (auto* ring : *polygon)
-            for (int i = 0; i < ring->getNumPoints(); ++i) {
-              const double x = ring->getX(i) - cx, y = ring->getY(i) - cy;
-              ring->setPoint(i, cx + sx * (x + k * y), cy + sy * y);
-            }
-        };
-        if (mp == nullptr) distorted(g->toPolygon());
-        else for (auto* polygon : *mp) distorted(polygon);
-      }
-      test::move_rings(g.get(), angle, cx, cy, cell * (1 + distort) * (c % 4), -cell * (1 + distort) * (c / 4));
-      OGRFeature f(layer->GetLayerDefn());
-      f.SetGeometry(g.get());
-      if (layer->CreateFeature(&f) != OGRERR_NONE) throw std::runtime_error("cannot write " + path);
-    }
-  }
-  if (layer->CommitTransaction() != OGRERR_NONE) throw std::runtime_error("cannot write " + path);
-  GDALClose(out);
-  GDALClose(src);
+  test::write_tiled_city(path, t);
   return path;
 }
 

@@ -8,7 +8,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -23,6 +22,7 @@
 #include "similarity/signature.hpp"
 #include "support/engine_support.hpp"
 #include "support/test_support.hpp"
+#include "support/tiled_city.hpp"
 
 namespace urbandict {
 namespace {
@@ -96,10 +96,6 @@ void expect_same(const std::vector<neighbour>& got, const std::vector<neighbour>
   }
 }
 
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
 struct sample_case {
   std::string name;
   test::layer_ref parcels;
@@ -138,16 +134,14 @@ TEST(Neighbours, ExactEqualsBruteForceOnTheSampleLayers) {
       for (const int k : {8, 32}) {
         options.k = k;
         similarity::knn_statistics stats;
-        const auto t0 = std::chrono::steady_clock::now();
         const auto knn = similarity::nearest_neighbours(s.prepared, options, progress(), &stats);
-        const double took = seconds_since(t0);
         ASSERT_EQ(knn.size(), n);
         const std::string what = sample.name + (mirror ? " mirror" : "") + " k " + std::to_string(k);
         for (std::size_t q = 0; q < n; ++q) expect_same(knn[q], rows[q], static_cast<std::size_t>(k), what + " query " + std::to_string(q));
         EXPECT_EQ(stats.queries, n);
         const double per_query = static_cast<double>(stats.compares) / static_cast<double>(n);
-        std::printf("[ stats    ] %s: %.1f exact compares per query of %zu (%.1f %% pruned), %.3f s\n", what.c_str(), per_query,
-                    n - 1, 100.0 * (1.0 - per_query / static_cast<double>(n - 1)), took);
+        std::printf("[ stats    ] %s: %.1f exact compares per query of %zu (%.1f %% pruned)\n", what.c_str(), per_query, n - 1,
+                    100.0 * (1.0 - per_query / static_cast<double>(n - 1)));
         // The index must prune: on real lots most pairs are far apart.
         if (sample.name == "bubenec plots") {
           EXPECT_LT(per_query, 0.5 * static_cast<double>(n - 1)) << what;
@@ -383,88 +377,41 @@ TEST(Neighbours, SizeWindowIsNeverBetterThanExact) {
   for (std::size_t q = 0; q < n; q += 50) expect_same(similarity::nearest_of(q, s.prepared, options), wide[q], 32, "window nearest_of");
 }
 
-void move(OGRGeometry* g, double angle, double cx, double cy, double dx, double dy) {
-  test::move_rings(g, angle, cx, cy, dx, dy);
-}
-
-// `copies` copies of the whole Tenerife parcel block, each rotated by a random angle about the
-// block's centre and put in its own cell of a grid far apart (UTM 28N, so rotations are rigid
-// motions on the ground). Returns the source parcel (0..185) of each written FID.
-std::map<std::int64_t, int> write_tiled_tenerife(const std::string& path, int copies, unsigned seed) {
-  GDALDataset* src = GDALDataset::Open(test::sample_data("tenerife.gpkg").c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY);
-  OGRLayer* parcels = src->GetLayerByName("parcels");
-  std::vector<std::unique_ptr<OGRGeometry>> originals;
-  OGREnvelope block;
-  parcels->ResetReading();
-  for (auto& f : *parcels) {
-    originals.emplace_back(f->GetGeometryRef()->clone());
-    OGREnvelope e;
-    originals.back()->getEnvelope(&e);
-    block.Merge(e);
-  }
-  const double cx = 0.5 * (block.MinX + block.MaxX), cy = 0.5 * (block.MinY + block.MaxY);
-  const double reach = std::hypot(block.MaxX - block.MinX, block.MaxY - block.MinY);  // > twice any vertex's distance to the centre
-  const double cell = reach + 1000.0;
-  GDALDataset* out = GetGDALDriverManager()->GetDriverByName("GPKG")->Create(path.c_str(), 0, 0, 0, GDT_Unknown, nullptr);
-  OGRLayer* layer = out->CreateLayer("parcels", parcels->GetSpatialRef(), wkbMultiPolygon, nullptr);
-  OGRFieldDefn source_field("src", OFTInteger), copy_field("copy", OFTInteger);
-  layer->CreateField(&source_field);
-  layer->CreateField(&copy_field);
-  std::mt19937 random(seed);
-  std::uniform_real_distribution<double> turn(0.0, 2 * M_PI);
-  std::map<std::int64_t, int> source_of;
-  EXPECT_EQ(layer->StartTransaction(), OGRERR_NONE);
-  const int columns = static_cast<int>(std::ceil(std::sqrt(copies)));
-  for (int c = 0; c < copies; ++c) {
-    const double angle = turn(random);
-    const double dx = cell * (c % columns), dy = -cell * (c / columns);
-    for (std::size_t i = 0; i < originals.size(); ++i) {
-      std::unique_ptr<OGRGeometry> g(originals[i]->clone());
-      move(g.get(), angle, cx, cy, dx, dy);
-      OGRFeature f(layer->GetLayerDefn());
-      f.SetField("src", static_cast<int>(i));
-      f.SetField("copy", c);
-      f.SetGeometry(g.get());
-      EXPECT_EQ(layer->CreateFeature(&f), OGRERR_NONE);
-      source_of[f.GetFID()] = static_cast<int>(i);
-    }
-  }
-  EXPECT_EQ(layer->CommitTransaction(), OGRERR_NONE);
-  GDALClose(out);
-  GDALClose(src);
-  return source_of;
+// `copies` copies of the whole Tenerife parcel block, each turned by a random angle and put in
+// its own cell of a grid far apart (UTM 28N, so turns are rigid motions on the ground). Returns
+// the source parcel (0..185) of each written FID.
+std::map<std::int64_t, std::size_t> write_tiled_tenerife(const std::string& path, std::size_t copies, unsigned seed) {
+  test::tiling t;
+  t.sample = "tenerife.gpkg";
+  t.layer = t.output_layer = "parcels";
+  t.copies = copies;
+  t.seed = seed;
+  t.source_fields = true;
+  return test::write_tiled_city(path, t);
 }
 
 TEST(Neighbours, ExactOnTwentyThousandCopiesOfRealParcels) {
   const std::string dir = test::scratch_dir("knn20k");
   const std::string path = dir + "/tiled.gpkg";
-  auto t0 = std::chrono::steady_clock::now();
   const auto source_of = write_tiled_tenerife(path, 108, 20240611u);
-  const double write_s = seconds_since(t0);
-  t0 = std::chrono::steady_clock::now();
   layer_signatures s;
   sign(s, {path, "parcels"});
-  const double sign_s = seconds_since(t0);
   const std::size_t n = s.prepared.size();
   ASSERT_EQ(n, 108u * 186u);
-  std::vector<int> source(n);
+  std::vector<std::size_t> source(n);
   for (std::size_t i = 0; i < n; ++i) source[i] = source_of.at(s.built.result.structures[i].source_fid);
 
   knn_options options;
   options.k = 8;
   similarity::knn_statistics stats;
-  t0 = std::chrono::steady_clock::now();
   const auto knn = similarity::nearest_neighbours(s.prepared, options, progress(), &stats);
-  const double knn_s = seconds_since(t0);
   ASSERT_EQ(knn.size(), n);
 
   std::vector<std::size_t> queries = every(n);
   std::mt19937 random(7u);
   std::shuffle(queries.begin(), queries.end(), random);
   queries.resize(200);
-  t0 = std::chrono::steady_clock::now();
   const auto rows = brute_rows(queries, s.prepared, options.compare);
-  const double brute_s = seconds_since(t0);
   for (std::size_t i = 0; i < queries.size(); ++i) expect_same(knn[queries[i]], rows[i], 8, "query " + std::to_string(queries[i]));
 
   // A copy's nearest are its siblings: the same real parcel at another angle, the nearest of
@@ -488,10 +435,9 @@ TEST(Neighbours, ExactOnTwentyThousandCopiesOfRealParcels) {
     EXPECT_LE(knn[q].front().distance, 0.01 * radius) << "query " << q << " (parcel " << source[q] << ")";
   }
   const double per_query = static_cast<double>(stats.compares) / static_cast<double>(n);
-  std::printf("[ stats    ] %zu structures: write %.1f s, structures+signatures %.1f s, kNN k 8 %.1f s (%.1f exact compares per "
-              "query, %.2f %% of brute force), brute force of 200 queries %.1f s (%.0f compares/s)\n",
-              n, write_s, sign_s, knn_s, per_query, 100.0 * per_query / static_cast<double>(n - 1), brute_s,
-              200.0 * static_cast<double>(n - 1) / brute_s);
+  // Its time is BM_ExactKnn's (tests/bench/neighbours_bench.cpp).
+  std::printf("[ stats    ] %zu structures: kNN k 8 with %.1f exact compares per query, %.2f %% of brute force\n", n, per_query,
+              100.0 * per_query / static_cast<double>(n - 1));
   std::printf("[ stats    ] neighbours that are siblings %zu of %zu, siblings within 1 %% of the radius %zu; worst k-th %.4f radius\n",
               siblings, all, within, worst);
   EXPECT_GE(static_cast<double>(siblings), 0.99 * static_cast<double>(all));
