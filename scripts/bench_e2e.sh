@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # End-to-end benchmark of the urbandict CLI on big tiled cities made of real shapes.
 #
-#   scripts/bench_e2e.sh [SIZE...]        # default sizes: 10000 100000 (parcels)
+#   scripts/bench_e2e.sh [--results] [SIZE...]   # default sizes: 10000 100000 (parcels)
+#
+# --results also appends the run (its rows, the machine, the load) to bench/results/<commit>.json
+# through scripts/bench_results.py (URBANDICT_BENCH_RESULTS names another folder).
 #
 # For each SIZE, makes (once, cached) a city of SIZE parcels by tiling rotated, translated copies
 # of the real Prague-Bubenec block (sample_gpkg/bubenec.gpkg, layers plots + buildings) with
@@ -33,7 +36,15 @@ src="$here/sample_gpkg/bubenec.gpkg"
 tiler="$here/scripts/make_tiled_city.py"
 seed=1
 
-if [ "$#" -gt 0 ]; then sizes=("$@"); else sizes=(10000 100000); fi
+results=0
+sizes=()
+for arg in "$@"; do
+  case "$arg" in
+    --results) results=1 ;;
+    *) sizes+=("$arg") ;;
+  esac
+done
+[ "${#sizes[@]}" -gt 0 ] || sizes=(10000 100000)
 for n in "${sizes[@]}"; do
   [[ "$n" =~ ^[1-9][0-9]*$ ]] || { echo "bench_e2e: size '$n' is not a positive integer" >&2; exit 2; }
 done
@@ -168,3 +179,11 @@ if [ "$(binaries_id)" != "$binaries" ]; then
   echo "WARNING: the CLI or liburbandict changed during the run (rebuilt meanwhile): now $(binaries_id)"
 fi
 echo "load $(cut -d' ' -f1-3 /proc/loadavg) (1/5/15 min) at end; logs in $bench/logs, outputs in $bench/out"
+if [ "$results" = 1 ]; then
+  rows_file="$(mktemp)"
+  printf '%s\n' "${rows[@]}" >"$rows_file"
+  written="$(URBANDICT_CLI="$cli" URBANDICT_BENCH_BINARIES="$binaries" URBANDICT_BENCH_LAYERS="$layers" URBANDICT_BENCH_EPS="$eps" \
+    /usr/bin/python3 "$here/scripts/bench_results.py" e2e "$rows_file" "${sizes[@]}")"
+  rm -f "$rows_file"
+  echo "raw run appended to $written"
+fi

@@ -17,7 +17,8 @@ that no two copies of a shape are alike. They are made once into --work and kept
 
   scripts/bench_quality.py [--build build] [--work DIR] [--sizes 10000,100000] [--eps 0.5,1,2]
                          [--distort 0.05,0.15] [--minimum-limit 10000] [--time-limit 300]
-                         [--only diverse|tiled|real] [--json OUT]
+                         [--only diverse|tiled|real] [--json OUT] [--results]
+--results also appends the run's rows to bench/results/<commit>.json (scripts/bench_results.py).
 Needs Debian's python3-gdal, python3-numpy and python3-scipy.
 """
 import argparse
@@ -113,6 +114,7 @@ def main():
     ap.add_argument("--only", choices=["diverse", "tiled", "real"])
     ap.add_argument("--no-baseline-512", action="store_true", help="leave out the baseline at 512 rays (slow at 100 000)")
     ap.add_argument("--json")
+    ap.add_argument("--results", action="store_true", help="append the run to bench/results/<commit>.json")
     args = ap.parse_args()
     cli = os.path.join(args.build, "plugin", "cli", "urbandict")
     graph_tool = os.path.join(args.build, "tests", "urbandict_eps_graph")
@@ -168,6 +170,10 @@ def main():
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=1)
+    if args.results:
+        import bench_results
+        print("raw run appended to", bench_results.append("scripts/bench_quality.py", sys.argv[1:], rows,
+                                                          {"baseline": baseline}))
 
 
 if __name__ == "__main__":
