@@ -46,10 +46,9 @@ struct options {
   double cluster_radius_max_m = 150.0;
   int candidates = 32;                 // nearest neighbours per structure offered as merges
   // Merged classes up to this size try every member as representative. 2 (a pair takes the
-  // better of its two): larger limits made more comparisons and changed representatives more
+  // better of its two): larger limits make more comparisons and change representatives more
   // often, each change re-offering the class's neighbours, for no fewer words after the local
-  // search (docs/benchmarks.md, 2026-12-20: 8 gave 300 words at 0.5 m on the Bubenec plots and
-  // 279 on the 10 000 city where 2 gives 299, the exact minimum, and 277).
+  // search (the measurement of the change from 8 to 2 is in NEWS.md).
   int medoid_limit = 2;
   bool retire = true;                  // the final local search
   int full_graph_limit = 4096;         // up to this many structures, every structure is a candidate word

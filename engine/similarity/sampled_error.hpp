@@ -6,8 +6,8 @@
 // measures it from residuals taken on the shapes themselves (reconstruct::shape_error), which
 // is the error written and held to eps.
 // (Held to the largest of that and each interleaved K-ray grid's RMS instead, so that a check
-// casting 64 rays would never see more, the diverse 10 000-plot city needed 2 000 words where
-// the N rays need 1 560, at the exact minimum of either graph: docs/benchmarks.md.)
+// casting 64 rays would never see more, a diverse city needs about a quarter more words, each
+// count the exact minimum of its graph; the measurement is in NEWS.md.)
 #include <span>
 #include <vector>
 
