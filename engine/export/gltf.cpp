@@ -131,13 +131,41 @@ private:
   json m_accessors = json::array();
 };
 
+// The word's mesh with one placement applied to its vertices, relative to the origin: what a
+// viewer without EXT_mesh_gpu_instancing draws. A mirrored placement reverses the triangles'
+// winding, so it is reversed back and roofs still face up and floors down; the normals turn
+// with the placement (a similarity: divided by its scale they stay unit length).
+mesh_data baked(const mesh_data& word, const similarity2& t, double origin_x, double origin_y) {
+  mesh_data out;
+  const double s = t.scale();
+  for (std::size_t v = 0; v + 2 < word.positions.size(); v += 3) {
+    // Back from glTF axes to export-CRS metres: x east, y north, z up.
+    const double x = word.positions[v], y = -word.positions[v + 2], z = word.positions[v + 1];
+    const double nx = word.normals[v], ny = -word.normals[v + 2], nz = word.normals[v + 1];
+    out.vertex(t.a * x + t.b * y + t.tx - origin_x, t.c * x + t.d * y + t.ty - origin_y, z, (t.a * nx + t.b * ny) / s, (t.c * nx + t.d * ny) / s, nz);
+  }
+  out.indices = word.indices;
+  if (t.mirrored())
+    for (std::size_t i = 0; i + 2 < out.indices.size(); i += 3) std::swap(out.indices[i + 1], out.indices[i + 2]);
+  return out;
+}
+
+// One mesh of the buffer: its vertices, normals and triangles, with the material.
+json mesh_json(buffer_builder& buffer, const mesh_data& m, const std::string& name) {
+  const std::size_t vertices = m.positions.size() / 3;
+  const int position = buffer.add(m.positions, float_type, "VEC3", vertices, array_buffer, true);
+  const int normal = buffer.add(m.normals, float_type, "VEC3", vertices, array_buffer, false);
+  const int index = buffer.add(m.indices, uint_type, "SCALAR", m.indices.size(), element_array_buffer, false);
+  return {{"name", name}, {"primitives", json::array({{{"attributes", {{"POSITION", position}, {"NORMAL", normal}}}, {"indices", index}, {"material", 0}}})}};
+}
+
 void append_u32(std::vector<std::uint8_t>& out, std::uint32_t v) {
   for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
 }
 
 }  // namespace
 
-std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& model, const std::string& title) {
+std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& model, const std::string& title, gltf_instancing instancing) {
   // The origin: the centre of the instances' reference points, to the metre.
   double min_x = std::numeric_limits<double>::max(), min_y = min_x, max_x = -min_x, max_y = -min_x;
   for (const auto& inst : model.instances) {
@@ -149,22 +177,30 @@ std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& 
 
   buffer_builder buffer;
   json meshes = json::array(), nodes = json::array(), children = json::array();
-  std::vector<std::vector<const placed_instance*>> direct(model.words.size()), mirrored(model.words.size());
-  for (const auto& inst : model.instances) (inst.transform.mirrored() ? mirrored : direct)[inst.word].push_back(&inst);
+  std::vector<std::vector<const placed_instance*>> of_word(model.words.size());
+  for (const auto& inst : model.instances) of_word[inst.word].push_back(&inst);
   for (std::size_t w = 0; w < model.words.size(); ++w) {
     const auto& word = model.words[w];
-    if (direct[w].empty() && mirrored[w].empty()) continue;
+    if (of_word[w].empty()) continue;
     const mesh_data m = mesh_of(geos, word);
     if (m.indices.empty()) continue;
-    const std::size_t vertices = m.positions.size() / 3;
-    const int position = buffer.add(m.positions, float_type, "VEC3", vertices, array_buffer, true);
-    const int normal = buffer.add(m.normals, float_type, "VEC3", vertices, array_buffer, false);
-    const int index = buffer.add(m.indices, uint_type, "SCALAR", m.indices.size(), element_array_buffer, false);
+    if (instancing == gltf_instancing::none) {
+      // One mesh and one node per instance, the placement in the vertices: no node transform.
+      for (const auto* inst : of_word[w]) {
+        children.push_back(nodes.size());
+        nodes.push_back({{"name", "structure " + std::to_string(inst->structure_id)},
+                         {"mesh", meshes.size()},
+                         {"extras", {{"word_id", word.word_id}, {"height_m", word.height_m}, {"structure_id", inst->structure_id}}}});
+        meshes.push_back(mesh_json(buffer, baked(m, inst->transform, origin_x, origin_y), "structure " + std::to_string(inst->structure_id)));
+      }
+      continue;
+    }
     const std::size_t mesh = meshes.size();
-    meshes.push_back({{"name", "word " + std::to_string(word.word_id)},
-                      {"primitives", json::array({{{"attributes", {{"POSITION", position}, {"NORMAL", normal}}}, {"indices", index}, {"material", 0}}})}});
+    meshes.push_back(mesh_json(buffer, m, "word " + std::to_string(word.word_id)));
     for (const bool mirror : {false, true}) {
-      const auto& group = mirror ? mirrored[w] : direct[w];
+      std::vector<const placed_instance*> group;
+      for (const auto* inst : of_word[w])
+        if (inst->transform.mirrored() == mirror) group.push_back(inst);
       if (group.empty()) continue;
       std::vector<float> translation, rotation, scale;
       json structure_ids = json::array();
@@ -206,8 +242,6 @@ std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& 
           {"crs_choice", model.crs.reason},
           {"origin", {origin_x, origin_y, 0.0}},
           {"axes", "x = easting - origin[0], y = height above the ground (0), z = -(northing - origin[1]), metres"}}}}},
-      {"extensionsUsed", {"EXT_mesh_gpu_instancing"}},
-      {"extensionsRequired", {"EXT_mesh_gpu_instancing"}},
       {"scene", 0},
       {"scenes", json::array({{{"name", title}, {"nodes", {nodes.size() - 1}}}})},
       {"nodes", nodes},
@@ -216,6 +250,10 @@ std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& 
       {"accessors", buffer.accessors()},
       {"bufferViews", buffer.views()},
       {"buffers", json::array({{{"byteLength", bytes.size()}}})}};
+  if (instancing == gltf_instancing::gpu) {
+    document["extensionsUsed"] = {"EXT_mesh_gpu_instancing"};
+    document["extensionsRequired"] = {"EXT_mesh_gpu_instancing"};
+  }
   if (meshes.empty()) throw error(status::internal, "glTF export: no mesh to write (the caller refuses an empty model)");
   std::string text = document.dump();
   while (text.size() % 4 != 0) text.push_back(' ');

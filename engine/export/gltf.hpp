@@ -8,6 +8,10 @@
 // A mirrored placement is a reflection: glTF fixes a primitive's winding by the sign of its
 // node's global transform, so the mirrored instances of a word hang under a node scaled
 // (1, 1, -1), their own transforms rotations and positive scales only.
+//
+// Without instancing (gltf_instancing::none, for viewers that lack the extension), each
+// structure is its own node and mesh, its word's mesh with the placement applied to the
+// vertices, and the file declares no extension.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -17,7 +21,12 @@
 
 namespace urbandict::exporting {
 
+// How the instances of a word are drawn: one mesh with EXT_mesh_gpu_instancing (gpu), or
+// one mesh per instance, baked (none).
+enum class gltf_instancing { gpu, none };
+
 // The whole .glb file.
-std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& model, const std::string& title);
+std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& model, const std::string& title,
+                              gltf_instancing instancing);
 
 }  // namespace urbandict::exporting

@@ -112,12 +112,14 @@ json export_result(const request::run_request& request, const progress& progress
       io::write_file(target, text, request.overwrite, inputs);
     } else {
       geom::geos_context geos;
-      const auto bytes = exporting::glb(geos, model, title);
+      const auto instancing = p["gltf_instancing"] == "none" ? exporting::gltf_instancing::none : exporting::gltf_instancing::gpu;
+      const auto bytes = exporting::glb(geos, model, title, instancing);
       progress.report(1.0, "done");
       io::write_file(target, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), request.overwrite, inputs);
     }
     section["crs"] = {{"name", model.crs.name}, {"authority", model.crs.authority}, {"from_result", model.crs.from_result}, {"reason", model.crs.reason}};
     section["default_height_m"] = p["default_height_m"];
+    if (!cityjson) section["instancing"] = p["gltf_instancing"];
     section["words"] = {{"in_result", model.words_in_result}, {"exported", model.words.size()}, {"default_height", model.words_defaulted}};
     section["structures"] = {{"in_result", model.structures}, {"exported", model.instances.size()},
                              {"skipped_no_buildings", model.skipped_no_buildings}, {"skipped_no_height", model.skipped_no_height}};

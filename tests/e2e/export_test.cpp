@@ -177,6 +177,28 @@ TEST_F(Export, CityJsonAndGlbPlaceEveryBuildingOnItsInstanceBuildings) {
     EXPECT_EQ(summary["cityjson"]["instances"], s["exported"]);
     EXPECT_EQ(summary["glb"]["instances"], s["exported"]);
     EXPECT_EQ(summary["glb"]["validator_errors"], 0);
+    EXPECT_EQ(summary["glb"]["extensions_used"], nlohmann::json::array({"EXT_mesh_gpu_instancing"}));
+    EXPECT_EQ(summary["glb"]["instanced"], s["exported"]);
+    EXPECT_EQ(b["export"]["instancing"], "gpu");
+    // Without instancing, for viewers that lack the extension: every structure its own node
+    // and mesh, placed as exactly, and no extension declared.
+    const std::string baked = c.result + ".baked.glb";
+    const auto n = export_json("--result " + shell_quote(c.result) + " --format glb --instancing none -o " + shell_quote(baked) + c.extra);
+    ASSERT_TRUE(n.contains("export"));
+    EXPECT_EQ(n["export"]["instancing"], "none");
+    EXPECT_EQ(n["export"]["structures"], b["export"]["structures"]);
+    const auto baked_check = run_command("/usr/bin/python3 " + shell_quote(tools("check_export.py")) + " " + shell_quote(c.result) + " --glb " +
+                                         shell_quote(baked) + " --node-path " + shell_quote(modules) + " --tolerance 0.01 --min-mirrored 10");
+    ASSERT_EQ(baked_check.exit_code, 0) << baked_check.err << baked_check.out;
+    const auto none = nlohmann::json::parse(baked_check.out)["glb"];
+    EXPECT_EQ(none["validator_errors"], 0);
+    EXPECT_EQ(none["validator_warnings"], 0);
+    EXPECT_EQ(none["extensions_used"], nlohmann::json::array());
+    EXPECT_EQ(none["instances"], s["exported"]);
+    EXPECT_EQ(none["meshes"], s["exported"]);
+    EXPECT_EQ(none["mesh_nodes"], s["exported"]);
+    EXPECT_EQ(none["instanced"], 0);
+    EXPECT_EQ(none["roof_triangles_up"], summary["glb"]["roof_triangles_up"]);
   }
   // Without a default height, Bubeneč (no height field) has nothing to draw: refused, saying why.
   for (const char* format : {"cityjson", "glb"}) {

@@ -7,8 +7,9 @@ the specification says) and the ground vertices of the instantiated buildings ar
 with the result's instance_buildings, taken into the file's CRS by GDAL/PROJ.
 
 glTF: check_glb.mjs reads it with the Khronos glTF-Validator and with three.js (which draws
-EXT_mesh_gpu_instancing); the instances' ground vertices are compared the same way, and
-every roof must face up and every floor down as three.js renders them.
+EXT_mesh_gpu_instancing, and a file without it as one plain mesh per structure); the
+instances' ground vertices are compared the same way, and every roof must face up and every
+floor down as three.js renders them.
 
 Usage: check_export.py RESULT.gpkg [--cityjson FILE] [--glb FILE --node-path DIR]
        [--schemas DIR] [--tolerance METRES] [--min-mirrored N]
@@ -140,7 +141,9 @@ def check_glb(path, node_path, result, tolerance, min_mirrored):
     truth, mirrored = instance_buildings(result, epsg)
     placed = {i["structure_id"]: [(x + ox, -z + oy) for x, z in i["ground"]] for i in read["instances"]}
     summary = compare("glTF", placed, truth, mirrored, tolerance, min_mirrored)
-    summary.update({"epsg": epsg, "validator_errors": 0, "validator_warnings": read["warnings"], "roof_triangles_up": read["roofsUp"]})
+    summary.update({"epsg": epsg, "validator_errors": 0, "validator_warnings": read["warnings"], "roof_triangles_up": read["roofsUp"],
+                    "extensions_used": read["extensionsUsed"], "meshes": read["meshes"], "mesh_nodes": read["meshNodes"],
+                    "instanced": sum(1 for i in read["instances"] if i["instanced"])})
     return summary
 
 

@@ -1,8 +1,10 @@
 // Reads a .glb with two real readers: the Khronos glTF-Validator (zero errors wanted) and
 // three.js's GLTFLoader, which draws EXT_mesh_gpu_instancing as InstancedMesh. Prints JSON:
-// the validator's counts, and per instance (node extras: word_id, structure_ids) the world
-// positions of its mesh's ground vertices and the facing of its roof and floor triangles as
-// three.js renders them (front face flipped when the world matrix's determinant is negative).
+// the validator's counts, and per instance (node extras: word_id, structure_ids; or, in a
+// file without instancing, one plain mesh per node with extras word_id, structure_id) the
+// world positions of its mesh's ground vertices and the facing of its roof and floor
+// triangles as three.js renders them (front face flipped when the world matrix's determinant
+// is negative); and the file's extensionsUsed and counts of meshes and of nodes with a mesh.
 // Usage: node check_glb.mjs file.glb   (NODE_PATH: a node_modules with gltf-validator, three)
 import fs from 'node:fs';
 import { createRequire } from 'node:module';
@@ -23,16 +25,19 @@ gltf.scene.updateMatrixWorld(true);
 const instances = [];
 let roofsUp = 0, roofsDown = 0, floorsDown = 0, floorsUp = 0;
 gltf.scene.traverse((object) => {
-  if (!object.isInstancedMesh) return;
-  const extras = object.userData.structure_ids ? object.userData : object.parent.userData;
+  if (!object.isMesh) return;
+  const own = (data) => data.structure_ids || data.structure_id !== undefined;
+  const extras = own(object.userData) ? object.userData : object.parent.userData;
+  const ids = extras.structure_ids || [extras.structure_id];
+  const count = object.isInstancedMesh ? object.count : 1;
   const position = object.geometry.getAttribute('position');
   const index = object.geometry.getIndex();
   const height = extras.height_m;
   const instanceMatrix = new THREE.Matrix4();
   const world = new THREE.Matrix4();
   const p = new THREE.Vector3();
-  for (let i = 0; i < object.count; ++i) {
-    object.getMatrixAt(i, instanceMatrix);
+  for (let i = 0; i < count; ++i) {
+    if (object.isInstancedMesh) object.getMatrixAt(i, instanceMatrix);
     world.multiplyMatrices(object.matrixWorld, instanceMatrix);
     const facing = Math.sign(world.determinant());
     const ground = [];
@@ -50,11 +55,13 @@ gltf.scene.traverse((object) => {
       if (Math.abs(y - height) < 1e-4) { if (up > 0) ++roofsUp; else ++roofsDown; }
       else if (Math.abs(y) < 1e-6) { if (up < 0) ++floorsDown; else ++floorsUp; }
     }
-    instances.push({ structure_id: extras.structure_ids[i], word_id: extras.word_id, ground });
+    instances.push({ structure_id: ids[i], word_id: extras.word_id, instanced: object.isInstancedMesh === true, ground });
   }
 });
 console.log(JSON.stringify({
   errors: report.issues.numErrors, warnings: report.issues.numWarnings,
   messages: report.issues.messages.filter((m) => m.severity <= 1),
-  extras: gltf.parser.json.asset.extras, instances, roofsUp, roofsDown, floorsDown, floorsUp,
+  extras: gltf.parser.json.asset.extras, instances,
+  extensionsUsed: gltf.parser.json.extensionsUsed || [], meshes: gltf.parser.json.meshes.length,
+  meshNodes: gltf.parser.json.nodes.filter((n) => n.mesh !== undefined).length, roofsUp, roofsDown, floorsDown, floorsUp,
 }));
