@@ -3,6 +3,7 @@
 #include <memory>
 
 #include <cpl_conv.h>
+#include <nlohmann/json.hpp>
 #include <cpl_vsi.h>
 #include <gdal_priv.h>
 #include <ogrsf_frmts.h>
@@ -24,6 +25,63 @@ bool declares_a_crs(const OGRSpatialReference* srs) {
   if (srs == nullptr) return false;
   const char* name = srs->GetName();
   return name == nullptr || (!EQUAL(name, "Undefined geographic SRS") && !EQUAL(name, "Undefined Cartesian SRS"));
+}
+
+// Whether a JSON file names a CRS in a top-level "crs" member (not null). GDAL's GeoJSON
+// driver gives a file without one WGS 84, the same spatial reference as a file that names
+// CRS84 itself, so only the file tells the two apart. A file that cannot be read whole (GDAL
+// opened it some other way) counts as declaring one: no warning is better than a wrong one.
+class crs_member_finder : public nlohmann::json_sax<nlohmann::json> {
+public:
+  bool found = false;
+
+  bool null() override { return value(false); }
+  bool boolean(bool) override { return value(true); }
+  bool number_integer(number_integer_t) override { return value(true); }
+  bool number_unsigned(number_unsigned_t) override { return value(true); }
+  bool number_float(number_float_t, const string_t&) override { return value(true); }
+  bool string(string_t&) override { return value(true); }
+  bool binary(binary_t&) override { return value(true); }
+  bool start_object(std::size_t) override { return open(); }
+  bool end_object() override { return close(); }
+  bool start_array(std::size_t) override { return open(); }
+  bool end_array() override { return close(); }
+  bool key(string_t& k) override {
+    m_pending = m_depth == 1 && k == "crs";
+    return true;
+  }
+  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception&) override { return false; }
+
+private:
+  // false stops the parse: the answer is known once the member's value starts.
+  bool value(bool declares) {
+    if (!m_pending) return true;
+    found = declares;
+    m_pending = false;
+    return !found;
+  }
+  bool open() {
+    if (m_pending) return value(true);
+    ++m_depth;
+    return true;
+  }
+  bool close() {
+    --m_depth;
+    return true;
+  }
+  int m_depth = 0;
+  bool m_pending = false;
+};
+
+bool json_names_a_crs(const std::string& path) {
+  GByte* bytes = nullptr;
+  vsi_l_offset size = 0;
+  if (!VSIIngestFile(nullptr, path.c_str(), &bytes, &size, -1)) return true;
+  crs_member_finder finder;
+  const char* text = reinterpret_cast<const char*>(bytes);
+  const bool complete = nlohmann::json::sax_parse(text, text + size, &finder);
+  VSIFree(bytes);
+  return finder.found || !complete;
 }
 
 struct dataset_closer {
@@ -124,7 +182,21 @@ vector_layer read_vector_layer(const std::string& role, const request::vector_so
 
   OGRSpatialReference srs;
   const OGRSpatialReference* declared_srs = declares_a_crs(layer->GetSpatialRef()) ? layer->GetSpatialRef() : nullptr;
-  if (declared_srs != nullptr) {
+  // RFC 7946: GeoJSON coordinates are WGS 84 longitude/latitude, and the TopoJSON files
+  // GDAL reads are too. A file of either that declares no CRS is taken so, whatever
+  // assume_crs says (that is for the formats without such a rule), and the report says so.
+  // GDAL already gives a GeoJSON WGS 84; a TopoJSON it gives none.
+  const bool json_without_crs = (out.driver == "GeoJSON" && !json_names_a_crs(source.path)) || (out.driver == "TopoJSON" && declared_srs == nullptr);
+  if (json_without_crs) {
+    srs.importFromEPSG(4326);
+    OGREnvelope extent;
+    if (layer->GetExtent(&extent, TRUE) == OGRERR_NONE && (extent.MinX < -180 || extent.MaxX > 180 || extent.MinY < -90 || extent.MaxY > 90))
+      throw error(status::input_invalid, what + " declares no CRS, so it is WGS 84 longitude/latitude (RFC 7946), but its coordinates reach (" +
+                                             std::to_string(extent.MinX) + ", " + std::to_string(extent.MinY) + ") - (" + std::to_string(extent.MaxX) +
+                                             ", " + std::to_string(extent.MaxY) + "), outside -180..180, -90..90: assign the file its CRS (ogr2ogr -a_srs EPSG:...)");
+    out.crs_note = role + ": " + in_quotes(source.path) + " (" + out.driver + ") declares no CRS: its coordinates were taken as WGS 84 longitude/latitude (EPSG:4326), as RFC 7946 defines GeoJSON" +
+                   (out.driver == "TopoJSON" ? std::string(", the format TopoJSON encodes") : std::string());
+  } else if (declared_srs != nullptr) {
     srs = *declared_srs;
   } else if (!options.assume_crs.empty()) {
     if (srs.SetFromUserInput(options.assume_crs.c_str()) != OGRERR_NONE)
@@ -134,7 +206,7 @@ vector_layer read_vector_layer(const std::string& role, const request::vector_so
   }
   srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
   out.crs = describe(srs);
-  out.crs.assumed = declared_srs == nullptr;
+  out.crs.assumed = declared_srs == nullptr || json_without_crs;
 
   std::unique_ptr<OGRCoordinateTransformation> to_target;
   if (options.target != nullptr) {

@@ -32,6 +32,7 @@ struct vector_layer {
   std::vector<vector_feature> features;
   bool curved_or_3d_flattened = false;
   bool shapefile_without_dbf = false;   // a Shapefile whose .dbf is missing: no attributes at all
+  std::string crs_note;                 // a warning when the CRS was taken from the format's rule (GeoJSON, TopoJSON: WGS 84)
 };
 
 struct read_options {

@@ -369,6 +369,8 @@ std::string execute(const std::string& request_json, const progress& progress) {
   for (const auto* layer : {read.parcels ? &*read.parcels : nullptr, read.buildings ? &*read.buildings : nullptr})
     if (layer != nullptr && layer->shapefile_without_dbf)
       warnings.push_back(layer->role + ": '" + layer->path + "' has no .dbf beside it: its features are read without attributes");
+  for (const auto* layer : {read.parcels ? &*read.parcels : nullptr, read.buildings ? &*read.buildings : nullptr})
+    if (layer != nullptr && !layer->crs_note.empty()) warnings.push_back(layer->crs_note);
   // The raster is opened once: for its report here, and for image signatures below.
   std::optional<io::raster_source> raster;
   if (!in.raster.empty()) raster.emplace(in.raster);

@@ -272,6 +272,58 @@ TEST_F(Cli, UndefinedGeoPackageSrsIsNoCrsAndAssumeCrsApplies) {
   }
 }
 
+// RFC 7946: GeoJSON names no CRS, its coordinates are WGS 84 longitude/latitude, and the
+// TopoJSON files GDAL reads are so too. A file of either without a CRS is read so, and the
+// report says the CRS was taken, not declared; one whose coordinates cannot be degrees is
+// refused, naming the file.
+TEST_F(Cli, GeoJsonAndTopoJsonWithoutCrsAreWgs84WithAWarning) {
+  const std::string plain = dir + "/plots.geojson", named = dir + "/named.geojson", topo = dir + "/plots.topojson", utm = dir + "/utm.geojson";
+  const std::string plots = shell_quote(sample_data("bubenec.gpkg")) + " plots -t_srs EPSG:4326 -limit 40";
+  ASSERT_EQ(run_command("ogr2ogr -f GeoJSON -lco RFC7946=YES " + shell_quote(plain) + " " + plots).exit_code, 0);
+  ASSERT_EQ(run_command("ogr2ogr -f GeoJSON -lco RFC7946=NO " + shell_quote(named) + " " + plots).exit_code, 0);
+  ASSERT_EQ(run_command("/usr/bin/python3 " + shell_quote(std::string(URBANDICT_SOURCE_DIR) + "/tests/e2e/geojson_to_topojson.py") + " " +
+                        shell_quote(plain) + " " + shell_quote(topo) + " plots").exit_code, 0);
+  const auto text = [](const std::string& path) {
+    std::ifstream in(path);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  ASSERT_EQ(text(plain).find("\"crs\""), std::string::npos) << "RFC7946=YES writes no crs member";
+  ASSERT_NE(text(named).find("\"crs\""), std::string::npos);
+  std::int64_t structures = -1;
+  for (const auto& [input, driver] : std::vector<std::pair<std::string, std::string>>{{plain, "GeoJSON"}, {topo, "TopoJSON"}}) {
+    SCOPED_TRACE(driver);
+    const auto r = run_command(cli("build --parcels " + shell_quote(input) + " --eps 1 -q --json -o " + shell_quote(input + ".gpkg")));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto report = nlohmann::json::parse(r.out);
+    EXPECT_EQ(report["inputs"]["parcels"]["driver"], driver);
+    EXPECT_EQ(report["inputs"]["parcels"]["crs"]["authority"], "EPSG:4326");
+    EXPECT_EQ(report["inputs"]["parcels"]["crs"]["assumed"], true);
+    EXPECT_NE(report["warnings"].dump().find("parcels: '" + input + "' (" + driver + ") declares no CRS: its coordinates were taken as WGS 84"),
+              std::string::npos) << report["warnings"];
+    if (structures < 0) structures = report["dictionary"]["structures"];
+    EXPECT_EQ(report["dictionary"]["structures"], structures) << "the same parcels either way";
+    EXPECT_GT(structures, 30);
+    // The summary says it too.
+    const auto summary = run_command(cli("inspect --parcels " + shell_quote(input) + " -q"));
+    EXPECT_NE(summary.out.find("assumed (the source declares none)"), std::string::npos) << summary.out;
+  }
+  // A GeoJSON that names its CRS: no warning, nothing assumed.
+  const auto declared = run_command(cli("build --parcels " + shell_quote(named) + " --eps 1 -q --json -o " + shell_quote(named + ".gpkg")));
+  ASSERT_EQ(declared.exit_code, 0) << declared.err;
+  const auto declared_report = nlohmann::json::parse(declared.out);
+  EXPECT_EQ(declared_report["inputs"]["parcels"]["crs"]["assumed"], false);
+  EXPECT_EQ(declared_report["warnings"].dump().find("declares no CRS"), std::string::npos) << declared_report["warnings"];
+  // UTM coordinates in a GeoJSON without a CRS are not degrees: refused, naming the file.
+  ASSERT_EQ(run_command("ogr2ogr -f GeoJSON -lco RFC7946=NO " + shell_quote(utm) + " " + shell_quote(sample_data("tenerife.gpkg")) +
+                        " parcels && /usr/bin/python3 -c \"import json,sys; d=json.load(open(sys.argv[1])); d.pop('crs'); "
+                        "json.dump(d, open(sys.argv[1], 'w'))\" " + shell_quote(utm)).exit_code, 0);
+  const auto refused = run_command(cli("build --parcels " + shell_quote(utm) + " --eps 1 -q -o " + shell_quote(utm + ".gpkg")));
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("parcels layer 'parcels' of '" + utm + "' declares no CRS, so it is WGS 84 longitude/latitude (RFC 7946)"), std::string::npos) << refused.err;
+  EXPECT_NE(refused.err.find("outside -180..180, -90..90"), std::string::npos) << refused.err;
+  EXPECT_FALSE(fs::exists(utm + ".gpkg"));
+}
+
 TEST_F(Cli, SameInputSameBytes) {
   // Same parameters, output path included (it is recorded in the run table).
   const std::string a = dir + "/a.gpkg";
