@@ -15,6 +15,7 @@ add_library(urbandict_engine STATIC
   io/file_output.cpp
   io/checked_vsi.cpp
   io/raster_source.cpp
+  io/input_paths.cpp
   io/result_source.cpp
   io/vector_source.cpp
   geom/geos.cpp

@@ -25,6 +25,7 @@ add_executable(urbandict_unit_tests
   unit/io/vector_source_test.cpp
   unit/io/raster_source_test.cpp
   unit/io/result_source_test.cpp
+  unit/io/input_paths_test.cpp
   unit/io/layer_styles_test.cpp
   unit/geom/repair_test.cpp
   unit/geom/metric_frame_test.cpp

@@ -5,6 +5,7 @@
 #include <unordered_map>
 
 #include "core/error.hpp"
+#include "io/input_paths.hpp"
 
 namespace urbandict::run {
 namespace {
@@ -31,14 +32,32 @@ cut_plan plan_cut(const request::run_request& cut) {
   const std::string path = cut.parameters["result"];
   plan.source = io::read_result(path);
   json parameters = plan.source.build_parameters;
-  // The run table keeps the input paths as the build was given them.
+  // Each input the build read, found again: relative to the result first (the result moved
+  // with its inputs), then at its absolute path (the result moved alone). A result written
+  // before both were recorded has the paths as the build was given them.
+  plan.inputs = json::object();
   for (const char* role : {"parcels", "buildings", "raster"}) {
     if (!parameters.contains(role) || !parameters[role].is_string()) continue;
-    const fs::path input = parameters[role].get<std::string>();
+    const auto row = [&](const char* form) {
+      const auto found = plan.source.run.find(std::string("input.") + role + "." + form);
+      return found == plan.source.run.end() ? std::nullopt : std::optional<std::string>(found->second);
+    };
+    const std::string as_given = parameters[role];
+    const auto relative = row("relative"), absolute = row("absolute");
+    const auto resolved = io::resolve_input_path(path, relative, absolute, as_given);
+    if (!resolved) {
+      const std::string at = "at '" + absolute.value_or(as_given) + "'";
+      const std::string where = relative ? "neither relative to it ('" + (fs::path(path).parent_path() / *relative).lexically_normal().string() + "') nor " + at : "not " + at;
+      throw error(status::input_open, "the " + std::string(role) + " input of '" + path + "' is found " + where +
+                                          ": move the result back beside its inputs, or build again");
+    }
+    const fs::path input = resolved->path;
     std::error_code ec;
-    if (input.is_relative() && !fs::exists(input, ec))
+    if (resolved->found == "as_recorded" && input.is_relative() && !fs::exists(input, ec))
       throw error(status::input_open, "the " + std::string(role) + " input '" + input.string() + "' of '" + path +
                                           "' is a relative path not found from here: run the cut in the directory the build ran in");
+    parameters[role] = resolved->path;
+    plan.inputs[role] = {{"path", resolved->path}, {"found", resolved->found}};
   }
   // The cut owns its outputs: the build's own HTML page (its report_html) is never inherited,
   // neither to be written over nor to be refused as existing; a page is written only when the
@@ -73,8 +92,11 @@ void check_same_inputs(const cut_plan& plan, const json& inputs) {
     for (const auto& file : recorded) {
       if (!file.is_object() || !file.contains("path") || !file["path"].is_string())
         throw error(status::input_invalid, "result '" + plan.source.path + "', table 'run', row '" + key + "', field 'value': an entry is not a file {path, bytes, sha256}");
+      // By file name, not path: the inputs may have moved with the result (or without it).
+      const std::string name = fs::path(file["path"].get<std::string>()).filename().string();
       bool same = false;
-      for (const auto& f : now) same = same || (f["path"] == file["path"] && f["bytes"] == file["bytes"] && f["sha256"] == file["sha256"]);
+      for (const auto& f : now)
+        same = same || (fs::path(f["path"].get<std::string>()).filename().string() == name && f["bytes"] == file["bytes"] && f["sha256"] == file["sha256"]);
       if (!same)
         throw error(status::input_invalid, "the " + std::string(role) + " file '" + file.value("path", std::string("?")) + "' has changed since '" +
                                                plan.source.path + "' was built (its size or SHA-256 differs): the class tree holds only for the "
@@ -140,7 +162,7 @@ tree_cut resolve_cut(const cut_plan& plan, const geom::assembly& built) {
   }
   std::int64_t kept = 0;
   for (std::size_t i = n; i < levels.size(); ++i) kept += levels[i] <= out.eps ? 1 : 0;
-  out.report = {{"result", source.path}, {"from_eps", from_eps}, {"eps", out.eps},
+  out.report = {{"result", source.path}, {"inputs", plan.inputs}, {"from_eps", from_eps}, {"eps", out.eps},
                 {"words_target", plan.words ? json(*plan.words) : json(nullptr)}, {"tree_nodes", out.tree.size()},
                 {"kept_merges", kept}, {"nodes_above_their_parent", above_parent}};
   return out;

@@ -21,6 +21,7 @@ struct cut_plan {
   request::run_request build;  // the build's request, with the cut's output and overwrite
   std::optional<double> eps;   // one of the two, as asked
   std::optional<std::int64_t> words;
+  nlohmann::json inputs;       // per input role: {"path", "found"}, the path the cut reads it from and which form that was
 };
 
 // The stored tree with its representatives as indices of the assembled structures, and the

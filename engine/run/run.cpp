@@ -22,6 +22,7 @@
 #include "geom/structures.hpp"
 #include "io/file_output.hpp"
 #include "io/gdal_errors.hpp"
+#include "io/input_paths.hpp"
 #include "io/qgis_project.hpp"
 #include "io/result_source.hpp"
 #include "io/layer_writer.hpp"
@@ -136,6 +137,10 @@ std::vector<io::output_row> run_rows(const request::run_request& request, const 
     if (!report["inputs"].contains(role)) continue;
     const auto& input = report["inputs"][role];
     add(std::string("input.") + role + ".path", input["path"]);
+    // Both forms, so that a cut finds the input after the result moved with its inputs, or alone.
+    const io::recorded_input_path recorded = io::record_input_path(input["path"], report["output"]["path"]);
+    add(std::string("input.") + role + ".absolute", recorded.absolute);
+    if (recorded.relative) add(std::string("input.") + role + ".relative", *recorded.relative);
     if (input.contains("layer")) add(std::string("input.") + role + ".layer", input["layer"]);
     add(std::string("input.") + role + ".files", input["files"].dump());
   }

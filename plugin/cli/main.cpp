@@ -203,6 +203,14 @@ void print_summary(const json& report) {
     std::printf("%-11s%s cut at eps %s%s from its eps %s: %lld merges of its class tree kept\n", "cut", c["result"].get<std::string>().c_str(),
                 figure(c["eps"].get<double>(), 4).c_str(), target.c_str(), figure(c["from_eps"].get<double>(), 4).c_str(),
                 c["kept_merges"].get<long long>());
+    static const std::map<std::string, std::string> found = {
+        {"relative", "relative to the result"}, {"absolute", "its absolute path"}, {"as_recorded", "as the build was given it"}};
+    for (const char* role : {"parcels", "buildings", "raster"}) {
+      if (!c.contains("inputs") || !c["inputs"].contains(role)) continue;
+      const json& input = c["inputs"][role];
+      const std::string how = input["found"].get<std::string>();
+      std::printf("%-11s%s read from %s (%s)\n", "", role, input["path"].get<std::string>().c_str(), found.count(how) ? found.at(how).c_str() : how.c_str());
+    }
   }
   if (report.contains("dictionary")) print_dictionary(report["dictionary"]);
   if (report.contains("export") && report["export"].contains("crs")) {

@@ -426,6 +426,94 @@ TEST_F(Cli, CutABuildAtASmallerEpsAndAtAWordsTarget) {
   EXPECT_FALSE(fs::exists(dir + "/no.gpkg"));
 }
 
+// The value of one row of a result's run table, or "(none)".
+std::string run_row(const std::string& result, const std::string& key) {
+  GDALDatasetUniquePtr ds(GDALDataset::Open(result.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY));
+  OGRLayer* run = ds ? ds->GetLayerByName("run") : nullptr;
+  if (run == nullptr) return "cannot open the run table of " + result;
+  for (const auto& f : *run)
+    if (f->GetFieldAsString("key") == key) return f->GetFieldAsString("value");
+  return "(none)";
+}
+
+// A result records each input absolute and relative to itself; a cut reads the inputs again
+// from the relative path first (the result moved with its inputs), then the absolute one (the
+// result moved alone), and says which. A result without the two forms (an older one) is read
+// from the paths as the build was given them.
+TEST_F(Cli, CutFindsItsInputsAfterTheResultMoved) {
+  const std::string project = dir + "/project", moved = dir + "/moved";
+  fs::create_directories(project + "/data");
+  fs::create_directories(project + "/out");
+  fs::copy_file(sample_data("atlanta.gpkg"), project + "/data/atlanta.gpkg");
+  fs::copy_file(sample_data("atlanta.tif"), project + "/data/atlanta.tif");
+  // Given relative to the directory the build runs in, as a user in a project folder would.
+  const auto built = run_command("cd " + shell_quote(project) + " && " +
+                                 cli("build --buildings data/atlanta.gpkg --raster data/atlanta.tif --eps 2 -q -o out/city.gpkg"));
+  ASSERT_EQ(built.exit_code, 0) << built.err;
+  const std::string result = project + "/out/city.gpkg";
+  EXPECT_EQ(run_row(result, "input.buildings.path"), "data/atlanta.gpkg");
+  EXPECT_EQ(run_row(result, "input.buildings.relative"), "../data/atlanta.gpkg");
+  EXPECT_EQ(run_row(result, "input.buildings.absolute"), fs::path(project + "/data/atlanta.gpkg").lexically_normal().string());
+  EXPECT_EQ(run_row(result, "input.raster.relative"), "../data/atlanta.tif");
+  EXPECT_EQ(run_row(result, "input.parcels.relative"), "(none)");
+
+  // In place both forms hold: the relative one is tried first.
+  const auto in_place = run_command(cli("cut --result " + shell_quote(result) + " --eps 1 -q --json -o " + shell_quote(project + "/out/in-place.gpkg")));
+  ASSERT_EQ(in_place.exit_code, 0) << in_place.err;
+  EXPECT_EQ(nlohmann::json::parse(in_place.out)["cut"]["inputs"]["buildings"],
+            nlohmann::json({{"path", project + "/data/atlanta.gpkg"}, {"found", "relative"}}));
+
+  // The result alone, elsewhere: its relative paths lead nowhere, the absolute ones still hold.
+  fs::create_directories(dir + "/alone/deeper");
+  fs::copy_file(result, dir + "/alone/deeper/city.gpkg");
+  const auto absolute = run_command("cd " + shell_quote(dir) + " && " + cli("cut --result alone/deeper/city.gpkg --eps 1 -q --json -o alone/cut.gpkg"));
+  ASSERT_EQ(absolute.exit_code, 0) << absolute.err;
+  const auto absolute_report = nlohmann::json::parse(absolute.out);
+  for (const char* role : {"buildings", "raster"}) {
+    EXPECT_EQ(absolute_report["cut"]["inputs"][role]["found"], "absolute") << role;
+    EXPECT_EQ(absolute_report["cut"]["inputs"][role]["path"], run_row(result, std::string("input.") + role + ".absolute")) << role;
+  }
+  EXPECT_FALSE(absolute_report["cut"]["inputs"].contains("parcels"));
+
+  // An older result (no relative or absolute rows): the build's paths, from where it ran.
+  const std::string older = project + "/out/older.gpkg";
+  fs::copy_file(result, older);
+  ASSERT_EQ(run_command("sqlite3 " + shell_quote(older) + " \"DELETE FROM run WHERE key LIKE 'input.%.relative' OR key LIKE 'input.%.absolute'\"").exit_code, 0);
+  ASSERT_EQ(run_row(older, "input.buildings.absolute"), "(none)");
+  const auto as_recorded = run_command("cd " + shell_quote(project) + " && " + cli("cut --result out/older.gpkg --eps 1 -q --json -o out/older-cut.gpkg"));
+  ASSERT_EQ(as_recorded.exit_code, 0) << as_recorded.err;
+  EXPECT_EQ(nlohmann::json::parse(as_recorded.out)["cut"]["inputs"]["buildings"], nlohmann::json({{"path", "data/atlanta.gpkg"}, {"found", "as_recorded"}}));
+  const auto elsewhere = run_command("cd " + shell_quote(dir) + " && " + cli("cut --result project/out/older.gpkg --eps 1 -q -o older-cut.gpkg"));
+  EXPECT_EQ(elsewhere.exit_code, 1);
+  EXPECT_NE(elsewhere.err.find("run the cut in the directory the build ran in"), std::string::npos) << elsewhere.err;
+
+  // The result and its inputs moved together: the absolute paths are gone, the relative hold,
+  // from any working directory; the summary says which path was read.
+  fs::rename(project, moved);
+  ASSERT_FALSE(fs::exists(run_row(moved + "/out/city.gpkg", "input.buildings.absolute")));
+  const auto relative = run_command("cd / && " + cli("cut --result " + shell_quote(moved + "/out/city.gpkg") + " --eps 1 -q --json -o " +
+                                                    shell_quote(moved + "/out/cut.gpkg")));
+  ASSERT_EQ(relative.exit_code, 0) << relative.err;
+  const auto relative_report = nlohmann::json::parse(relative.out);
+  EXPECT_EQ(relative_report["cut"]["inputs"]["buildings"], nlohmann::json({{"path", moved + "/data/atlanta.gpkg"}, {"found", "relative"}}));
+  EXPECT_EQ(relative_report["cut"]["inputs"]["raster"], nlohmann::json({{"path", moved + "/data/atlanta.tif"}, {"found", "relative"}}));
+  EXPECT_EQ(relative_report["dictionary"]["structures"], absolute_report["dictionary"]["structures"]);
+  EXPECT_EQ(layer_dump(moved + "/out/cut.gpkg", "instances"), layer_dump(dir + "/alone/cut.gpkg", "instances"));
+  // The cut records its own inputs relative to itself, so a cut of the cut finds them too.
+  EXPECT_EQ(run_row(moved + "/out/cut.gpkg", "input.buildings.relative"), "../data/atlanta.gpkg");
+  const auto summary = run_command("cd " + shell_quote(dir) + " && " + cli("cut --result moved/out/city.gpkg --eps 1 -q -o moved/out/cut2.gpkg"));
+  ASSERT_EQ(summary.exit_code, 0) << summary.err;
+  EXPECT_NE(summary.out.find("buildings read from moved/data/atlanta.gpkg (relative to the result)"), std::string::npos) << summary.out;
+  EXPECT_NE(summary.out.find("raster read from moved/data/atlanta.tif (relative to the result)"), std::string::npos) << summary.out;
+
+  // The result alone, and its inputs moved away from the absolute paths: found neither way.
+  const auto lost = run_command(cli("cut --result " + shell_quote(dir + "/alone/deeper/city.gpkg") + " --eps 1 -q -o " + shell_quote(dir + "/lost.gpkg")));
+  EXPECT_EQ(lost.exit_code, 1);
+  EXPECT_NE(lost.err.find("is found neither relative to it ('" + dir + "/alone/data/atlanta.gpkg') nor at '" + project + "/data/atlanta.gpkg'"),
+            std::string::npos) << lost.err;
+  EXPECT_FALSE(fs::exists(dir + "/lost.gpkg"));
+}
+
 // A cut after a build that wrote its HTML page: the cut neither trips over that page nor
 // writes over it, and writes a page of its own only when given --html.
 TEST_F(Cli, CutOwnsItsOutputsAfterABuildWithAReport) {
