@@ -52,6 +52,16 @@ std::vector<std::string> layer_dump(const std::string& path, const char* name) {
   return rows;
 }
 
+// The value of one row of a result's run table, or "(none)".
+std::string run_row(const std::string& result, const std::string& key) {
+  GDALDatasetUniquePtr ds(GDALDataset::Open(result.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY));
+  OGRLayer* run = ds ? ds->GetLayerByName("run") : nullptr;
+  if (run == nullptr) return "cannot open the run table of " + result;
+  for (const auto& f : *run)
+    if (f->GetFieldAsString("key") == key) return f->GetFieldAsString("value");
+  return "(none)";
+}
+
 class Cli : public ::testing::Test {
 protected:
   void SetUp() override {
@@ -205,6 +215,13 @@ TEST_F(Cli, GdalVirtualPathsAreReadAndNothingIsWrittenBesideThem) {
   EXPECT_EQ(b["dictionary"]["structures"], 186);
   EXPECT_EQ(a["inputs"]["parcels"]["files"][0]["bytes"].get<std::uintmax_t>(), fs::file_size(sample_data("tenerife.gpkg")));
   EXPECT_EQ(a["inputs"]["parcels"]["files"][0]["sha256"], urbandict::test::digest(sample_data("tenerife.gpkg")));
+  // A virtual path has no form relative to the result: it is recorded as given, and a cut
+  // reads it so.
+  EXPECT_EQ(run_row(out + "/zip.gpkg", "input.parcels.absolute"), "/vsizip/" + zip + "/tenerife.gpkg");
+  EXPECT_EQ(run_row(out + "/zip.gpkg", "input.parcels.relative"), "(none)");
+  const auto cut = run_command(cli("cut --result " + shell_quote(out + "/zip.gpkg") + " --eps 0.5 -q --json -o " + shell_quote(out + "/zip-cut.gpkg")));
+  ASSERT_EQ(cut.exit_code, 0) << cut.err;
+  EXPECT_EQ(nlohmann::json::parse(cut.out)["cut"]["inputs"]["parcels"], nlohmann::json({{"path", "/vsizip/" + zip + "/tenerife.gpkg"}, {"found", "absolute"}}));
   // Nothing beside the inputs, and the inputs as they were.
   std::vector<std::string> beside;
   for (const auto& entry : fs::directory_iterator(dir))
@@ -424,16 +441,6 @@ TEST_F(Cli, CutABuildAtASmallerEpsAndAtAWordsTarget) {
   EXPECT_EQ(above.exit_code, 2);
   EXPECT_NE(above.err.find("is above the eps of"), std::string::npos) << above.err;
   EXPECT_FALSE(fs::exists(dir + "/no.gpkg"));
-}
-
-// The value of one row of a result's run table, or "(none)".
-std::string run_row(const std::string& result, const std::string& key) {
-  GDALDatasetUniquePtr ds(GDALDataset::Open(result.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY));
-  OGRLayer* run = ds ? ds->GetLayerByName("run") : nullptr;
-  if (run == nullptr) return "cannot open the run table of " + result;
-  for (const auto& f : *run)
-    if (f->GetFieldAsString("key") == key) return f->GetFieldAsString("value");
-  return "(none)";
 }
 
 // A result records each input absolute and relative to itself; a cut reads the inputs again
