@@ -277,6 +277,11 @@ class Runner:
                            f"'console fails' if it is meant to):\n{out}")
         out = out.replace(self.tmp, "/tmp").replace(self.cli, DOC_CLI)
         out = out.replace(self.build_plugin, "build/plugin/")
+        # A result records its inputs' absolute paths, and paths relative to itself: both name
+        # the checkout, which the docs show as /path/to/urbandict. A relative one climbs from a
+        # result under the private directory, one level deeper than the /tmp the docs show.
+        out = re.sub(r"\.\./((?:\.\./)*)" + re.escape(ROOT.lstrip("/")) + "/", r"\1path/to/urbandict/", out)
+        out = out.replace(ROOT + "/", "/path/to/urbandict/")
         out = BYTES.sub("(… bytes)", out)
         return [line.rstrip() for line in out.splitlines()]
 
