@@ -44,6 +44,9 @@ void parallel_for_with(std::size_t n, int threads, const progress& p, Make&& mak
       if (!failure) failure = std::current_exception();
     }
   };
+  // The first report comes before any thread starts: where the caller's first chunk falls
+  // depends on the threads' race, and a run's reports should not.
+  if (message != nullptr) p.report(0.0, message);
   std::vector<std::thread> workers;
   try {
     for (std::size_t t = 1; t < count; ++t) workers.emplace_back(work, false);
