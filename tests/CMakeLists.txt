@@ -22,6 +22,7 @@ math(EXPR robustness_limit "120 * ${limit_scale}")
 
 add_executable(urbandict_unit_tests
   unit/request/request_test.cpp
+  unit/request/json_schema_suite_test.cpp
   unit/io/vector_source_test.cpp
   unit/io/raster_source_test.cpp
   unit/io/result_source_test.cpp
@@ -48,7 +49,8 @@ add_executable(urbandict_unit_tests
   support/tiled_city.cpp)
 target_include_directories(urbandict_unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(urbandict_unit_tests PRIVATE
-  URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")
+  URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}"
+  URBANDICT_JSON_SCHEMA_SUITE="/usr/share/json-schema-test-suite/tests/draft7")
 target_link_libraries(urbandict_unit_tests PRIVATE urbandict::engine urbandict::urbandict SQLite::SQLite3 GTest::gtest GTest::gtest_main urbandict_warnings)
 gtest_discover_tests(urbandict_unit_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT ${test_limit})
 

@@ -1,5 +1,6 @@
 #include "request/json_check.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <sstream>
@@ -56,6 +57,24 @@ int compare_numbers(const nlohmann::json& a, const nlohmann::json& b) {
 
 std::string shown(const nlohmann::json& v) { return shortened(v.dump()); }
 
+// Whether value / step is a whole number: exactly between integers; between decimals to the
+// rounding of doubles (0.0075 is a multiple of 0.0001, though fmod says it leaves 0.0001).
+bool multiple_of(const nlohmann::json& value, const nlohmann::json& step) {
+  if (value.is_number_integer() && step.is_number_integer() && !step.is_number_unsigned() && step.get<std::int64_t>() > 0 &&
+      !value.is_number_unsigned())
+    return value.get<std::int64_t>() % step.get<std::int64_t>() == 0;
+  const double q = value.get<double>() / step.get<double>();
+  return std::isfinite(q) && std::abs(q - std::round(q)) <= 1e-9 * std::max(1.0, std::abs(q));
+}
+
+// Characters (code points) of UTF-8 text, as JSON Schema counts a string's length: every byte
+// that does not continue a character starts one.
+std::size_t characters(const std::string& text) {
+  std::size_t n = 0;
+  for (const char c : text) n += (static_cast<unsigned char>(c) & 0xC0) != 0x80 ? 1 : 0;
+  return n;
+}
+
 }  // namespace
 
 std::string shortened(const std::string& text, std::size_t max_bytes) {
@@ -64,6 +83,24 @@ std::string shortened(const std::string& text, std::size_t max_bytes) {
   std::size_t cut = max_bytes - 3;
   while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;
   return text.substr(0, cut) + "...";
+}
+
+void check_supported(const nlohmann::json& schema, const std::string& path) {
+  if (!schema.is_object()) throw error(status::internal, "schema " + path + ": a schema that is not an object is not supported");
+  // Draft 7's validation keywords that first_violation does not implement.
+  static const char* const unsupported[] = {
+      "$ref", "items", "additionalItems", "contains", "maxItems", "minItems", "uniqueItems", "pattern", "patternProperties",
+      "propertyNames", "dependencies", "if", "then", "else", "allOf", "anyOf", "oneOf", "not", "const", "format",
+      "maxProperties", "minProperties", "definitions", "contentMediaType", "contentEncoding"};
+  for (const char* keyword : unsupported)
+    if (schema.contains(keyword))
+      throw error(status::internal, "schema " + path + ": the keyword '" + keyword + "' is not supported by urbandict's checker");
+  if (auto it = schema.find("additionalProperties"); it != schema.end() && !it->is_boolean())
+    throw error(status::internal, "schema " + path + ": an additionalProperties that is a schema is not supported by urbandict's checker (give true or false)");
+  if (auto it = schema.find("properties"); it != schema.end()) {
+    if (!it->is_object()) throw error(status::internal, "schema " + path + ": properties must be an object");
+    for (const auto& [name, member] : it->items()) check_supported(member, path + ".properties." + name);
+  }
 }
 
 std::optional<std::string> first_violation(const nlohmann::json& value, const nlohmann::json& schema,
@@ -98,7 +135,7 @@ std::optional<std::string> first_violation(const nlohmann::json& value, const nl
       return path + ": must be greater than " + it->dump() + ", not " + shown(value);
     if (auto it = schema.find("exclusiveMaximum"); it != schema.end() && compare_numbers(value, *it) >= 0)
       return path + ": must be less than " + it->dump() + ", not " + shown(value);
-    if (auto it = schema.find("multipleOf"); it != schema.end() && std::fmod(x, it->get<double>()) != 0)
+    if (auto it = schema.find("multipleOf"); it != schema.end() && !multiple_of(value, *it))
       return path + ": must be a multiple of " + it->dump() + ", not " + shown(value);
     // An integer written as a float is read back as an int64: 2^63 itself passes a maximum of
     // 2^63 - 1 compared in doubles, and would overflow.
@@ -106,11 +143,11 @@ std::optional<std::string> first_violation(const nlohmann::json& value, const nl
       return path + ": must fit in 64 bits, not " + shown(value);
   }
   if (value.is_string()) {
-    const auto length = value.get_ref<const std::string&>().size();
+    const auto length = characters(value.get_ref<const std::string&>());
     if (auto it = schema.find("minLength"); it != schema.end() && length < it->get<std::size_t>())
       return path + ": must be at least " + it->dump() + " characters long";
     if (auto it = schema.find("maxLength"); it != schema.end() && length > it->get<std::size_t>())
-      return path + ": is " + std::to_string(length) + " bytes long, more than the " + it->dump() + " allowed";
+      return path + ": is " + std::to_string(length) + " characters long, more than the " + it->dump() + " allowed";
   }
   if (value.is_object()) {
     if (auto it = schema.find("required"); it != schema.end()) {

@@ -7,10 +7,23 @@
 namespace urbandict::request {
 namespace {
 
+// Parsed once per process (the embedded text cannot change while it runs), each schema the
+// checker reads checked for keywords it does not implement.
+nlohmann::json loaded_algorithms() {
+  nlohmann::json algorithms = nlohmann::json::parse(embedded_schema("algorithms.json"));
+  for (const auto& [name, declaration] : algorithms["parameters"].items()) check_supported(declaration, "algorithms.json parameters." + name);
+  return algorithms;
+}
+
+nlohmann::json loaded_envelope() {
+  nlohmann::json envelope = nlohmann::json::parse(embedded_schema("request.schema.json"));
+  check_supported(envelope, "request.schema.json");
+  return envelope;
+}
+
 const nlohmann::json& schema(const char* name) {
-  // Parsed once per process; the embedded text cannot change while it runs.
-  static const nlohmann::json algorithms = nlohmann::json::parse(embedded_schema("algorithms.json"));
-  static const nlohmann::json envelope = nlohmann::json::parse(embedded_schema("request.schema.json"));
+  static const nlohmann::json algorithms = loaded_algorithms();
+  static const nlohmann::json envelope = loaded_envelope();
   return std::string_view(name) == "algorithms.json" ? algorithms : envelope;
 }
 

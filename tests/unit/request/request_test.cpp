@@ -80,7 +80,7 @@ TEST(Request, RefusesMalformedAndHugeInput) {
   EXPECT_NE(error_of("{not json").find("not valid JSON"), std::string::npos);
   EXPECT_NE(error_of(std::string(10000, '[') + std::string(10000, ']')).find("nests deeper than 64"), std::string::npos);
   const std::string huge(10 * 1024 * 1024, 'x');
-  EXPECT_NE(error_of(R"({"algorithm":"inspect","parameters":{"parcels":")" + huge + R"("}})").find("parameters.parcels: is 10485760 bytes long"), std::string::npos);
+  EXPECT_NE(error_of(R"({"algorithm":"inspect","parameters":{"parcels":")" + huge + R"("}})").find("parameters.parcels: is 10485760 characters long"), std::string::npos);
 }
 
 TEST(Request, AlgorithmsDescriptionIsExpandedFromTheSchema) {
