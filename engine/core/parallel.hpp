@@ -14,7 +14,31 @@
 
 namespace urbandict {
 
-// threads 0: one per hardware thread. p.check() runs between chunks (cancel is honoured).
+// The most threads a run may use, 0 for no cap (ud_set_threads). It belongs to the thread that
+// runs and is handed to every worker that a parallel_for starts, so work nested in a worker
+// keeps the run's cap, and two runs in two threads keep theirs apart.
+inline thread_local int t_thread_cap = 0;
+
+class scoped_thread_cap {
+public:
+  explicit scoped_thread_cap(int cap) noexcept : m_previous(t_thread_cap) { t_thread_cap = cap; }
+  ~scoped_thread_cap() { t_thread_cap = m_previous; }
+  scoped_thread_cap(const scoped_thread_cap&) = delete;
+  scoped_thread_cap& operator=(const scoped_thread_cap&) = delete;
+
+private:
+  int m_previous;
+};
+
+// The threads a parallel stage asking for `threads` (0: one per hardware thread) may use,
+// under the run's cap; never less than 1.
+inline std::size_t worker_count(int threads, unsigned hardware = std::thread::hardware_concurrency()) {
+  std::size_t count = threads > 0 ? static_cast<std::size_t>(threads) : std::max(1u, hardware);
+  if (t_thread_cap > 0) count = std::min(count, static_cast<std::size_t>(t_thread_cap));
+  return std::max<std::size_t>(1, count);
+}
+
+// threads 0: one per hardware thread; the run's cap (t_thread_cap) bounds either. p.check() runs between chunks (cancel is honoured).
 // make() runs once on each thread that takes part, before its first index, and its result is
 // that thread's own state for fn(state, i): a GEOS or PROJ context, which threads may not share.
 // With a `message`, the calling thread also reports the share of indices handed out so far
@@ -22,13 +46,14 @@ namespace urbandict {
 template <class Make, class Fn>
 void parallel_for_with(std::size_t n, int threads, const progress& p, Make&& make, Fn&& fn, std::size_t chunk = 32,
                        const char* message = nullptr) {
-  std::size_t count = threads > 0 ? static_cast<std::size_t>(threads) : std::max(1u, std::thread::hardware_concurrency());
-  count = std::max<std::size_t>(1, std::min(count, n / (2 * chunk) + 1));
+  std::size_t count = std::min(worker_count(threads), n / (2 * chunk) + 1);
   std::atomic<std::size_t> next{0};
   std::atomic<bool> stop{false};
   std::mutex guard;
   std::exception_ptr failure;
+  const int cap = t_thread_cap;
   auto work = [&](bool caller) {
+    const scoped_thread_cap same_cap(cap);
     try {
       auto state = make();
       while (!stop.load(std::memory_order_relaxed)) {

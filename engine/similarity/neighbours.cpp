@@ -15,6 +15,7 @@
 #include <thread>
 #include <type_traits>
 
+#include "core/parallel.hpp"
 #include "similarity/batch.hpp"
 
 namespace urbandict::similarity {
@@ -676,8 +677,7 @@ void window_query(std::size_t q, std::size_t k, const std::vector<prepared>& all
 // nothing but its own inputs, so the threads change nothing but the time.
 template <class Fn>
 counters for_each_query(std::size_t queries, int threads, const progress& p, Fn&& fn) {
-  const unsigned hardware = compare_is_thread_safe ? std::max(1u, std::thread::hardware_concurrency()) : 1u;
-  std::size_t count = threads > 0 ? static_cast<std::size_t>(threads) : hardware;
+  std::size_t count = worker_count(threads, compare_is_thread_safe ? std::thread::hardware_concurrency() : 1u);
   const std::size_t chunk = std::clamp<std::size_t>(queries / (64 * std::max<std::size_t>(count, 1)), 1, 64);
   count = std::max<std::size_t>(1, std::min(count, (queries + chunk - 1) / chunk));
   std::atomic<std::size_t> next{0}, done{0};
@@ -685,7 +685,9 @@ counters for_each_query(std::size_t queries, int threads, const progress& p, Fn&
   std::mutex guard, serial;
   std::exception_ptr failure;
   counters total;
+  const int cap = t_thread_cap;
   auto work = [&](bool reporting) {
+    const scoped_thread_cap same_cap(cap);
     counters mine;
     if (!compare_is_thread_safe && count > 1) mine.serial = &serial;
     try {
