@@ -2,6 +2,7 @@
 configure_file(core/version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/version.cpp @ONLY)
 
 add_library(urbandict_engine STATIC
+  core/log.cpp
   core/progress.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp
   request/json_check.cpp

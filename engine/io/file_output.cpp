@@ -155,6 +155,11 @@ void check_not_special_file(const std::string& path, const std::string& what) {
   throw error(status::input_open, what + " '" + path + "' is " + kind + ", not a file: give a regular file or a directory");
 }
 
+void check_input_exists(const std::string& path, const std::string& what) {
+  VSIStatBufL stat{};
+  if (VSIStatL(path.c_str(), &stat) != 0 && path.find(':') == std::string::npos) throw error(status::input_open, what + " does not exist");
+}
+
 void check_not_input(const std::string& target, const input_files& inputs) {
   const std::string input = inputs.clash(target);
   if (input.empty()) return;

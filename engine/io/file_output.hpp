@@ -56,6 +56,11 @@ private:
 // parameter ("parcels", "raster", "result"). Throws urbandict::error(status::input_open).
 void check_not_special_file(const std::string& path, const std::string& what);
 
+// Throws urbandict::error(status::input_open), "<what> does not exist", unless GDAL can stat
+// `path` or it names a connection rather than a file (a ':' in it: "PG:...", "WFS:...").
+// `what` names the input with its path ("raster 'city.tif'").
+void check_input_exists(const std::string& path, const std::string& what);
+
 // Throws urbandict::error(status::output) when `target` is one of the `inputs`, naming it.
 void check_not_input(const std::string& target, const input_files& inputs);
 

@@ -2,6 +2,8 @@
 
 #include <cpl_error.h>
 
+#include "core/log.hpp"
+
 namespace urbandict::io {
 
 gdal_error_capture::gdal_error_capture() {
@@ -18,7 +20,11 @@ void gdal_error_capture::handler(int error_class, int, const char* message) {
     self->m_last_error = text;
     if (self->m_first_error.empty()) self->m_first_error = text;
   } else if (error_class == CE_Warning && self->m_warnings.size() < 100) {
+    // The report lists them at the end; the host's log hears them now, failed runs included.
+    log::emit(log::level::warning, "GDAL: " + text);
     self->m_warnings.push_back(text);
+  } else if (error_class == CE_Debug) {
+    log::emit(log::level::notice, "GDAL: " + text);
   }
 }
 

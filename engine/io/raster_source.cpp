@@ -47,9 +47,7 @@ raster_source::raster_source(const std::string& path) {
   pam_off();
   gdal_error_capture gdal_errors;
   const std::string what = "raster " + std::string("'") + path + "'";
-  VSIStatBufL stat{};
-  if (VSIStatL(path.c_str(), &stat) != 0 && path.find(':') == std::string::npos)
-    throw error(status::input_open, what + " does not exist");
+  check_input_exists(path, what);
   check_not_special_file(path, "raster");
   m_ds = GDALDataset::Open(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY | GDAL_OF_VERBOSE_ERROR, nullptr, nullptr, nullptr);
   if (m_ds == nullptr) throw error(status::input_open, what + " cannot be opened as a raster" + gdal_says(gdal_errors));

@@ -154,9 +154,7 @@ vector_layer read_vector_layer(const std::string& role, const request::vector_so
                                const read_options& options, const progress& progress) {
   gdal_error_capture gdal_errors;
   const std::string file_what = role + " source " + in_quotes(source.path);
-  VSIStatBufL stat{};
-  if (VSIStatL(source.path.c_str(), &stat) != 0 && source.path.find(':') == std::string::npos)
-    throw error(status::input_open, file_what + " does not exist");
+  check_input_exists(source.path, file_what);
   check_not_special_file(source.path, role);
   std::unique_ptr<GDALDataset, dataset_closer> ds(GDALDataset::Open(
       source.path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY | GDAL_OF_VERBOSE_ERROR, nullptr, nullptr, nullptr));

@@ -14,6 +14,7 @@
 #include <sqlite3.h>
 
 #include "core/error.hpp"
+#include "core/log.hpp"
 #include "core/utf8.hpp"
 #include "core/stage_clock.hpp"
 #include "core/version.hpp"
@@ -97,7 +98,7 @@ json raster_json(const io::raster_source& raster, const geom::metric_frame& fram
   }
   if (!frame.lonlat_to(info.crs.wkt, x, y)) {
     coverage["note"] = "the raster's CRS '" + info.crs.name + "' cannot be related to the vector CRS, so no structure can be sampled";
-    warnings.push_back(coverage["note"]);
+    log::warn(warnings, coverage["note"].get<std::string>());
   } else {
     const auto values = raster.sample(x, y, 1, 0);
     const auto covered = std::count_if(values.begin(), values.end(), [](const auto& v) { return v.has_value(); });
@@ -232,21 +233,94 @@ std::string finished_report(json& report, const json& warnings, const io::gdal_e
 
 }  // namespace
 
-std::string execute(const std::string& request_json, const progress& progress) {
-  const request::run_request asked = request::parse(request_json);
+namespace {
+
+// What a run checks before it reads a feature, and all that check() does: the request, no
+// input a special file and every input there, the output targets, synthesize's dictionary,
+// the CRS given.
+struct prepared_run {
+  request::run_request asked;
+  std::optional<cut_plan> cut;  // a cut goes through the build's pipeline, on the build's request
+  std::vector<eps_result> results;
+  // Every file the inputs are made of (GDAL's file lists, with their sidecars): no output may
+  // be one of them.
+  io::input_files inputs;
+  std::optional<style> dictionary_style;
+  bool writes = false;
+
+  const request::run_request& request() const { return cut ? cut->build : asked; }
+};
+
+prepared_run prepare(const std::string& request_json) {
+  prepared_run run{request::parse(request_json), std::nullopt, {}, {}, std::nullopt, false};
+  const request::run_request& asked = run.asked;
   // Before anything opens an input: a FIFO or a device would block the run forever.
   for (const char* name : {"parcels", "buildings", "raster", "result"})
     if (asked.parameters.contains(name) && asked.parameters[name].is_string())
       io::check_not_special_file(asked.parameters[name].get<std::string>(), name);
   // A cut goes through the build's pipeline on the build's own inputs and parameters, with the
   // stored class tree cut in place of the neighbour search and the queue.
-  const std::optional<cut_plan> cut = asked.algorithm == "cut" ? std::optional<cut_plan>(plan_cut(asked)) : std::nullopt;
-  const request::run_request& request = cut ? cut->build : asked;
+  if (asked.algorithm == "cut") run.cut = plan_cut(asked);
+  const request::run_request& request = run.request();
+  if (request.algorithm == "export" || request.algorithm == "report") return run;
   const auto& in = request.inputs;
+  run.writes = request.algorithm == "build" || request.algorithm == "synthesize";
+  run.results = eps_results(request, request.parameters.value("report_html", std::string()));
+  if (run.writes) {
+    // Fail at once on a target that cannot be written, not after the whole computation; the
+    // files of each source are checked again when the output is created.
+    io::input_files& inputs = run.inputs;
+    for (const auto& source : {in.parcels, in.buildings})
+      if (source) inputs.add_dataset(source->path);
+    inputs.add_dataset(in.raster);
+    if (run.cut) inputs.add_dataset(run.cut->source.path);
+    if (request.parameters.contains("result")) inputs.add_dataset(request.parameters["result"]);
+    // Nor may one output be another, or one of its journals.
+    io::input_files output_files;
+    for (const auto& r : run.results) {
+      io::check_output_target(r.output, request.overwrite, inputs);
+      if (!output_files.clash(r.output).empty()) throw error(status::output, "output '" + r.output + "' would be another output of this run");
+      output_files.add_file(r.output);
+    }
+    for (const auto& r : run.results)
+      if (!r.html.empty()) {
+        io::check_file_target(r.html, request.overwrite, inputs);
+        if (const std::string clash = output_files.clash(r.html); !clash.empty())
+          throw error(status::output, "output '" + r.html + "' (the HTML report) would be the output GeoPackage '" + clash + "' or one of its journals");
+        output_files.add_file(r.html);
+      }
+  }
+  // synthesize: the dictionary and the parameters it was built with, read before any work.
+  if (request.algorithm == "synthesize") run.dictionary_style = read_style(request.parameters);
+  if (!in.assume_crs.empty()) io::check_crs_definition(in.assume_crs, "parameters.assume_crs");
+  return run;
+}
+
+}  // namespace
+
+void check(const std::string& request_json) {
+  const io::gdal_error_capture gdal_errors;  // GDAL's messages stay off the host's stderr
+  const prepared_run run = prepare(request_json);
+  // A run finds a missing input when it comes to read it, after the targets are checked; so
+  // does this, with the reader's words.
+  for (const char* name : {"parcels", "buildings", "raster", "result"})
+    if (run.asked.parameters.contains(name) && run.asked.parameters[name].is_string()) {
+      const std::string path = run.asked.parameters[name].get<std::string>();
+      const bool vector = std::string(name) == "parcels" || std::string(name) == "buildings";
+      io::check_input_exists(path, std::string(name) + (vector ? " source '" : " '") + path + "'");
+    }
+}
+
+std::string execute(const std::string& request_json, const progress& progress) {
   io::gdal_error_capture gdal_errors;
   // GDAL's /vsigzip/ keeps an index of a gzipped input in a ".properties" file beside it: that
   // would be a file written beside an input, which a run never does.
   const io::thread_option no_gzip_properties("CPL_VSIL_GZIP_WRITE_PROPERTIES", "NO");
+  prepared_run run = prepare(request_json);
+  const request::run_request& asked = run.asked;
+  const std::optional<cut_plan>& cut = run.cut;
+  const request::run_request& request = run.request();
+  const auto& in = request.inputs;
   geom::proj_context proj;
   geom::geos_context geos;
   json warnings = json::array();
@@ -268,40 +342,10 @@ std::string execute(const std::string& request_json, const progress& progress) {
     progress.report(1.0, "done");
     return report;
   }
-  const std::string report_html = request.parameters.value("report_html", std::string());
-
-  const bool writes = request.algorithm == "build" || request.algorithm == "synthesize";
-  const std::vector<eps_result> results = eps_results(request, report_html);
-  // Every file the inputs are made of (GDAL's file lists, with their sidecars): no output may
-  // be one of them.
-  io::input_files inputs;
-  if (writes) {
-    // Fail at once on a target that cannot be written, not after the whole computation; the
-    // files of each source are checked again when the output is created.
-    for (const auto& source : {in.parcels, in.buildings})
-      if (source) inputs.add_dataset(source->path);
-    inputs.add_dataset(in.raster);
-    if (cut) inputs.add_dataset(cut->source.path);
-    if (request.parameters.contains("result")) inputs.add_dataset(request.parameters["result"]);
-    // Nor may one output be another, or one of its journals.
-    io::input_files output_files;
-    for (const auto& r : results) {
-      io::check_output_target(r.output, request.overwrite, inputs);
-      if (!output_files.clash(r.output).empty()) throw error(status::output, "output '" + r.output + "' would be another output of this run");
-      output_files.add_file(r.output);
-    }
-    for (const auto& r : results)
-      if (!r.html.empty()) {
-        io::check_file_target(r.html, request.overwrite, inputs);
-        if (const std::string clash = output_files.clash(r.html); !clash.empty())
-          throw error(status::output, "output '" + r.html + "' (the HTML report) would be the output GeoPackage '" + clash + "' or one of its journals");
-        output_files.add_file(r.html);
-      }
-  }
-  // synthesize: the dictionary and the parameters it was built with, read before any work.
-  const std::optional<style> dictionary_style =
-      request.algorithm == "synthesize" ? std::optional<style>(read_style(request.parameters)) : std::nullopt;
-  if (!in.assume_crs.empty()) io::check_crs_definition(in.assume_crs, "parameters.assume_crs");
+  const bool writes = run.writes;
+  const std::vector<eps_result>& results = run.results;
+  io::input_files& inputs = run.inputs;
+  const std::optional<style>& dictionary_style = run.dictionary_style;
 
   // Stage seconds before the dictionary's own, for the report's dictionary.timing (never
   // written to the output: they vary).
@@ -309,6 +353,16 @@ std::string execute(const std::string& request_json, const progress& progress) {
   json early_timing = json::object();
   auto lap = [&](const char* stage) { early_timing[stage] = clock.lap(); };
   inputs_read read;
+  // What reading a layer found, told to the host's log as soon as it is read: a run that fails
+  // later (the next input missing) has still said it.
+  auto after_reading = [&](const io::vector_layer& layer) {
+    log::emit(log::level::notice, layer.role + ": read " + std::to_string(layer.features.size()) + " features of layer '" +
+                                      layer.layer + "' of '" + layer.path + "'");
+    if (layer.curved_or_3d_flattened) log::warn(warnings, layer.role + ": curved, Z or M geometries were linearised and flattened to 2D");
+    if (layer.shapefile_without_dbf)
+      log::warn(warnings, layer.role + ": '" + layer.path + "' has no .dbf beside it: its features are read without attributes");
+    if (!layer.crs_note.empty()) log::warn(warnings, layer.crs_note);
+  };
   build_progress_plan plan;
   const auto [read_from, read_to] = plan.span(build_stage::read);
   const double input_end = in.buildings && in.parcels ? read_from + 0.6 * (read_to - read_from) : read_to;
@@ -316,6 +370,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
     io::read_options options;
     options.assume_crs = in.assume_crs;
     read.parcels = io::read_vector_layer("parcels", *in.parcels, options, progress.sub(read_from, input_end));
+    after_reading(*read.parcels);
   }
   if (in.buildings) {
     io::read_options options;
@@ -323,6 +378,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
     options.numeric_field = !in.height_field.empty() ? in.height_field : in.floors_field;
     options.target = read.parcels ? &read.parcels->crs : nullptr;
     read.buildings = io::read_vector_layer("buildings", *in.buildings, options, progress.sub(in.parcels ? input_end : read_from, read_to));
+    after_reading(*read.buildings);
   }
   lap("read_s");
   const io::vector_layer& frame_layer = read.parcels ? *read.parcels : *read.buildings;
@@ -368,14 +424,6 @@ std::string execute(const std::string& request_json, const progress& progress) {
                      {"with_value", built.heights_with_value}, {"missing", built.heights_missing}};
     report["inputs"]["buildings"] = b;
   }
-  for (const auto* layer : {read.parcels ? &*read.parcels : nullptr, read.buildings ? &*read.buildings : nullptr})
-    if (layer != nullptr && layer->curved_or_3d_flattened)
-      warnings.push_back(layer->role + ": curved, Z or M geometries were linearised and flattened to 2D");
-  for (const auto* layer : {read.parcels ? &*read.parcels : nullptr, read.buildings ? &*read.buildings : nullptr})
-    if (layer != nullptr && layer->shapefile_without_dbf)
-      warnings.push_back(layer->role + ": '" + layer->path + "' has no .dbf beside it: its features are read without attributes");
-  for (const auto* layer : {read.parcels ? &*read.parcels : nullptr, read.buildings ? &*read.buildings : nullptr})
-    if (layer != nullptr && !layer->crs_note.empty()) warnings.push_back(layer->crs_note);
   // The raster is opened once: for its report here, and for image signatures below.
   std::optional<io::raster_source> raster;
   if (!in.raster.empty()) raster.emplace(in.raster);
@@ -383,7 +431,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
     report["inputs"]["raster"] = raster_json(*raster, frame, built, warnings);
     const auto& coverage = report["inputs"]["raster"]["coverage"];
     if (coverage["fraction"].is_number() && coverage["covered"].get<std::int64_t>() == 0)
-      warnings.push_back("the raster covers none of the structures (no centroid falls on a valid pixel)");
+      log::warn(warnings, "the raster covers none of the structures (no centroid falls on a valid pixel)");
   }
   if (cut) check_same_inputs(*cut, report["inputs"]);
   const double summarised = plan.span(build_stage::assembly).second;

@@ -7,6 +7,7 @@
 #include <set>
 #include <string>
 
+#include "core/log.hpp"
 #include "core/error.hpp"
 #include "reconstruct/placement.hpp"
 #include "run/rows.hpp"
@@ -142,7 +143,7 @@ json synthesize_city(const json& parameters, const style& source, const geom::as
   o.compare = compare_options_from(build_parameters);
   o.compare.mirror = parameters["mirror"];
   if (o.compare.image_weight > 0 && build_parameters.contains("raster"))
-    warnings.push_back("the result was built with an image term (a raster); synthesis has none, so the term is left out");
+    log::warn(warnings, "the result was built with an image term (a raster); synthesis has none, so the term is left out");
   o.compare.image_weight = 0;
   if (!with_buildings) {
     o.compare.building_weight = 0;
