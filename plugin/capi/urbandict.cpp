@@ -12,6 +12,8 @@
 #include <gdal.h>
 
 #include "core/error.hpp"
+#include "core/log.hpp"
+#include "core/parallel.hpp"
 #include "core/progress.hpp"
 #include "core/utf8.hpp"
 #include "core/version.hpp"
@@ -30,10 +32,20 @@ static_assert(UD_INPUT_INVALID == static_cast<int>(status::input_invalid));
 static_assert(UD_OUTPUT == static_cast<int>(status::output));
 static_assert(UD_INTERRUPTED == static_cast<int>(status::interrupted));
 
+static_assert(UD_LOG_WARNING == static_cast<int>(urbandict::log::level::warning));
+static_assert(UD_LOG_NOTICE == static_cast<int>(urbandict::log::level::notice));
+
+// What the header says a context holds, and nothing else: the GEOS and PROJ contexts and the
+// GDAL error handler belong to each run and live on its stack.
 struct ud_context {
   std::string message;
   int code = UD_OK;
+  // Set by ud_cancel() from any thread; cleared only when a ud_run() returns, so a cancel sent
+  // before a run starts cancels that run.
   std::atomic<bool> cancel_requested{false};
+  ud_log_fn log_fn = nullptr;
+  void* log_user_data = nullptr;
+  int threads = 0;  // 0: one per hardware thread
 };
 
 namespace {
@@ -152,19 +164,57 @@ int ud_run(ud_context* ctx, const char* request_json, ud_progress_fn progress_fn
     remember(ctx, UD_MISUSE, "ud_run: request_json is NULL");
     return UD_MISUSE;
   }
-  ctx->cancel_requested.store(false);
-  return guarded(ctx, [&] {
-    register_gdal_drivers();
+  const int rc = guarded(ctx, [&] {
     const urbandict::progress progress(progress_fn, user_data, &ctx->cancel_requested);
+    progress.check();  // a cancel sent before the run: nothing is opened
+    register_gdal_drivers();
+    const urbandict::log::scoped_sink sink(ctx->log_fn, ctx->log_user_data);
+    const urbandict::scoped_thread_cap cap(ctx->threads);
     std::string report = urbandict::run::execute(request_json, progress);
     if (out_report_json != nullptr) *out_report_json = copy_out(report);
   });
+  // Only here: a cancel that came before the run or during it has stopped it; one that comes
+  // from now on is for the next run.
+  ctx->cancel_requested.store(false);
+  return rc;
 }
 
 int ud_cancel(ud_context* ctx) {
   if (ctx == nullptr) return UD_MISUSE;
   ctx->cancel_requested.store(true);
   return UD_OK;
+}
+
+int ud_set_log_callback(ud_context* ctx, ud_log_fn fn, void* user_data) {
+  if (ctx == nullptr) return UD_MISUSE;
+  ctx->log_fn = fn;
+  ctx->log_user_data = fn != nullptr ? user_data : nullptr;
+  remember(ctx, UD_OK, "");
+  return UD_OK;
+}
+
+int ud_set_threads(ud_context* ctx, int threads) {
+  if (ctx == nullptr) return UD_MISUSE;
+  if (threads < 0) {
+    remember(ctx, UD_MISUSE, ("ud_set_threads: threads must be 0 (one per hardware thread) or more, not " + std::to_string(threads)).c_str());
+    return UD_MISUSE;
+  }
+  ctx->threads = threads;
+  remember(ctx, UD_OK, "");
+  return UD_OK;
+}
+
+int ud_check_request(ud_context* ctx, const char* request_json) {
+  if (ctx == nullptr) return UD_MISUSE;
+  if (request_json == nullptr) {
+    remember(ctx, UD_MISUSE, "ud_check_request: request_json is NULL");
+    return UD_MISUSE;
+  }
+  return guarded(ctx, [&] {
+    register_gdal_drivers();
+    const urbandict::log::scoped_sink sink(ctx->log_fn, ctx->log_user_data);
+    urbandict::run::check(request_json);
+  });
 }
 
 }  // extern "C"

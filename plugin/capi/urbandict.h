@@ -22,7 +22,9 @@
 **  - Error text lives in the context: ud_errmsg() gives the message of the last failed call
 **    on that context.
 **  - THREADS: a context is used by one thread at a time, except ud_cancel(), which any thread
-**    may call. Different contexts are independent and may run in parallel threads.
+**    may call. Different contexts are independent and may run in parallel threads. A run may
+**    use worker threads of its own (ud_set_threads() caps them); callbacks are only ever called
+**    on the thread that called ud_run().
 **  - Requests are JSON documents validated against schemas/v1/request.schema.json and the
 **    algorithm descriptions returned by ud_algorithms_json(); reports are JSON documents
 **    described by schemas/v1/report.schema.json.
@@ -55,7 +57,7 @@ extern "C" {
 #define UD_VERSION_MINOR  1
 #define UD_VERSION_PATCH  0
 #define UD_VERSION_NUMBER (UD_VERSION_MAJOR * 1000000 + UD_VERSION_MINOR * 1000 + UD_VERSION_PATCH)
-#define UD_ABI_VERSION    1
+#define UD_ABI_VERSION    2
 
 /*
 ** Release version of the loaded library, as text ("0.1.0").
@@ -72,6 +74,9 @@ UD_API int ud_version_number(void);
 /*
 ** Interface revision of the loaded library (the UD_ABI_VERSION it was built with). A host
 ** built against revision N runs with any library whose revision is N or more.
+**   1: the first release.
+**   2: ud_set_log_callback(), ud_set_threads(), ud_check_request(); a ud_cancel() sent before
+**      ud_run() starts cancels that run (in revision 1 the run cleared it).
 ** Threads: any thread, any time.
 */
 UD_API int ud_abi_version(void);
@@ -98,7 +103,30 @@ UD_API int ud_abi_version(void);
 */
 typedef int (*ud_progress_fn)(double complete, const char *message, void *user_data);
 
-/* An opaque context: error state, cancellation flag and the per-run library contexts. */
+/*
+** Log callback, for warnings and notices as they happen, failed runs included: `level` is
+** UD_LOG_WARNING or UD_LOG_NOTICE, `message` a UTF-8 text valid only during the call,
+** `user_data` what the caller passed to ud_set_log_callback(). It is called on the thread that
+** called ud_run() or ud_check_request(), never on a worker thread, and must not call into the
+** same context.
+**  - UD_LOG_WARNING: what the report lists in its `warnings` (curved geometries flattened, a
+**    Shapefile without its .dbf, ...), and GDAL's warnings ("GDAL: ...", the first 100 of a
+**    run). A successful run's report holds them too.
+**  - UD_LOG_NOTICE: what a run did that is no problem (the features read from each input),
+**    and GDAL's debug messages when CPL_DEBUG is on.
+** PROJ's and GEOS's complaints are not passed on: each one that matters becomes the run's error
+** or a repaired or rejected feature of the report.
+*/
+#define UD_LOG_WARNING 1
+#define UD_LOG_NOTICE  2
+typedef void (*ud_log_fn)(int level, const char *message, void *user_data);
+
+/*
+** An opaque context. It holds: the status code and message of the last call; the cancellation
+** flag; the log callback and its user_data; the thread cap. Nothing else: the GEOS and PROJ
+** contexts and the GDAL error handler of a run are made when it starts and freed when it
+** returns.
+*/
 typedef struct ud_context ud_context;
 
 /*
@@ -180,8 +208,9 @@ UD_API int ud_algorithms_json(ud_context *ctx, char **out_json);
 ** a message; out_report_json NULL discards the report.
 ** Threads: one call at a time per context; runs on the calling thread, and so does the
 ** progress callback; ud_cancel() may be called from another thread. Runs on different
-** contexts are independent and may go on in parallel threads. Starting a run clears the
-** context's cancellation flag.
+** contexts are independent and may go on in parallel threads. A ud_cancel() sent before
+** the call, or during it, makes it return UD_INTERRUPTED; the flag is cleared when the call
+** returns, whatever its status.
 */
 UD_API int ud_run(ud_context *ctx, const char *request_json, ud_progress_fn progress,
                   void *user_data, char **out_report_json);
@@ -191,11 +220,50 @@ UD_API int ud_run(ud_context *ctx, const char *request_json, ud_progress_fn prog
 ** UD_INTERRUPTED and leaves no output). The run checks at every progress call and in its
 ** per-feature loops, whether or not a callback was given.
 ** Returns: UD_OK; UD_MISUSE for NULL.
-** Threads: any thread, at any time while ctx exists; when no run is in progress the call is
-** harmless but has no lasting effect (the next ud_run() clears the flag). A host that may
-** cancel before the run starts keeps calling it until ud_run() returns.
+** Threads: any thread, at any time while ctx exists. A cancel sent when no run is in
+** progress is kept for the next ud_run() on ctx, which then returns UD_INTERRUPTED at once,
+** having opened nothing; the flag is cleared when that ud_run() returns. So a host may cancel
+** from another thread just before or while ud_run() starts, and nothing is lost; one that
+** cancelled a run that completed anyway, and does not want its next run cancelled, uses a
+** fresh context for it.
 */
 UD_API int ud_cancel(ud_context *ctx);
+
+/*
+** Sets the log callback of ctx (see ud_log_fn) for its later calls of ud_run() and
+** ud_check_request(); fn NULL removes it (then messages reach only the report). Replaces any
+** earlier callback. user_data is passed to fn unchanged.
+** Returns: UD_OK; UD_MISUSE for a NULL ctx.
+** Ownership: the caller keeps user_data alive while the callback is set.
+** Threads: the thread that uses ctx, not during a ud_run() on it. Since ABI 2.
+*/
+UD_API int ud_set_log_callback(ud_context *ctx, ud_log_fn fn, void *user_data);
+
+/*
+** Caps the threads a ud_run() on ctx uses, the calling thread included: 1 runs everything on
+** the calling thread, 0 (the default) uses one per hardware thread. The output and the report,
+** less its `timing` members, are the same whatever the cap; only the time changes.
+** Returns: UD_OK; UD_MISUSE for a NULL ctx or threads < 0 (with a message; the cap is kept).
+** Threads: the thread that uses ctx, not during a ud_run() on it. Since ABI 2.
+*/
+UD_API int ud_set_threads(ud_context *ctx, int threads);
+
+/*
+** Checks a request as ud_run() would before it reads any feature, without running it: valid
+** JSON and schema (types, ranges, required and exclusive parameters), inputs that exist and
+** are no FIFO, device or socket, outputs that can be written and are none of the inputs (nor
+** exist, unless overwrite), a result a cut or synthesize reads, an assume_crs PROJ knows.
+** Nothing is written. A request that passes may still fail when run, on what only reading the
+** features shows (a layer that is not there, no usable polygon).
+** Returns: UD_OK, or the status ud_run() would return for the first problem (UD_BAD_REQUEST,
+** UD_INPUT_OPEN, UD_INPUT_INVALID, UD_OUTPUT, UD_NOMEM, UD_ERROR), with ud_errmsg(ctx) the
+** message ud_run() would give.
+** Ownership: the caller keeps request_json.
+** NULL: ctx NULL -> UD_MISUSE; request_json NULL -> UD_MISUSE with a message.
+** Threads: the thread that uses ctx; the log callback is called on it. It neither reads nor
+** clears the cancellation flag. Since ABI 2.
+*/
+UD_API int ud_check_request(ud_context *ctx, const char *request_json);
 
 #ifdef __cplusplus
 }

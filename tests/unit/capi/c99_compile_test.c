@@ -4,6 +4,14 @@
 #include <stdio.h>
 #include <string.h>
 
+static int heard_warnings = 0;
+
+static void on_log(int level, const char *message, void *user_data) {
+  (void)message;
+  (void)user_data;
+  if (level == UD_LOG_WARNING) ++heard_warnings;
+}
+
 int main(void) {
   ud_context *ctx = NULL;
   char *json = NULL;
@@ -19,6 +27,16 @@ int main(void) {
   ud_free(json);
   rc = ud_run(ctx, "{\"algorithm\": \"nonsense\", \"parameters\": {}}", NULL, NULL, &json);
   if (rc != UD_BAD_REQUEST || json != NULL || strlen(ud_errmsg(ctx)) == 0) return 1;
+  if (UD_ABI_VERSION < 2) return 1;
+  if (ud_set_log_callback(ctx, on_log, NULL) != UD_OK || ud_set_threads(ctx, 1) != UD_OK) return 1;
+  if (ud_set_threads(ctx, -1) != UD_MISUSE || ud_set_log_callback(NULL, on_log, NULL) != UD_MISUSE) return 1;
+  rc = ud_check_request(ctx, "{\"algorithm\": \"inspect\", \"parameters\": {\"parcels\": \"/nowhere/x.gpkg\"}}");
+  if (rc != UD_INPUT_OPEN || strstr(ud_errmsg(ctx), "does not exist") == NULL) return 1;
+  if (ud_check_request(ctx, NULL) != UD_MISUSE) return 1;
+  if (ud_cancel(ctx) != UD_OK) return 1;
+  rc = ud_run(ctx, "{\"algorithm\": \"inspect\", \"parameters\": {\"parcels\": \"/nowhere/x.gpkg\"}}", NULL, NULL, NULL);
+  if (rc != UD_INTERRUPTED) return 1; /* a cancel before the run cancels it */
+  if (heard_warnings != 0) return 1;
   ud_context_free(ctx);
   ud_context_free(NULL);
   ud_free(NULL);

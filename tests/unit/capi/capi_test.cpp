@@ -1,8 +1,12 @@
 // The C ABI as a host uses it: contexts, errors, reports, progress and cancellation.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <thread>
 #include <vector>
@@ -31,6 +35,9 @@ TEST(CApi, NullHandlesAreHarmless) {
   EXPECT_STRNE(ud_errmsg(nullptr), "");
   EXPECT_EQ(ud_errcode(nullptr), UD_MISUSE);
   EXPECT_EQ(ud_cancel(nullptr), UD_MISUSE);
+  EXPECT_EQ(ud_set_log_callback(nullptr, nullptr, nullptr), UD_MISUSE);
+  EXPECT_EQ(ud_set_threads(nullptr, 1), UD_MISUSE);
+  EXPECT_EQ(ud_check_request(nullptr, "{}"), UD_MISUSE);
   char* out = reinterpret_cast<char*>(1);
   EXPECT_EQ(ud_run(nullptr, "{}", nullptr, nullptr, &out), UD_MISUSE);
   EXPECT_EQ(out, nullptr);
@@ -197,6 +204,177 @@ TEST(CApi, TwoThreadsTwoContextsGiveTheSequentialResults) {
     EXPECT_EQ(urbandict::test::digest(out_a), digest_a) << "round " << round;
     EXPECT_EQ(urbandict::test::digest(out_b), digest_b) << "round " << round;
   }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(CApi, CancelBeforeTheRunCancelsItAndOnlyIt) {
+  const std::string dir = urbandict::test::scratch_dir("precancel");
+  ud_context* ctx = nullptr;
+  ASSERT_EQ(ud_context_new(&ctx), UD_OK);
+  progress_log log;
+  char* report = reinterpret_cast<char*>(1);
+  ASSERT_EQ(ud_cancel(ctx), UD_OK);
+  EXPECT_EQ(ud_run(ctx, bubenec_request("build", dir + "/first.gpkg").c_str(), &record, &log, &report), UD_INTERRUPTED);
+  EXPECT_EQ(report, nullptr);
+  EXPECT_NE(std::string(ud_errmsg(ctx)).find("user interrupt"), std::string::npos) << ud_errmsg(ctx);
+  EXPECT_EQ(log.calls, 0);  // stopped before it began
+  EXPECT_FALSE(std::filesystem::exists(dir + "/first.gpkg"));
+  EXPECT_TRUE(std::filesystem::is_empty(dir));
+  // The cancel was for that run: the next one runs to the end.
+  ASSERT_EQ(ud_run(ctx, bubenec_request("build", dir + "/second.gpkg").c_str(), &record, &log, &report), UD_OK) << ud_errmsg(ctx);
+  ud_free(report);
+  EXPECT_DOUBLE_EQ(log.last, 1.0);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/second.gpkg"));
+  // ud_check_request() neither consumes nor clears a cancel.
+  ASSERT_EQ(ud_cancel(ctx), UD_OK);
+  EXPECT_EQ(ud_check_request(ctx, bubenec_request("inspect").c_str()), UD_OK) << ud_errmsg(ctx);
+  EXPECT_EQ(ud_run(ctx, bubenec_request("inspect").c_str(), nullptr, nullptr, nullptr), UD_INTERRUPTED);
+  EXPECT_EQ(ud_run(ctx, bubenec_request("inspect").c_str(), nullptr, nullptr, nullptr), UD_OK) << ud_errmsg(ctx);
+  ud_context_free(ctx);
+  std::filesystem::remove_all(dir);
+}
+
+struct heard {
+  std::vector<std::pair<int, std::string>> messages;
+  std::vector<std::thread::id> threads;
+};
+
+void hear(int level, const char* message, void* data) {
+  auto* log = static_cast<heard*>(data);
+  log->messages.emplace_back(level, message);
+  log->threads.push_back(std::this_thread::get_id());
+}
+
+bool heard_warning(const heard& log, const std::string& part) {
+  return std::any_of(log.messages.begin(), log.messages.end(),
+                     [&](const auto& m) { return m.first == UD_LOG_WARNING && m.second.find(part) != std::string::npos; });
+}
+
+TEST(CApi, LogCallbackHearsWarningsAsTheyHappenFailedRunsIncluded) {
+  const std::string shapefile = urbandict::test::test_data("bad/plots_nodbf.shp");
+  ud_context* ctx = nullptr;
+  ASSERT_EQ(ud_context_new(&ctx), UD_OK);
+  heard log;
+  ASSERT_EQ(ud_set_log_callback(ctx, &hear, &log), UD_OK);
+  const nlohmann::json inspect = {{"algorithm", "inspect"}, {"parameters", {{"parcels", shapefile}}}};
+  char* report = nullptr;
+  ASSERT_EQ(ud_run(ctx, inspect.dump().c_str(), nullptr, nullptr, &report), UD_OK) << ud_errmsg(ctx);
+  const auto parsed = nlohmann::json::parse(report);
+  ud_free(report);
+  EXPECT_TRUE(heard_warning(log, "has no .dbf beside it")) << parsed["warnings"];
+  // Each warning of the report was heard, as a warning.
+  for (const auto& w : parsed["warnings"]) EXPECT_TRUE(heard_warning(log, w.get<std::string>())) << w;
+  EXPECT_TRUE(std::any_of(log.messages.begin(), log.messages.end(), [](const auto& m) {
+    return m.first == UD_LOG_NOTICE && m.second.find("parcels: read ") == 0;
+  }));
+  for (const auto& id : log.threads) EXPECT_EQ(id, std::this_thread::get_id());
+
+  // A run that fails after reading the Shapefile (its buildings are missing) has said it too.
+  heard failed;
+  ASSERT_EQ(ud_set_log_callback(ctx, &hear, &failed), UD_OK);
+  nlohmann::json failing = inspect;
+  failing["parameters"]["buildings"] = "/nowhere/buildings.gpkg";
+  EXPECT_EQ(ud_run(ctx, failing.dump().c_str(), nullptr, nullptr, &report), UD_INPUT_OPEN);
+  EXPECT_TRUE(heard_warning(failed, "has no .dbf beside it"));
+
+  // Removed, it hears nothing more.
+  ASSERT_EQ(ud_set_log_callback(ctx, nullptr, nullptr), UD_OK);
+  const std::size_t before = failed.messages.size();
+  EXPECT_EQ(ud_run(ctx, inspect.dump().c_str(), nullptr, nullptr, nullptr), UD_OK);
+  EXPECT_EQ(failed.messages.size(), before);
+  ud_context_free(ctx);
+}
+
+// The threads of this process now: /proc/self/task has one entry per thread.
+int threads_now() {
+  int n = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator("/proc/self/task")) ++n;
+  return n;
+}
+
+struct thread_watch {
+  int most = 0;
+};
+
+int watch_threads(double, const char*, void* data) {
+  auto* watch = static_cast<thread_watch*>(data);
+  watch->most = std::max(watch->most, threads_now());
+  return 1;
+}
+
+TEST(CApi, ThreadCapIsHonouredAndChangesNoByte) {
+  const std::string dir = urbandict::test::scratch_dir("threadcap");
+  ud_context* ctx = nullptr;
+  ASSERT_EQ(ud_context_new(&ctx), UD_OK);
+  EXPECT_EQ(ud_set_threads(ctx, -1), UD_MISUSE);
+  EXPECT_NE(std::string(ud_errmsg(ctx)).find("not -1"), std::string::npos) << ud_errmsg(ctx);
+  std::map<int, std::string> digests;
+  std::map<int, std::string> reports;
+  std::map<int, int> most;
+  for (int threads : {1, 2}) {
+    ASSERT_EQ(ud_set_threads(ctx, threads), UD_OK);
+    const std::string output = dir + "/out.gpkg";
+    std::filesystem::remove(output);
+    thread_watch watch;
+    const int before = threads_now();
+    char* report = nullptr;
+    ASSERT_EQ(ud_run(ctx, bubenec_request("build", output).c_str(), &watch_threads, &watch, &report), UD_OK) << ud_errmsg(ctx);
+    reports[threads] = without_timings(report);
+    ud_free(report);
+    digests[threads] = urbandict::test::digest(output);
+    most[threads] = watch.most - before;
+  }
+  // One thread: no worker was ever started. Two: the callback saw the one worker, so the
+  // count would show a cap that is not honoured.
+  EXPECT_EQ(most[1], 0);
+  EXPECT_EQ(most[2], 1);
+  EXPECT_EQ(digests[1], digests[2]);
+  EXPECT_EQ(reports[1], reports[2]);
+  ud_context_free(ctx);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(CApi, CheckRequestSaysWhatTheRunWouldWithoutRunning) {
+  const std::string dir = urbandict::test::scratch_dir("check");
+  ud_context* ctx = nullptr;
+  ASSERT_EQ(ud_context_new(&ctx), UD_OK);
+  EXPECT_EQ(ud_check_request(ctx, nullptr), UD_MISUSE);
+  EXPECT_STREQ(ud_errmsg(ctx), "ud_check_request: request_json is NULL");
+
+  const std::string output = dir + "/out.gpkg";
+  EXPECT_EQ(ud_check_request(ctx, bubenec_request("build", output).c_str()), UD_OK) << ud_errmsg(ctx);
+  EXPECT_STREQ(ud_errmsg(ctx), "");
+  EXPECT_TRUE(std::filesystem::is_empty(dir));  // nothing written
+
+  nlohmann::json request = nlohmann::json::parse(bubenec_request("build", output));
+  auto expect = [&](const nlohmann::json& r, int status, const std::string& part) {
+    EXPECT_EQ(ud_check_request(ctx, r.dump().c_str()), status) << r.dump();
+    EXPECT_NE(std::string(ud_errmsg(ctx)).find(part), std::string::npos) << ud_errmsg(ctx);
+    // The run itself fails the same way.
+    EXPECT_EQ(ud_run(ctx, r.dump().c_str(), nullptr, nullptr, nullptr), status) << r.dump();
+    EXPECT_NE(std::string(ud_errmsg(ctx)).find(part), std::string::npos) << ud_errmsg(ctx);
+  };
+  nlohmann::json r = request;
+  r["parameters"]["eps"] = 0;
+  expect(r, UD_BAD_REQUEST, "parameters.eps: must be greater than 0");
+  r = request;
+  r["parameters"]["buildings"] = dir + "/missing.gpkg";
+  expect(r, UD_INPUT_OPEN, "buildings source '" + dir + "/missing.gpkg' does not exist");
+  r = request;
+  r["parameters"]["output"] = urbandict::test::sample_data("bubenec.gpkg");
+  r["parameters"]["overwrite"] = true;
+  expect(r, UD_OUTPUT, "is one of the inputs");
+  r = request;
+  r["parameters"]["output"] = dir + "/no/such/dir/out.gpkg";
+  expect(r, UD_OUTPUT, "does not exist");
+  const std::string fifo = dir + "/fifo.gpkg";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  r = request;
+  r["parameters"]["parcels"] = fifo;
+  expect(r, UD_INPUT_OPEN, "is a FIFO");
+  std::filesystem::remove(fifo);
+  EXPECT_TRUE(std::filesystem::is_empty(dir));
+  ud_context_free(ctx);
   std::filesystem::remove_all(dir);
 }
 
