@@ -30,8 +30,8 @@ import threading
 
 __all__ = [
     "Error", "Interrupted", "LibraryError", "Context", "library_path", "load_library", "version",
-    "version_number", "abi_version", "errstr", "algorithms", "run",
-    "OK", "ERROR", "MISUSE", "NOMEM", "BAD_REQUEST", "INPUT_OPEN", "INPUT_INVALID",
+    "version_number", "abi_version", "errstr", "algorithms", "run", "check",
+    "LOG_WARNING", "LOG_NOTICE", "OK", "ERROR", "MISUSE", "NOMEM", "BAD_REQUEST", "INPUT_OPEN", "INPUT_INVALID",
     "OUTPUT", "INTERRUPTED",
 ]
 
@@ -48,7 +48,11 @@ INTERRUPTED = 40
 
 # The interface revision this module was written for (UD_ABI_VERSION). A library with a
 # higher revision still serves it: released functions never change (urbandict.h, STABILITY).
-ABI_VERSION = 1
+ABI_VERSION = 2
+
+# Log levels, as in urbandict.h (UD_LOG_WARNING, UD_LOG_NOTICE).
+LOG_WARNING = 1
+LOG_NOTICE = 2
 
 # Replaced by `cmake --install` with the absolute library directory of the install prefix.
 _INSTALL_LIBDIR = None
@@ -56,6 +60,7 @@ _INSTALL_LIBDIR = None
 _LIBRARY_NAMES = ("liburbandict.so.1", "liburbandict.so")
 
 _PROGRESS_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double, ctypes.c_char_p, ctypes.c_void_p)
+_LOG_FN = ctypes.CFUNCTYPE(None, ctypes.c_int, ctypes.c_char_p, ctypes.c_void_p)
 
 
 # The words of each status code, as ud_errstr() gives them (the binding test checks that the
@@ -199,6 +204,9 @@ def _declare(lib):
         "ud_run": ([ctx_p, ctypes.c_char_p, _PROGRESS_FN, ctypes.c_void_p,
                     ctypes.POINTER(ctypes.c_void_p)], ctypes.c_int),
         "ud_cancel": ([ctx_p], ctypes.c_int),
+        "ud_set_log_callback": ([ctx_p, _LOG_FN, ctypes.c_void_p], ctypes.c_int),
+        "ud_set_threads": ([ctx_p, ctypes.c_int], ctypes.c_int),
+        "ud_check_request": ([ctx_p, ctypes.c_char_p], ctypes.c_int),
     }
     for name, (args, result) in signatures.items():
         fn = getattr(lib, name)
@@ -251,6 +259,8 @@ class Context:
             raise Error("ud_context_new failed: " + errstr(code), code)
         self._handle = handle
         self._running = threading.Lock()
+        self._log = None  # the ctypes callback, held while the library may call it
+        self._log_raised = []
 
     def close(self):
         """Frees the context. Harmless if already closed; must not be called during a run."""
@@ -288,6 +298,58 @@ class Context:
         """The algorithm descriptions as a list of dicts (id, description, parameters, outputs...)."""
         return json.loads(self.algorithms_json())["algorithms"]
 
+    def set_log(self, log):
+        """Sets the callback that hears warnings and notices as they happen, failed runs
+        included: ``log(level, message)`` with level LOG_WARNING or LOG_NOTICE, on the thread
+        that runs. None removes it. If it raises, the run goes on and the exception is raised
+        when the run returns."""
+        self._check_open()
+        if log is None:
+            self._lib.ud_set_log_callback(self._handle, _LOG_FN(), None)
+            self._log = None
+            return
+
+        def trampoline(level, message, _user_data):
+            try:
+                log(level, message.decode("utf-8", "replace") if message else "")
+            except BaseException as e:  # nothing may propagate into C
+                self._log_raised.append(e)
+
+        callback = _LOG_FN(trampoline)
+        code = self._lib.ud_set_log_callback(self._handle, callback, None)
+        if code != OK:
+            self._raise_last(code)
+        self._log = callback
+
+    def set_threads(self, threads):
+        """Caps the threads a run on this context uses (1: the calling thread only; 0, the
+        default: one per hardware thread). The output does not depend on it."""
+        self._check_open()
+        code = self._lib.ud_set_threads(self._handle, int(threads))
+        if code != OK:
+            self._raise_last(code)
+
+    def check(self, algorithm, parameters=None):
+        """Checks a request as a run would before it reads any feature, without running it;
+        raises Error (with the message run() would give) for the first problem."""
+        self.check_json(json.dumps({"algorithm": algorithm, "parameters": dict(parameters or {})}))
+
+    def check_json(self, request_json):
+        """check() for a request given as JSON text."""
+        self._check_open()
+        if isinstance(request_json, str):
+            request_json = request_json.encode("utf-8")
+        del self._log_raised[:]
+        code = self._lib.ud_check_request(self._handle, request_json)
+        if code != OK:
+            self._raise_last(code)
+        self._raise_log_error()
+
+    def _raise_log_error(self):
+        if self._log_raised:
+            raised, self._log_raised[:] = self._log_raised[0], []
+            raise raised
+
     def run(self, algorithm, parameters=None, progress=None):
         """Runs one algorithm and returns its report as a dict.
 
@@ -322,6 +384,7 @@ class Context:
         out = ctypes.c_void_p()
         if not self._running.acquire(blocking=False):
             raise Error("this context is already running; use one context per thread", MISUSE)
+        del self._log_raised[:]
         try:
             code = self._lib.ud_run(self._handle, request_json, callback, None, ctypes.byref(out))
         finally:
@@ -334,6 +397,7 @@ class Context:
                     raise e from raised[0]
                 raise
         report = _take_string(self._lib, out)
+        self._raise_log_error()
         if raised:
             # The run finished before it saw the request to stop (the last progress call comes
             # after the output is published); the callback's exception must not be lost.
@@ -353,7 +417,17 @@ def algorithms():
         return ctx.algorithms()
 
 
-def run(algorithm, parameters=None, progress=None):
-    """Runs one algorithm in a fresh context and returns the report (see Context.run)."""
+def run(algorithm, parameters=None, progress=None, log=None, threads=0):
+    """Runs one algorithm in a fresh context and returns the report (see Context.run,
+    Context.set_log and Context.set_threads)."""
     with Context() as ctx:
+        if log is not None:
+            ctx.set_log(log)
+        ctx.set_threads(threads)
         return ctx.run(algorithm, parameters, progress)
+
+
+def check(algorithm, parameters=None):
+    """Checks a request without running it (see Context.check)."""
+    with Context() as ctx:
+        ctx.check(algorithm, parameters)

@@ -242,6 +242,62 @@ class Runs(Scratch):
             ctx.run("inspect", BUBENEC_INPUT, reenter)
             self.assertEqual(inner[0].code, urbandict.MISUSE)
 
+    def test_a_cancel_before_the_run_cancels_that_run_only(self):
+        out = os.path.join(self.dir, "pre.gpkg")
+        with urbandict.Context() as ctx:
+            ctx.cancel()
+            with self.assertRaises(urbandict.Interrupted):
+                ctx.run("build", build_parameters(out))
+            self.assertEqual(os.listdir(self.dir), [])
+            self.assertEqual(ctx.run("inspect", BUBENEC_INPUT)["structures"]["count"], 406)
+
+    def test_log_hears_warnings_failed_runs_included(self):
+        shapefile = os.path.join(TESTDATA, "bad", "plots_nodbf.shp")
+        heard = []
+        with urbandict.Context() as ctx:
+            ctx.set_log(lambda level, message: heard.append((level, message)))
+            report = ctx.run("inspect", {"parcels": shapefile})
+            for warning in report["warnings"]:
+                self.assertIn((urbandict.LOG_WARNING, warning), heard)
+            self.assertTrue(any(level == urbandict.LOG_NOTICE for level, _ in heard))
+            del heard[:]
+            with self.assertRaises(urbandict.Error) as caught:
+                ctx.run("inspect", {"parcels": shapefile, "buildings": "/nowhere/b.gpkg"})
+            self.assertEqual(caught.exception.code, urbandict.INPUT_OPEN)
+            self.assertTrue(any(level == urbandict.LOG_WARNING and "no .dbf" in message
+                                for level, message in heard), heard)
+            ctx.set_log(None)
+            del heard[:]
+            ctx.run("inspect", {"parcels": shapefile})
+            self.assertEqual(heard, [])
+
+    def test_threads_change_no_byte(self):
+        digests = []
+        out = os.path.join(self.dir, "t.gpkg")  # the same path: the run table records it
+        for threads in (1, 2):
+            urbandict.run("build", build_parameters(out), threads=threads)
+            with open(out, "rb") as f:
+                digests.append(hashlib.sha256(f.read()).hexdigest())
+            os.remove(out)
+        self.assertEqual(digests[0], digests[1])
+        with urbandict.Context() as ctx:
+            with self.assertRaises(urbandict.Error) as caught:
+                ctx.set_threads(-1)
+            self.assertEqual(caught.exception.code, urbandict.MISUSE)
+
+    def test_check_says_what_the_run_would_without_running(self):
+        out = os.path.join(self.dir, "checked.gpkg")
+        urbandict.check("build", build_parameters(out))
+        self.assertEqual(os.listdir(self.dir), [])
+        with self.assertRaises(urbandict.Error) as caught:
+            urbandict.check("build", build_parameters(out, eps=0))
+        self.assertEqual(caught.exception.code, urbandict.BAD_REQUEST)
+        self.assertIn("parameters.eps: must be greater than 0", caught.exception.message)
+        with self.assertRaises(urbandict.Error) as caught:
+            urbandict.check("inspect", {"parcels": os.path.join(self.dir, "missing.gpkg")})
+        self.assertEqual(caught.exception.code, urbandict.INPUT_OPEN)
+        self.assertIn("does not exist", caught.exception.message)
+
     def test_closed_context(self):
         ctx = urbandict.Context()
         ctx.close()
