@@ -461,13 +461,48 @@ class ProviderTest(unittest.TestCase):
         self.assertEqual(str(caught.exception), "Unable to execute algorithm\nError bound ε (m) (EPS) "
                                                 "must be greater than 0, not 0")
         self.assertEqual(os.listdir(self.dir), [])
-        # The engine's own refusal, with its parameter named as QGIS names it.
+        # The engine's own refusal, with its parameter named as QGIS names it: from the form's
+        # check (ud_check_request), before the run.
         with self.assertRaises(QgsProcessingException) as caught:
             processing.run("urbandict:cut", {"RESULT": BUBENEC, "EPS": 1, "OUTPUT": out},
                            feedback=feedback)
-        self.assertTrue(str(caught.exception).startswith("urbandict cut: "), str(caught.exception))
+        self.assertTrue(str(caught.exception).startswith("Unable to execute algorithm\nurbandict cut: "),
+                        str(caught.exception))
         self.assertNotIn("--", str(caught.exception))
         self.assertEqual(os.listdir(self.dir), [])
+
+    def test_check_parameter_values_says_what_the_engine_would(self):
+        alg = registry().algorithmById("urbandict:build")
+        context = QgsProcessingContext()
+        ok, message = alg.checkParameterValues({"PARCELS": BUBENEC + "|layername=plots", "EPS": 1,
+                                                "OUTPUT": os.path.join(self.dir, "fine.gpkg")}, context)
+        self.assertTrue(ok, message)
+        # Only the engine knows these: an output that is an input, a directory not there.
+        ok, message = alg.checkParameterValues({"PARCELS": BUBENEC + "|layername=plots", "EPS": 1,
+                                                "OUTPUT": BUBENEC}, context)
+        self.assertFalse(ok)
+        self.assertIn("urbandict build: output '%s' is one of the inputs" % BUBENEC, message)
+        ok, message = alg.checkParameterValues({"PARCELS": BUBENEC + "|layername=plots", "EPS": 1,
+                                                "OUTPUT": os.path.join(self.dir, "no", "x.gpkg")}, context)
+        self.assertFalse(ok)
+        self.assertIn("does not exist", message)
+        ok, message = alg.checkParameterValues({"PARCELS": os.path.join(self.dir, "missing.gpkg"), "EPS": 1,
+                                                "OUTPUT": os.path.join(self.dir, "x.gpkg")}, context)
+        self.assertFalse(ok)
+        self.assertIn("missing.gpkg", message)
+        ok, message = alg.checkParameterValues({"PARCELS": BUBENEC + "|layername=plots", "EPS": 0,
+                                                "OUTPUT": os.path.join(self.dir, "x.gpkg")}, context)
+        self.assertFalse(ok)
+        self.assertIn("must be greater than 0, not 0", message)
+        self.assertEqual(os.listdir(self.dir), [])
+
+    def test_engine_warnings_reach_the_log_once(self):
+        feedback = QgsProcessingFeedback()
+        shapefile = os.path.join(qs.TESTDATA, "bad", "plots_nodbf.shp")
+        processing.run("urbandict:inspect", {"PARCELS": shapefile}, feedback=feedback)
+        log = feedback.textLog().split("\nResults: ")[0]  # then QGIS prints the outputs' values
+        self.assertEqual(log.count("has no .dbf beside it"), 1, log)
+        self.assertIn("parcels: read ", log)  # a notice, as pushInfo
 
     def test_missing_required_parameter(self):
         feedback = QgsProcessingFeedback()

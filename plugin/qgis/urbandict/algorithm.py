@@ -6,10 +6,12 @@ import re
 import threading
 
 from qgis.core import (
+    QgsApplication,
     QgsProcessingAlgorithm,
     QgsProcessingContext,
     QgsLayerTreeLayer,
     QgsProcessingException,
+    QgsProcessingFeedback,
     QgsProcessingLayerPostProcessorInterface,
     QgsProcessingOutputMultipleLayers,
     QgsProcessingOutputString,
@@ -38,6 +40,15 @@ _DISPLAY_NAMES = {
 # How often the cancel watcher looks at the feedback, in seconds: the bound on how long a
 # cancel waits when the engine is between two progress calls.
 _CANCEL_POLL_S = 0.05
+
+def _max_threads(context):
+    """The threads QGIS lets an algorithm use, for ud_set_threads (0: all): the processing
+    context's own where QGIS has it (QgsProcessingContext.maximumThreads, newer than 3.22),
+    else the application's (QgsApplication.maxThreads(), -1 when unset)."""
+    get = getattr(context, "maximumThreads", None)
+    n = get() if get is not None else QgsApplication.maxThreads()
+    return n if n and n > 0 else 0
+
 
 REPORT = "REPORT"
 LAYERS = "LAYERS"
@@ -208,7 +219,25 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
             elif p.get("role") in ("vector_input", "raster_input") and isinstance(value, str) and value:
                 if QgsProcessingUtils.mapLayerFromString(value, context) is None:
                     return False, "%s: %s" % (what, params.source_problem(value, p["role"]))
-        return super().checkParameterValues(checked, context)
+        ok, message = super().checkParameterValues(checked, context)
+        if not ok:
+            return ok, message
+        return self._engine_check(checked, context)
+
+    def _engine_check(self, parameters, context):
+        """What the engine can check without running (ud_check_request): an output that is an
+        input, a directory that does not exist, a result that is no build's...; in its words,
+        with the parameters named as the form names them."""
+        try:
+            request = self._request(parameters, context, QgsProcessingFeedback())
+        except QgsProcessingException as e:
+            return False, str(e)
+        try:
+            with ud.Context() as ctx:
+                ctx.check(self.name(), request)
+        except ud.Error as e:
+            return False, "urbandict %s: %s" % (self.name(), self._host_words(e.message))
+        return True, ""
 
     def _host_words(self, message):
         """An engine message as QGIS names things: its parameter ids (parameters.eps) and CLI
@@ -253,6 +282,14 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
 
         last_message = [None]
 
+        def log(level, message):
+            # As the engine says them, during the run, failed runs included; the report's
+            # warnings are these, so they are not pushed again after the run.
+            if level == ud.LOG_WARNING:
+                feedback.pushWarning(message)
+            else:
+                feedback.pushInfo(message)
+
         def progress(fraction, message):
             feedback.setProgress(100.0 * fraction)
             # A step reports its name with each of its progress calls: show it once.
@@ -264,6 +301,8 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
         watcher = threading.Thread(target=watch, name="urbandict-cancel-watcher", daemon=True)
         watcher.start()
         try:
+            ctx.set_log(log)
+            ctx.set_threads(_max_threads(context))
             report = ctx.run(self.name(), request, progress)
         except ud.Interrupted as e:
             if e.__cause__ is not None:
@@ -277,8 +316,6 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
             watcher.join()
             ctx.close()
 
-        for warning in report.get("warnings", []):
-            feedback.pushWarning(warning)
         results = {REPORT: json.dumps(report, indent=2, sort_keys=True)}
         # Files that are not layers (reports, 3D models) are returned by their paths.
         for p in self._description["parameters"]:

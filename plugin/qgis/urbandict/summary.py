@@ -1,6 +1,7 @@
 """The few key figures of a report, as lines for the QGIS log: what the CLI's summary shows
 first (plugin/cli/main.cpp print_summary), for the algorithms whose result is only the report
-(inspect, compare, neighbours). The whole JSON report stays in the REPORT output.
+(inspect, compare, neighbours). The whole JSON report stays in the REPORT output. Its warnings
+are not repeated here: the log heard each as the engine said it.
 
 Only keys that schemas/v1/report.schema.json requires are read; a section that is missing is
 left out, never guessed.
@@ -39,5 +40,4 @@ def summary_lines(report):
             lines.append("  structure %d (fid %d): %s%s, rotation %s deg%s" % (
                 e["structure_id"], e["source_fid"], _figure(e["distance"]), unit, _figure(e["rotation_deg"], 2),
                 ", mirrored" if e["mirrored"] else ""))
-    lines.extend("warning: %s" % w for w in report.get("warnings", []))
     return lines
