@@ -325,9 +325,9 @@ TEST(CApi, ThreadCapIsHonouredAndChangesNoByte) {
     most[threads] = watch.most - before;
   }
   // One thread: no worker was ever started. Two: the callback saw the one worker, so the
-  // count would show a cap that is not honoured.
+  // count would show a cap that is not honoured (a machine of one hardware thread has none).
   EXPECT_EQ(most[1], 0);
-  EXPECT_EQ(most[2], 1);
+  EXPECT_EQ(most[2], std::thread::hardware_concurrency() >= 2 ? 1 : 0);
   EXPECT_EQ(digests[1], digests[2]);
   EXPECT_EQ(reports[1], reports[2]);
   ud_context_free(ctx);
