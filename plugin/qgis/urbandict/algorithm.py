@@ -236,7 +236,7 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
             with ud.Context() as ctx:
                 ctx.check(self.name(), request)
         except ud.Error as e:
-            return False, "urbandict %s: %s" % (self.name(), self._host_words(e.message))
+            return False, "urbandict %s: %s (%s)" % (self.name(), self._host_words(e.message), e.status)
         return True, ""
 
     def _host_words(self, message):
