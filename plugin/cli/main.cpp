@@ -370,6 +370,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("urbandict ") + ud_version());
   bool as_json = false;
   bool quiet = false;
+  int threads = 0;
   std::map<std::string, given_parameters> given;
   std::map<std::string, CLI::App*> subcommands;
   for (const auto& algorithm : algorithms["algorithms"]) {
@@ -391,6 +392,9 @@ int main(int argc, char** argv) {
     }
     sub->add_flag("--json", as_json, "Print the JSON report (schemas/v1/report.schema.json) instead of a summary");
     sub->add_flag("-q,--quiet", quiet, "Do not print progress");
+    sub->add_option("--threads", threads, "Use at most this many threads (0: one per hardware thread); the output is the same")
+        ->type_name("N")
+        ->check(CLI::NonNegativeNumber);
   }
 
   // CLI11 would answer a mistyped command with "A subcommand is required": name it instead.
@@ -426,6 +430,10 @@ int main(int argc, char** argv) {
   const std::string request = json({{"algorithm", chosen}, {"parameters", parameters}}).dump();
   int printed = -1;
   char* report_text = nullptr;
+  if (ud_set_threads(ctx.get(), threads) != UD_OK) {
+    std::fprintf(stderr, "urbandict %s: error: %s\n", chosen.c_str(), ud_errmsg(ctx.get()));
+    return exit_usage;
+  }
   running_context.store(ctx.get());
   std::signal(SIGINT, on_interrupt);
   std::signal(SIGTERM, on_interrupt);

@@ -351,6 +351,20 @@ TEST_F(Cli, SameInputSameBytes) {
   EXPECT_EQ(urbandict::test::digest(a), first);
 }
 
+TEST_F(Cli, ThreadsChangeNoByte) {
+  const std::string a = dir + "/a.gpkg";
+  ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q --threads 1 -o " + shell_quote(a))).exit_code, 0);
+  const std::string one = urbandict::test::digest(a);
+  fs::remove(a);
+  ASSERT_EQ(run_command(cli("build " + bubenec_inputs() + " --eps 1 -q --threads 2 -o " + shell_quote(a))).exit_code, 0);
+  EXPECT_EQ(urbandict::test::digest(a), one);
+  fs::remove(a);
+  const auto r = run_command(cli("build " + bubenec_inputs() + " --eps 1 -q --threads -1 -o " + shell_quote(a)));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("--threads"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(a));
+}
+
 // build --eps 0.5,2: one reading of the inputs, one result per eps named by it, each the very
 // layers a build at that eps alone writes, and a run table a cut reads as any build's.
 TEST_F(Cli, SeveralEpsInOneBuildGiveTheResultsOfSeparateBuilds) {
