@@ -38,7 +38,8 @@ inline std::size_t worker_count(int threads, unsigned hardware = std::thread::ha
   return std::max<std::size_t>(1, count);
 }
 
-// threads 0: one per hardware thread; the run's cap (t_thread_cap) bounds either. p.check() runs between chunks (cancel is honoured).
+// threads 0: one per hardware thread; the run's cap (t_thread_cap) bounds either. p.check()
+// runs between chunks (cancel is honoured).
 // make() runs once on each thread that takes part, before its first index, and its result is
 // that thread's own state for fn(state, i): a GEOS or PROJ context, which threads may not share.
 // With a `message`, the calling thread also reports the share of indices handed out so far,
@@ -55,9 +56,6 @@ void parallel_for_with(std::size_t n, int threads, const progress& p, Make&& mak
   auto work = [&](bool caller) {
     const scoped_thread_cap same_cap(cap);
     try {
-      // The stage's name is heard when it starts, at its first fraction, whichever thread
-      // takes the first chunk: what a host shows does not depend on the threads' timing.
-      if (caller && message != nullptr) p.report(0.0, message);
       auto state = make();
       while (!stop.load(std::memory_order_relaxed)) {
         const std::size_t begin = next.fetch_add(chunk);
