@@ -9,6 +9,7 @@ import gc
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -62,6 +63,23 @@ class Library(Scratch):
         self.assertEqual(urbandict.version_number(), major * 1000000 + minor * 1000 + patch)
         self.assertEqual(os.path.realpath(urbandict.library_path()),
                          os.path.realpath(os.environ["URBANDICT_LIBRARY"]))
+
+    def test_status_codes_and_version_agree_with_the_header_and_cmake(self):
+        # The binding's copies of the header's codes (statuses, log levels, the ABI version),
+        # and the version CMake's project() declares: one value each, wherever it is written.
+        capi = os.path.join(os.path.dirname(os.environ["URBANDICT_PYTHON"]), "capi")
+        with open(os.path.join(capi, "urbandict.h")) as f:
+            header = f.read()
+        codes = dict(re.findall(r"^#define UD_([A-Z_]+)\s+(-?\d+)\b", header, re.M))
+        for name in ("OK", "ERROR", "MISUSE", "NOMEM", "BAD_REQUEST", "INPUT_OPEN", "INPUT_INVALID", "OUTPUT",
+                     "INTERRUPTED", "ABI_VERSION", "LOG_WARNING", "LOG_NOTICE"):
+            self.assertIn(name, codes, name)
+            self.assertEqual(getattr(urbandict, name), int(codes[name]), name)
+        statuses = {n for n in codes if n not in ("ABI_VERSION",) and not n.startswith(("VERSION", "LOG_"))}
+        self.assertEqual({n for n in statuses if not hasattr(urbandict, n)}, set(), "codes the binding lacks")
+        with open(os.path.join(os.path.dirname(os.path.dirname(capi)), "CMakeLists.txt")) as f:
+            declared = re.search(r"project\(urbandict VERSION (\d+\.\d+\.\d+)", f.read()).group(1)
+        self.assertEqual(declared, urbandict.version())
 
     def test_errstr(self):
         self.assertEqual(urbandict.errstr(urbandict.INTERRUPTED), "user interrupt")
