@@ -142,8 +142,12 @@ std::int64_t output_dataset::write_layer(const std::string& name, const std::vec
   if (m_ds->StartTransaction() != OGRERR_NONE) throw error(status::output, "cannot write '" + m_target + "'" + gdal_says(gdal_errors));
   std::int64_t written = 0;
   for (const auto& row : rows) {
+    // A row that disagrees with layers.json is a bug of its builder: said, never written short.
+    if (row.fields.size() != fields.size())
+      throw error(status::internal, "layer '" + name + "', row " + std::to_string(written + 1) + ": " + std::to_string(row.fields.size()) +
+                                        " values for the " + std::to_string(fields.size()) + " fields layers.json declares");
     OGRFeature feature(layer->GetLayerDefn());
-    for (std::size_t i = 0; i < row.fields.size() && i < fields.size(); ++i) {
+    for (std::size_t i = 0; i < row.fields.size(); ++i) {
       const int index = static_cast<int>(i);
       std::visit([&](const auto& v) {
         using T = std::decay_t<decltype(v)>;
@@ -155,10 +159,11 @@ std::int64_t output_dataset::write_layer(const std::string& name, const std::vec
     }
     if (!row.wkb.empty() && type != wkbNone) {
       OGRGeometry* g = nullptr;
-      if (OGRGeometryFactory::createFromWkb(row.wkb.data(), &srs, &g, row.wkb.size()) == OGRERR_NONE && g != nullptr) {
-        if (type == wkbMultiPolygon) g = OGRGeometryFactory::forceToMultiPolygon(g);
-        feature.SetGeometryDirectly(g);
-      }
+      if (OGRGeometryFactory::createFromWkb(row.wkb.data(), &srs, &g, row.wkb.size()) != OGRERR_NONE || g == nullptr)
+        throw error(status::internal, "layer '" + name + "', row " + std::to_string(written + 1) + ": its geometry (" +
+                                          std::to_string(row.wkb.size()) + " bytes of WKB) does not parse");
+      if (type == wkbMultiPolygon) g = OGRGeometryFactory::forceToMultiPolygon(g);
+      feature.SetGeometryDirectly(g);
     }
     if (layer->CreateFeature(&feature) != OGRERR_NONE) {
       // The insert's own error (SQLite's "database or disk is full") is the one to report; a

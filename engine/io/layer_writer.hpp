@@ -19,7 +19,7 @@ namespace urbandict::io {
 using field_value = std::variant<std::monostate, std::int64_t, double, std::string>;
 
 struct output_row {
-  std::vector<field_value> fields;       // in the order of the layer's fields in layers.json
+  std::vector<field_value> fields;       // one per field of the layer in layers.json, in its order
   std::vector<unsigned char> wkb;        // empty: no geometry
 };
 
@@ -38,6 +38,8 @@ public:
   output_dataset& operator=(const output_dataset&) = delete;
 
   // Creates layer `name` of layers.json and writes rows in one transaction; returns the count.
+  // A row without exactly one value per declared field, or with a WKB that does not parse, is
+  // a bug of its builder: urbandict::error(status::internal), nothing written short.
   std::int64_t write_layer(const std::string& name, const std::vector<output_row>& rows);
   // A GeoPackage related-tables relation (a mapping table of base fid -> related fid), written
   // by commit() with SQLite directly (GDAL 3.6 cannot write them). Ignored by other formats.

@@ -5,11 +5,13 @@
 
 #include <sqlite3.h>
 
+#include <filesystem>
 #include <map>
 
 #include <nlohmann/json.hpp>
 #include <ogr_geometry.h>
 
+#include "core/error.hpp"
 #include "io/layer_styles.hpp"
 #include "io/layer_writer.hpp"
 #include "request/schemas.hpp"
@@ -17,6 +19,14 @@
 
 namespace urbandict {
 namespace {
+
+// A row of layer `name` with its first values given and the rest of its declared fields null:
+// the writer takes only rows of one value per field of layers.json.
+io::output_row row_of(const std::string& name, std::vector<io::field_value> first, std::vector<unsigned char> wkb) {
+  static const nlohmann::json layers = nlohmann::json::parse(request::embedded_schema("layers.json"))["layers"];
+  first.resize(layers.at(name).at("fields").size());
+  return {std::move(first), std::move(wkb)};
+}
 
 std::vector<unsigned char> square_wkb() {
   OGRPolygon square;
@@ -69,9 +79,9 @@ TEST(LayerStyles, OneDefaultPerStyledLayerInGeoPackageAndSpatiaLite) {
     const std::string path = dir + "/" + file;
     {
       io::output_dataset out(path, false, {}, utm_33n);
-      out.write_layer("structures", {{{std::int64_t{1}}, square_wkb()}});
-      out.write_layer("dictionary", {{{std::int64_t{1}}, square_wkb()}});
-      out.write_layer("class_tree", {{{std::int64_t{1}}, {}}});  // an attribute table: no style
+      out.write_layer("structures", {row_of("structures", {std::int64_t{1}}, square_wkb())});
+      out.write_layer("dictionary", {row_of("dictionary", {std::int64_t{1}}, square_wkb())});
+      out.write_layer("class_tree", {row_of("class_tree", {std::int64_t{1}}, {})});  // an attribute table: no style
       out.commit();
     }
     const auto rows = stored_styles(path);
@@ -114,10 +124,11 @@ TEST(LayerStyles, WordsAreCategorisedByUseAndSitesGraduatedByRankPerResult) {
     io::output_dataset out(path, false, {}, utm_33n);
     std::vector<io::output_row> instances, words, sites;
     for (std::int64_t w = 1; w <= 14; ++w) {
-      words.push_back({{w}, square_wkb()});
-      for (std::int64_t i = 0; i < 20 - w; ++i) instances.push_back({{std::int64_t{1}, std::int64_t{1}, std::monostate{}, w}, square_wkb()});
+      words.push_back(row_of("dictionary", {w}, square_wkb()));
+      for (std::int64_t i = 0; i < 20 - w; ++i)
+        instances.push_back(row_of("instances", {std::int64_t{1}, std::int64_t{1}, std::monostate{}, w}, square_wkb()));
     }
-    for (std::int64_t rank = 1; rank <= 7; ++rank) sites.push_back({{rank}, square_wkb()});
+    for (std::int64_t rank = 1; rank <= 7; ++rank) sites.push_back(row_of("acquisition_sites", {rank}, square_wkb()));
     out.write_layer("dictionary", words);
     out.write_layer("instances", instances);
     out.write_layer("acquisition_sites", sites);
@@ -177,6 +188,26 @@ TEST(LayerStyles, IdColourIsTheColourQgisComputesFromTheExpression) {
   EXPECT_EQ(io::id_colour(3), "#d1c156");
   EXPECT_EQ(io::id_colour(5), "#d1569a");
   EXPECT_EQ(io::id_colour(7), "#5a56d1");
+}
+
+// A row that disagrees with layers.json is a bug of its builder, said as one (an internal
+// error naming the layer and row), never a feature written with fields or geometry missing;
+// and no output is left.
+TEST(LayerWriter, RowsThatDisagreeWithTheSchemaAreRefused) {
+  const std::string dir = test::scratch_dir("rows");
+  for (const auto& rows : {std::vector<io::output_row>{{{std::int64_t{1}}, square_wkb()}},
+                           std::vector<io::output_row>{row_of("dictionary", {std::int64_t{1}}, {0x01, 0x03, 0x00})}}) {
+    const std::string path = dir + "/out.gpkg";
+    try {
+      io::output_dataset out(path, false, {}, utm_33n);
+      out.write_layer("dictionary", rows);
+      ADD_FAILURE() << "a bad row was written";
+    } catch (const error& e) {
+      EXPECT_EQ(e.code(), status::internal);
+      EXPECT_NE(std::string(e.what()).find("layer 'dictionary', row 1: "), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(path));
+  }
 }
 
 }  // namespace
