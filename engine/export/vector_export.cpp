@@ -186,28 +186,20 @@ std::map<std::string, std::string> copy_styles(GDALDataset& source, const std::v
 
 // A GeoPackage export carries the map as the build's result does: a QGIS project in the file,
 // named after it, of the exported layers that have a style (qgis_project.hpp), so a planner
-// who receives only the export opens it as a map.
+// who receives only the export opens it as a map. Its CRS is that of the map's top layer.
 void store_project(GDALDataset& source, const std::vector<std::string>& layers, const std::map<std::string, std::string>& styles,
                    const staged_output& out) {
-  std::vector<io::project_layer> top_first;
   std::string crs_wkt;
   for (const auto& name : io::map_order(layers)) {
-    const auto style = styles.find(name);
-    if (style == styles.end()) continue;
-    top_first.push_back({name, style->second});
     OGRLayer* layer = source.GetLayerByName(name.c_str());
-    if (crs_wkt.empty() && layer != nullptr && layer->GetSpatialRef() != nullptr) {
-      char* wkt = nullptr;
-      layer->GetSpatialRef()->exportToWkt(&wkt, nullptr);
-      crs_wkt = wkt != nullptr ? wkt : "";
-      CPLFree(wkt);
-    }
+    if (layer == nullptr || layer->GetSpatialRef() == nullptr || !styles.count(name)) continue;
+    char* wkt = nullptr;
+    layer->GetSpatialRef()->exportToWkt(&wkt, nullptr);
+    crs_wkt = wkt != nullptr ? wkt : "";
+    CPLFree(wkt);
+    break;
   }
-  if (top_first.empty()) return;
-  const std::filesystem::path target(out.target());
-  const std::string project = target.stem().string();
-  io::store_qgis_project(out.staged_target(), out.target(), project,
-                         io::qgz_bytes(project, io::qgis_project_xml(project, target.filename().string(), crs_wkt, top_first)));
+  io::store_map_project(out.staged_target(), out.target(), crs_wkt, layers, styles);
 }
 
 }  // namespace

@@ -336,16 +336,9 @@ void output_dataset::finish(publication& out) {
   if (m_driver == "GPKG" && !m_relations.empty()) write_relations(m_temporary, m_target, m_relations);
   if (m_driver == "GPKG") {
     // The map as a QGIS project in the file, named after it (qgis_project.hpp).
-    std::vector<project_layer> top_first;
-    for (const auto& name : map_order(m_layers))
-      for (const auto& [styled_name, style] : styled)
-        if (styled_name == name) top_first.push_back({name, style.qml});
-    if (!top_first.empty()) {
-      const fs::path target(m_target);
-      const std::string project = target.stem().string();
-      store_qgis_project(m_temporary, m_target, project,
-                         qgz_bytes(project, qgis_project_xml(project, target.filename().string(), m_crs_wkt, top_first)));
-    }
+    std::map<std::string, std::string> qml_by_layer;
+    for (const auto& [name, style] : styled) qml_by_layer[name] = style.qml;
+    store_map_project(m_temporary, m_target, m_crs_wkt, m_layers, qml_by_layer);
   }
   sync_file(m_temporary, m_target);
   // The publication removes the temporary from here on, unless it publishes it.

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <filesystem>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -175,6 +176,17 @@ void store_qgis_project(const std::string& path, const std::string& target, cons
   sqlite3_finalize(insert);
   if (sqlite3_close(db) != SQLITE_OK && ok) throw error(status::output, "cannot close '" + target + "' after adding the QGIS project");
   if (!ok) throw error(status::output, "cannot add the QGIS project to '" + target + "': " + why);
+}
+
+void store_map_project(const std::string& path, const std::string& target, const std::string& crs_wkt,
+                       const std::vector<std::string>& written, const std::map<std::string, std::string>& qml_by_layer) {
+  std::vector<project_layer> top_first;
+  for (const auto& name : map_order(written))
+    if (const auto style = qml_by_layer.find(name); style != qml_by_layer.end()) top_first.push_back({name, style->second});
+  if (top_first.empty()) return;
+  const std::filesystem::path file(target);
+  const std::string project = file.stem().string();
+  store_qgis_project(path, target, project, qgz_bytes(project, qgis_project_xml(project, file.filename().string(), crs_wkt, top_first)));
 }
 
 }  // namespace urbandict::io

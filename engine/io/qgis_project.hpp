@@ -4,6 +4,7 @@
 // bytes), so a planner who receives only the .gpkg opens "the project in it" and sees the map:
 // one group named after the file, the layers in the map's order with their default styles,
 // acquisition_sites off, and the relations instances -> dictionary -> clusters.
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -43,5 +44,12 @@ std::string qgz_bytes(const std::string& project_name, const std::string& qgs);
 // Stores the project `project_name` (replacing one of that name) in the GeoPackage at `path`
 // with SQLite. `target` names the output in messages. Throws urbandict::error(status::output).
 void store_qgis_project(const std::string& path, const std::string& target, const std::string& project_name, const std::string& qgz);
+
+// The map of a GeoPackage written at `path`, to be published at `target`: the project named
+// after the target's file, of the `written` layers that have a style in `qml_by_layer`, in
+// map_order(written), sources relative to the file. Nothing when no layer has a style. The one
+// step the build's result and a GeoPackage export share. Throws urbandict::error(status::output).
+void store_map_project(const std::string& path, const std::string& target, const std::string& crs_wkt,
+                       const std::vector<std::string>& written, const std::map<std::string, std::string>& qml_by_layer);
 
 }  // namespace urbandict::io
