@@ -14,16 +14,15 @@ std::vector<site> layer_sites(const geom::metric_frame& frame, const std::vector
                               const std::vector<similarity::signature>& signatures) {
   std::vector<site> out(structures.size());
   if (structures.empty()) return out;
-  // The plane's centre: the mean of the centroids, the longitudes' as directions, so that a
-  // layer across the antimeridian (structures at 179.99 and at -179.99) is centred there and
-  // not half the world away.
-  double east = 0, north = 0, lat0 = 0;
+  // The plane's centre: the mean of the centroids, the longitudes' as directions (a layer
+  // across the antimeridian is centred there).
+  geom::longitude_mean lon_mean;
+  double lat0 = 0;
   for (const auto& s : structures) {
-    east += std::cos(s.origin_lonlat.x * M_PI / 180.0);
-    north += std::sin(s.origin_lonlat.x * M_PI / 180.0);
+    lon_mean.add(s.origin_lonlat.x);
     lat0 += s.origin_lonlat.y;
   }
-  const double lon0 = std::atan2(north, east) * 180.0 / M_PI;
+  const double lon0 = lon_mean.degrees();
   lat0 /= static_cast<double>(structures.size());
   const GeographicLib::AzimuthalEquidistant aeqd(frame.geodesic());
   for (std::size_t i = 0; i < structures.size(); ++i) {

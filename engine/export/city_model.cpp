@@ -234,17 +234,15 @@ city_model read_city_model(const std::string& result_path, double default_height
   // (instances at 179.99 and at -179.99) is centred there, not at 0.
   const OGRSpatialReference source = srs_from_wkt(result.crs_wkt);
   OGREnvelope extent;
-  double east = 0, north = 0;
+  geom::longitude_mean lon_mean;
   for (const auto& inst : result.instances) {
     const auto g = geometry_in(inst.geometry, nullptr, where + ", layer instances, feature " + std::to_string(inst.fid));
     OGREnvelope e;
     g->getEnvelope(&e);
     extent.Merge(e);
-    const double lon = 0.5 * (e.MinX + e.MaxX) * M_PI / 180.0;
-    east += std::cos(lon);
-    north += std::sin(lon);
+    lon_mean.add(0.5 * (e.MinX + e.MaxX));
   }
-  const double centre_x = source.IsGeographic() ? std::atan2(north, east) * 180.0 / M_PI : 0.5 * (extent.MinX + extent.MaxX);
+  const double centre_x = source.IsGeographic() ? lon_mean.degrees() : 0.5 * (extent.MinX + extent.MaxX);
   city_model model;
   model.crs = choose_export_crs(result.crs_wkt, {centre_x, 0.5 * (extent.MinY + extent.MaxY)});
   const OGRSpatialReference target = srs_from_wkt(model.crs.wkt);

@@ -5,6 +5,7 @@
 // (GeographicLib), where a metre is a ground metre in every direction. This one path serves
 // projected CRSs in any linear unit (US feet included), Web Mercator (whose "metres" are
 // 1/cos(latitude) ground metres) and geographic CRSs alike.
+#include <cmath>
 #include <memory>
 #include <optional>
 #include <string>
@@ -92,6 +93,21 @@ private:
   double m_unit_to_metre = 1.0;
   bool m_geographic = false;
   GeographicLib::Geodesic m_geodesic;
+};
+
+// The mean of longitudes (degrees) taken as directions, so that a place across the
+// antimeridian (179.99 and -179.99) is centred on it, at 180, not at 0 as the arithmetic mean
+// would put it, half the world away.
+class longitude_mean {
+public:
+  void add(double lon_deg) noexcept {
+    m_east += std::cos(lon_deg * M_PI / 180.0);
+    m_north += std::sin(lon_deg * M_PI / 180.0);
+  }
+  double degrees() const noexcept { return std::atan2(m_north, m_east) * 180.0 / M_PI; }
+
+private:
+  double m_east = 0, m_north = 0;
 };
 
 // Geodesic area (holes subtracted) and perimeter (all rings) on the frame's ellipsoid.
