@@ -32,6 +32,11 @@ std::pair<double, double> build_progress_plan::span(build_stage stage) const {
   return {m_read_end + before * scale, m_read_end + (before + m_shares[index]) * scale};
 }
 
+progress build_progress_plan::of(const progress& whole, build_stage stage) const {
+  const auto [from, to] = span(stage);
+  return whole.sub(from, to);
+}
+
 std::pair<double, double> build_progress_plan::result_span(std::size_t k, std::size_t results) const {
   const double from = span(build_stage::structures).first, to = span(build_stage::write).second;
   const double each = (to - from) / static_cast<double>(std::max<std::size_t>(results, 1));

@@ -10,6 +10,8 @@
 #include <cstddef>
 #include <utility>
 
+#include "core/progress.hpp"
+
 namespace urbandict::run {
 
 enum class build_stage : std::size_t {
@@ -44,6 +46,8 @@ public:
   build_progress_plan();
   void set_structures(std::size_t structures);  // after the read: the features read
   std::pair<double, double> span(build_stage stage) const;
+  // The view of `whole` (the run's progress) for that stage's span.
+  progress of(const progress& whole, build_stage stage) const;
   // The span of result k of `results`, after the shared stages.
   std::pair<double, double> result_span(std::size_t k, std::size_t results) const;
   // Where, as fractions of a result's own span, its structures layer, search and instances end.

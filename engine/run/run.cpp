@@ -43,6 +43,9 @@
 namespace urbandict::run {
 namespace {
 
+// The parameters that name an input file, as the report's `inputs` and the run table name them.
+constexpr const char* input_roles[] = {"parcels", "buildings", "raster", "result"};
+
 using nlohmann::json;
 
 json crs_json(const io::crs_description& c) {
@@ -134,7 +137,7 @@ std::vector<io::output_row> run_rows(const request::run_request& request, const 
   auto add = [&](const std::string& key, const std::string& value) { rows.push_back({{key, value}, {}}); };
   add("request", json({{"algorithm", request.algorithm}, {"parameters", request.parameters}}).dump());
   for (const auto& [name, version] : report["versions"].items()) add("version." + name, version.get<std::string>());
-  for (const char* role : {"parcels", "buildings", "raster", "result"}) {
+  for (const char* role : input_roles) {
     if (!report["inputs"].contains(role)) continue;
     const auto& input = report["inputs"][role];
     add(std::string("input.") + role + ".path", input["path"]);
@@ -231,10 +234,6 @@ std::string finished_report(json& report, const json& warnings, const io::gdal_e
   return report.dump(2);
 }
 
-}  // namespace
-
-namespace {
-
 // What a run checks before it reads a feature, and all that check() does: the request, no
 // input a special file and every input there, the output targets, synthesize's dictionary,
 // the CRS given.
@@ -255,7 +254,7 @@ prepared_run prepare(const std::string& request_json) {
   prepared_run run{request::parse(request_json), std::nullopt, {}, {}, std::nullopt, false};
   const request::run_request& asked = run.asked;
   // Before anything opens an input: a FIFO or a device would block the run forever.
-  for (const char* name : {"parcels", "buildings", "raster", "result"})
+  for (const char* name : input_roles)
     if (asked.parameters.contains(name) && asked.parameters[name].is_string())
       io::check_not_special_file(asked.parameters[name].get<std::string>(), name);
   // A cut goes through the build's pipeline on the build's own inputs and parameters, with the
@@ -303,7 +302,7 @@ void check(const std::string& request_json) {
   const prepared_run run = prepare(request_json);
   // A run finds a missing input when it comes to read it, after the targets are checked; so
   // does this, with the reader's words.
-  for (const char* name : {"parcels", "buildings", "raster", "result"})
+  for (const char* name : input_roles)
     if (run.asked.parameters.contains(name) && run.asked.parameters[name].is_string()) {
       const std::string path = run.asked.parameters[name].get<std::string>();
       const bool vector = std::string(name) == "parcels" || std::string(name) == "buildings";
@@ -391,8 +390,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
   assembly_options.building_share_min = in.building_share_min;
   assembly_options.height_per_unit = in.floors_field.empty() ? 1.0 : in.storey_height_m;
   const geom::assembly built = geom::assemble(geos, frame, read.parcels ? &*read.parcels : nullptr,
-                                              read.buildings ? &*read.buildings : nullptr, assembly_options,
-                                              progress.sub(plan.span(build_stage::assembly).first, plan.span(build_stage::assembly).second));
+                                              read.buildings ? &*read.buildings : nullptr, assembly_options, plan.of(progress, build_stage::assembly));
   lap("assembly_s");
   if (built.structures.empty()) {
     if (frame_layer.features.empty()) throw error(status::input_invalid, frame_what + " has no features");
@@ -475,7 +473,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
     }
     // The files each source was read from, as its reader listed them (the same as the check
     // before the work found, unless a file appeared meanwhile).
-    for (const char* role : {"parcels", "buildings", "raster", "result"})
+    for (const char* role : input_roles)
       if (report["inputs"].contains(role))
         for (const auto& f : report["inputs"][role]["files"]) inputs.add_file(f["path"]);
     std::optional<tree_cut> tree;
@@ -486,8 +484,7 @@ std::string execute(const std::string& request_json, const progress& progress) {
     // What every eps shares: the signatures, sites, adjacency and frame turns.
     std::optional<dictionary_layer> layer;
     if (request.algorithm == "build") {
-      layer.emplace(request.parameters, built, geos, frame, images ? &*images : nullptr,
-                    progress.sub(plan.span(build_stage::layer).first, plan.span(build_stage::layer).second));
+      layer.emplace(request.parameters, built, geos, frame, images ? &*images : nullptr, plan.of(progress, build_stage::layer));
       early_timing.update(layer->timing);
     }
     // Each result is staged, and all are published together once all are complete.
