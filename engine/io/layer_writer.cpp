@@ -32,6 +32,20 @@ const nlohmann::json& layer_schema(const std::string& name) {
   return layers[name];
 }
 
+// The field names of each layer, in layers.json's order, read once.
+const std::vector<std::string>& field_names(const std::string& layer) {
+  static const std::map<std::string, std::vector<std::string>> names = [] {
+    std::map<std::string, std::vector<std::string>> all;
+    const nlohmann::json layers = nlohmann::json::parse(request::embedded_schema("layers.json"))["layers"];
+    for (const auto& [name, schema] : layers.items())
+      for (const auto& f : schema["fields"]) all[name].push_back(f["name"].get<std::string>());
+    return all;
+  }();
+  const auto it = names.find(layer);
+  if (it == names.end()) throw error(status::internal, "layer '" + layer + "' is not declared in schemas/v1/layers.json");
+  return it->second;
+}
+
 OGRwkbGeometryType geometry_type(const std::string& name) {
   if (name == "MultiPolygon") return wkbMultiPolygon;
   if (name == "Polygon") return wkbPolygon;
@@ -73,6 +87,32 @@ std::string rollback_says(const gdal_error_capture& errors) {
 }
 
 }  // namespace
+
+row_builder::row_builder(const std::string& layer)
+    : m_layer(layer), m_names(&field_names(layer)), m_values(m_names->size()), m_set(m_names->size(), 0) {}
+
+row_builder& row_builder::set(std::string_view field, field_value value) {
+  const std::size_t count = m_names->size();
+  std::size_t i = m_next;
+  for (std::size_t tried = 0; tried < count && (*m_names)[i] != field; ++tried) i = i + 1 == count ? 0 : i + 1;
+  if (count == 0 || (*m_names)[i] != field)
+    throw error(status::internal, "layer '" + m_layer + "' has no field '" + std::string(field) + "' in schemas/v1/layers.json");
+  if (m_set[i]) throw error(status::internal, "layer '" + m_layer + "': field '" + std::string(field) + "' set twice in one row");
+  m_values[i] = std::move(value);
+  m_set[i] = 1;
+  m_next = i + 1 == count ? 0 : i + 1;
+  return *this;
+}
+
+output_row row_builder::take(std::vector<unsigned char> wkb) {
+  for (std::size_t i = 0; i < m_set.size(); ++i)
+    if (!m_set[i]) throw error(status::internal, "layer '" + m_layer + "': field '" + (*m_names)[i] + "' left unset in a row");
+  output_row row{std::move(m_values), std::move(wkb)};
+  m_values.assign(m_names->size(), field_value{});
+  std::fill(m_set.begin(), m_set.end(), 0);
+  m_next = 0;
+  return row;
+}
 
 void check_output_target(const std::string& target, bool overwrite, const input_files& inputs) {
   format_for(fs::path(target));

@@ -5,6 +5,7 @@
 // Layers and fields are created from schemas/v1/layers.json, the one place that declares them.
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <variant>
 #include <vector>
@@ -21,6 +22,26 @@ using field_value = std::variant<std::monostate, std::int64_t, double, std::stri
 struct output_row {
   std::vector<field_value> fields;       // one per field of the layer in layers.json, in its order
   std::vector<unsigned char> wkb;        // empty: no geometry
+};
+
+// The rows of one layer of layers.json, filled by field name, so a builder cannot put a value
+// in the wrong column or leave one out when the schema changes. Every declared field is set
+// once per row (std::monostate{} for NULL) before take(). A layer or field name layers.json
+// does not declare, a field set twice or one left unset is a bug of the builder:
+// urbandict::error(status::internal) naming the layer and the field.
+class row_builder {
+public:
+  explicit row_builder(const std::string& layer);
+  row_builder& set(std::string_view field, field_value value);
+  // The row, with its geometry (empty: none); the builder is then ready for the next row.
+  output_row take(std::vector<unsigned char> wkb = {});
+
+private:
+  std::string m_layer;
+  const std::vector<std::string>* m_names;
+  std::vector<field_value> m_values;
+  std::vector<char> m_set;
+  std::size_t m_next = 0;  // where a name is looked for first: builders mostly set fields in order
 };
 
 // The checks output_dataset makes before it writes anything (format, directory, an existing

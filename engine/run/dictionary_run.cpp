@@ -162,6 +162,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   // The reconstructed city: each word laid onto each of its structures.
   std::vector<io::output_row> instance_rows, building_rows;
   instance_rows.reserve(n);
+  io::row_builder instance_row("instances"), building_row("instance_buildings");
   std::vector<double> errors(n), ious(n), hausdorff(n);
   std::vector<geom::point> centroids(n);
   for (std::size_t i = 0; i < n; ++i) centroids[i] = native_centroid(geos, structures[i].geometry.get());
@@ -206,18 +207,29 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
     hausdorff[s] = f ? f->hausdorff_m : NAN;
     bytes_before += shapes[s].bytes_before;
     const auto& st = structures[s];
-    instance_rows.push_back({{st.id, st.source_fid, joined(st.parcel_fids), static_cast<std::int64_t>(inst.word) + 1, inst.alignment.rotation_deg,
-                              static_cast<std::int64_t>(inst.alignment.mirrored ? 1 : 0), centroids[s].x - centroids[r].x,
-                              centroids[s].y - centroids[r].y, errors[s], inst.alignment.parcel_term, inst.alignment.building_term,
-                              f ? io::field_value(f->iou) : io::field_value(std::monostate{}),
-                              f ? io::field_value(f->hausdorff_m) : io::field_value(std::monostate{}),
-                              static_cast<std::int64_t>(d.cluster_of[r])},
-                             std::move(shapes[s].wkb)});
+    instance_rows.push_back(instance_row.set("structure_id", st.id)
+                                .set("parcel_fid", st.source_fid)
+                                .set("parcel_fids", joined(st.parcel_fids))
+                                .set("word_id", static_cast<std::int64_t>(inst.word) + 1)
+                                .set("rotation_deg", inst.alignment.rotation_deg)
+                                .set("mirrored", static_cast<std::int64_t>(inst.alignment.mirrored ? 1 : 0))
+                                .set("dx", centroids[s].x - centroids[r].x)
+                                .set("dy", centroids[s].y - centroids[r].y)
+                                .set("error_m", errors[s])
+                                .set("parcel_error_m", inst.alignment.parcel_term)
+                                .set("building_error_m", inst.alignment.building_term)
+                                .set("iou", f ? io::field_value(f->iou) : io::field_value(std::monostate{}))
+                                .set("hausdorff_m", f ? io::field_value(f->hausdorff_m) : io::field_value(std::monostate{}))
+                                .set("cluster_id", static_cast<std::int64_t>(d.cluster_of[r]))
+                                .take(std::move(shapes[s].wkb)));
     for (std::size_t b = 0; b < shapes[s].building_wkb.size(); ++b) {
       auto& bw = shapes[s].building_wkb[b];
       if (bw.empty()) continue;
-      building_rows.push_back({{st.id, static_cast<std::int64_t>(inst.word) + 1, structures[r].building_fids[b], optional_field(structures[r].height_m)},
-                               std::move(bw)});
+      building_rows.push_back(building_row.set("structure_id", st.id)
+                                  .set("word_id", static_cast<std::int64_t>(inst.word) + 1)
+                                  .set("word_building_fid", structures[r].building_fids[b])
+                                  .set("height_m", optional_field(structures[r].height_m))
+                                  .take(std::move(bw)));
     }
     std::vector<std::vector<unsigned char>>().swap(shapes[s].building_wkb);
     if (s % 512 == 0) progress.report(rows_from + (instanced - rows_from) * static_cast<double>(s) / static_cast<double>(n), "instances");
@@ -226,14 +238,23 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   lap("instance_rows_s");
   // Words at their real places.
   std::vector<io::output_row> word_rows;
+  io::row_builder word_row("dictionary");
   std::size_t bytes_after = 0;
   for (std::size_t w = 0; w < d.words.size(); ++w) {
     const auto& word = d.words[w];
     const auto& st = structures[word.representative];
-    word_rows.push_back({{static_cast<std::int64_t>(w) + 1, st.id, st.source_fid, joined(st.parcel_fids),
-                          static_cast<std::int64_t>(word.members.size()), word.max_error, word.mean_error, st.area_m2,
-                          static_cast<std::int64_t>(st.building_fids.size()), optional_field(st.height_m), word.cluster},
-                         geom::to_wkb(geos, st.geometry.get())});
+    word_rows.push_back(word_row.set("word_id", static_cast<std::int64_t>(w) + 1)
+                            .set("structure_id", st.id)
+                            .set("source_fid", st.source_fid)
+                            .set("parcel_fids", joined(st.parcel_fids))
+                            .set("member_count", static_cast<std::int64_t>(word.members.size()))
+                            .set("max_error_m", word.max_error)
+                            .set("mean_error_m", word.mean_error)
+                            .set("area_m2", st.area_m2)
+                            .set("building_count", static_cast<std::int64_t>(st.building_fids.size()))
+                            .set("height_m", optional_field(st.height_m))
+                            .set("cluster_id", word.cluster)
+                            .take(geom::to_wkb(geos, st.geometry.get())));
     bytes_after += word_rows.back().wkb.size();
   }
   // Each instance is stored as its word and transform: word id, rotation, mirror, dx, dy.
@@ -242,6 +263,7 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
 
   // Word sites: the clusters that hold words, as the convex hull of their structures.
   std::vector<io::output_row> cluster_rows;
+  io::row_builder cluster_row("clusters");
   double site_radius_sum = 0;
   for (const auto& site : d.sites) {
     std::vector<GEOSGeometry*> parts;
@@ -250,36 +272,59 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
     const auto hull = collection ? geom::own(geos, GEOSConvexHull_r(geos.handle(), collection.get())) : geom::geometry_ptr(nullptr, {geos.handle()});
     std::string ids;
     for (const std::size_t w : site.words) ids += (ids.empty() ? "" : ",") + std::to_string(w + 1);
-    cluster_rows.push_back({{site.id, static_cast<std::int64_t>(site.words.size()), static_cast<std::int64_t>(site.structures.size()),
-                             static_cast<std::int64_t>(site.served), site.radius_m, ids},
-                            hull ? geom::to_wkb(geos, hull.get()) : std::vector<unsigned char>{}});
+    cluster_rows.push_back(cluster_row.set("cluster_id", site.id)
+                               .set("word_count", static_cast<std::int64_t>(site.words.size()))
+                               .set("structure_count", static_cast<std::int64_t>(site.structures.size()))
+                               .set("structures_served", static_cast<std::int64_t>(site.served))
+                               .set("radius_m", site.radius_m)
+                               .set("word_ids", ids)
+                               .take(hull ? geom::to_wkb(geos, hull.get()) : std::vector<unsigned char>{}));
     site_radius_sum += site.radius_m;
   }
 
   // The word sites again, in the order to survey them; each with its site's hull.
   std::vector<io::output_row> acquisition_rows;
+  io::row_builder acquisition_row("acquisition_sites");
   for (const auto& a : dictionary::rank_acquisition_sites(d.sites, n)) {
     const auto& site = d.sites[a.site];
-    acquisition_rows.push_back({{a.rank, site.id, static_cast<std::int64_t>(site.words.size()), static_cast<std::int64_t>(site.served), site.radius_m,
-                                 std::isnan(a.served_per_m) ? io::field_value(std::monostate{}) : io::field_value(a.served_per_m),
-                                 static_cast<std::int64_t>(a.cumulative_served), a.cumulative_share},
-                                cluster_rows[a.site].wkb});
+    acquisition_rows.push_back(acquisition_row.set("rank", a.rank)
+                                   .set("cluster_id", site.id)
+                                   .set("word_count", static_cast<std::int64_t>(site.words.size()))
+                                   .set("structures_served", static_cast<std::int64_t>(site.served))
+                                   .set("radius_m", site.radius_m)
+                                   .set("served_per_m", std::isnan(a.served_per_m) ? io::field_value(std::monostate{}) : io::field_value(a.served_per_m))
+                                   .set("cumulative_served", static_cast<std::int64_t>(a.cumulative_served))
+                                   .set("cumulative_share", a.cumulative_share)
+                                   .take(cluster_rows[a.site].wkb));
   }
 
   std::vector<io::output_row> tree_rows;
   tree_rows.reserve(d.tree.size());
+  io::row_builder tree_row("class_tree");
   for (const auto& t : d.tree)
-    tree_rows.push_back({{t.node, t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(t.parent),
-                          structures[t.representative].id, structures[t.representative].source_fid, static_cast<std::int64_t>(t.members),
-                          t.formed_at_error, t.step},
-                         {}});
+    tree_rows.push_back(tree_row.set("node", t.node)
+                            .set("parent", t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(t.parent))
+                            .set("representative", structures[t.representative].id)
+                            .set("representative_fid", structures[t.representative].source_fid)
+                            .set("members", static_cast<std::int64_t>(t.members))
+                            .set("formed_at_error_m", t.formed_at_error)
+                            .set("step", t.step)
+                            .take());
   std::vector<io::output_row> step_rows;
   step_rows.reserve(d.steps.size());
+  io::row_builder step_row("steps");
   for (const auto& s : d.steps)
-    step_rows.push_back({{s.step, std::string(kind_name(s.kind)), s.cost, s.key, s.words, s.clusters, s.word_sites, s.mean_site_radius_m,
-                          s.words > 0 ? static_cast<double>(n) / static_cast<double>(s.words) : 0.0,
-                          s.word_sites > 0 ? static_cast<double>(n) / static_cast<double>(s.word_sites) : 0.0},
-                         {}});
+    step_rows.push_back(step_row.set("step", s.step)
+                            .set("kind", std::string(kind_name(s.kind)))
+                            .set("cost", s.cost)
+                            .set("queue_key", s.key)
+                            .set("words", s.words)
+                            .set("clusters", s.clusters)
+                            .set("word_sites", s.word_sites)
+                            .set("mean_site_radius_m", s.mean_site_radius_m)
+                            .set("instancing_benefit", s.words > 0 ? static_cast<double>(n) / static_cast<double>(s.words) : 0.0)
+                            .set("clustering_benefit", s.word_sites > 0 ? static_cast<double>(n) / static_cast<double>(s.word_sites) : 0.0)
+                            .take());
 
   progress.report(instanced, "writing");
   layers.push_back({{"name", "dictionary"}, {"features", output.write_layer("dictionary", word_rows)}});

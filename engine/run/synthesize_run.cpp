@@ -159,6 +159,7 @@ json synthesize_city(const json& parameters, const style& source, const geom::as
 
   const std::string unit = o.compare.units == similarity::error_units::relative ? "" : " m";
   std::vector<io::output_row> parcel_rows, building_rows, unfitted_rows;
+  io::row_builder parcel_row("synthetic_parcels"), building_row("synthetic_buildings"), unfitted_row("unfitted");
   json by_reason = json::object();
   double error_sum = 0, error_max = 0, area_sum = 0, iou_area_sum = 0;
   std::set<std::size_t> words_used;
@@ -169,11 +170,15 @@ json synthesize_city(const json& parameters, const style& source, const geom::as
     auto wkb = geom::to_wkb(geos, s.geometry.get());
     if (c.result != synthesize::outcome::fitted) {
       by_reason[reason_code(c.result)] = by_reason.value(reason_code(c.result), 0) + 1;
-      unfitted_rows.push_back({{s.source_fid, joined(s.parcel_fids), std::string(reason_code(c.result)), unfitted_detail(c, o.eps, o.setback_m, unit),
-                                c.word ? io::field_value(c.alignment.distance) : io::field_value(std::monostate{}),
-                                c.word ? io::field_value(words[*c.word].word_id) : io::field_value(std::monostate{}),
-                                static_cast<std::int64_t>(c.words_within_eps), s.area_m2},
-                               std::move(wkb)});
+      unfitted_rows.push_back(unfitted_row.set("parcel_fid", s.source_fid)
+                                  .set("parcel_fids", joined(s.parcel_fids))
+                                  .set("reason", std::string(reason_code(c.result)))
+                                  .set("detail", unfitted_detail(c, o.eps, o.setback_m, unit))
+                                  .set("best_error_m", c.word ? io::field_value(c.alignment.distance) : io::field_value(std::monostate{}))
+                                  .set("best_word_id", c.word ? io::field_value(words[*c.word].word_id) : io::field_value(std::monostate{}))
+                                  .set("words_within_eps", static_cast<std::int64_t>(c.words_within_eps))
+                                  .set("area_m2", s.area_m2)
+                                  .take(std::move(wkb)));
       continue;
     }
     const auto& w = words[*c.word];
@@ -189,13 +194,26 @@ json synthesize_city(const json& parameters, const style& source, const geom::as
       auto bw = reconstruct::layer_wkb(geos, frame, c.buildings[b], s.origin_lonlat);
       if (bw.empty())
         throw error(status::input_invalid, "parcel " + std::to_string(s.source_fid) + ": PROJ could not take a placed building back into the layer's CRS (placed beyond where it is defined)");
-      building_rows.push_back({{s.source_fid, w.word_id, w.building_fids[b], optional_field(w.height_m)}, std::move(bw)});
+      building_rows.push_back(building_row.set("parcel_fid", s.source_fid)
+                                  .set("word_id", w.word_id)
+                                  .set("word_building_fid", w.building_fids[b])
+                                  .set("height_m", optional_field(w.height_m))
+                                  .take(std::move(bw)));
       ++placed;
     }
-    parcel_rows.push_back({{s.source_fid, joined(s.parcel_fids), w.word_id, c.alignment.rotation_deg, static_cast<std::int64_t>(c.alignment.mirrored ? 1 : 0),
-                            c.alignment.distance, c.alignment.parcel_term, c.alignment.building_term, optional_field(c.iou), placed,
-                            static_cast<std::int64_t>(c.words_tried), s.area_m2},
-                           std::move(wkb)});
+    parcel_rows.push_back(parcel_row.set("parcel_fid", s.source_fid)
+                              .set("parcel_fids", joined(s.parcel_fids))
+                              .set("word_id", w.word_id)
+                              .set("rotation_deg", c.alignment.rotation_deg)
+                              .set("mirrored", static_cast<std::int64_t>(c.alignment.mirrored ? 1 : 0))
+                              .set("error_m", c.alignment.distance)
+                              .set("parcel_error_m", c.alignment.parcel_term)
+                              .set("building_error_m", c.alignment.building_term)
+                              .set("iou", optional_field(c.iou))
+                              .set("building_count", placed)
+                              .set("words_tried", static_cast<std::int64_t>(c.words_tried))
+                              .set("area_m2", s.area_m2)
+                              .take(std::move(wkb)));
   }
   progress.report(0.9, "writing");
   layers.push_back({{"name", "synthetic_parcels"}, {"features", output.write_layer("synthetic_parcels", parcel_rows)}});

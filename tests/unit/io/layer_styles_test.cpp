@@ -210,5 +210,46 @@ TEST(LayerWriter, RowsThatDisagreeWithTheSchemaAreRefused) {
   }
 }
 
+// Rows are filled by field name: a name layers.json does not declare, a field set twice or one
+// left unset is the builder's bug, said with the layer and the field; a full row comes out in
+// the schema's order whatever order its fields were set in, and the builder is ready again.
+TEST(LayerWriter, RowsAreFilledByNameAndCompletely) {
+  auto internal_error = [](auto&& f) -> std::string {
+    try {
+      f();
+    } catch (const error& e) {
+      EXPECT_EQ(e.code(), status::internal);
+      return e.what();
+    }
+    ADD_FAILURE() << "no error";
+    return {};
+  };
+  EXPECT_NE(internal_error([] { io::row_builder("no_such_layer"); }).find("layer 'no_such_layer' is not declared"), std::string::npos);
+  io::row_builder row("run");
+  EXPECT_NE(internal_error([&] { row.set("keys", std::string("a")); }).find("layer 'run' has no field 'keys'"), std::string::npos);
+  row.set("value", std::string("v"));
+  EXPECT_NE(internal_error([&] { row.take(); }).find("field 'key' left unset"), std::string::npos);
+  io::row_builder twice("run");
+  twice.set("key", std::string("k"));
+  EXPECT_NE(internal_error([&] { twice.set("key", std::string("k")); }).find("field 'key' set twice"), std::string::npos);
+
+  io::row_builder steps("steps");
+  const io::output_row out = steps.set("clustering_benefit", 2.0)
+                                 .set("step", std::int64_t{1})
+                                 .set("kind", std::string("merge"))
+                                 .set("cost", 0.5)
+                                 .set("queue_key", 0.25)
+                                 .set("words", std::int64_t{3})
+                                 .set("clusters", std::int64_t{4})
+                                 .set("word_sites", std::monostate{})
+                                 .set("mean_site_radius_m", 7.0)
+                                 .set("instancing_benefit", 1.5)
+                                 .take();
+  const std::vector<io::field_value> expected{std::int64_t{1}, std::string("merge"), 0.5, 0.25, std::int64_t{3}, std::int64_t{4},
+                                              std::monostate{}, 7.0, 1.5, 2.0};
+  EXPECT_EQ(out.fields, expected);
+  EXPECT_NE(internal_error([&] { steps.take(); }).find("field 'step' left unset"), std::string::npos) << "the builder kept the last row";
+}
+
 }  // namespace
 }  // namespace urbandict
