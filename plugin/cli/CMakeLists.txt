@@ -2,6 +2,8 @@
 # GDAL's C API. It links liburbandict and nothing of the engine.
 add_executable(urbandict_cli main.cpp)
 set_target_properties(urbandict_cli PROPERTIES OUTPUT_NAME urbandict)
+# For engine/core/utf8.hpp alone, which is header-only: one UTF-8 check for engine and CLI.
+target_include_directories(urbandict_cli PRIVATE ${PROJECT_SOURCE_DIR}/engine)
 # A city's build makes millions of small allocations (GEOS overlays, the queue's tables).
 # mimalloc (Debian's libmimalloc-dev) in place of glibc's malloc made the 100 000-plot build
 # about 9 % faster with a 5-10 % smaller peak, side by side (docs/benchmarks.md). It is linked

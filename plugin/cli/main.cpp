@@ -18,6 +18,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "core/utf8.hpp"  // header-only: the engine's one UTF-8 check, nothing linked
 #include "urbandict.h"
 
 namespace {
@@ -269,19 +270,6 @@ std::string option_help(const json& p) {
   return help;
 }
 
-// Whether text is well-formed UTF-8 (the request is JSON, which holds nothing else).
-bool is_utf8(const std::string& text) {
-  for (std::size_t i = 0; i < text.size();) {
-    const auto c = static_cast<unsigned char>(text[i]);
-    const std::size_t length = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
-    if (length == 0 || i + length > text.size()) return false;
-    for (std::size_t k = 1; k < length; ++k)
-      if ((static_cast<unsigned char>(text[i + k]) >> 6) != 0x2) return false;
-    i += length;
-  }
-  return true;
-}
-
 // Whether text is a plain decimal number: an optional sign, digits with an optional fraction
 // (at least one digit in all), and an optional exponent of digits. Nothing else, no spaces.
 bool is_plain_decimal(const std::string& text) {
@@ -343,7 +331,7 @@ json typed_value(const json& p, const std::string& text) {
     }
     return v;
   }
-  if (!is_utf8(text)) throw CLI::ValidationError(option, "the value is not valid UTF-8 (give paths and names in UTF-8)");
+  if (!urbandict::is_utf8(text)) throw CLI::ValidationError(option, "the value is not valid UTF-8 (give paths and names in UTF-8)");
   return text;
 }
 
