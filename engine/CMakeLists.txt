@@ -40,6 +40,12 @@ add_library(urbandict_engine STATIC
   export/city_model.cpp
   export/cityjson.cpp
   export/gltf.cpp
+  export/atlas.cpp
+  export/cog.cpp
+  export/ground_frames.cpp
+  export/image_error.cpp
+  export/ortho_rebuild.cpp
+  export/raster_window.cpp
   run/run.cpp
   run/build_progress.cpp
   run/similarity_run.cpp

@@ -54,7 +54,7 @@ target_compile_definitions(urbandict_unit_tests PRIVATE
 target_link_libraries(urbandict_unit_tests PRIVATE urbandict::engine urbandict::urbandict SQLite::SQLite3 GTest::gtest GTest::gtest_main urbandict_warnings)
 gtest_discover_tests(urbandict_unit_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT ${test_limit})
 
-add_executable(urbandict_e2e_tests e2e/cli_test.cpp e2e/export_test.cpp support/test_support.cpp)
+add_executable(urbandict_e2e_tests e2e/cli_test.cpp e2e/export_test.cpp e2e/image_export_test.cpp support/test_support.cpp)
 target_include_directories(urbandict_e2e_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(urbandict_e2e_tests PRIVATE
   URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}"

@@ -50,7 +50,8 @@ double signed_area(const std::vector<geom::point>& ring) {
   return 0.5 * twice;
 }
 
-// The rings of a (multi)polygon as open rings, each polygon's exterior first.
+}  // namespace
+
 std::vector<std::vector<std::vector<geom::point>>> polygons_of(const OGRGeometry& g) {
   std::vector<std::vector<std::vector<geom::point>>> out;
   auto add = [&](const OGRPolygon& polygon) {
@@ -70,13 +71,14 @@ std::vector<std::vector<std::vector<geom::point>>> polygons_of(const OGRGeometry
   return out;
 }
 
-// Every vertex in order, for the vertex-for-vertex fit.
 std::vector<geom::point> vertices_of(const OGRGeometry& g) {
   std::vector<geom::point> all;
   for (const auto& polygon : polygons_of(g))
     for (const auto& ring : polygon) all.insert(all.end(), ring.begin(), ring.end());
   return all;
 }
+
+namespace {
 
 // A footprint relative to `origin`, exterior counter-clockwise, holes clockwise, repeated
 // vertices dropped; degenerate rings left out.
@@ -104,8 +106,8 @@ std::vector<footprint> footprints_of(const OGRGeometry& g, geom::point origin) {
   return out;
 }
 
-// The similarity (with a mirror y -> -y first when `mirrored`) that maps `from` onto `to` in
-// least squares: the closed form of the 2D Procrustes problem.
+}  // namespace
+
 similarity2 fit_similarity(const std::vector<geom::point>& from, const std::vector<geom::point>& to, bool mirrored, double& residual) {
   const double m = mirrored ? -1.0 : 1.0;
   const auto n = static_cast<double>(from.size());
@@ -143,6 +145,8 @@ similarity2 fit_similarity(const std::vector<geom::point>& from, const std::vect
   return t;
 }
 
+namespace {
+
 geom::point centroid_of(const OGRGeometry& g) {
   OGRPoint c;
   if (g.Centroid(&c) != OGRERR_NONE) return {NAN, NAN};
@@ -162,6 +166,18 @@ std::unique_ptr<OGRGeometry> geometry_in(const io::wkb_bytes& wkb, OGRCoordinate
 }
 
 }  // namespace
+
+similarity2 similarity2::inverse() const {
+  const double det = a * d - b * c;
+  similarity2 i;
+  i.a = d / det;
+  i.b = -b / det;
+  i.c = -c / det;
+  i.d = a / det;
+  i.tx = -(i.a * tx + i.b * ty);
+  i.ty = -(i.c * tx + i.d * ty);
+  return i;
+}
 
 double similarity2::scale() const { return std::sqrt(std::abs(a * d - b * c)); }
 

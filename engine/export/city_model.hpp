@@ -19,6 +19,8 @@
 #include "core/progress.hpp"
 #include "geom/metric_frame.hpp"
 
+class OGRGeometry;
+
 namespace urbandict::exporting {
 
 // A polygon in the export CRS: rings open (no repeated closing point), the exterior
@@ -43,6 +45,7 @@ struct similarity2 {
   double a = 1, b = 0, c = 0, d = 1, tx = 0, ty = 0;
   geom::point apply(geom::point p) const { return {a * p.x + b * p.y + tx, c * p.x + d * p.y + ty}; }
   bool mirrored() const { return a * d - b * c < 0; }
+  similarity2 inverse() const;
   double scale() const;
   double rotation_deg() const;  // of the rotation part (after the mirror y -> -y when mirrored)
 };
@@ -77,6 +80,16 @@ struct city_model {
   double max_scale_deviation = 0;        // largest |scale - 1| of a placement
   double max_grid_rotation_difference_deg = 0;  // largest |grid rotation - rotation_deg| (the convergence)
 };
+
+// The rings of a (multi)polygon as open rings (no repeated closing point), each polygon's
+// exterior first; other geometry types give nothing.
+std::vector<std::vector<std::vector<geom::point>>> polygons_of(const OGRGeometry& g);
+// Every vertex in order, for a vertex-for-vertex fit.
+std::vector<geom::point> vertices_of(const OGRGeometry& g);
+// The similarity (with a mirror y -> -y first when `mirrored`) that maps `from` onto `to` in
+// least squares: the closed form of the 2D Procrustes problem. `residual`: the largest
+// distance of a mapped point from its partner.
+similarity2 fit_similarity(const std::vector<geom::point>& from, const std::vector<geom::point>& to, bool mirrored, double& residual);
 
 // The export CRS for a layer CRS (WKT) whose data lie around `centre` (in that CRS): the CRS
 // itself when it is projected in metres with a scale within 0.1 % of true there, else the

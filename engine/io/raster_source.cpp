@@ -149,4 +149,17 @@ std::vector<std::optional<double>> raster_source::sample(const std::vector<doubl
   return values;
 }
 
+std::vector<double> raster_source::read_window(int band_index, int column, int row, int width, int height) const {
+  std::vector<double> values(static_cast<std::size_t>(std::max(width, 0)) * static_cast<std::size_t>(std::max(height, 0)));
+  if (values.empty()) return values;
+  GDALRasterBand* band = m_ds->GetRasterBand(band_index);
+  gdal_error_capture gdal_errors;
+  if (band == nullptr || column < 0 || row < 0 || column + width > m_info.width || row + height > m_info.height ||
+      band->RasterIO(GF_Read, column, row, width, height, values.data(), width, height, GDT_Float64, 0, 0, nullptr) != CE_None)
+    throw error(status::input_invalid, "raster '" + m_info.path + "' cannot be read (band " + std::to_string(band_index) + ", window " +
+                                           std::to_string(column) + ", " + std::to_string(row) + ", " + std::to_string(width) + " x " +
+                                           std::to_string(height) + ")" + gdal_says(gdal_errors));
+  return values;
+}
+
 }  // namespace urbandict::io

@@ -53,6 +53,11 @@ public:
   // Points off the raster or touching nodata give nothing (masked, not zero).
   std::vector<std::optional<double>> sample(const std::vector<double>& x, const std::vector<double>& y, int band, int level) const;
 
+  // Band `band` (1-based) at full resolution over the window of `width` x `height` pixels
+  // from (column, row), row-major; the window must lie on the raster. Throws
+  // urbandict::error(status::input_invalid) naming the file when the read fails.
+  std::vector<double> read_window(int band, int column, int row, int width, int height) const;
+
 private:
   GDALDataset* m_ds = nullptr;
   raster_info m_info;

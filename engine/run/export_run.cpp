@@ -7,6 +7,7 @@
 #include <ogrsf_frmts.h>
 
 #include "core/error.hpp"
+#include "export/atlas.hpp"
 #include "export/city_model.hpp"
 #include "export/cityjson.hpp"
 #include "export/gltf.hpp"
@@ -16,6 +17,8 @@
 #include "geom/geos.hpp"
 #include "io/file_output.hpp"
 #include "io/fingerprint.hpp"
+#include "io/raster_source.hpp"
+#include "io/result_source.hpp"
 
 namespace urbandict::run {
 namespace {
@@ -61,6 +64,87 @@ void describe_result(const std::string& path, json& report) {
   report["rejected"] = {{"count", rejected}, {"by_reason", by_reason}};
 }
 
+std::int64_t bytes_of(const std::string& path) {
+  std::error_code ec;
+  const auto n = fs::file_size(path, ec);
+  return ec ? 0 : static_cast<std::int64_t>(n);
+}
+
+json optional_number(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+
+std::string image_errors_csv(const exporting::rebuild_figures& figures) {
+  std::string text = "structure_id,word_id,pixels,psnr_db,ssim\n";
+  char line[160];
+  for (const auto& e : figures.instances) {
+    std::snprintf(line, sizeof line, "%lld,%lld,%lld,", static_cast<long long>(e.structure_id), static_cast<long long>(e.word_id),
+                  static_cast<long long>(e.pixels));
+    text += line;
+    if (e.psnr_db) text += (std::snprintf(line, sizeof line, "%.4f", *e.psnr_db), line);
+    text += ',';
+    if (e.ssim) text += (std::snprintf(line, sizeof line, "%.6f", *e.ssim), line);
+    text += '\n';
+  }
+  return text;
+}
+
+// atlas and ortho: the word atlas cut from the raster, and the orthophoto rebuilt from it
+// (export/atlas.hpp); either way the rebuild's error and bytes are measured and reported.
+json export_image(const json& p, const std::string& result, const std::string& format, const std::string& target, bool overwrite,
+                  io::input_files& inputs, const progress& progress) {
+  const std::string raster_path = p.value("raster", std::string());
+  if (raster_path.empty())
+    throw error(status::bad_request, "parameters.raster: format " + format + " needs the orthophoto it cuts the words from (raster, --raster)");
+  check_extension(target, format, {".tif", ".tiff"});
+  inputs.add_dataset(raster_path);
+  const auto compression = exporting::compression_named(p.value("image_compression", std::string("deflate")));
+  const std::string table = fs::path(target).stem().string() + ".csv";
+  exporting::staged_output out(target, false, overwrite, inputs);
+  out.check_writable(table);
+  const io::result_dataset dataset = io::read_result(result);
+  const io::raster_source raster(raster_path);
+  const exporting::word_atlas atlas = exporting::make_atlas(dataset, raster, progress.sub(0.0, 0.3));
+  const std::string scratch = fs::path(out.staged(table)).parent_path().string();
+  exporting::rebuild_options o;
+  o.compression = compression;
+  o.scratch_dir = scratch;
+  o.background_copy = p.value("background", std::string("nodata")) == "copy";
+  std::int64_t atlas_bytes = 0;
+  const std::string atlas_csv = exporting::atlas_table_csv(atlas);
+  if (format == "atlas") {
+    exporting::write_atlas_image(atlas, out.staged_target(), compression);
+    io::write_file(out.staged(table), atlas_csv, true, inputs);
+    atlas_bytes = bytes_of(out.staged_target()) + bytes_of(out.staged(table));
+  } else {
+    // The atlas this orthophoto is rebuilt from, measured as export atlas would write it.
+    const std::string working = (fs::path(scratch) / ".urbandict-working-atlas.tif").string();
+    exporting::write_atlas_image(atlas, working, compression);
+    atlas_bytes = bytes_of(working) + static_cast<std::int64_t>(atlas_csv.size());
+    std::error_code ec;
+    fs::remove(working, ec);
+    o.tif = out.staged_target();
+  }
+  const exporting::rebuild_figures figures = exporting::rebuild_ortho(dataset, atlas, raster, o, progress.sub(0.3, 0.98));
+  if (format == "ortho") io::write_file(out.staged(table), image_errors_csv(figures), true, inputs);
+  progress.report(1.0, "done");
+  out.commit();
+  std::int64_t raster_bytes = 0;
+  for (const auto& f : raster.info().files) raster_bytes += static_cast<std::int64_t>(f.bytes);
+  return {{"raster", raster_path},
+          {"pixel_m", atlas.pixel_m},
+          {"compression", p.value("image_compression", std::string("deflate"))},
+          {"words", atlas.patches.size()},
+          {"words_off_raster", atlas.words_off_raster},
+          {"atlas", {{"width", atlas.width}, {"height", atlas.height}, {"max_affine_residual_px", atlas.max_affine_residual_px}}},
+          {"rebuilt",
+           {{"instances", figures.instances.size()}, {"off_raster", figures.off_raster}, {"pixels", figures.pixels}, {"unfilled", figures.unfilled},
+            {"psnr_db", optional_number(exporting::psnr_db(figures.overall))}, {"ssim", optional_number(exporting::mean_ssim(figures.overall))},
+            {"data_range", figures.data_range}, {"max_placement_residual_m", figures.max_residual_m},
+            {"max_affine_residual_px", figures.max_affine_residual_px}}},
+          {"bytes",
+           {{"atlas", atlas_bytes}, {"original_over_footprints", figures.footprint_bytes}, {"raster_files", raster_bytes},
+            {"atlas_share", figures.footprint_bytes > 0 ? json(static_cast<double>(atlas_bytes) / static_cast<double>(figures.footprint_bytes)) : json(nullptr)}}}};
+}
+
 }  // namespace
 
 json export_result(const request::run_request& request, const progress& progress) {
@@ -93,6 +177,9 @@ json export_result(const request::run_request& request, const progress& progress
     if (v->second == exporting::vector_format::shapefile) section["shapefile_fields"] = renamed;
     static const std::map<std::string, std::string> drivers = {{"gpkg", "GPKG"}, {"shapefile", "ESRI Shapefile"}, {"geojson", "GeoJSON"}, {"csv", "CSV"}};
     report["output"] = {{"path", target}, {"driver", drivers.at(format)}, {"layers", written}};
+  } else if (format == "atlas" || format == "ortho") {
+    section["image"] = export_image(p, result, format, target, request.overwrite, inputs, progress);
+    report["output"] = {{"path", target}, {"driver", "COG"}, {"layers", json::array()}};
   } else {
     const bool cityjson = format == "cityjson";
     check_extension(target, format, cityjson ? std::vector<std::string>{".json"} : std::vector<std::string>{".glb"});

@@ -222,6 +222,18 @@ void print_summary(const json& report) {
     std::printf("%-11sskipped: %lld whose word has no buildings, %lld whose word has no height (give --default-height)\n", "",
                 e["structures"]["skipped_no_buildings"].get<long long>(), e["structures"]["skipped_no_height"].get<long long>());
   }
+  if (report.contains("export") && report["export"].contains("image")) {
+    const json& i = report["export"]["image"];
+    const json& r = i["rebuilt"];
+    const json& b = i["bytes"];
+    std::printf("%-11s%lld words' patches at %s m a pixel (%lld off the raster); atlas %lld bytes against %lld of the original over the footprints",
+                "image", i["words"].get<long long>(), figure(i["pixel_m"].get<double>(), 3).c_str(), i["words_off_raster"].get<long long>(),
+                b["atlas"].get<long long>(), b["original_over_footprints"].get<long long>());
+    if (b["atlas_share"].is_number()) std::printf(" (%s %%)", figure(100 * b["atlas_share"].get<double>(), 1).c_str());
+    std::printf("\n%-11s%lld footprint pixels of %lld instances", "rebuilt", r["pixels"].get<long long>(), r["instances"].get<long long>());
+    if (r["psnr_db"].is_number()) std::printf(": PSNR %s dB, SSIM %s against the original", figure(r["psnr_db"].get<double>(), 1).c_str(), figure(r["ssim"].get<double>(), 3).c_str());
+    std::printf("\n");
+  }
   if (report.contains("synthesis")) {
     const json& y = report["synthesis"];
     const std::string unit = y["units"] == "relative" ? "" : " m";

@@ -10,6 +10,7 @@ Run by CTest with Debian's /usr/bin/python3 (the environment of qgis_support.qgi
 
 import gc
 import hashlib
+import json
 import os
 import shutil
 import sys
@@ -34,6 +35,7 @@ from qgis.core import (  # noqa: E402
     QgsProcessingException,
     QgsProcessingFeedback,
     QgsProject,
+    QgsRasterLayer,
     QgsRenderContext,
     QgsSingleSymbolRenderer,
     QgsSymbolLayer,
@@ -55,6 +57,8 @@ import qgis.utils  # noqa: E402
 Processing.initialize()
 
 BUBENEC = os.path.join(qs.SAMPLE, "bubenec.gpkg")
+ATLANTA = os.path.join(qs.SAMPLE, "atlanta.gpkg")
+ATLANTA_TIF = os.path.join(qs.SAMPLE, "atlanta.tif")
 SHAPEFILE = os.path.join(qs.TESTDATA, "alexandria_buildings_ftus.shp")
 
 
@@ -171,6 +175,31 @@ class ProviderTest(unittest.TestCase):
             self.assertIsInstance(loaded[name].renderer(), QgsCategorizedSymbolRenderer, name)
         del loaded, queued, structures
         context = None
+
+    def test_the_rebuilt_orthophoto_loads_over_the_original(self):
+        # Export ortho from the toolbox: the rebuilt image is loaded into the project, on the
+        # original's grid (the same extent, size and CRS), above it.
+        project = QgsProject.instance()
+        original = QgsRasterLayer(ATLANTA_TIF, "atlanta", "gdal")
+        project.addMapLayer(original)
+        result = os.path.join(self.dir, "atlanta-ortho.gpkg")
+        processing.run("urbandict:build", {"BUILDINGS": ATLANTA, "EPS": 2.0, "OUTPUT": result})
+        rebuilt = os.path.join(self.dir, "atlanta-rebuilt.tif")
+        out = processing.runAndLoadResults("urbandict:export", {"RESULT": result, "FORMAT": "ortho", "RASTER": ATLANTA_TIF,
+                                                                "EXPORT_OUTPUT": rebuilt})
+        self.assertEqual(out["EXPORT_OUTPUT"], rebuilt)
+        image = json.loads(out["REPORT"])["export"]["image"]
+        self.assertEqual(image["rebuilt"]["instances"], 43)
+        loaded = project.mapLayersByName("atlanta-rebuilt")
+        self.assertEqual(len(loaded), 1)
+        layer = loaded[0]
+        self.assertIsInstance(layer, QgsRasterLayer)
+        self.assertEqual(layer.extent(), original.extent())
+        self.assertEqual((layer.width(), layer.height()), (original.width(), original.height()))
+        self.assertEqual(layer.crs().authid(), "EPSG:32616")
+        order = [l.name() for l in project.layerTreeRoot().layerOrder()]
+        self.assertLess(order.index("atlanta-rebuilt"), order.index("atlanta"))
+        project.removeMapLayers([layer.id(), original.id()])
 
     def test_run_and_load_results_stacks_the_map(self):
         # What the toolbox does after Build: processing.runAndLoadResults runs the algorithm,
@@ -406,14 +435,19 @@ class ProviderTest(unittest.TestCase):
         processing.run("urbandict:build", {"PARCELS": BUBENEC + "|layername=plots",
                                            "BUILDINGS": BUBENEC + "|layername=buildings",
                                            "EPS": 1.0, "OUTPUT": result})
+        # The image formats cut the words from an orthophoto of the same place.
+        imaged = os.path.join(self.dir, "temporary-atlanta.gpkg")
+        processing.run("urbandict:build", {"BUILDINGS": ATLANTA, "EPS": 2.0, "OUTPUT": imaged})
         algorithm = registry().algorithmById("urbandict:export")
         formats = algorithm.parameterDefinition("FORMAT").options()
         for index, format_ in enumerate(formats):
+            image = format_ in ("atlas", "ortho")
             for value in (format_, index):  # by name and by index
                 out = processing.run("urbandict:export", {
-                    "RESULT": result, "FORMAT": value, "DEFAULT_HEIGHT_M": 9,
+                    "RESULT": imaged if image else result, "FORMAT": value, "DEFAULT_HEIGHT_M": 9,
+                    "RASTER": ATLANTA_TIF if image else None,
                     "EXPORT_OUTPUT": "TEMPORARY_OUTPUT"})["EXPORT_OUTPUT"]
-                extension = {"shapefile": ".shp", "cityjson": ".city.json"}.get(format_, "." + format_)
+                extension = {"shapefile": ".shp", "cityjson": ".city.json", "atlas": ".tif", "ortho": ".tif"}.get(format_, "." + format_)
                 self.assertTrue(out.endswith(os.sep + "EXPORT_OUTPUT" + extension), (format_, out))
                 self.assertGreater(os.path.getsize(out), 0, (format_, out))
 

@@ -365,10 +365,16 @@ class QgisProcessTest(unittest.TestCase):
         # [Save to temporary file] for every export format: the file takes FORMAT's extension.
         extensions = next(p for p in self.descriptions["export"]["parameters"]
                           if p["id"] == "export_output")["extension_by_format"]
+        # The image formats cut the words from an orthophoto of the same place.
+        imaged = os.path.join(self.dir, "atlanta.gpkg")
+        code, _, log = self.qgis.run_json("urbandict:build", BUILDINGS=os.path.join(qs.SAMPLE, "atlanta.gpkg"), EPS=2, OUTPUT=imaged)
+        self.assertEqual(code, 0, log)
         for format_, extension in extensions.items():
+            image = format_ in ("atlas", "ortho")
+            more = {"RASTER": os.path.join(qs.SAMPLE, "atlanta.tif")} if image else {}
             code, exported, log = self.qgis.run_json(
-                "urbandict:export", RESULT=out, FORMAT=format_, DEFAULT_HEIGHT_M=9,
-                EXPORT_OUTPUT="TEMPORARY_OUTPUT")
+                "urbandict:export", RESULT=imaged if image else out, FORMAT=format_, DEFAULT_HEIGHT_M=9,
+                EXPORT_OUTPUT="TEMPORARY_OUTPUT", **more)
             self.assertEqual(code, 0, (format_, log))
             # (qgis_process deletes its temporary folder as it exits: qgis.pyqgis reads the files.)
             path = exported["results"]["EXPORT_OUTPUT"]

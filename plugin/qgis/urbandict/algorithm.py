@@ -17,6 +17,7 @@ from qgis.core import (
     QgsProcessingOutputString,
     QgsProcessingUtils,
     QgsProject,
+    QgsRasterLayer,
     QgsRelation,
     QgsVectorLayer,
 )
@@ -61,6 +62,7 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
         super().__init__()
         self._description = description
         self._written = None  # (output path, [layer names]) of the last run, for postProcess
+        self._image = None  # the rebuilt orthophoto of the last run (export ortho), for postProcess
 
     # -- identity and help ------------------------------------------------------------------
     def createInstance(self):  # noqa: N802
@@ -264,6 +266,7 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
 
     def _process(self, parameters, context, feedback):
         self._written = None
+        self._image = None
         request = self._request(parameters, context, feedback)
         if feedback.isCanceled():
             return {}
@@ -327,6 +330,9 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
             # its key figures, as the CLI's summary does.
             for line in summary_lines(report):
                 feedback.pushInfo(line)
+            # The rebuilt orthophoto is on the original's grid and CRS: loaded, it lies on it.
+            if report.get("export", {}).get("format") == "ortho":
+                self._image = report["output"]["path"]
             return results
         written = report.get("output", {})
         path = written.get("path", request[output["id"]])
@@ -343,6 +349,15 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
 
     def postProcessAlgorithm(self, context, feedback):  # noqa: N802
         # Runs on the main thread, where layers may be made for the project.
+        if self._image is not None and context.project() is not None:
+            name = os.path.splitext(os.path.basename(self._image))[0]
+            layer = QgsRasterLayer(self._image, name, "gdal")
+            if not layer.isValid():
+                feedback.reportError("cannot load the rebuilt orthophoto %s" % self._image)
+                return {}
+            context.temporaryLayerStore().addMapLayer(layer)
+            context.addLayerToLoadOnCompletion(layer.id(), QgsProcessingContext.LayerDetails(name, context.project(), name))
+            return {}
         if self._written is None or context.project() is None:
             return {}
         path, names, relations = self._written
