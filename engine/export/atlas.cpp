@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 
 #include <gdal_priv.h>
@@ -202,6 +203,15 @@ void write_atlas_image(const word_atlas& atlas, const std::string& tif, image_co
       throw error(status::output, "cannot make the atlas image in memory");
   }
   write_cog(*ds, tif, compression);
+}
+
+std::int64_t atlas_bytes(const word_atlas& atlas, const std::string& scratch_dir, image_compression compression) {
+  const std::string working = (std::filesystem::path(scratch_dir) / ".urbandict-working-atlas.tif").string();
+  write_atlas_image(atlas, working, compression);
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(working, ec);
+  std::filesystem::remove(working, ec);
+  return (ec ? 0 : static_cast<std::int64_t>(bytes)) + static_cast<std::int64_t>(atlas_table_csv(atlas).size());
 }
 
 std::string atlas_table_csv(const word_atlas& atlas) {

@@ -57,11 +57,24 @@ word_atlas make_atlas(const io::result_dataset& result, const io::raster_source&
 // urbandict::error(status::bad_request).
 void write_atlas_image(const word_atlas& atlas, const std::string& tif, image_compression compression);
 std::string atlas_table_csv(const word_atlas& atlas);
+// The bytes export atlas writes for this atlas (the GeoTIFF and its table), measured by writing
+// the image into `scratch_dir` and removing it.
+std::int64_t atlas_bytes(const word_atlas& atlas, const std::string& scratch_dir, image_compression compression);
 
 struct instance_image_error {
   std::int64_t structure_id = 0, word_id = 0;
   std::int64_t pixels = 0;               // raster pixels inside its footprint
   std::optional<double> psnr_db, ssim;   // none: no pixel of it on the raster
+};
+
+// One instance's window on the raster's grid, band by band, as the original has it and as it
+// was rebuilt, for a picture of the two side by side.
+struct instance_picture {
+  std::int64_t structure_id = 0, word_id = 0, word_structure_id = 0;
+  int width = 0, height = 0;
+  std::vector<std::vector<double>> original, rebuilt;  // per band, row-major
+  std::vector<unsigned char> inside;                   // 1 inside the footprint and rebuilt
+  std::optional<double> psnr_db, ssim;
 };
 
 struct rebuild_figures {
@@ -74,6 +87,9 @@ struct rebuild_figures {
   std::int64_t footprint_bytes = 0;      // the original over the footprints, written as the atlas is
   double max_residual_m = 0;             // of the placements' fits
   double max_affine_residual_px = 0;     // of the footprints' pixel maps, in patch pixels
+  // The instances with the most footprint pixels whose word is another structure (else any),
+  // up to rebuild_options::pictures, the largest first.
+  std::vector<instance_picture> pictures;
 };
 
 struct rebuild_options {
@@ -81,6 +97,7 @@ struct rebuild_options {
   bool background_copy = false;    // outside the footprints: the original's pixels, not nodata
   image_compression compression = image_compression::deflate;
   std::string scratch_dir;         // where the full-grid working files go (then removed)
+  std::size_t pictures = 0;        // instances to keep as instance_picture
 };
 
 rebuild_figures rebuild_ortho(const io::result_dataset& result, const word_atlas& atlas, const io::raster_source& raster,

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <tuple>
 
 #include <gdal_priv.h>
 #include <ogr_geometry.h>
@@ -41,6 +42,11 @@ public:
         m_frames(result.crs_wkt, raster.info().crs.wkt, raster.info().geotransform, "raster '" + raster.info().path + "'") {
     for (const auto& w : result.words) m_words[w.word_id] = &w;
     for (const auto& p : atlas.patches) m_patches[p.word_id] = &p;
+  }
+
+  std::int64_t structure_of_word(std::int64_t word_id) const {
+    const auto w = m_words.find(word_id);
+    return w == m_words.end() ? 0 : w->second->structure_id;
   }
 
   // False when the footprint has no pixel on the raster.
@@ -183,6 +189,23 @@ void copy_original(const io::raster_source& raster, working_image& into) {
   }
 }
 
+std::int64_t pixels_of(const instance_picture& p) { return std::count(p.inside.begin(), p.inside.end(), 1); }
+
+// Keeps the `wanted` most telling pictures: an instance of another structure's word before one
+// that is its own word (nothing to see), then the most pixels, then the lower structure id.
+void keep_picture(std::vector<instance_picture>& kept, instance_picture picture, std::int64_t pixels, std::size_t wanted) {
+  auto rank = [](const instance_picture& p, std::int64_t n) { return std::make_tuple(p.word_structure_id != p.structure_id, n, -p.structure_id); };
+  kept.push_back(std::move(picture));
+  std::vector<std::int64_t> counts_of;
+  for (const auto& p : kept) counts_of.push_back(&p == &kept.back() ? pixels : pixels_of(p));
+  std::vector<std::size_t> order(kept.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return rank(kept[a], counts_of[a]) > rank(kept[b], counts_of[b]); });
+  std::vector<instance_picture> best;
+  for (std::size_t i = 0; i < order.size() && i < wanted; ++i) best.push_back(std::move(kept[order[i]]));
+  kept = std::move(best);
+}
+
 bool counts(double value, const std::optional<double>& nodata) { return std::isfinite(value) && !(nodata && value == *nodata); }
 
 // Pass one: each band's range over the footprints, the PSNR's and SSIM's L.
@@ -277,6 +300,11 @@ rebuild_figures rebuild_ortho(const io::result_dataset& result, const word_atlas
     figures.overall.add(sums);
     e.psnr_db = psnr_db(sums);
     e.ssim = mean_ssim(sums);
+    if (o.pictures > 0) {
+      instance_picture picture{e.structure_id, e.word_id, mapper.structure_of_word(e.word_id), m.width, m.height,
+                               std::move(original), std::move(made), std::move(measured), e.psnr_db, e.ssim};
+      keep_picture(figures.pictures, std::move(picture), e.pixels, o.pictures);
+    }
     figures.instances.push_back(e);
     rebuilding.report(static_cast<double>(n + 1) / static_cast<double>(result.instances.size()), "rebuilding the orthophoto");
   }

@@ -258,6 +258,26 @@ double number_of(const content& c, const std::string& key) {
   return v;
 }
 
+// The imagery section: the figures, then each picture's three windows side by side, enlarged
+// with their pixels kept square (image-rendering: pixelated) so the reader sees them.
+std::string image_html(const image_section& image) {
+  std::string out = "<h2>The imagery rebuilt from the words</h2>\n<p>Each word's orthophoto patch is kept once; every structure's "
+                    "pixels are then rebuilt from its word's, turned and moved as its outline is. How close they come to the original, "
+                    "over the structures' footprints:</p>\n<table class=\"facts image-figures\">\n";
+  for (const auto& [label, text] : image.figures) out += "<tr><th>" + markup_escaped(label) + "</th><td>" + markup_escaped(text) + "</td></tr>\n";
+  out += "</table>\n<p>The original, the rebuilt and their difference (" + markup_escaped(image.difference_scale) +
+         "), for the largest structures rebuilt from another structure's word.</p>\n";
+  for (const auto& p : image.pictures) {
+    const int shown = std::max(160, std::min(320, 4 * p.width));
+    const std::string size = " width=\"" + std::to_string(shown) + "\" height=\"" + std::to_string(shown * p.height / std::max(p.width, 1)) + "\"";
+    out += "<figure class=\"rebuilt\">";
+    for (const auto& [src, alt] : {std::pair{&p.original, "original"}, {&p.rebuilt, "rebuilt"}, {&p.difference, "difference"}})
+      out += "<img src=\"" + *src + "\" alt=\"" + alt + "\"" + size + ">";
+    out += "<figcaption>" + markup_escaped(p.caption) + "</figcaption></figure>\n";
+  }
+  return out;
+}
+
 const char* style_sheet = R"css(
 body { font: 14px/1.45 "DejaVu Sans", "Liberation Sans", Arial, sans-serif; color: #222; margin: 24px auto; max-width: 1200px; padding: 0 16px; background: #fff; }
 h1 { font-size: 24px; margin: 0 0 4px; } h2 { font-size: 18px; margin: 28px 0 8px; border-bottom: 1px solid #ddd; padding-bottom: 4px; }
@@ -282,6 +302,8 @@ svg .scale-bar path { fill: none; stroke: #000; stroke-width: 1.5; } svg .north 
 figure { margin: 0; border: 1px solid #ddd; border-radius: 6px; padding: 4px; width: 152px; }
 figcaption { font-size: 11px; color: #333; } svg.word .parcel { fill-opacity: 0.55; stroke: #000; stroke-width: 0.8; }
 svg.word .building { fill: #636363; stroke: #252525; stroke-width: 0.6; }
+figure.rebuilt { width: auto; display: inline-block; vertical-align: top; margin: 0 10px 10px 0; }
+figure.rebuilt img { image-rendering: pixelated; margin-right: 4px; background: #000; }
 )css";
 
 }  // namespace
@@ -424,7 +446,9 @@ std::string html(const content& c) {
            "<figcaption>word " + std::to_string(w.word_id) + ": " + std::to_string(w.members) + (w.members == 1 ? " member" : " members") +
            "<br>error max " + figure(w.max_error) + markup_escaped(unit) + ", mean " + figure(w.mean_error) + markup_escaped(unit) + "<br>" + figure(w.area_m2) +
            " m&#178;</figcaption></figure>\n";
-  out += "</div>\n<section class=\"notes\">\n<p>[1] The two step charts follow Fig. 8 of the paper this "
+  out += "</div>\n";
+  if (c.image) out += image_html(*c.image);
+  out += "<section class=\"notes\">\n<p>[1] The two step charts follow Fig. 8 of the paper this "
          "tool implements, &#8220;Urban Dictionaries: Modeling and Simplifying City Environments&#8221;, "
          "where a merge is an instancing step and a join a clustering step.</p>\n</section>\n</body>\n</html>\n";
   return out;

@@ -41,6 +41,21 @@ struct word_sketch {
   std::vector<geom::local_shape> buildings;
 };
 
+// An instance's window three times: the original, rebuilt from its word's patch, and their
+// difference; each a PNG as a data: URI, at its pixels' own size (the page enlarges them).
+struct image_picture {
+  std::string caption;
+  std::string original, rebuilt, difference;
+  int width = 0, height = 0;
+};
+
+// The imagery rebuilt from the words (export/atlas.hpp): its figures and a few pictures.
+struct image_section {
+  std::vector<std::pair<std::string, std::string>> figures;  // label, text
+  std::vector<image_picture> pictures;
+  std::string difference_scale;  // what full white means in the difference pictures
+};
+
 struct content {
   std::string title;                                     // e.g. the result's file name
   std::vector<std::pair<std::string, std::string>> facts;  // what was run on what: label, text
@@ -55,6 +70,7 @@ struct content {
   std::vector<placed_shape> sites;        // the map: clusters holding words (hulls)...
   std::vector<placed_shape> word_places;  // ...and the words' parcels, in the same metres
   std::vector<word_sketch> thumbnails;    // the words shown, most used first
+  std::optional<image_section> image;     // with a raster: the orthophoto rebuilt from the words
 };
 
 // The whole HTML document.

@@ -116,11 +116,7 @@ json export_image(const json& p, const std::string& result, const std::string& f
     atlas_bytes = bytes_of(out.staged_target()) + bytes_of(out.staged(table));
   } else {
     // The atlas this orthophoto is rebuilt from, measured as export atlas would write it.
-    const std::string working = (fs::path(scratch) / ".urbandict-working-atlas.tif").string();
-    exporting::write_atlas_image(atlas, working, compression);
-    atlas_bytes = bytes_of(working) + static_cast<std::int64_t>(atlas_csv.size());
-    std::error_code ec;
-    fs::remove(working, ec);
+    atlas_bytes = exporting::atlas_bytes(atlas, scratch, compression);
     o.tif = out.staged_target();
   }
   const exporting::rebuild_figures figures = exporting::rebuild_ortho(dataset, atlas, raster, o, progress.sub(0.3, 0.98));

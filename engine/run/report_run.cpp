@@ -1,11 +1,16 @@
 #include "run/report_run.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <map>
+
+#include <cpl_string.h>
+#include <cpl_vsi.h>
+#include <gdal_priv.h>
 
 #include "core/error.hpp"
 #include "core/markup.hpp"
@@ -14,6 +19,8 @@
 #include "geom/metric_frame.hpp"
 #include "io/file_output.hpp"
 #include "io/fingerprint.hpp"
+#include "export/atlas.hpp"
+#include "io/raster_source.hpp"
 #include "report/html_report.hpp"
 
 namespace urbandict::run {
@@ -51,6 +58,112 @@ const std::vector<std::pair<std::string, std::string>>& metric_labels() {
       {"metric.word_sites.clusters", "Clusters"},
   };
   return labels;
+}
+
+// The instances pictured in the imagery section, the largest rebuilt from another's word.
+constexpr std::size_t pictures_shown = 4;
+// Full white in a difference picture: a quarter of the band's data range.
+constexpr double difference_full_scale = 0.25;
+
+// An 8-bit image of 1 or 3 bands as a PNG data: URI (GDAL's PNG driver, in memory).
+std::string png_uri(int width, int height, const std::vector<std::vector<unsigned char>>& bands) {
+  static std::atomic<unsigned> next{0};
+  const std::string name = "/vsimem/urbandict-picture-" + std::to_string(next++) + ".png";
+  GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
+  std::unique_ptr<GDALDataset> ds(mem->Create("", width, height, static_cast<int>(bands.size()), GDT_Byte, nullptr));
+  for (std::size_t b = 0; b < bands.size(); ++b)
+    if (ds->GetRasterBand(static_cast<int>(b) + 1)->RasterIO(GF_Write, 0, 0, width, height, const_cast<unsigned char*>(bands[b].data()), width, height,
+                                                             GDT_Byte, 0, 0, nullptr) != CE_None)
+      throw error(status::internal, "cannot draw a picture of the rebuilt imagery");
+  GDALDataset* png = GetGDALDriverManager()->GetDriverByName("PNG")->CreateCopy(name.c_str(), ds.get(), FALSE, nullptr, nullptr, nullptr);
+  if (png == nullptr) throw error(status::internal, "cannot draw a picture of the rebuilt imagery");
+  GDALClose(png);
+  vsi_l_offset size = 0;
+  GByte* bytes = VSIGetMemFileBuffer(name.c_str(), &size, FALSE);
+  char* text = CPLBase64Encode(static_cast<int>(size), bytes);
+  std::string uri = std::string("data:image/png;base64,") + text;
+  CPLFree(text);
+  VSIUnlink(name.c_str());
+  return uri;
+}
+
+// One picture's three windows, in 8 bits: the original over the whole window (its own
+// footprint's range), the rebuilt inside the footprint, the difference at difference_full_scale.
+report::image_picture picture_of(const exporting::instance_picture& p, const std::vector<double>& range) {
+  const std::size_t shown = p.original.size() >= 3 ? 3 : 1;
+  const std::size_t count = static_cast<std::size_t>(p.width) * static_cast<std::size_t>(p.height);
+  std::vector<std::vector<unsigned char>> original(shown, std::vector<unsigned char>(count, 0)), rebuilt = original, difference = original;
+  for (std::size_t b = 0; b < shown; ++b) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (std::size_t k = 0; k < count; ++k)
+      if (p.inside[k]) {
+        lo = std::min(lo, p.original[b][k]);
+        hi = std::max(hi, p.original[b][k]);
+      }
+    const double span = hi > lo ? hi - lo : 1.0;
+    auto byte = [](double v) { return static_cast<unsigned char>(std::lround(std::clamp(v, 0.0, 1.0) * 255.0)); };
+    for (std::size_t k = 0; k < count; ++k) {
+      original[b][k] = byte((p.original[b][k] - lo) / span);
+      if (!p.inside[k]) continue;
+      rebuilt[b][k] = byte((p.rebuilt[b][k] - lo) / span);
+      difference[b][k] = byte(std::abs(p.original[b][k] - p.rebuilt[b][k]) / (difference_full_scale * range[b]));
+    }
+  }
+  char caption[200];
+  std::snprintf(caption, sizeof caption, "structure %lld from word %lld (structure %lld): PSNR %.1f dB, SSIM %.3f", static_cast<long long>(p.structure_id),
+                static_cast<long long>(p.word_id), static_cast<long long>(p.word_structure_id), p.psnr_db.value_or(NAN), p.ssim.value_or(NAN));
+  return {caption, png_uri(p.width, p.height, original), png_uri(p.width, p.height, rebuilt), png_uri(p.width, p.height, difference), p.width, p.height};
+}
+
+// The orthophoto rebuilt from the words (export/atlas.hpp): figures and pictures for the page,
+// and the same figures for the JSON report. Working files go in a directory beside the page.
+report::image_section image_section_of(const io::result_dataset& r, const std::string& raster_path, const std::string& html_path, json& figures,
+                                       const progress& progress) {
+  const io::raster_source raster(raster_path);
+  const exporting::word_atlas atlas = exporting::make_atlas(r, raster, progress.sub(0.0, 0.4));
+  const std::string scratch = io::partial_path(html_path, ".d");
+  std::error_code ec;
+  std::filesystem::create_directory(scratch, ec);
+  if (ec) throw error(status::output, "cannot make the working directory '" + scratch + "': " + ec.message());
+  struct removed {
+    std::string dir;
+    ~removed() {
+      std::error_code e;
+      std::filesystem::remove_all(dir, e);
+    }
+  } cleanup{scratch};
+  exporting::rebuild_options o;
+  o.scratch_dir = scratch;
+  o.pictures = pictures_shown;
+  const exporting::rebuild_figures rebuilt = exporting::rebuild_ortho(r, atlas, raster, o, progress.sub(0.4, 0.9));
+  const std::int64_t atlas_bytes = exporting::atlas_bytes(atlas, scratch, o.compression);
+  const auto psnr = exporting::psnr_db(rebuilt.overall);
+  const auto ssim = exporting::mean_ssim(rebuilt.overall);
+  const double share = rebuilt.footprint_bytes > 0 ? static_cast<double>(atlas_bytes) / static_cast<double>(rebuilt.footprint_bytes) : NAN;
+  auto text = [](const char* format, double v) {
+    char t[64];
+    std::snprintf(t, sizeof t, format, v);
+    return std::string(t);
+  };
+  report::image_section image;
+  image.figures = {{"Orthophoto", raster_path},
+                   {"Words' patches (one each)", std::to_string(atlas.patches.size())},
+                   {"Ground size of a pixel", text("%.3f m", atlas.pixel_m)},
+                   {"Footprint pixels rebuilt", std::to_string(rebuilt.pixels)},
+                   {"PSNR over the footprints", psnr ? text("%.1f dB", *psnr) : "none"},
+                   {"SSIM over the footprints (1 = the same)", ssim ? text("%.3f", *ssim) : "none"},
+                   {"Bytes of the words' patches (the atlas)", std::to_string(atlas_bytes)},
+                   {"Bytes of the original over the footprints", std::to_string(rebuilt.footprint_bytes)},
+                   {"Imagery kept (atlas / original)", std::isfinite(share) ? text("%.1f %%", 100 * share) : "none"}};
+  image.difference_scale = "white: a difference of a quarter of the image's range of values";
+  for (const auto& p : rebuilt.pictures) image.pictures.push_back(picture_of(p, rebuilt.data_range));
+  figures = {{"raster", raster_path},
+             {"psnr_db", psnr ? json(*psnr) : json(nullptr)},
+             {"ssim", ssim ? json(*ssim) : json(nullptr)},
+             {"atlas_bytes", atlas_bytes},
+             {"original_over_footprints", rebuilt.footprint_bytes},
+             {"pictures", image.pictures.size()}};
+  return image;
 }
 
 std::string run_value(const io::result_dataset& r, const std::string& key) {
@@ -115,7 +228,8 @@ std::vector<std::pair<std::string, std::string>> facts_of(const io::result_datas
 
 }  // namespace
 
-json write_html_report(const io::result_dataset& r, const std::string& html_path, io::publication& out, const progress& progress) {
+json write_html_report(const io::result_dataset& r, const std::string& html_path, io::publication& out, const progress& progress,
+                       const std::string& raster) {
   progress.report(0.0, "report");
   geom::proj_context proj;
   geom::geos_context geos;
@@ -177,10 +291,12 @@ json write_html_report(const io::result_dataset& r, const std::string& html_path
     for (const auto* b : buildings_on[w->structure_id]) sketch.buildings.push_back(layout.shape(*b, own_centre));
     c.thumbnails.push_back(std::move(sketch));
   }
+  json image_figures;
+  if (!raster.empty()) c.image = image_section_of(r, raster, html_path, image_figures, progress.sub(0.6, 0.95));
   const std::string page = report::html(c);
   progress.report(0.95, "report: writing");
   out.add_bytes(html_path, page);
-  return {{"path", html_path},
+  json section = {{"path", html_path},
           {"bytes", page.size()},
           {"structures", c.structures},
           {"words", c.words},
@@ -188,6 +304,8 @@ json write_html_report(const io::result_dataset& r, const std::string& html_path
           {"thumbnails", c.thumbnails.size()},
           {"steps", c.steps.size()},
           {"metrics", c.metrics.size()}};
+  if (!raster.empty()) section["image"] = image_figures;
+  return section;
 }
 
 json write_synthesis_html(const json& s, const std::string& output_path, const std::string& html_path, io::publication& out) {
@@ -244,7 +362,9 @@ json report_algorithm(const json& p, const progress& progress) {
                  {"structures", {{"count", r.structures.size()}}},
                  {"rejected", {{"count", rejected.empty() ? 0 : *io::run_count(rejected)}, {"by_reason", by_reason}}}};
   io::publication out(inputs, p.value("overwrite", false));
-  report["report"] = write_html_report(r, html_path, out, progress.sub(0.3, 1.0));
+  const std::string raster = p.value("raster", std::string());
+  if (!raster.empty()) inputs.add_dataset(raster);
+  report["report"] = write_html_report(r, html_path, out, progress.sub(0.3, 1.0), raster);
   out.publish();
   return report;
 }

@@ -14,9 +14,10 @@ namespace urbandict::run {
 
 // Writes the HTML report of `result` complete to a temporary, added to `out` to be published
 // at `html_path` (already checked as a target) with the run's other outputs, and returns the
-// JSON report's "report" section: what the page shows, in figures.
+// JSON report's "report" section: what the page shows, in figures. With `raster` (an
+// orthophoto), the page also shows the imagery rebuilt from the words (export/atlas.hpp).
 nlohmann::json write_html_report(const io::result_dataset& result, const std::string& html_path, io::publication& out,
-                                 const progress& progress);
+                                 const progress& progress, const std::string& raster = "");
 
 // Writes the HTML page of a synthesize run (its JSON report's "synthesis" section, in figures)
 // complete to a temporary, added to `out` to be published at `html_path` with the GeoPackage;
@@ -24,7 +25,7 @@ nlohmann::json write_html_report(const io::result_dataset& result, const std::st
 nlohmann::json write_synthesis_html(const nlohmann::json& synthesis, const std::string& output_path, const std::string& html_path,
                                     io::publication& out);
 
-// The report algorithm on validated parameters (result, report_html, overwrite): the JSON
+// The report algorithm on validated parameters (result, report_html, raster, overwrite): the JSON
 // report without the versions and GDAL's warnings, which execute() adds.
 nlohmann::json report_algorithm(const nlohmann::json& parameters, const progress& progress);
 

@@ -232,6 +232,38 @@ TEST_F(ImageExport, TheAtlasIsACogAndATableTheSameEachTime) {
   EXPECT_EQ(v.exit_code, 0) << v.err;
 }
 
+// report --raster: the planners' page shows the imagery rebuilt from the words, its figures as
+// export ortho measures them and the four largest instances of another structure's word as the
+// original, the rebuilt and their difference; the JSON report says the same and holds to its
+// schema; the working files beside the page are gone.
+TEST_F(ImageExport, TheReportShowsTheRebuiltImagery) {
+  const std::string raster = sample_data("atlanta.tif"), page = path("few.html");
+  const auto r = run_command(cli("report -q --json --overwrite --result " + shell_quote(path("few.gpkg")) + " --raster " + shell_quote(raster) +
+                                 " --html " + shell_quote(page)));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json report = json::parse(r.out);
+  const json ortho = image_export(path("few.gpkg"), "ortho", raster, path("few-for-report.tif"));
+  const json& image = report["report"]["image"];
+  EXPECT_EQ(image["psnr_db"], ortho["rebuilt"]["psnr_db"]);
+  EXPECT_EQ(image["ssim"], ortho["rebuilt"]["ssim"]);
+  EXPECT_EQ(image["atlas_bytes"], ortho["bytes"]["atlas"]);
+  EXPECT_EQ(image["pictures"], 4);
+  std::ifstream in(page);
+  const std::string html((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(html.find("<h2>The imagery rebuilt from the words</h2>"), std::string::npos);
+  std::size_t figures = 0, images = 0;
+  for (std::size_t at = 0; (at = html.find("<figure class=\"rebuilt\">", at)) != std::string::npos; ++at) ++figures;
+  for (std::size_t at = 0; (at = html.find("<img src=\"data:image/png;base64,", at)) != std::string::npos; ++at) ++images;
+  EXPECT_EQ(figures, 4u);
+  EXPECT_EQ(images, 12u);
+  EXPECT_NE(html.find("from word 2 (structure 37)"), std::string::npos);
+  std::ofstream(path("report.json")) << r.out;
+  const auto v = run_command("/usr/bin/python3 -c \"import json,sys,jsonschema; jsonschema.validate(json.load(open(sys.argv[1])), json.load(open(sys.argv[2])))\" " +
+                             shell_quote(path("report.json")) + " " + shell_quote(std::string(URBANDICT_SCHEMAS) + "/report.schema.json"));
+  EXPECT_EQ(v.exit_code, 0) << v.err;
+  for (const auto& entry : fs::directory_iterator(*dir)) EXPECT_EQ(entry.path().filename().string().find(".partial"), std::string::npos) << entry.path();
+}
+
 // What cannot be done is said, and nothing is written.
 TEST_F(ImageExport, WithoutARasterOrWithJpegOfSixteenBitsItIsRefused) {
   const std::string result = shell_quote(path("few.gpkg")), out = path("refused.tif");
