@@ -1,6 +1,17 @@
 # The engine: the pipeline's stages, in folders that are its namespaces. No GIS host is known here.
 configure_file(core/version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/version.cpp @ONLY)
 
+# Each algorithm's parameters as a struct, generated from the schema that declares them, into
+# the build tree: the schema stays the one declaration, and no committed copy can go stale.
+set(urbandict_parameters_hpp ${CMAKE_CURRENT_BINARY_DIR}/generated/run/algorithms/parameters.hpp)
+add_custom_command(OUTPUT ${urbandict_parameters_hpp}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_CURRENT_BINARY_DIR}/generated/run/algorithms
+  COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/generate_parameters.py
+          ${PROJECT_SOURCE_DIR}/schemas/v1/algorithms.json ${urbandict_parameters_hpp}
+  DEPENDS ${PROJECT_SOURCE_DIR}/scripts/generate_parameters.py ${PROJECT_SOURCE_DIR}/schemas/v1/algorithms.json
+  COMMENT "Generating run/algorithms/parameters.hpp from schemas/v1/algorithms.json"
+  VERBATIM)
+
 add_library(urbandict_engine STATIC
   core/log.cpp
   core/progress.cpp
@@ -46,7 +57,19 @@ add_library(urbandict_engine STATIC
   export/image_error.cpp
   export/ortho_rebuild.cpp
   export/raster_window.cpp
+  ${urbandict_parameters_hpp}
   run/run.cpp
+  run/steps.cpp
+  run/results.cpp
+  run/algorithms/registry.cpp
+  run/algorithms/inspect.cpp
+  run/algorithms/build.cpp
+  run/algorithms/cut.cpp
+  run/algorithms/compare.cpp
+  run/algorithms/neighbours.cpp
+  run/algorithms/export.cpp
+  run/algorithms/report.cpp
+  run/algorithms/synthesize.cpp
   run/build_progress.cpp
   run/similarity_run.cpp
   run/dictionary_run.cpp
@@ -65,7 +88,7 @@ urbandict_embed_schemas(urbandict_engine
   ${PROJECT_SOURCE_DIR}/schemas/v1/request.schema.json
   ${PROJECT_SOURCE_DIR}/schemas/v1/report.schema.json
   ${PROJECT_SOURCE_DIR}/schemas/v1/layers.json)
-target_include_directories(urbandict_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(urbandict_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(urbandict_engine
   PUBLIC nlohmann_json::nlohmann_json GEOS::geos_c PROJ::proj GeographicLib::GeographicLib
   PRIVATE GDAL::GDAL SQLite::SQLite3 OpenSSL::Crypto kissfft::kissfft urbandict_warnings)

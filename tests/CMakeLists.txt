@@ -44,6 +44,7 @@ add_executable(urbandict_unit_tests
   unit/synthesize/synthesize_test.cpp
   unit/capi/capi_test.cpp
   unit/run/build_progress_test.cpp
+  unit/run/registry_test.cpp
   support/engine_support.cpp
   support/test_support.cpp
   support/tiled_city.cpp)

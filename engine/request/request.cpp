@@ -115,6 +115,7 @@ run_request parse(const std::string& request_json) {
   in.floors_field = text_or_empty(parameters, "floors_field");
   in.storey_height_m = parameters.value("storey_height_m", in.storey_height_m);
   in.raster = text_or_empty(parameters, "raster");
+  in.result = text_or_empty(parameters, "result");
   in.assume_crs = text_or_empty(parameters, "assume_crs");
   in.min_area_m2 = parameters.value("min_area_m2", in.min_area_m2);
   in.building_share_min = parameters.value("building_share_min", in.building_share_min);

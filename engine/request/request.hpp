@@ -21,6 +21,7 @@ struct inputs {
   std::string floors_field;  // empty: none
   double storey_height_m = 3.0;
   std::string raster;        // empty: none
+  std::string result;        // a result GeoPackage the algorithm reads (cut, export, report, synthesize); empty: none
   std::string assume_crs;    // empty: inputs must declare their CRS
   double min_area_m2 = 1.0;
   double building_share_min = 0.1;

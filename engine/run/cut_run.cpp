@@ -27,9 +27,9 @@ dictionary::step_kind kind_of(const std::string& kind, const std::string& what) 
 
 }  // namespace
 
-cut_plan plan_cut(const request::run_request& cut) {
+cut_plan plan_cut(const algorithms::cut_params& cut) {
   cut_plan plan;
-  const std::string path = cut.parameters["result"];
+  const std::string& path = cut.result;
   plan.source = io::read_result(path);
   json parameters = plan.source.build_parameters;
   // Each input the build read, found again: relative to the result first (the result moved
@@ -63,16 +63,16 @@ cut_plan plan_cut(const request::run_request& cut) {
   // neither to be written over nor to be refused as existing; a page is written only when the
   // cut asks for one.
   parameters.erase("report_html");
-  if (cut.parameters.contains("report_html")) parameters["report_html"] = cut.parameters["report_html"];
+  if (cut.report_html) parameters["report_html"] = *cut.report_html;
   parameters["output"] = cut.output;
   parameters["overwrite"] = cut.overwrite;
   try {
-    plan.build = request::parse(json({{"algorithm", "build"}, {"parameters", parameters}}).dump());
+    plan.build = request::parse(json({{"algorithm", std::string(algorithms::build_params::id)}, {"parameters", parameters}}).dump());
   } catch (const error& e) {
     throw error(status::input_invalid, "result '" + path + "': the build request in its run table is not valid here: " + e.what());
   }
-  if (cut.parameters.contains("eps")) plan.eps = cut.parameters["eps"].get<double>();
-  if (cut.parameters.contains("words")) plan.words = cut.parameters["words"].get<std::int64_t>();
+  plan.eps = cut.eps;
+  plan.words = cut.words;
   return plan;
 }
 

@@ -13,6 +13,7 @@
 #include "geom/structures.hpp"
 #include "io/result_source.hpp"
 #include "request/request.hpp"
+#include "run/algorithms/parameters.hpp"
 
 namespace urbandict::run {
 
@@ -33,8 +34,8 @@ struct tree_cut {
   nlohmann::json report;  // the report's "cut" section
 };
 
-// Reads the result named by the cut request. Throws urbandict::error naming the result.
-cut_plan plan_cut(const request::run_request& cut);
+// Reads the result named by the cut's parameters. Throws urbandict::error naming the result.
+cut_plan plan_cut(const algorithms::cut_params& cut);
 
 // Throws urbandict::error(status::input_invalid) unless every input file the run just read
 // has the size and SHA-256 the result recorded: the tree is only valid for those bytes.

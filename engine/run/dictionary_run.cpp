@@ -49,12 +49,12 @@ std::size_t geometry_bytes(const geom::geos_context& geos, const GEOSGeometry* g
 
 }  // namespace
 
-dictionary_layer::dictionary_layer(const json& p, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
+dictionary_layer::dictionary_layer(const algorithms::build_params& p, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
                                    const similarity::image_sampler* images, const progress& progress)
-    : spectra(built.structures.size(), p["angles"].get<int>() * p["oversample"].get<int>()) {
+    : spectra(built.structures.size(), p.angles * p.oversample) {
   const auto& structures = built.structures;
   const std::size_t n = structures.size();
-  const int angles = p["angles"], oversample = p["oversample"], rings = p["rings"];
+  const int angles = p.angles, oversample = p.oversample, rings = p.rings;
   stage_clock clock;
   // Signatures and spectra, once per structure. From here on only the spectra are read
   // (compare, the bound and the sampled error) and the largest ray (the sites, the image
@@ -70,7 +70,7 @@ dictionary_layer::dictionary_layer(const json& p, const geom::assembly& built, c
     similarity::release_rays(sigs[i]);
   });
   progress.report(0.05, "signatures");
-  if (images != nullptr && p["image_weight"].get<double>() > 0) {
+  if (images != nullptr && p.image_weight > 0) {
     patches.reserve(n);
     for (std::size_t i = 0; i < n; ++i) {
       patches.push_back(images->sample(structures[i], sigs[i], angles, rings));
@@ -80,13 +80,13 @@ dictionary_layer::dictionary_layer(const json& p, const geom::assembly& built, c
   }
   timing["signatures_s"] = clock.lap();
   sites = dictionary::layer_sites(frame, structures, sigs);
-  adjacency = dictionary::adjacency(geos, structures, p["adjacency_gap_m"].get<double>());
+  adjacency = dictionary::adjacency(geos, structures, p.adjacency_gap_m);
   timing["adjacency_s"] = clock.lap();
   layer_turn = geom::layer_axis_turns(frame, structures, progress);
   timing["layer_turns_s"] = clock.lap();
 }
 
-json build_dictionary(const json& p, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
+json build_dictionary(const algorithms::build_params& p, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
                       const dictionary_layer& layer, const tree_cut* cut, io::output_dataset& output, json& layers,
                       const build_progress_plan& plan, const progress& progress) {
   // This result's share of the bar: its structures layer (written before this is called), its
@@ -106,12 +106,12 @@ json build_dictionary(const json& p, const geom::assembly& built, const geom::ge
   auto lap = [&](const char* stage) { timing[stage] = clock.lap(); };
   dictionary::options o;
   o.compare = compare_options_from(p);
-  o.eps = cut != nullptr ? cut->eps : p["eps"].get<double>();
-  o.lambda = p["lambda"];
-  o.cluster_radius_max_m = p["cluster_radius_max_m"];
-  o.candidates = p["k"];
-  o.retire = p["local_search"] == "retire";
-  const double min_iou = p["min_iou"];
+  o.eps = cut != nullptr ? cut->eps : p.eps.front();
+  o.lambda = p.lambda;
+  o.cluster_radius_max_m = p.cluster_radius_max_m;
+  o.candidates = p.k;
+  o.retire = p.local_search == algorithms::choice::local_search::retire;
+  const double min_iou = p.min_iou;
   // A minimum IoU is checked in the queue itself, so the guarantee covers it too. GEOS
   // contexts are not shared between threads: the check runs under one lock.
   std::mutex iou_lock;

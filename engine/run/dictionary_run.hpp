@@ -12,6 +12,7 @@
 #include "io/layer_writer.hpp"
 #include "dictionary/discover.hpp"
 #include "dictionary/sites.hpp"
+#include "run/algorithms/parameters.hpp"
 #include "run/build_progress.hpp"
 #include "run/cut_run.hpp"
 #include "similarity/align.hpp"
@@ -24,7 +25,7 @@ namespace urbandict::run {
 // and spectra (and image patch), its site, the adjacency and the turn of its local frame to the
 // layer's axes. Made once, and shared by every eps of a build given several.
 struct dictionary_layer {
-  dictionary_layer(const nlohmann::json& parameters, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
+  dictionary_layer(const algorithms::build_params& parameters, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
                    const similarity::image_sampler* images, const progress& progress);
   dictionary_layer(const dictionary_layer&) = delete;  // `all` points into `spectra` and `patches`
   dictionary_layer& operator=(const dictionary_layer&) = delete;
@@ -39,14 +40,14 @@ struct dictionary_layer {
   nlohmann::json timing = nlohmann::json::object();    // the seconds it took, per stage
 };
 
-// Runs the dictionary on `built` with the request's (validated, defaulted) parameters, writes
+// Runs the dictionary on `built` with the request's parameters (eps the one value of this result), writes
 // its layers to `output`, appends {name, features} to `layers`, and returns the report's
 // "dictionary" section (the metrics). `layer` is made from the same parameters and `built`.
 // With `cut` (the cut algorithm: `parameters` are then the build's), the stored class tree is
 // cut at its level in place of the neighbour search and the queue; everything else, and every
 // layer, is the same. `progress` covers this result alone, shared among its stages as `plan`
 // says.
-nlohmann::json build_dictionary(const nlohmann::json& parameters, const geom::assembly& built, const geom::geos_context& geos,
+nlohmann::json build_dictionary(const algorithms::build_params& parameters, const geom::assembly& built, const geom::geos_context& geos,
                                 const geom::metric_frame& frame, const dictionary_layer& layer, const tree_cut* cut,
                                 io::output_dataset& output, nlohmann::json& layers, const build_progress_plan& plan,
                                 const progress& progress);

@@ -89,14 +89,14 @@ std::string image_errors_csv(const exporting::rebuild_figures& figures) {
 
 // atlas and ortho: the word atlas cut from the raster, and the orthophoto rebuilt from it
 // (export/atlas.hpp); either way the rebuild's error and bytes are measured and reported.
-json export_image(const json& p, const std::string& result, const std::string& format, const std::string& target, bool overwrite,
+json export_image(const algorithms::export_params& p, const std::string& result, const std::string& format, const std::string& target, bool overwrite,
                   io::input_files& inputs, const progress& progress) {
-  const std::string raster_path = p.value("raster", std::string());
+  const std::string raster_path = p.raster.value_or(std::string());
   if (raster_path.empty())
     throw error(status::bad_request, "parameters.raster: format " + format + " needs the orthophoto it cuts the words from (raster, --raster)");
   check_extension(target, format, {".tif", ".tiff"});
   inputs.add_dataset(raster_path);
-  const auto compression = exporting::compression_named(p.value("image_compression", std::string("deflate")));
+  const auto compression = exporting::compression_named(std::string(name(p.image_compression)));
   const std::string table = fs::path(target).stem().string() + ".csv";
   exporting::staged_output out(target, false, overwrite, inputs);
   out.check_writable(table);
@@ -107,7 +107,7 @@ json export_image(const json& p, const std::string& result, const std::string& f
   exporting::rebuild_options o;
   o.compression = compression;
   o.scratch_dir = scratch;
-  o.background_copy = p.value("background", std::string("nodata")) == "copy";
+  o.background_copy = p.background == algorithms::choice::background::copy;
   std::int64_t atlas_bytes = 0;
   const std::string atlas_csv = exporting::atlas_table_csv(atlas);
   if (format == "atlas") {
@@ -127,7 +127,7 @@ json export_image(const json& p, const std::string& result, const std::string& f
   for (const auto& f : raster.info().files) raster_bytes += static_cast<std::int64_t>(f.bytes);
   return {{"raster", raster_path},
           {"pixel_m", atlas.pixel_m},
-          {"compression", p.value("image_compression", std::string("deflate"))},
+          {"compression", std::string(name(p.image_compression))},
           {"words", atlas.patches.size()},
           {"words_off_raster", atlas.words_off_raster},
           {"atlas", {{"width", atlas.width}, {"height", atlas.height}, {"max_affine_residual_px", atlas.max_affine_residual_px}}},
@@ -143,9 +143,10 @@ json export_image(const json& p, const std::string& result, const std::string& f
 
 }  // namespace
 
-json export_result(const request::run_request& request, const progress& progress) {
-  const json& p = request.parameters;
-  const std::string result = p["result"], format = p["format"], target = p["export_output"], which = p["export_layers"];
+json export_result(const algorithms::export_params& p, const progress& progress) {
+  const std::string& result = p.result;
+  const std::string& target = p.export_output;
+  const std::string format(name(p.format)), which(name(p.export_layers));
   json report;
   describe_result(result, report);
   json section = {{"format", format}};
@@ -160,7 +161,7 @@ json export_result(const request::run_request& request, const progress& progress
     const auto layers = exporting::layers_to_export(result, which);
     const bool directory = exporting::one_layer_per_file(v->second) && which == "all";
     if (!directory) check_extension(target, format, {exporting::extension_of(v->second)});
-    exporting::staged_output out(target, directory, request.overwrite, inputs);
+    exporting::staged_output out(target, directory, p.overwrite, inputs);
     // Every file the export will write (a Shapefile's sidecars, the .qml styles), checked
     // before any work: none is an input, and beside a file target none exists without overwrite.
     for (const auto& name : exporting::files_written(v->second, layers, directory, target)) out.check_writable(name);
@@ -174,13 +175,13 @@ json export_result(const request::run_request& request, const progress& progress
     static const std::map<std::string, std::string> drivers = {{"gpkg", "GPKG"}, {"shapefile", "ESRI Shapefile"}, {"geojson", "GeoJSON"}, {"csv", "CSV"}};
     report["output"] = {{"path", target}, {"driver", drivers.at(format)}, {"layers", written}};
   } else if (format == "atlas" || format == "ortho") {
-    section["image"] = export_image(p, result, format, target, request.overwrite, inputs, progress);
+    section["image"] = export_image(p, result, format, target, p.overwrite, inputs, progress);
     report["output"] = {{"path", target}, {"driver", "COG"}, {"layers", json::array()}};
   } else {
     const bool cityjson = format == "cityjson";
     check_extension(target, format, cityjson ? std::vector<std::string>{".json"} : std::vector<std::string>{".glb"});
-    io::check_file_target(target, request.overwrite, inputs);
-    const exporting::city_model model = exporting::read_city_model(result, p["default_height_m"], progress.sub(0.0, 0.7));
+    io::check_file_target(target, p.overwrite, inputs);
+    const exporting::city_model model = exporting::read_city_model(result, p.default_height_m, progress.sub(0.0, 0.7));
     // An empty model is refused rather than written: it is always a missing height or a
     // dictionary of bare parcels, and the message says which.
     if (model.instances.empty())
@@ -192,17 +193,17 @@ json export_result(const request::run_request& request, const progress& progress
     if (cityjson) {
       const std::string text = exporting::city_json(model, title).dump();
       progress.report(1.0, "done");
-      io::write_file(target, text, request.overwrite, inputs);
+      io::write_file(target, text, p.overwrite, inputs);
     } else {
       geom::geos_context geos;
-      const auto instancing = p["gltf_instancing"] == "none" ? exporting::gltf_instancing::none : exporting::gltf_instancing::gpu;
+      const auto instancing = p.gltf_instancing == algorithms::choice::gltf_instancing::none ? exporting::gltf_instancing::none : exporting::gltf_instancing::gpu;
       const auto bytes = exporting::glb(geos, model, title, instancing);
       progress.report(1.0, "done");
-      io::write_file(target, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), request.overwrite, inputs);
+      io::write_file(target, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), p.overwrite, inputs);
     }
     section["crs"] = {{"name", model.crs.name}, {"authority", model.crs.authority}, {"from_result", model.crs.from_result}, {"reason", model.crs.reason}};
-    section["default_height_m"] = p["default_height_m"];
-    if (!cityjson) section["instancing"] = p["gltf_instancing"];
+    section["default_height_m"] = p.default_height_m;
+    if (!cityjson) section["instancing"] = std::string(name(p.gltf_instancing));
     section["words"] = {{"in_result", model.words_in_result}, {"exported", model.words.size()}, {"default_height", model.words_defaulted}};
     section["structures"] = {{"in_result", model.structures}, {"exported", model.instances.size()},
                              {"skipped_no_buildings", model.skipped_no_buildings}, {"skipped_no_height", model.skipped_no_height}};

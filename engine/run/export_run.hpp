@@ -4,12 +4,12 @@
 #include <nlohmann/json.hpp>
 
 #include "core/progress.hpp"
-#include "request/request.hpp"
+#include "run/algorithms/parameters.hpp"
 
 namespace urbandict::run {
 
 // The report's sections of an export (inputs, structures, rejected, output, export); the
 // caller adds the versions and warnings. Throws urbandict::error; leaves no output on error.
-nlohmann::json export_result(const request::run_request& request, const progress& progress);
+nlohmann::json export_result(const algorithms::export_params& parameters, const progress& progress);
 
 }  // namespace urbandict::run

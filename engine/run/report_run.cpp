@@ -344,11 +344,14 @@ json write_synthesis_html(const json& s, const std::string& output_path, const s
   return {{"path", html_path}, {"bytes", page.size()}};
 }
 
-json report_algorithm(const json& p, const progress& progress) {
-  const std::string result_path = p["result"], html_path = p["report_html"];
+json report_algorithm(const algorithms::report_params& p, const progress& progress) {
+  const std::string& result_path = p.result;
+  const std::string& html_path = p.report_html;
   io::input_files inputs;
   inputs.add_dataset(result_path);
-  io::check_file_target(html_path, p.value("overwrite", false), inputs);
+  const std::string raster = p.raster.value_or(std::string());
+  if (!raster.empty()) inputs.add_dataset(raster);
+  io::check_file_target(html_path, p.overwrite, inputs);
   const io::result_dataset r = io::read_result(result_path);
   progress.report(0.3, "result read");
   json by_reason = json::object();
@@ -357,13 +360,10 @@ json report_algorithm(const json& p, const progress& progress) {
   const std::string rejected = run_value(r, "count.rejected");
   const auto file = io::fingerprint_file(result_path);
   json report = {{"algorithm", "report"},
-                 {"parameters", p},
                  {"inputs", {{"result", {{"path", result_path}, {"files", json::array({{{"path", file.path}, {"bytes", file.bytes}, {"sha256", file.sha256}}})}}}}},
                  {"structures", {{"count", r.structures.size()}}},
                  {"rejected", {{"count", rejected.empty() ? 0 : *io::run_count(rejected)}, {"by_reason", by_reason}}}};
-  io::publication out(inputs, p.value("overwrite", false));
-  const std::string raster = p.value("raster", std::string());
-  if (!raster.empty()) inputs.add_dataset(raster);
+  io::publication out(inputs, p.overwrite);
   report["report"] = write_html_report(r, html_path, out, progress.sub(0.3, 1.0), raster);
   out.publish();
   return report;

@@ -9,6 +9,7 @@
 
 #include "core/progress.hpp"
 #include "io/result_source.hpp"
+#include "run/algorithms/parameters.hpp"
 
 namespace urbandict::run {
 
@@ -25,8 +26,8 @@ nlohmann::json write_html_report(const io::result_dataset& result, const std::st
 nlohmann::json write_synthesis_html(const nlohmann::json& synthesis, const std::string& output_path, const std::string& html_path,
                                     io::publication& out);
 
-// The report algorithm on validated parameters (result, report_html, raster, overwrite): the JSON
-// report without the versions and GDAL's warnings, which execute() adds.
-nlohmann::json report_algorithm(const nlohmann::json& parameters, const progress& progress);
+// The report algorithm: the JSON report without the parameters, the versions and GDAL's
+// warnings, which the run adds.
+nlohmann::json report_algorithm(const algorithms::report_params& parameters, const progress& progress);
 
 }  // namespace urbandict::run

@@ -10,18 +10,6 @@ namespace urbandict::run {
 
 using nlohmann::json;
 
-similarity::compare_options compare_options_from(const json& p) {
-  similarity::compare_options o;
-  o.parcel_weight = p.value("parcel_weight", o.parcel_weight);
-  o.building_weight = p.value("building_weight", o.building_weight);
-  o.height_weight = p.value("height_weight", o.height_weight);
-  o.image_weight = p.value("image_weight", o.image_weight);
-  o.mirror = p.value("mirror", o.mirror);
-  o.norm = p.value("error_norm", std::string("rms")) == "max" ? similarity::error_norm::max : similarity::error_norm::rms;
-  o.units = p.value("error_units", std::string("metres")) == "relative" ? similarity::error_units::relative : similarity::error_units::metres;
-  return o;
-}
-
 const geom::structure& structure_by_fid(const geom::assembly& built, std::int64_t fid, const std::string& parameter) {
   for (const auto& s : built.structures) {
     const auto& fids = s.source == "parcels" ? s.parcel_fids : s.building_fids;
@@ -45,10 +33,10 @@ json structure_json(const geom::structure& s, const similarity::signature& sig) 
 
 }  // namespace
 
-json compare_section(const json& p, const geom::assembly& built, const similarity::image_sampler* images) {
-  const auto& a = structure_by_fid(built, p["fid_a"].get<std::int64_t>(), "fid_a");
-  const auto& b = structure_by_fid(built, p["fid_b"].get<std::int64_t>(), "fid_b");
-  const int angles = p["angles"], oversample = p["oversample"], rings = p["rings"];
+json compare_section(const algorithms::compare_params& p, const geom::assembly& built, const similarity::image_sampler* images) {
+  const auto& a = structure_by_fid(built, p.fid_a, "fid_a");
+  const auto& b = structure_by_fid(built, p.fid_b, "fid_b");
+  const int angles = p.angles, oversample = p.oversample, rings = p.rings;
   const auto sig_a = similarity::boundary_signature(a, angles, oversample);
   const auto sig_b = similarity::boundary_signature(b, angles, oversample);
   auto options = compare_options_from(p);
@@ -75,14 +63,15 @@ json compare_section(const json& p, const geom::assembly& built, const similarit
   return section;
 }
 
-json neighbours_section(const json& p, const geom::assembly& built, const similarity::image_sampler* images, const progress& progress) {
-  const auto& query = structure_by_fid(built, p["fid"].get<std::int64_t>(), "fid");
-  const int angles = p["angles"], oversample = p["oversample"], rings = p["rings"];
+json neighbours_section(const algorithms::neighbours_params& p, const geom::assembly& built, const similarity::image_sampler* images, const progress& progress) {
+  const auto& query = structure_by_fid(built, p.fid, "fid");
+  const int angles = p.angles, oversample = p.oversample, rings = p.rings;
   similarity::knn_options knn;
   knn.compare = compare_options_from(p);
-  knn.k = p["k"];
-  knn.how = p["candidates"] == "size_window" ? similarity::knn_options::method::size_window : similarity::knn_options::method::exact;
-  knn.window = p["window"];
+  knn.k = p.k;
+  knn.how = p.candidates == algorithms::choice::candidates::size_window ? similarity::knn_options::method::size_window
+                                                                         : similarity::knn_options::method::exact;
+  knn.window = p.window;
   std::vector<similarity::signature> sigs;
   sigs.reserve(built.structures.size());
   std::size_t query_index = 0;
@@ -114,7 +103,7 @@ json neighbours_section(const json& p, const geom::assembly& built, const simila
     list.push_back({{"structure_id", s.id}, {"source_fid", s.source_fid}, {"parcel_fids", s.parcel_fids},
                     {"distance", n.distance}, {"rotation_deg", n.rotation_deg}, {"mirrored", n.mirrored}});
   }
-  return {{"query", structure_json(query, sigs[query_index])}, {"k", knn.k}, {"candidates", p["candidates"]},
+  return {{"query", structure_json(query, sigs[query_index])}, {"k", knn.k}, {"candidates", std::string(name(p.candidates))},
           {"compares", statistics.compares}, {"structures", all.size()},
           {"units", knn.compare.units == similarity::error_units::relative ? "relative" : "metres"}, {"neighbours", list}};
 }

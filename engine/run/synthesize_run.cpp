@@ -93,33 +93,41 @@ std::string unfitted_detail(const synthesize::choice& c, double eps, double setb
 
 }  // namespace
 
-style read_style(const json& request_parameters) {
+style read_style(const algorithms::synthesize_params& parameters) {
   style out;
-  out.result = io::read_result(request_parameters["result"]);
+  out.result = io::read_result(parameters.result);
   const std::string& path = out.result.path;
-  out.build_parameters = out.result.build_parameters;
+  const json& build_parameters = out.result.build_parameters;
+  // The three a synthesis cannot do without, checked by name: a file changed after urbandict
+  // wrote it may lack any of them.
   for (const char* needed : {"eps", "angles", "oversample"}) {
-    if (!out.build_parameters.contains(needed))
+    if (!build_parameters.contains(needed))
       throw error(status::input_invalid, "result '" + path + "': the request it was built with has no " + std::string(needed));
-    const json& v = out.build_parameters[needed];
+    const json& v = build_parameters[needed];
     if (!v.is_number() || (std::string(needed) != "eps" && !v.is_number_integer()))
       throw error(status::input_invalid, "result '" + path + "', table 'run', row 'request', field 'value': parameters." + needed + " is " + v.dump() +
                                              ", not a number (the file was changed after urbandict wrote it)");
   }
+  try {
+    out.built_with = build_parameters.get<algorithms::build_params>();
+  } catch (const std::exception& e) {
+    throw error(status::input_invalid, "result '" + path + "', table 'run', row 'request': the parameters it was built with do not read as a build's (" +
+                                           e.what() + "; the file was changed after urbandict wrote it)");
+  }
   // The dictionary's own eps (a cut's is below its build's), unless the request gives one.
   const auto metric = out.result.run.find("metric.eps");
-  out.eps = request_parameters.contains("eps") ? request_parameters["eps"].get<double>()
+  out.eps = parameters.eps                     ? *parameters.eps
             : metric != out.result.run.end()   ? *io::run_eps(metric->second)  // read_result checked it
-                                               : out.build_parameters["eps"].get<double>();
+                                               : out.built_with.eps.front();
   if (out.result.words.empty()) throw error(status::input_invalid, "result '" + path + "' holds no words");
   return out;
 }
 
-json synthesize_city(const json& parameters, const style& source, const geom::assembly& built, const geom::geos_context& geos,
+json synthesize_city(const algorithms::synthesize_params& parameters, const style& source, const geom::assembly& built, const geom::geos_context& geos,
                      const geom::proj_context& proj, const geom::metric_frame& frame, io::output_dataset& output, json& layers,
                      json& warnings, const progress& progress) {
   const io::result_dataset& result = source.result;
-  const json& build_parameters = source.build_parameters;
+  const algorithms::build_params& built_with = source.built_with;
   const std::string& path = result.path;
   const geom::metric_frame result_frame(proj, result.crs_wkt, "result '" + path + "'");
   std::map<std::int64_t, const io::result_instance*> instance_of;
@@ -140,20 +148,20 @@ json synthesize_city(const json& parameters, const style& source, const geom::as
   bool with_buildings = false;
   for (const auto& s : built.structures) with_buildings = with_buildings || !s.building_fids.empty();
   synthesize::options o;
-  o.compare = compare_options_from(build_parameters);
-  o.compare.mirror = parameters["mirror"];
-  if (o.compare.image_weight > 0 && build_parameters.contains("raster"))
+  o.compare = compare_options_from(built_with);
+  o.compare.mirror = parameters.mirror;
+  if (o.compare.image_weight > 0 && built_with.raster)
     log::warn(warnings, "the result was built with an image term (a raster); synthesis has none, so the term is left out");
   o.compare.image_weight = 0;
   if (!with_buildings) {
     o.compare.building_weight = 0;
     o.compare.height_weight = 0;
   }
-  o.angles = build_parameters["angles"];
-  o.oversample = build_parameters["oversample"];
+  o.angles = built_with.angles;
+  o.oversample = built_with.oversample;
   o.eps = source.eps;
-  o.setback_m = parameters["setback_m"];
-  o.min_iou = build_parameters.value("min_iou", 0.0);
+  o.setback_m = parameters.setback_m;
+  o.min_iou = built_with.min_iou;
   o.layer_turn = geom::layer_axis_turns(frame, built.structures, progress);
   const auto choices = synthesize::synthesize(words, built.structures, o, progress.sub(0.1, 0.85));
 

@@ -1,6 +1,7 @@
 // Fuzz target: the request JSON parser and validator (request::parse(), what ud_run() does before
 // it opens anything), and the reading of validated values that the algorithms then do.
 #include <cmath>
+#include <type_traits>
 
 #include <nlohmann/json.hpp>
 
@@ -8,6 +9,7 @@
 #include "core/utf8.hpp"
 #include "fuzz_targets.hpp"
 #include "request/request.hpp"
+#include "run/algorithms/parameters.hpp"
 #include "run/similarity_run.hpp"
 
 namespace urbandict::fuzz {
@@ -19,6 +21,19 @@ const nlohmann::json& declared_parameters(const std::string& algorithm) {
   for (const auto& a : description["algorithms"])
     if (a["id"] == algorithm) return a["parameters"];
   throw broken_promise("parse() accepted the unknown algorithm '" + algorithm + "'");
+}
+
+// The parameters read into the algorithm's struct, as its run reads them, and the comparison
+// options built from them where it has any.
+template <class... Params>
+void read_typed(const request::run_request& parsed) {
+  const auto read = [&](auto tag) {
+    using params = typename decltype(tag)::type;
+    if (parsed.algorithm != params::id) return;
+    const auto typed = parsed.parameters.get<params>();
+    if constexpr (requires { typed.parcel_weight; }) (void)run::compare_options_from(typed);
+  };
+  (read(std::type_identity<Params>{}), ...);
 }
 
 // What the algorithms do with a validated request: integers read as integers, numbers as
@@ -47,7 +62,8 @@ void read_as_the_algorithms_do(const request::run_request& parsed) {
       (void)value.get<bool>();
     }
   }
-  if (parsed.algorithm != "inspect") (void)run::compare_options_from(parsed.parameters);
+  using namespace run::algorithms;
+  read_typed<inspect_params, build_params, cut_params, compare_params, neighbours_params, export_params, report_params, synthesize_params>(parsed);
 }
 
 }  // namespace

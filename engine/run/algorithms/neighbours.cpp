@@ -1,0 +1,15 @@
+#include "run/algorithms/neighbours.hpp"
+
+#include "run/similarity_run.hpp"
+#include "run/steps.hpp"
+
+namespace urbandict::run::algorithms {
+
+std::string run(const neighbours_params& parameters, context& c, const progress& progress) {
+  assembled_inputs a(c, parameters.image_weight, progress);
+  a.report["neighbours"] = neighbours_section(parameters, a.built, a.images ? &*a.images : nullptr, progress.sub(a.summarised, 0.99));
+  progress.report(1.0, "done");
+  return finished_report(a.report, c.warnings, c.gdal_errors);
+}
+
+}  // namespace urbandict::run::algorithms
