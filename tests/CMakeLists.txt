@@ -87,6 +87,11 @@ if(NOT URBANDICT_SANITIZER)
   set_tests_properties(Docs.GeneratedBlocksAreCurrent PROPERTIES TIMEOUT 240)
 endif()
 
+# The status codes and the version, declared once (schemas/v1/status.json, project(VERSION)):
+# fails naming each committed block of urbandict.h, ud_errstr(), urbandict::status or the Python
+# binding that scripts/generate_status.py would write otherwise, with a diff.
+add_test(NAME Status.GeneratedBlocksAreCurrent COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/generate_status.py --check)
+
 # The bad-input corpus and the fault tests (docs/robustness.md): the CLI as a separate process
 # (signals and hangs are seen, not suffered) and the C ABI in process.
 add_executable(urbandict_robustness_tests e2e/bad_inputs_test.cpp e2e/faults_test.cpp support/process.cpp support/test_support.cpp)

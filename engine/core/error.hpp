@@ -1,12 +1,14 @@
 #pragma once
-// Errors the engine raises. The status values are those of plugin/capi/urbandict.h (the C
-// ABI static_asserts that they agree); the engine knows nothing else of its hosts.
+// Errors the engine raises. The status values are declared in schemas/v1/status.json, which
+// scripts/generate_status.py writes here and into plugin/capi/urbandict.h; the engine knows
+// nothing else of its hosts.
 #include <stdexcept>
 #include <string>
 
 namespace urbandict {
 
 enum class status : int {
+  // BEGIN GENERATED status codes: scripts/generate_status.py from schemas/v1/status.json
   ok = 0,
   internal = 1,
   misuse = 2,
@@ -16,6 +18,7 @@ enum class status : int {
   input_invalid = 21,
   output = 30,
   interrupted = 40,
+  // END GENERATED status codes
 };
 
 // An error with its status and a message an analyst can act on (naming the file, layer,

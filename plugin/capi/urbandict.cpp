@@ -133,6 +133,7 @@ int ud_errcode(const ud_context* ctx) { return ctx == nullptr ? UD_MISUSE : ctx-
 
 const char* ud_errstr(int status_code) {
   switch (status_code) {
+    // BEGIN GENERATED status words: scripts/generate_status.py from schemas/v1/status.json
     case UD_OK: return "ok";
     case UD_ERROR: return "internal error";
     case UD_MISUSE: return "misuse of the interface";
@@ -142,6 +143,7 @@ const char* ud_errstr(int status_code) {
     case UD_INPUT_INVALID: return "input cannot be used";
     case UD_OUTPUT: return "output cannot be written";
     case UD_INTERRUPTED: return "user interrupt";
+    // END GENERATED status words
     default: return "unknown status";
   }
 }

@@ -52,10 +52,12 @@ extern "C" {
 ** host can check that the two agree (as sqlite3_libversion_number() pairs with
 ** SQLITE_VERSION_NUMBER).
 */
+/* BEGIN GENERATED version: scripts/generate_status.py from CMakeLists.txt's project(VERSION) */
 #define UD_VERSION        "0.1.0"
 #define UD_VERSION_MAJOR  0
 #define UD_VERSION_MINOR  1
 #define UD_VERSION_PATCH  0
+/* END GENERATED version */
 #define UD_VERSION_NUMBER (UD_VERSION_MAJOR * 1000000 + UD_VERSION_MINOR * 1000 + UD_VERSION_PATCH)
 #define UD_ABI_VERSION    2
 
@@ -83,8 +85,11 @@ UD_API int ud_abi_version(void);
 
 /*
 ** STATUS CODES, grouped in ranges as proj.h does: 1–9 the call itself, 10–19 the request,
-** 20–29 the inputs, 30–39 the output, 40–49 the run's course.
+** 20–29 the inputs, 30–39 the output, 40–49 the run's course. Declared once, in
+** schemas/v1/status.json, as is the release version in CMakeLists.txt: the blocks marked
+** GENERATED are written from them by scripts/generate_status.py.
 */
+/* BEGIN GENERATED status codes: scripts/generate_status.py from schemas/v1/status.json */
 #define UD_OK              0  /* success */
 #define UD_ERROR           1  /* an internal error; the message says what */
 #define UD_MISUSE          2  /* a NULL handle or out-parameter where one is required */
@@ -94,6 +99,7 @@ UD_API int ud_abi_version(void);
 #define UD_INPUT_INVALID  21  /* an input opened but cannot be used (wrong geometry type, no CRS, missing field...) */
 #define UD_OUTPUT         30  /* the output cannot be written (exists, is an input, no permission, disk full...) */
 #define UD_INTERRUPTED    40  /* the progress callback or ud_cancel() stopped the run; no output was left */
+/* END GENERATED status codes */
 
 /*
 ** Progress callback, in GDAL's shape (GDALProgressFunc): `complete` runs from 0 to 1,

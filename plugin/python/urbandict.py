@@ -35,7 +35,8 @@ __all__ = [
     "OUTPUT", "INTERRUPTED",
 ]
 
-# Status codes, as in urbandict.h.
+# Status codes, as in urbandict.h (both written from schemas/v1/status.json).
+# BEGIN GENERATED status codes: scripts/generate_status.py from schemas/v1/status.json
 OK = 0
 ERROR = 1
 MISUSE = 2
@@ -45,6 +46,7 @@ INPUT_OPEN = 20
 INPUT_INVALID = 21
 OUTPUT = 30
 INTERRUPTED = 40
+# END GENERATED status codes
 
 # The interface revision this module was written for (UD_ABI_VERSION). A library with a
 # higher revision still serves it: released functions never change (urbandict.h, STABILITY).
@@ -67,6 +69,7 @@ _LOG_FN = ctypes.CFUNCTYPE(None, ctypes.c_int, ctypes.c_char_p, ctypes.c_void_p)
 # two agree). An Error words its status from here, not from the library: the library may be
 # the very thing that failed to load, and an error must never fail to say what it is.
 _STATUS_WORDS = {
+    # BEGIN GENERATED status words: scripts/generate_status.py from schemas/v1/status.json
     OK: "ok",
     ERROR: "internal error",
     MISUSE: "misuse of the interface",
@@ -76,6 +79,7 @@ _STATUS_WORDS = {
     INPUT_INVALID: "input cannot be used",
     OUTPUT: "output cannot be written",
     INTERRUPTED: "user interrupt",
+    # END GENERATED status words
 }
 
 
