@@ -39,6 +39,11 @@ add_library(urbandict_engine STATIC
   similarity/batch.cpp
   similarity/image_signature.cpp
   similarity/neighbours.cpp
+  similarity/candidate_index.cpp
+  similarity/detail/exact_search.cpp
+  similarity/detail/kd_tree.cpp
+  similarity/detail/size_window.cpp
+  similarity/detail/spectral_bounds.cpp
   similarity/sampled_error.cpp
   dictionary/sites.cpp
   dictionary/cover.cpp

@@ -38,6 +38,47 @@ inline std::size_t worker_count(int threads, unsigned hardware = std::thread::ha
   return std::max<std::size_t>(1, count);
 }
 
+namespace detail {
+
+// Runs work(caller) on `count` threads, this one included (caller is true on it alone), each
+// under this thread's cap. A thread that cannot start leaves its share to those that did.
+template <class Work>
+void on_threads(std::size_t count, Work&& work) {
+  const int cap = t_thread_cap;
+  auto under_cap = [&](bool caller) {
+    const scoped_thread_cap same_cap(cap);
+    work(caller);
+  };
+  std::vector<std::thread> workers;
+  try {
+    for (std::size_t t = 1; t < count; ++t) workers.emplace_back(under_cap, false);
+  } catch (...) {
+    // Could not start a thread: the ones that did, and this one, do the work.
+  }
+  under_cap(true);
+  for (auto& w : workers) w.join();
+}
+
+// The first exception of several threads, kept to be rethrown on the calling thread.
+class first_failure {
+public:
+  void keep(std::exception_ptr e) {
+    stop = true;
+    std::lock_guard<std::mutex> lock(m_guard);
+    if (!m_failure) m_failure = std::move(e);
+  }
+  void rethrow() const {
+    if (m_failure) std::rethrow_exception(m_failure);
+  }
+  std::atomic<bool> stop{false};
+
+private:
+  std::mutex m_guard;
+  std::exception_ptr m_failure;
+};
+
+}  // namespace detail
+
 // threads 0: one per hardware thread; the run's cap (t_thread_cap) bounds either. p.check()
 // runs between chunks (cancel is honoured).
 // make() runs once on each thread that takes part, before its first index, and its result is
@@ -47,17 +88,13 @@ inline std::size_t worker_count(int threads, unsigned hardware = std::thread::ha
 template <class Make, class Fn>
 void parallel_for_with(std::size_t n, int threads, const progress& p, Make&& make, Fn&& fn, std::size_t chunk = 32,
                        const char* message = nullptr) {
-  std::size_t count = std::min(worker_count(threads), n / (2 * chunk) + 1);
+  const std::size_t count = std::min(worker_count(threads), n / (2 * chunk) + 1);
   std::atomic<std::size_t> next{0};
-  std::atomic<bool> stop{false};
-  std::mutex guard;
-  std::exception_ptr failure;
-  const int cap = t_thread_cap;
+  detail::first_failure failure;
   auto work = [&](bool caller) {
-    const scoped_thread_cap same_cap(cap);
     try {
       auto state = make();
-      while (!stop.load(std::memory_order_relaxed)) {
+      while (!failure.stop.load(std::memory_order_relaxed)) {
         const std::size_t begin = next.fetch_add(chunk);
         if (begin >= n) break;
         if (caller && message != nullptr) p.report(static_cast<double>(begin) / static_cast<double>(n), message);
@@ -65,23 +102,52 @@ void parallel_for_with(std::size_t n, int threads, const progress& p, Make&& mak
         for (std::size_t i = begin; i < std::min(n, begin + chunk); ++i) fn(state, i);
       }
     } catch (...) {
-      stop = true;
-      std::lock_guard<std::mutex> lock(guard);
-      if (!failure) failure = std::current_exception();
+      failure.keep(std::current_exception());
     }
   };
   // The first report comes before any thread starts: where the caller's first chunk falls
   // depends on the threads' race, and a run's reports should not.
   if (message != nullptr) p.report(0.0, message);
-  std::vector<std::thread> workers;
-  try {
-    for (std::size_t t = 1; t < count; ++t) workers.emplace_back(work, false);
-  } catch (...) {
-    // Could not start a thread: the ones that did, and this one, do the work.
-  }
-  work(true);
-  for (auto& w : workers) w.join();
-  if (failure) std::rethrow_exception(failure);
+  detail::on_threads(count, work);
+  failure.rethrow();
+}
+
+// parallel_for_with for many items of uneven cost (a nearest-neighbour query each): chunks of
+// n / (64 x threads), 1 to 64 indices, so the threads finish together; p.check() before every
+// index. done(state) runs on each thread after its last index, one thread at a time (to add up
+// what the thread counted). With a `message`, the calling thread reports the share of indices
+// finished after each of its chunks. `hardware` stands for the hardware threads when `threads`
+// is 0 (1: one thread unless more are asked for).
+template <class Make, class Fn, class Done>
+void parallel_for_balanced(std::size_t n, int threads, const progress& p, Make&& make, Fn&& fn, Done&& done,
+                           const char* message = nullptr, unsigned hardware = std::thread::hardware_concurrency()) {
+  std::size_t count = worker_count(threads, hardware);
+  const std::size_t chunk = std::clamp<std::size_t>(n / (64 * count), 1, 64);
+  count = std::max<std::size_t>(1, std::min(count, (n + chunk - 1) / chunk));
+  std::atomic<std::size_t> next{0}, finished{0};
+  std::mutex done_guard;
+  detail::first_failure failure;
+  detail::on_threads(count, [&](bool caller) {
+    try {
+      auto state = make();
+      while (!failure.stop.load(std::memory_order_relaxed)) {
+        const std::size_t begin = next.fetch_add(chunk);
+        if (begin >= n) break;
+        const std::size_t end = std::min(n, begin + chunk);
+        for (std::size_t i = begin; i < end; ++i) {
+          p.check();
+          fn(state, i);
+        }
+        const std::size_t so_far = finished.fetch_add(end - begin) + (end - begin);
+        if (caller && message != nullptr) p.report(static_cast<double>(so_far) / static_cast<double>(n), message);
+      }
+      std::lock_guard<std::mutex> lock(done_guard);
+      done(state);
+    } catch (...) {
+      failure.keep(std::current_exception());
+    }
+  });
+  failure.rethrow();
 }
 
 template <class Fn>

@@ -41,7 +41,7 @@ struct coarse_result {
 void coarse_compare(const prepared& query, const spectrum_batch& batch, std::size_t first, std::size_t last,
                     const compare_options& options, coarse_result* out);
 
-// Kernels of the k-nearest search's bounds (neighbours.cpp), here for this file's -O3 and
+// Kernels of the k-nearest search's bounds (detail/spectral_bounds.hpp), here for this file's -O3 and
 // target clones: sums of squared differences in eight independent double lanes, summed lane by
 // lane at the end, so the result is the same for every input order of calls (and, on one
 // machine, on every run).

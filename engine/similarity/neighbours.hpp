@@ -5,20 +5,22 @@
 // magnitudes of the first `prefix_bins` bins of both channels' spectra scaled by
 // sqrt(bin weight x channel weight) / N, plus its height x height_weight. By Parseval the
 // Euclidean distance of two such vectors never exceeds compare().distance (for the metres RMS
-// norm; for relative units and the max norm a derived bound is used, see neighbours.cpp). The
-// vectors are indexed by a k-d tree; a query visits candidates in increasing lower bound and
-// runs the exact compare() only while that bound is not above its current k-th best distance,
-// so the result is the brute-force one, ties included.
+// norm; for relative units and the max norm a derived bound is used, see
+// detail/spectral_bounds.hpp). The vectors are indexed by a k-d tree (detail/kd_tree.hpp); a
+// query visits candidates in increasing lower bound and runs the exact compare() only while
+// that bound is not above its current k-th best distance, so the result is the brute-force
+// one, ties included (detail/exact_search.hpp).
 //
 // Size-window method (the paper's section 5 option, approximate): structures sorted by mean
-// radius, each compared only with the `window` structures on either side in that order.
+// radius, each compared only with the `window` structures on either side in that order
+// (detail/size_window.hpp).
 #include <cstddef>
 #include <cstdint>
-#include <memory>
 #include <vector>
 
 #include "core/progress.hpp"
 #include "similarity/align.hpp"
+#include "similarity/candidate_index.hpp"  // (callers had it from here)
 
 namespace urbandict::similarity {
 
@@ -56,26 +58,5 @@ std::vector<std::vector<neighbour>> nearest_neighbours(const std::vector<prepare
 // The k nearest of one structure, as nearest_neighbours(...)[query] would give them.
 std::vector<neighbour> nearest_of(std::size_t query, const std::vector<prepared>& all, const knn_options& options,
                                   knn_statistics* statistics = nullptr);
-
-// Every candidate that may lie within a distance of a structure, from the same bounds and tree
-// as the exact method: the candidates are `among` (indices into `all`), and within(q, r) gives
-// those whose lower bound of compare(all[q], all[c]).distance is within r, ascending, q left
-// out. Every candidate whose distance is within r is among them; compare() decides which are.
-// `all` must outlive the index. within() may be called from several threads at once.
-class candidate_index {
-public:
-  candidate_index(const std::vector<prepared>& all, const std::vector<std::uint32_t>& among, const compare_options& options);
-  ~candidate_index();
-  candidate_index(const candidate_index&) = delete;
-  candidate_index& operator=(const candidate_index&) = delete;
-  void within(std::size_t query, double radius, std::vector<std::uint32_t>& out) const;
-  // The same, but of those only the `limit` whose bounds are least (ties to the lower index):
-  // where shapes crowd, a structure's nearest candidates stand for the rest.
-  void nearest_within(std::size_t query, double radius, std::size_t limit, std::vector<std::uint32_t>& out) const;
-
-private:
-  struct impl;
-  std::unique_ptr<impl> m;
-};
 
 }  // namespace urbandict::similarity
