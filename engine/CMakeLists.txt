@@ -48,6 +48,14 @@ add_library(urbandict_engine STATIC
   dictionary/sites.cpp
   dictionary/cover.cpp
   dictionary/discover.cpp
+  dictionary/detail/cover_choice.cpp
+  dictionary/detail/cover_mending.cpp
+  dictionary/detail/cover_scan.cpp
+  dictionary/detail/families.cpp
+  dictionary/detail/pair_cache.cpp
+  dictionary/detail/queue.cpp
+  dictionary/detail/word_assignment.cpp
+  dictionary/detail/word_cover.cpp
   dictionary/acquisition.cpp
   reconstruct/placement.cpp
   export/staged_output.cpp

@@ -7,7 +7,7 @@ by scripts/make_tiled_city.py (exact copies, and --distort 0.15), all at eps 1 m
     (the stages of engine/run/build_progress.hpp), and the mean over the sample cities and over
     the large cities: the tables sample_city_shares and large_city_shares hold these;
   * the shares within the search (neighbours, queue, scan, cover, mend), whose mean of the two
-    kinds of city engine/dictionary/discover.cpp holds as searched_neighbours, queue_drained and
+    kinds of city engine/dictionary/detail/queue.hpp holds as searched_neighbours, queue_drained and
     candidates_scanned;
   * how far the progress the build reports is from the share of time gone, at its worst, with
     the plan as built (through the Python binding's progress callback).
