@@ -47,6 +47,7 @@ add_library(urbandict_engine STATIC
   similarity/sampled_error.cpp
   dictionary/sites.cpp
   dictionary/cover.cpp
+  dictionary/iterated_cover.cpp
   dictionary/discover.cpp
   dictionary/detail/cover_choice.cpp
   dictionary/detail/cover_mending.cpp

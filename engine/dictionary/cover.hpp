@@ -59,6 +59,7 @@ std::vector<std::uint32_t> reseat_cover(const cover_problem& problem, std::vecto
 // at random, one that shares a structure with it), cover again greedily, drop what became
 // redundant, and keep the result unless it has more words. Returns the best cover seen.
 // The random choices come from a fixed seed: the same problem gives the same cover.
+// (iterated_cover.cpp; the others in cover.cpp.)
 std::vector<std::uint32_t> iterated_cover(const cover_problem& problem, std::vector<std::uint32_t> chosen, int iterations,
                                           const std::vector<std::uint32_t>* site = nullptr, std::size_t sites = 0,
                                           double site_cost = 0.0);
