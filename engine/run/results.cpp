@@ -28,7 +28,14 @@ std::string with_eps(const std::string& path, double eps) {
 
 std::vector<io::output_row> rejected_rows(const geom::assembly& built) {
   std::vector<io::output_row> rows;
-  for (const auto& r : built.rejected) rows.push_back({{r.source, r.fid, r.reason, r.detail, r.source == "parcels" ? io::field_value(r.fid) : io::field_value(std::monostate{})}, r.wkb});
+  io::row_builder row("rejected");
+  for (const auto& r : built.rejected)
+    rows.push_back(row.set("source", r.source)
+                       .set("source_fid", r.fid)
+                       .set("reason", r.reason)
+                       .set("detail", r.detail)
+                       .set("parcel_fid", r.source == "parcels" ? io::field_value(r.fid) : io::field_value(std::monostate{}))
+                       .take(r.wkb));
   return rows;
 }
 
@@ -38,13 +45,13 @@ void add_flattened(std::vector<io::output_row>& rows, const std::string& prefix,
   for (const auto& [pointer, value] : flat.items()) {
     std::string key = pointer.substr(1);
     std::replace(key.begin(), key.end(), '/', '.');
-    rows.push_back({{prefix + key, value.is_string() ? value.get<std::string>() : value.dump()}, {}});
+    rows.push_back(run_row(prefix + key, value.is_string() ? value.get<std::string>() : value.dump()));
   }
 }
 
 std::vector<io::output_row> run_rows(const request::run_request& request, const json& report) {
   std::vector<io::output_row> rows;
-  auto add = [&](const std::string& key, const std::string& value) { rows.push_back({{key, value}, {}}); };
+  auto add = [&](const std::string& key, const std::string& value) { rows.push_back(run_row(key, value)); };
   add("request", json({{"algorithm", request.algorithm}, {"parameters", request.parameters}}).dump());
   for (const auto& [name, version] : report["versions"].items()) add("version." + name, version.get<std::string>());
   for (const char* role : input_roles) {
@@ -150,7 +157,7 @@ std::string write_results(context& c, assembled_inputs& a, result_writer& writer
     auto rows = run_rows(recorded, one);
     // A cut's dictionary still comes from its build: the request that a further cut reads.
     if (c.prepared.cut)
-      rows.push_back({{std::string("build.request"), json({{"algorithm", std::string(algorithms::build_params::id)}, {"parameters", c.prepared.cut->source.build_parameters}}).dump()}, {}});
+      rows.push_back(run_row("build.request", json({{"algorithm", std::string(algorithms::build_params::id)}, {"parameters", c.prepared.cut->source.build_parameters}}).dump()));
     one["output"]["layers"][layers.size() - 1]["features"] = rows.size();
     output.write_layer("run", rows);
     per_eps.push_back(std::move(one));

@@ -16,6 +16,12 @@ inline std::string joined(const std::vector<std::int64_t>& ids) {
   return s;
 }
 
+// One row of the run table: a key and its value.
+inline io::output_row run_row(const std::string& key, const std::string& value) {
+  io::row_builder row("run");
+  return row.set("key", key).set("value", value).take();
+}
+
 // A value that may be missing, as a field: NULL when missing.
 inline io::field_value optional_field(const std::optional<double>& v) {
   return v ? io::field_value(*v) : io::field_value(std::monostate{});

@@ -16,11 +16,21 @@ using nlohmann::json;
 std::vector<io::output_row> structure_rows(const geom::geos_context& geos, const geom::assembly& built) {
   std::vector<io::output_row> rows;
   rows.reserve(built.structures.size());
+  io::row_builder row("structures");
   for (const auto& s : built.structures) {
-    rows.push_back({{s.id, s.source, s.source_fid, joined(s.parcel_fids), joined(s.building_fids),
-                     static_cast<std::int64_t>(s.building_fids.size()), s.area_m2, s.perimeter_m, s.building_area_m2,
-                     optional_field(s.height_m), optional_field(s.max_height_m), optional_field(s.scale_factor)},
-                    geom::to_wkb(geos, s.geometry.get())});
+    rows.push_back(row.set("structure_id", s.id)
+                       .set("source", s.source)
+                       .set("source_fid", s.source_fid)
+                       .set("parcel_fids", joined(s.parcel_fids))
+                       .set("building_fids", joined(s.building_fids))
+                       .set("building_count", static_cast<std::int64_t>(s.building_fids.size()))
+                       .set("area_m2", s.area_m2)
+                       .set("perimeter_m", s.perimeter_m)
+                       .set("building_area_m2", s.building_area_m2)
+                       .set("height_m", optional_field(s.height_m))
+                       .set("max_height_m", optional_field(s.max_height_m))
+                       .set("scale_factor", optional_field(s.scale_factor))
+                       .take(geom::to_wkb(geos, s.geometry.get())));
   }
   return rows;
 }
