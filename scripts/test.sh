@@ -38,7 +38,7 @@ else
   build="$here/build-tsan"
   export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$supp/tsan.supp"
   URBANDICT_BUILD_DIR="$build" URBANDICT_CMAKE_ARGS="-DURBANDICT_SANITIZER=thread -DURBANDICT_BUILD_BENCHMARKS=OFF" \
-    URBANDICT_BUILD_TARGETS="urbandict_unit_tests urbandict_e2e_tests urbandict_cli urbandict" "$here/scripts/setup.sh"
+    URBANDICT_BUILD_TARGETS="urbandict_unit_tests urbandict_integration_tests urbandict_e2e_tests urbandict_cli urbandict" "$here/scripts/setup.sh"
   # The tests that run work on several threads: the k-nearest search (its own threads), the
   # assembly of structures (parallel_for_with, a PROJ and GEOS context per thread), the
   # dictionary's discovery and the build pipeline (parallel_for), cancelling from another thread

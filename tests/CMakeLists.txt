@@ -1,5 +1,6 @@
-# Unit tests beside the module they test (tests/unit/<module>/), end-to-end tests of the CLI on
-# real files (tests/e2e/). Test data: tests/data (see its README) and sample_gpkg.
+# Unit tests beside the module they test (tests/unit/<module>/), whole builds through the engine
+# and the C ABI (tests/integration/<module>/), end-to-end tests of the CLI on real files
+# (tests/e2e/). Test data: tests/data (see its README) and sample_gpkg.
 set(URBANDICT_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
 set(URBANDICT_SAMPLE_DATA ${PROJECT_SOURCE_DIR}/sample_gpkg)
 
@@ -25,7 +26,6 @@ add_executable(urbandict_unit_tests
   unit/request/json_schema_suite_test.cpp
   unit/io/vector_source_test.cpp
   unit/io/raster_source_test.cpp
-  unit/io/result_source_test.cpp
   unit/io/input_paths_test.cpp
   unit/io/layer_styles_test.cpp
   unit/geom/repair_test.cpp
@@ -36,15 +36,11 @@ add_executable(urbandict_unit_tests
   unit/similarity/batch_test.cpp
   unit/similarity/image_signature_test.cpp
   unit/similarity/neighbours_test.cpp
-  unit/dictionary/discover_test.cpp
   unit/reconstruct/placement_test.cpp
   unit/export/export_test.cpp
-  unit/dictionary/cut_test.cpp
-  unit/dictionary/acquisition_sites_test.cpp
-  unit/synthesize/synthesize_test.cpp
-  unit/capi/capi_test.cpp
   unit/run/build_progress_test.cpp
   unit/run/registry_test.cpp
+  unit/dictionary/cut_levels_test.cpp
   support/engine_support.cpp
   support/test_support.cpp
   support/tiled_city.cpp)
@@ -54,6 +50,24 @@ target_compile_definitions(urbandict_unit_tests PRIVATE
   URBANDICT_JSON_SCHEMA_SUITE="/usr/share/json-schema-test-suite/tests/draft7")
 target_link_libraries(urbandict_unit_tests PRIVATE urbandict::engine urbandict::urbandict SQLite::SQLite3 GTest::gtest GTest::gtest_main urbandict_warnings)
 gtest_discover_tests(urbandict_unit_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT ${test_limit})
+
+# Whole builds through the engine and the C ABI, on real files, checked module by module
+# (tests/integration/<module>/): slower than the unit tests, faster than the CLI's e2e ones.
+add_executable(urbandict_integration_tests
+  integration/io/result_source_test.cpp
+  integration/dictionary/discover_test.cpp
+  integration/dictionary/cut_test.cpp
+  integration/dictionary/acquisition_sites_test.cpp
+  integration/synthesize/synthesize_test.cpp
+  integration/capi/capi_test.cpp
+  support/engine_support.cpp
+  support/test_support.cpp
+  support/tiled_city.cpp)
+target_include_directories(urbandict_integration_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(urbandict_integration_tests PRIVATE
+  URBANDICT_TEST_DATA="${URBANDICT_TEST_DATA}" URBANDICT_SAMPLE_DATA="${URBANDICT_SAMPLE_DATA}")
+target_link_libraries(urbandict_integration_tests PRIVATE urbandict::engine urbandict::urbandict SQLite::SQLite3 GTest::gtest GTest::gtest_main urbandict_warnings)
+gtest_discover_tests(urbandict_integration_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT ${test_limit})
 
 add_executable(urbandict_e2e_tests e2e/cli_test.cpp e2e/export_test.cpp e2e/image_export_test.cpp support/test_support.cpp)
 target_include_directories(urbandict_e2e_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
