@@ -65,6 +65,7 @@ add_library(urbandict_engine STATIC
   export/city_model.cpp
   export/cityjson.cpp
   export/gltf.cpp
+  export/roof_texture.cpp
   export/atlas.cpp
   export/cog.cpp
   export/ground_frames.cpp

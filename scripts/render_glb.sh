@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Renders a .glb written by `urbandict export --format glb` to a PNG with three.js (its
 # GLTFLoader draws EXT_mesh_gpu_instancing) in headless Chromium, for the docs' pictures.
-# Each word's mesh gets one colour, so the instances of a word show alike.
+# Each word's mesh gets one colour, so the instances of a word show alike; a textured roof
+# (export --format glb --raster) keeps its texture, the word atlas, and only the walls are coloured.
 # Usage: scripts/render_glb.sh city.glb out.png [width height]
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
@@ -31,7 +32,7 @@ new GLTFLoader().load('city.glb', (gltf) => {
   let word = 0;
   const colours = new Map();
   gltf.scene.traverse((o) => {
-    if (!o.isMesh) return;
+    if (!o.isMesh || o.material.map) return;
     if (!colours.has(o.geometry.uuid)) colours.set(o.geometry.uuid, new THREE.Color().setHSL((word++ * 0.618034) % 1, 0.45, 0.62));
     o.material = o.material.clone();
     o.material.color = colours.get(o.geometry.uuid);

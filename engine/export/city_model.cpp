@@ -310,6 +310,7 @@ city_model read_city_model(const std::string& result_path, double default_height
     t.origin = w.origin;
     t.buildings = footprints_of(w.buildings, w.origin);
     t.building_fids = w.building_fids;
+    t.parcel = w.parcel;
     if (w.row->height_m && *w.row->height_m > 0) {
       t.height_m = *w.row->height_m;
     } else if (default_height_m > 0) {

@@ -37,6 +37,7 @@ struct word_template {
   bool height_defaulted = false;
   std::vector<footprint> buildings;     // relative to origin
   std::vector<std::int64_t> building_fids;
+  std::vector<geom::point> parcel;      // the word's parcel, every vertex in vertices_of's order, relative to origin
 };
 
 // x' = a x + b y + tx, y' = c x + d y + ty: a rotation and uniform scale, with a mirror when

@@ -25,6 +25,7 @@ struct mesh_data {
   std::vector<float> positions;  // glTF axes
   std::vector<float> normals;
   std::vector<std::uint32_t> indices;
+  std::vector<float> uvs;        // TEXCOORD_0, empty for an untextured primitive
 
   // A vertex from export-CRS metres (x east, y north, z up) and its face normal.
   void vertex(double x, double y, double z, double nx, double ny, double nz) {
@@ -62,15 +63,31 @@ std::vector<std::array<geom::point, 3>> triangles_of(const geom::geos_context& g
   return out;
 }
 
-mesh_data mesh_of(const geom::geos_context& geos, const word_template& word) {
-  mesh_data m;
+// A word's primitives: with a texture, its roofs apart (with UVs) from its floors and walls;
+// without, all in `rest`, in the order the untextured file has always had.
+struct word_mesh {
+  mesh_data roofs;
+  mesh_data rest;
+};
+
+word_mesh mesh_of(const geom::geos_context& geos, const word_template& word, const roof_texture* texture) {
+  word_mesh out;
+  const auto to_pixels = texture ? texture->to_pixels.find(word.word_id) : std::map<std::int64_t, similarity2>::const_iterator{};
+  const bool textured = texture && to_pixels != texture->to_pixels.end();
+  mesh_data& roofs = textured ? out.roofs : out.rest;
+  mesh_data& m = out.rest;
   const double h = word.height_m;
   for (const auto& building : word.buildings) {
     for (const auto& t : triangles_of(geos, building, word.word_id)) {
       // Roof, facing up; floor, facing down (the same triangle reversed).
-      const auto roof = m.next();
-      for (const auto& p : t) m.vertex(p.x, p.y, h, 0, 0, 1);
-      m.indices.insert(m.indices.end(), {roof, roof + 1, roof + 2});
+      const auto roof = roofs.next();
+      for (const auto& p : t) {
+        roofs.vertex(p.x, p.y, h, 0, 0, 1);
+        if (!textured) continue;
+        const geom::point q = to_pixels->second.apply(p);
+        roofs.uvs.insert(roofs.uvs.end(), {static_cast<float>(q.x / texture->width), static_cast<float>(q.y / texture->height)});
+      }
+      roofs.indices.insert(roofs.indices.end(), {roof, roof + 1, roof + 2});
       const auto floor = m.next();
       for (const auto& p : t) m.vertex(p.x, p.y, 0, 0, 0, -1);
       m.indices.insert(m.indices.end(), {floor, floor + 2, floor + 1});
@@ -92,7 +109,7 @@ mesh_data mesh_of(const geom::geos_context& geos, const word_template& word) {
       }
     }
   }
-  return m;
+  return out;
 }
 
 // The binary buffer and its views and accessors, built together.
@@ -121,6 +138,14 @@ public:
     m_accessors.push_back(accessor);
     return static_cast<int>(m_accessors.size() - 1);
   }
+  // A view of raw bytes with no accessor (an image).
+  int add_view(const std::vector<std::uint8_t>& values) {
+    while (m_bytes.size() % 4 != 0) m_bytes.push_back(0);
+    const std::size_t offset = m_bytes.size();
+    m_bytes.insert(m_bytes.end(), values.begin(), values.end());
+    m_views.push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", values.size()}});
+    return static_cast<int>(m_views.size() - 1);
+  }
   std::vector<std::uint8_t>& bytes() { return m_bytes; }
   const json& views() const { return m_views; }
   const json& accessors() const { return m_accessors; }
@@ -145,18 +170,46 @@ mesh_data baked(const mesh_data& word, const similarity2& t, double origin_x, do
     out.vertex(t.a * x + t.b * y + t.tx - origin_x, t.c * x + t.d * y + t.ty - origin_y, z, (t.a * nx + t.b * ny) / s, (t.c * nx + t.d * ny) / s, nz);
   }
   out.indices = word.indices;
+  out.uvs = word.uvs;
   if (t.mirrored())
     for (std::size_t i = 0; i + 2 < out.indices.size(); i += 3) std::swap(out.indices[i + 1], out.indices[i + 2]);
   return out;
 }
 
-// One mesh of the buffer: its vertices, normals and triangles, with the material.
-json mesh_json(buffer_builder& buffer, const mesh_data& m, const std::string& name) {
+constexpr int plain_material = 0, roof_material = 1;
+
+// One primitive of the buffer: its vertices, normals, UVs when it has them, and triangles.
+json primitive_json(buffer_builder& buffer, const mesh_data& m) {
   const std::size_t vertices = m.positions.size() / 3;
   const int position = buffer.add(m.positions, float_type, "VEC3", vertices, array_buffer, true);
   const int normal = buffer.add(m.normals, float_type, "VEC3", vertices, array_buffer, false);
+  json attributes = {{"POSITION", position}, {"NORMAL", normal}};
+  if (!m.uvs.empty()) attributes["TEXCOORD_0"] = buffer.add(m.uvs, float_type, "VEC2", vertices, array_buffer, false);
   const int index = buffer.add(m.indices, uint_type, "SCALAR", m.indices.size(), element_array_buffer, false);
-  return {{"name", name}, {"primitives", json::array({{{"attributes", {{"POSITION", position}, {"NORMAL", normal}}}, {"indices", index}, {"material", 0}}})}};
+  return {{"attributes", attributes}, {"indices", index}, {"material", m.uvs.empty() ? plain_material : roof_material}};
+}
+
+// One mesh of the buffer: the textured roofs first when there are any, then the rest.
+json mesh_json(buffer_builder& buffer, const word_mesh& m, const std::string& name) {
+  json primitives = json::array();
+  if (!m.roofs.indices.empty()) primitives.push_back(primitive_json(buffer, m.roofs));
+  if (!m.rest.indices.empty()) primitives.push_back(primitive_json(buffer, m.rest));
+  return {{"name", name}, {"primitives", primitives}};
+}
+
+word_mesh baked(const word_mesh& word, const similarity2& t, double origin_x, double origin_y) {
+  return {baked(word.roofs, t, origin_x, origin_y), baked(word.rest, t, origin_x, origin_y)};
+}
+
+// The roof material (roof_material) and its one texture, the image in bufferView `image_view`.
+// Linear filters without mipmaps: a mipmap would blend a patch with its neighbours in the atlas.
+void add_roof_texture(json& document, int image_view) {
+  constexpr int linear = 9729, clamp_to_edge = 33071;
+  document["materials"].push_back({{"name", "roof"},
+                                   {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}, {"metallicFactor", 0.0}, {"roughnessFactor", 0.9}}}});
+  document["images"] = json::array({{{"name", "word atlas"}, {"bufferView", image_view}, {"mimeType", "image/png"}}});
+  document["samplers"] = json::array({{{"magFilter", linear}, {"minFilter", linear}, {"wrapS", clamp_to_edge}, {"wrapT", clamp_to_edge}}});
+  document["textures"] = json::array({{{"sampler", 0}, {"source", 0}}});
 }
 
 void append_u32(std::vector<std::uint8_t>& out, std::uint32_t v) {
@@ -165,7 +218,8 @@ void append_u32(std::vector<std::uint8_t>& out, std::uint32_t v) {
 
 }  // namespace
 
-std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& model, const std::string& title, gltf_instancing instancing) {
+std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& model, const std::string& title, gltf_instancing instancing,
+                              const roof_texture* texture) {
   // The origin: the centre of the instances' reference points, to the metre.
   double min_x = std::numeric_limits<double>::max(), min_y = min_x, max_x = -min_x, max_y = -min_x;
   for (const auto& inst : model.instances) {
@@ -182,8 +236,8 @@ std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& 
   for (std::size_t w = 0; w < model.words.size(); ++w) {
     const auto& word = model.words[w];
     if (of_word[w].empty()) continue;
-    const mesh_data m = mesh_of(geos, word);
-    if (m.indices.empty()) continue;
+    const word_mesh m = mesh_of(geos, word, texture);
+    if (m.rest.indices.empty()) continue;
     if (instancing == gltf_instancing::none) {
       // One mesh and one node per instance, the placement in the vertices: no node transform.
       for (const auto* inst : of_word[w]) {
@@ -228,6 +282,7 @@ std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& 
       nodes.push_back(node);
     }
   }
+  const int image_view = texture ? buffer.add_view(texture->png) : -1;
   json root = {{"name", title}, {"children", children}};
   nodes.push_back(root);
   auto& bytes = buffer.bytes();
@@ -250,6 +305,7 @@ std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& 
       {"accessors", buffer.accessors()},
       {"bufferViews", buffer.views()},
       {"buffers", json::array({{{"byteLength", bytes.size()}}})}};
+  if (texture) add_roof_texture(document, image_view);
   if (instancing == gltf_instancing::gpu) {
     document["extensionsUsed"] = {"EXT_mesh_gpu_instancing"};
     document["extensionsRequired"] = {"EXT_mesh_gpu_instancing"};

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "export/city_model.hpp"
+#include "export/roof_texture.hpp"
 #include "geom/geos.hpp"
 
 namespace urbandict::exporting {
@@ -25,8 +26,10 @@ namespace urbandict::exporting {
 // one mesh per instance, baked (none).
 enum class gltf_instancing { gpu, none };
 
-// The whole .glb file.
+// The whole .glb file. With a texture, each word it maps has two primitives: its roofs, with
+// TEXCOORD_0 into the one image (embedded PNG) and the material "roof", and its floors and
+// walls with the plain material; without, the file is as it was before textures.
 std::vector<std::uint8_t> glb(const geom::geos_context& geos, const city_model& model, const std::string& title,
-                              gltf_instancing instancing);
+                              gltf_instancing instancing, const roof_texture* texture = nullptr);
 
 }  // namespace urbandict::exporting

@@ -180,6 +180,7 @@ json export_result(const algorithms::export_params& p, const progress& progress)
   } else {
     const bool cityjson = format == "cityjson";
     check_extension(target, format, cityjson ? std::vector<std::string>{".json"} : std::vector<std::string>{".glb"});
+    if (!cityjson && p.raster) inputs.add_dataset(*p.raster);  // the glb's roof texture reads it
     io::check_file_target(target, p.overwrite, inputs);
     const exporting::city_model model = exporting::read_city_model(result, p.default_height_m, progress.sub(0.0, 0.7));
     // An empty model is refused rather than written: it is always a missing height or a
@@ -197,7 +198,17 @@ json export_result(const algorithms::export_params& p, const progress& progress)
     } else {
       geom::geos_context geos;
       const auto instancing = p.gltf_instancing == algorithms::choice::gltf_instancing::none ? exporting::gltf_instancing::none : exporting::gltf_instancing::gpu;
-      const auto bytes = exporting::glb(geos, model, title, instancing);
+      std::optional<exporting::roof_texture> texture;
+      if (p.raster) {
+        // The roofs textured with the word atlas of the same result (atlas.hpp, roof_texture.hpp).
+        const io::result_dataset dataset = io::read_result(result);
+        const io::raster_source raster(*p.raster);
+        texture = exporting::make_roof_texture(model, dataset, raster, exporting::make_atlas(dataset, raster, progress.sub(0.7, 0.95)));
+        section["texture"] = {{"raster", *p.raster}, {"width", texture->width}, {"height", texture->height},
+                              {"words", texture->to_pixels.size()}, {"png_bytes", texture->png.size()},
+                              {"pixel_m", texture->pixel_m}, {"max_fit_residual_m", texture->max_fit_residual_m}};
+      }
+      const auto bytes = exporting::glb(geos, model, title, instancing, texture ? &*texture : nullptr);
       progress.report(1.0, "done");
       io::write_file(target, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), p.overwrite, inputs);
     }

@@ -4,8 +4,11 @@
 // complete or absent, the same bytes each time.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <sstream>
 
 #include <gdal_priv.h>
 #include <nlohmann/json.hpp>
@@ -209,6 +212,81 @@ TEST_F(Export, CityJsonAndGlbPlaceEveryBuildingOnItsInstanceBuildings) {
     EXPECT_NE(none.err.find("--default-height"), std::string::npos) << none.err;
     EXPECT_FALSE(fs::exists(out));
   }
+}
+
+// With --raster, each word's roofs carry its orthophoto patch: one PNG (the word atlas), UVs per
+// word inside the window export --format atlas gives it, instancing as without; checked by the
+// Khronos glTF-Validator and three.js, and the report by its schema.
+TEST_F(Export, TexturedGlbMapsEachRoofIntoItsAtlasPatch) {
+  const auto node_path = run_command(shell_quote(tools("npm_tools.sh")));
+  ASSERT_EQ(node_path.exit_code, 0) << node_path.err;
+  const std::string modules = node_path.out.substr(0, node_path.out.find('\n'));
+  const std::string result = *dir + "/atlanta.gpkg", tif = shell_quote(sample_data("atlanta.tif"));
+  const auto built = run_command(cli("build -q --buildings " + shell_quote(sample_data("atlanta.gpkg")) + " --eps 4 -o " + shell_quote(result)));
+  ASSERT_EQ(built.exit_code, 0) << built.err;
+  const std::string csv = *dir + "/atlanta-atlas.csv";
+  export_json("--result " + shell_quote(result) + " --format atlas --raster " + tif + " -o " + shell_quote(*dir + "/atlanta-atlas.tif"));
+  std::map<std::int64_t, std::array<double, 4>> windows;  // word id -> column, row, width, height
+  std::ifstream table(csv);
+  std::string line;
+  std::getline(table, line);
+  while (std::getline(table, line)) {
+    std::array<double, 5> v{};
+    std::stringstream fields(line);
+    for (auto& x : v) {
+      std::string field;
+      std::getline(fields, field, ',');
+      x = std::stod(field);
+    }
+    windows[static_cast<std::int64_t>(v[0])] = {v[1], v[2], v[3], v[4]};
+  }
+  ASSERT_FALSE(windows.empty());
+  for (const char* instancing : {"gpu", "none"}) {
+    SCOPED_TRACE(instancing);
+    const std::string glb = *dir + "/atlanta-" + instancing + ".glb", report = glb + ".json";
+    const auto r = run_command(cli("export -q --json --result " + shell_quote(result) + " --format glb --raster " + tif + " --default-height 6 --instancing " +
+                                   instancing + " -o " + shell_quote(glb)));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::ofstream(report) << r.out;
+    const auto e = nlohmann::json::parse(r.out)["export"];
+    EXPECT_EQ(e["texture"]["words"], e["words"]["exported"]);
+    EXPECT_LT(e["texture"]["max_fit_residual_m"].get<double>(), 0.01);
+    const auto v = run_command("/usr/bin/python3 -c \"import json,sys,jsonschema; jsonschema.validate(json.load(open(sys.argv[1])), json.load(open(sys.argv[2])))\" " +
+                               shell_quote(report) + " " + shell_quote(std::string(URBANDICT_SCHEMAS) + "/report.schema.json"));
+    EXPECT_EQ(v.exit_code, 0) << v.err;
+    const auto check = run_command("NODE_PATH=" + shell_quote(modules) + " node " + shell_quote(tools("check_glb.mjs")) + " " + shell_quote(glb));
+    ASSERT_EQ(check.exit_code, 0) << check.err;
+    const auto read = nlohmann::json::parse(check.out);
+    EXPECT_EQ(read["errors"], 0) << read["messages"];
+    EXPECT_EQ(read["warnings"], 0) << read["messages"];
+    EXPECT_EQ(read["instances"].size(), e["structures"]["exported"]);
+    EXPECT_EQ(read["roofsDown"], 0);
+    const auto& t = read["texture"];
+    EXPECT_EQ(t["images"], 1);
+    EXPECT_EQ(t["textures"], 1);
+    EXPECT_EQ(t["imageMimeTypes"], nlohmann::json::array({"image/png"}));
+    EXPECT_GT(t["texturedPrimitives"].get<int>(), 0);
+    EXPECT_EQ(t["withTexcoord"], t["texturedPrimitives"]);
+    EXPECT_GE(t["uvMin"].get<double>(), 0.0);
+    EXPECT_LE(t["uvMax"].get<double>(), 1.0);
+    const double width = e["texture"]["width"].get<double>(), height = e["texture"]["height"].get<double>();
+    EXPECT_EQ(t["uvBoxes"].size(), windows.size());
+    for (const auto& [word, box] : t["uvBoxes"].items()) {
+      SCOPED_TRACE("word " + word);
+      ASSERT_TRUE(windows.count(std::stoll(word)));
+      const auto& w = windows.at(std::stoll(word));
+      EXPECT_GE(box[0].get<double>() * width, w[0] - 1e-3);
+      EXPECT_GE(box[1].get<double>() * height, w[1] - 1e-3);
+      EXPECT_LE(box[2].get<double>() * width, w[0] + w[2] + 1e-3);
+      EXPECT_LE(box[3].get<double>() * height, w[1] + w[3] + 1e-3);
+    }
+  }
+  // Without the raster, no image: the file as before textures.
+  const std::string plain = *dir + "/atlanta-plain.glb";
+  export_json("--result " + shell_quote(result) + " --format glb --default-height 6 -o " + shell_quote(plain));
+  const auto check = run_command("NODE_PATH=" + shell_quote(modules) + " node " + shell_quote(tools("check_glb.mjs")) + " " + shell_quote(plain));
+  ASSERT_EQ(check.exit_code, 0) << check.err;
+  EXPECT_EQ(nlohmann::json::parse(check.out)["texture"]["images"], 0);
 }
 
 TEST_F(Export, ConvergenceIsAccountedForInTheGrid) {

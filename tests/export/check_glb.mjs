@@ -5,11 +5,18 @@
 // world positions of its mesh's ground vertices and the facing of its roof and floor
 // triangles as three.js renders them (front face flipped when the world matrix's determinant
 // is negative); and the file's extensionsUsed and counts of meshes and of nodes with a mesh.
+// A textured file (export --raster): its counts of images and textures, of primitives whose
+// material has a baseColorTexture and of those with TEXCOORD_0, the range of all UVs, and per
+// word the box (u0, v0, u1, v1) of its roofs' UVs. A textured word's roof primitive is not
+// another instance: its instances are listed from its walls' primitive.
 // Usage: node check_glb.mjs file.glb   (NODE_PATH: a node_modules with gltf-validator, three)
 import fs from 'node:fs';
 import { createRequire } from 'node:module';
 import path from 'node:path';
 
+// GLTFLoader reaches an embedded image through self.URL; Node has no image decoder, so the
+// texture itself loads as null (GLTFLoader logs it): the checks read the UVs, not the pixels.
+globalThis.self ??= globalThis;
 const require = createRequire(import.meta.url);
 const modules = process.env.NODE_PATH.split(':')[0];
 const validator = require(path.join(modules, 'gltf-validator'));
@@ -23,6 +30,8 @@ const gltf = await new Promise((resolve, reject) => new GLTFLoader().parse(buffe
 gltf.scene.updateMatrixWorld(true);
 
 const instances = [];
+const uvBoxes = {};
+let uvMin = Infinity, uvMax = -Infinity;
 let roofsUp = 0, roofsDown = 0, floorsDown = 0, floorsUp = 0;
 gltf.scene.traverse((object) => {
   if (!object.isMesh) return;
@@ -33,6 +42,16 @@ gltf.scene.traverse((object) => {
   const position = object.geometry.getAttribute('position');
   const index = object.geometry.getIndex();
   const height = extras.height_m;
+  const uv = object.geometry.getAttribute('uv');
+  if (uv) {
+    const box = uvBoxes[extras.word_id] || [Infinity, Infinity, -Infinity, -Infinity];
+    for (let v = 0; v < uv.count; ++v) {
+      const [s, t] = [uv.getX(v), uv.getY(v)];
+      box[0] = Math.min(box[0], s); box[1] = Math.min(box[1], t); box[2] = Math.max(box[2], s); box[3] = Math.max(box[3], t);
+      uvMin = Math.min(uvMin, s, t); uvMax = Math.max(uvMax, s, t);
+    }
+    uvBoxes[extras.word_id] = box;
+  }
   const instanceMatrix = new THREE.Matrix4();
   const world = new THREE.Matrix4();
   const p = new THREE.Vector3();
@@ -55,10 +74,23 @@ gltf.scene.traverse((object) => {
       if (Math.abs(y - height) < 1e-4) { if (up > 0) ++roofsUp; else ++roofsDown; }
       else if (Math.abs(y) < 1e-6) { if (up < 0) ++floorsDown; else ++floorsUp; }
     }
-    instances.push({ structure_id: ids[i], word_id: extras.word_id, instanced: object.isInstancedMesh === true, ground });
+    if (!uv) instances.push({ structure_id: ids[i], word_id: extras.word_id, instanced: object.isInstancedMesh === true, ground });
   }
 });
+const json = gltf.parser.json;
+const texturedPrimitives = [];
+for (const mesh of json.meshes)
+  for (const primitive of mesh.primitives)
+    if (json.materials[primitive.material]?.pbrMetallicRoughness?.baseColorTexture) texturedPrimitives.push(primitive);
+const texture = {
+  images: (json.images || []).length, textures: (json.textures || []).length,
+  imageMimeTypes: (json.images || []).map((i) => i.mimeType),
+  texturedPrimitives: texturedPrimitives.length,
+  withTexcoord: texturedPrimitives.filter((p) => p.attributes.TEXCOORD_0 !== undefined).length,
+  uvMin: Number.isFinite(uvMin) ? uvMin : null, uvMax: Number.isFinite(uvMax) ? uvMax : null, uvBoxes,
+};
 console.log(JSON.stringify({
+  texture,
   errors: report.issues.numErrors, warnings: report.issues.numWarnings,
   messages: report.issues.messages.filter((m) => m.severity <= 1),
   extras: gltf.parser.json.asset.extras, instances,
