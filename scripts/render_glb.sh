@@ -3,10 +3,11 @@
 # GLTFLoader draws EXT_mesh_gpu_instancing) in headless Chromium, for the docs' pictures.
 # Each word's mesh gets one colour, so the instances of a word show alike; a textured roof
 # (export --format glb --raster) keeps its texture, the word atlas, and only the walls are coloured.
-# Usage: scripts/render_glb.sh city.glb out.png [width height]
+# Usage: scripts/render_glb.sh city.glb out.png [width height [distance]]
+# (distance: the camera's distance as a multiple of the default, which frames most cities)
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
-glb="$(realpath "$1")"; png="$(realpath -m "$2")"; width="${3:-1200}"; height="${4:-800}"
+glb="$(realpath "$1")"; png="$(realpath -m "$2")"; width="${3:-1200}"; height="${4:-800}"; distance="${5:-1}"
 modules="$("$here/tests/export/npm_tools.sh")"
 site="$(mktemp -d)"; trap 'kill "$server" 2> /dev/null || true; rm -rf "$site"' EXIT
 ln -s "$modules" "$site/node_modules"
@@ -45,7 +46,7 @@ new GLTFLoader().load('city.glb', (gltf) => {
   ground.rotation.x = -Math.PI / 2; ground.position.set(centre.x, -0.05, centre.z);
   scene.add(ground);
   const camera = new THREE.PerspectiveCamera(35, innerWidth / innerHeight, 1, 1e5);
-  const reach = Math.max(size.x, size.z);
+  const reach = Math.max(size.x, size.z) * Number(new URLSearchParams(location.search).get('distance') || 1);
   camera.position.set(centre.x - 0.25 * reach, 0.55 * reach, centre.z + 0.7 * reach);
   camera.lookAt(centre);
   renderer.render(scene, camera);
@@ -58,5 +59,5 @@ port=$((20000 + RANDOM % 20000))
 server=$!
 sleep 1
 chromium --headless --no-sandbox --disable-gpu --use-gl=swiftshader --enable-unsafe-swiftshader --hide-scrollbars \
-  --window-size="$width,$height" --virtual-time-budget=20000 --screenshot="$png" "http://127.0.0.1:$port/index.html" > /dev/null 2>&1
+  --window-size="$width,$height" --virtual-time-budget=20000 --screenshot="$png" "http://127.0.0.1:$port/index.html?distance=$distance" > /dev/null 2>&1
 echo "$png"
