@@ -36,6 +36,7 @@ add_library(urbandict_engine STATIC
   geom/structures.cpp
   similarity/signature.cpp
   similarity/align.cpp
+  similarity/spectra.cpp
   similarity/batch.cpp
   similarity/image_signature.cpp
   similarity/neighbours.cpp
@@ -88,6 +89,10 @@ add_library(urbandict_engine STATIC
   run/build_progress.cpp
   run/similarity_run.cpp
   run/dictionary_run.cpp
+  run/dictionary_options.cpp
+  run/dictionary_instances.cpp
+  run/dictionary_rows.cpp
+  run/dictionary_metrics.cpp
   run/cut_run.cpp
   run/export_run.cpp
   run/report_run.cpp
@@ -114,3 +119,4 @@ target_link_libraries(urbandict_engine INTERFACE GDAL::GDAL)
 # multiply-adds (ISO C++ mode turns contraction off by default). Its target_clones pick AVX-512,
 # AVX2 or plain x86-64 at load time; results are the same run to run on one machine.
 set_source_files_properties(similarity/batch.cpp similarity/align.cpp PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=fast")
+set_source_files_properties(similarity/spectra.cpp PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=fast")  # split from align.cpp, built as it was

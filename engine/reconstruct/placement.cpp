@@ -183,6 +183,7 @@ namespace {
 // The farthest crossing of any of the shapes on each of the n rays from `origin` (as a
 // signature's building channel is made); zeros where there is none.
 void cast_rays(const std::vector<const geom::local_shape*>& shapes, geom::point origin, std::size_t n, std::vector<double>& out) {
+  // Safe per thread: refilled by farthest_crossings on every call, no state across calls.
   thread_local std::vector<double> one;
   out.assign(n, 0.0);
   for (const geom::local_shape* shape : shapes) {
@@ -248,6 +249,7 @@ double shape_error_of(const geom::structure& word, const similarity::prepared& p
   std::vector<geom::local_shape> placed{place(word.shape, at)};
   if (buildings)
     for (const auto& b : word.building_shapes) placed.push_back(place(b, at));
+  // Safe per thread: refilled on every call before they are read, no state across calls.
   thread_local std::vector<double> theirs;
   thread_local std::vector<float> parcel, building;
   // As boundary_signature keeps them: single-precision rays.

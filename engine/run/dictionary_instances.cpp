@@ -1,0 +1,111 @@
+// The reconstructed city: each word laid onto each of its structures, fitted and taken back
+// into the layer's CRS, and the instances' and their buildings' rows.
+#include <cmath>
+#include <string>
+
+#include "core/error.hpp"
+#include "core/parallel.hpp"
+#include "geom/thread_context.hpp"
+#include "run/detail/dictionary_stages.hpp"
+#include "run/rows.hpp"
+
+namespace urbandict::run::detail {
+namespace {
+
+// The planar centroid of a geometry in the layer's own coordinates (what a GIS shows).
+geom::point native_centroid(const geom::geos_context& geos, const GEOSGeometry* g) {
+  geom::point p{NAN, NAN};
+  const auto c = geom::own(geos, GEOSGetCentroid_r(geos.handle(), g));
+  if (c) {
+    GEOSGeomGetX_r(geos.handle(), c.get(), &p.x);
+    GEOSGeomGetY_r(geos.handle(), c.get(), &p.y);
+  }
+  return p;
+}
+
+std::size_t geometry_bytes(const geom::geos_context& geos, const GEOSGeometry* g) { return g == nullptr ? 0 : geom::to_wkb(geos, g).size(); }
+
+}  // namespace
+
+std::vector<instance_shapes> reconstruct_instances(const geom::assembly& built, const geom::metric_frame& frame, const dictionary_layer& layer,
+                                                   const dictionary::discovery& d, const progress& progress) {
+  const auto& structures = built.structures;
+  const auto& sigs = layer.sigs;
+  const std::size_t n = structures.size();
+  // Per instance, on every core (a GEOS and PROJ context per thread): the fit (GEOS overlays,
+  // the costly part), its geometry and its word's buildings taken back into the layer's CRS
+  // through PROJ.
+  std::vector<instance_shapes> shapes(n);
+  geom::thread_contexts pool(frame);
+  parallel_for_with(n, 0, progress, [&] { return pool.make(); }, [&](geom::thread_context* w, std::size_t s) {
+    const auto& inst = d.instances[s];
+    const std::size_t r = d.words[inst.word].representative;
+    const reconstruct::placement at{sigs[r].centroid, sigs[s].centroid, inst.alignment.rotation_deg, inst.alignment.mirrored};
+    const auto placed = reconstruct::place(structures[r].shape, at);
+    instance_shapes& out = shapes[s];
+    out.fit = reconstruct::measure_fit(w->geos, structures[s].shape, placed);
+    out.wkb = reconstruct::layer_wkb(w->geos, w->frame, placed, structures[s].origin_lonlat);
+    // An instance placed beyond where the layer's CRS is defined: the data's, not a bug.
+    if (out.wkb.empty()) throw error(status::input_invalid, "structure " + std::to_string(structures[s].id) + ": PROJ could not take its instance back into the layer's CRS");
+    out.bytes_before = geometry_bytes(w->geos, structures[s].geometry.get());
+    for (const auto& building : structures[r].building_shapes)
+      out.building_wkb.push_back(reconstruct::layer_wkb(w->geos, w->frame, reconstruct::place(building, at), structures[s].origin_lonlat));
+  }, 16);
+  return shapes;
+}
+
+instance_rows make_instance_rows(const geom::assembly& built, const geom::geos_context& geos, const dictionary::discovery& d,
+                                 std::vector<instance_shapes>& shapes, const progress& progress, double from, double to) {
+  const auto& structures = built.structures;
+  const std::size_t n = structures.size();
+  std::vector<geom::point> centroids(n);
+  for (std::size_t i = 0; i < n; ++i) centroids[i] = native_centroid(geos, structures[i].geometry.get());
+  instance_rows out;
+  out.instances.reserve(n);
+  instance_measures& m = out.measures;
+  m.errors.resize(n);
+  m.ious.resize(n);
+  m.hausdorff.resize(n);
+  io::row_builder instance_row("instances"), building_row("instance_buildings");
+  for (std::size_t s = 0; s < n; ++s) {
+    progress.check();
+    const auto& inst = d.instances[s];
+    const std::size_t r = d.words[inst.word].representative;
+    const auto& f = shapes[s].fit;
+    if (!f) ++m.failed_fits;
+    m.errors[s] = inst.alignment.distance;
+    m.ious[s] = f ? f->iou : NAN;
+    m.hausdorff[s] = f ? f->hausdorff_m : NAN;
+    m.bytes_before += shapes[s].bytes_before;
+    const auto& st = structures[s];
+    out.instances.push_back(instance_row.set("structure_id", st.id)
+                                .set("parcel_fid", st.source_fid)
+                                .set("parcel_fids", joined(st.parcel_fids))
+                                .set("word_id", static_cast<std::int64_t>(inst.word) + 1)
+                                .set("rotation_deg", inst.alignment.rotation_deg)
+                                .set("mirrored", static_cast<std::int64_t>(inst.alignment.mirrored ? 1 : 0))
+                                .set("dx", centroids[s].x - centroids[r].x)
+                                .set("dy", centroids[s].y - centroids[r].y)
+                                .set("error_m", m.errors[s])
+                                .set("parcel_error_m", inst.alignment.parcel_term)
+                                .set("building_error_m", inst.alignment.building_term)
+                                .set("iou", f ? io::field_value(f->iou) : io::field_value(std::monostate{}))
+                                .set("hausdorff_m", f ? io::field_value(f->hausdorff_m) : io::field_value(std::monostate{}))
+                                .set("cluster_id", static_cast<std::int64_t>(d.cluster_of[r]))
+                                .take(std::move(shapes[s].wkb)));
+    for (std::size_t b = 0; b < shapes[s].building_wkb.size(); ++b) {
+      auto& bw = shapes[s].building_wkb[b];
+      if (bw.empty()) continue;
+      out.buildings.push_back(building_row.set("structure_id", st.id)
+                                  .set("word_id", static_cast<std::int64_t>(inst.word) + 1)
+                                  .set("word_building_fid", structures[r].building_fids[b])
+                                  .set("height_m", optional_field(structures[r].height_m))
+                                  .take(std::move(bw)));
+    }
+    std::vector<std::vector<unsigned char>>().swap(shapes[s].building_wkb);
+    if (s % 512 == 0) progress.report(from + (to - from) * static_cast<double>(s) / static_cast<double>(n), "instances");
+  }
+  return out;
+}
+
+}  // namespace urbandict::run::detail

@@ -1,0 +1,137 @@
+// The rows of a result's layers other than the instances: the words at their real places, the
+// word sites and the order to survey them, the class tree and the queue's steps; and the
+// related tables that tie them together.
+#include <cmath>
+#include <string>
+
+#include "dictionary/acquisition.hpp"
+#include "run/detail/dictionary_stages.hpp"
+#include "run/rows.hpp"
+
+namespace urbandict::run::detail {
+namespace {
+
+const char* kind_name(dictionary::step_kind k) {
+  switch (k) {
+    case dictionary::step_kind::merge: return "merge";
+    case dictionary::step_kind::join: return "join";
+    case dictionary::step_kind::retire: return "retire";
+  }
+  return "merge";
+}
+
+}  // namespace
+
+std::vector<io::output_row> word_rows(const geom::assembly& built, const geom::geos_context& geos, const dictionary::discovery& d) {
+  const auto& structures = built.structures;
+  std::vector<io::output_row> rows;
+  io::row_builder word_row("dictionary");
+  for (std::size_t w = 0; w < d.words.size(); ++w) {
+    const auto& word = d.words[w];
+    const auto& st = structures[word.representative];
+    rows.push_back(word_row.set("word_id", static_cast<std::int64_t>(w) + 1)
+                       .set("structure_id", st.id)
+                       .set("source_fid", st.source_fid)
+                       .set("parcel_fids", joined(st.parcel_fids))
+                       .set("member_count", static_cast<std::int64_t>(word.members.size()))
+                       .set("max_error_m", word.max_error)
+                       .set("mean_error_m", word.mean_error)
+                       .set("area_m2", st.area_m2)
+                       .set("building_count", static_cast<std::int64_t>(st.building_fids.size()))
+                       .set("height_m", optional_field(st.height_m))
+                       .set("cluster_id", word.cluster)
+                       .take(geom::to_wkb(geos, st.geometry.get())));
+  }
+  return rows;
+}
+
+// Word sites: the clusters that hold words, as the convex hull of their structures.
+std::vector<io::output_row> cluster_rows(const geom::assembly& built, const geom::geos_context& geos, const dictionary::discovery& d) {
+  const auto& structures = built.structures;
+  std::vector<io::output_row> rows;
+  io::row_builder cluster_row("clusters");
+  for (const auto& site : d.sites) {
+    std::vector<GEOSGeometry*> parts;
+    for (const std::size_t s : site.structures) parts.push_back(GEOSGeom_clone_r(geos.handle(), structures[s].geometry.get()));
+    const auto collection = geom::own(geos, GEOSGeom_createCollection_r(geos.handle(), GEOS_GEOMETRYCOLLECTION, parts.data(), static_cast<unsigned>(parts.size())));
+    const auto hull = collection ? geom::own(geos, GEOSConvexHull_r(geos.handle(), collection.get())) : geom::geometry_ptr(nullptr, {geos.handle()});
+    std::string ids;
+    for (const std::size_t w : site.words) ids += (ids.empty() ? "" : ",") + std::to_string(w + 1);
+    rows.push_back(cluster_row.set("cluster_id", site.id)
+                       .set("word_count", static_cast<std::int64_t>(site.words.size()))
+                       .set("structure_count", static_cast<std::int64_t>(site.structures.size()))
+                       .set("structures_served", static_cast<std::int64_t>(site.served))
+                       .set("radius_m", site.radius_m)
+                       .set("word_ids", ids)
+                       .take(hull ? geom::to_wkb(geos, hull.get()) : std::vector<unsigned char>{}));
+  }
+  return rows;
+}
+
+// The word sites again, in the order to survey them; each with its site's hull.
+std::vector<io::output_row> acquisition_rows(const dictionary::discovery& d, std::size_t structures, const std::vector<io::output_row>& clusters) {
+  std::vector<io::output_row> rows;
+  io::row_builder acquisition_row("acquisition_sites");
+  for (const auto& a : dictionary::rank_acquisition_sites(d.sites, structures)) {
+    const auto& site = d.sites[a.site];
+    rows.push_back(acquisition_row.set("rank", a.rank)
+                       .set("cluster_id", site.id)
+                       .set("word_count", static_cast<std::int64_t>(site.words.size()))
+                       .set("structures_served", static_cast<std::int64_t>(site.served))
+                       .set("radius_m", site.radius_m)
+                       .set("served_per_m", std::isnan(a.served_per_m) ? io::field_value(std::monostate{}) : io::field_value(a.served_per_m))
+                       .set("cumulative_served", static_cast<std::int64_t>(a.cumulative_served))
+                       .set("cumulative_share", a.cumulative_share)
+                       .take(clusters[a.site].wkb));
+  }
+  return rows;
+}
+
+std::vector<io::output_row> class_tree_rows(const geom::assembly& built, const dictionary::discovery& d) {
+  const auto& structures = built.structures;
+  std::vector<io::output_row> rows;
+  rows.reserve(d.tree.size());
+  io::row_builder tree_row("class_tree");
+  for (const auto& t : d.tree)
+    rows.push_back(tree_row.set("node", t.node)
+                       .set("parent", t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(t.parent))
+                       .set("representative", structures[t.representative].id)
+                       .set("representative_fid", structures[t.representative].source_fid)
+                       .set("members", static_cast<std::int64_t>(t.members))
+                       .set("formed_at_error_m", t.formed_at_error)
+                       .set("step", t.step)
+                       .take());
+  return rows;
+}
+
+std::vector<io::output_row> step_rows(const dictionary::discovery& d, std::size_t n) {
+  std::vector<io::output_row> rows;
+  rows.reserve(d.steps.size());
+  io::row_builder step_row("steps");
+  for (const auto& s : d.steps)
+    rows.push_back(step_row.set("step", s.step)
+                       .set("kind", std::string(kind_name(s.kind)))
+                       .set("cost", s.cost)
+                       .set("queue_key", s.key)
+                       .set("words", s.words)
+                       .set("clusters", s.clusters)
+                       .set("word_sites", s.word_sites)
+                       .set("mean_site_radius_m", s.mean_site_radius_m)
+                       .set("instancing_benefit", s.words > 0 ? static_cast<double>(n) / static_cast<double>(s.words) : 0.0)
+                       .set("clustering_benefit", s.word_sites > 0 ? static_cast<double>(n) / static_cast<double>(s.word_sites) : 0.0)
+                       .take());
+  return rows;
+}
+
+void add_relations(const dictionary::discovery& d, io::output_dataset& output) {
+  std::vector<std::pair<std::int64_t, std::int64_t>> instance_word, word_site;
+  for (std::size_t s = 0; s < d.instances.size(); ++s) instance_word.emplace_back(static_cast<std::int64_t>(s) + 1, static_cast<std::int64_t>(d.instances[s].word) + 1);
+  std::vector<std::int64_t> site_fid(d.sites.empty() ? 1 : static_cast<std::size_t>(d.sites.back().id) + 1, 0);
+  for (std::size_t i = 0; i < d.sites.size(); ++i) site_fid[static_cast<std::size_t>(d.sites[i].id)] = static_cast<std::int64_t>(i) + 1;
+  for (std::size_t w = 0; w < d.words.size(); ++w)
+    word_site.emplace_back(static_cast<std::int64_t>(w) + 1, site_fid[static_cast<std::size_t>(d.words[w].cluster)]);
+  output.add_relation({"instances", "dictionary", "instance_word", std::move(instance_word)});
+  output.add_relation({"dictionary", "clusters", "word_site", std::move(word_site)});
+}
+
+}  // namespace urbandict::run::detail
