@@ -221,6 +221,9 @@ void print_summary(const json& report) {
                 e["crs"]["authority"].get<std::string>().c_str(), e["crs"]["reason"].get<std::string>().c_str());
     std::printf("%-11sskipped: %lld whose word has no buildings, %lld whose word has no height (give --default-height)\n", "",
                 e["structures"]["skipped_no_buildings"].get<long long>(), e["structures"]["skipped_no_height"].get<long long>());
+    if (e.contains("texture"))
+      std::printf("%-11sroofs textured from %s: %lld words' patches in one %lld x %lld texture\n", "", e["texture"]["raster"].get<std::string>().c_str(),
+                  e["texture"]["words"].get<long long>(), e["texture"]["width"].get<long long>(), e["texture"]["height"].get<long long>());
   }
   if (report.contains("export") && report["export"].contains("image")) {
     const json& i = report["export"]["image"];
