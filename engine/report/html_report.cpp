@@ -308,16 +308,12 @@ figure.rebuilt img { image-rendering: pixelated; margin-right: 4px; background: 
 
 }  // namespace
 
-std::string html(const content& c) {
-  const std::string unit = c.error_unit.empty() ? "" : " " + c.error_unit;
-  std::string out = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>urbandict report: " + markup_escaped(c.title) +
-                    "</title>\n<style>" + style_sheet + "</style>\n</head>\n<body>\n";
-  out += "<h1>Urban dictionary: " + markup_escaped(c.title) + "</h1>\n";
-  out += "<p class=\"lead\">" + std::to_string(c.words) + " words re-instantiate all " + std::to_string(c.structures) +
-         " structures, each within the error bound &#949; = " + figure(c.eps) + markup_escaped(unit) + ".</p>\n";
+namespace {
 
-  // The headline figures, each with what it means for someone who plans a city rather than
-  // reads the paper; then every metric of the run table.
+// The headline figures, each with what it means for someone who plans a city rather than
+// reads the paper; then every metric of the run table, and what was run on what.
+std::string summary_html(const content& c, const std::string& unit) {
+  std::string out;
   struct card {
     const char* key;
     const char* name;
@@ -357,9 +353,12 @@ std::string html(const content& c) {
   out += "</table>\n</section>\n<section>\n<h2>Run</h2>\n<table class=\"facts\">\n";
   for (const auto& [label, text] : c.facts) out += "<tr><th>" + markup_escaped(label) + "</th><td>" + markup_escaped(text) + "</td></tr>\n";
   out += "</table>\n</section>\n</div>\n";
+  return out;
+}
 
-  // Words against error: the queue's merges in order, each needing the largest error so far;
-  // the local search then retires words at the same error.
+// Words against error: the queue's merges in order, each needing the largest error so far;
+// the local search then retires words at the same error.
+chart words_chart(const content& c, const std::string& unit) {
   chart words{"words-vs-error", "Words against error", "error bound reached" + (unit.empty() ? std::string(" (relative)") : " (" + c.error_unit + ")"), "words", {}, c.eps, "\xCE\xB5 = " + figure(c.eps) + unit, std::nullopt};
   series staircase{"after each merge", "#2c7bb6", {{0, static_cast<double>(c.structures)}}, false};
   series retired{"after the local search", "#d7191c", {}, true};
@@ -383,9 +382,13 @@ std::string html(const content& c) {
   // A city of many alike structures drops from N to a few words: a log axis shows the end.
   words.log_y = c.words > 0 && static_cast<double>(c.structures) / static_cast<double>(c.words) > 20;
   if (words.log_y) words.y_label = "words (log)";
+  return words;
+}
 
-  // Benefit and cost of both kinds of step (the paper's Fig. 8, cited in the notes), each
-  // normalised by its largest value so they share one axis.
+// Benefit and cost of both kinds of step (the paper's Fig. 8, cited in the notes), each
+// normalised by its largest value so they share one axis, after words against error.
+std::string steps_html(const content& c, const std::string& unit) {
+  const chart words = words_chart(c, unit);
   auto normalised = [](std::vector<point> points) {
     double top = 0;
     for (const auto& p : points) top = std::max(top, p.y);
@@ -394,7 +397,7 @@ std::string html(const content& c) {
     return std::make_pair(points, top);
   };
   std::vector<point> instancing, clustering, threshold, site_radius, merge_costs, join_costs;
-  reached = 0;
+  double reached = 0;
   for (const auto& s : c.steps) {
     const auto x = static_cast<double>(s.step);
     instancing.push_back({x, s.instancing_benefit});
@@ -421,7 +424,7 @@ std::string html(const content& c) {
                 {"join: mean site radius (max " + figure(radius_top) + " m)", "#d7191c", radius_n, false},
                 {"each merge's error (max " + figure(merge_top) + unit + ")", "#74add1", merge_n, true},
                 {"each join's radius (max " + figure(join_top) + " m)", "#f4a582", join_n, true}};
-  out += "<h2>How the dictionary was found</h2>\n<p class=\"explain\">The dictionary is found step by step. A "
+  return "<h2>How the dictionary was found</h2>\n<p class=\"explain\">The dictionary is found step by step. A "
          "<em>merge</em> lets two groups of alike structures share one model, which raises the error "
          "a little; a <em>join</em> puts two neighbouring word sites together, which makes the places to "
          "survey fewer but larger. <em>Words against error</em> is the price of a smaller dictionary: "
@@ -431,11 +434,11 @@ std::string html(const content& c) {
          "the sites. Each curve is drawn against its own largest value, given in its legend.</p>\n"
          "<div class=\"charts\">\n" +
          svg_chart(words) + svg_chart(benefit) + svg_chart(cost) + "</div>\n";
+}
 
-  out += "<h2>Where the words stand</h2>\n<p>Word sites (the clusters that hold words, as hulls) and the words' parcels, north up, "
-         "in ground metres (an azimuthal equidistant projection about the words' centre). " +
-         std::to_string(c.sites.size()) + " sites, " + std::to_string(c.word_places.size()) + " words.</p>\n" + svg_map(c);
-
+// The words one by one, the most used first.
+std::string words_html(const content& c, const std::string& unit) {
+  std::string out;
   out += "<h2>The words</h2>\n<p>";
   out += c.thumbnails.size() < static_cast<std::size_t>(c.words)
              ? "The " + std::to_string(c.thumbnails.size()) + " most used of the " + std::to_string(c.words) + " words"
@@ -447,6 +450,27 @@ std::string html(const content& c) {
            "<br>error max " + figure(w.max_error) + markup_escaped(unit) + ", mean " + figure(w.mean_error) + markup_escaped(unit) + "<br>" + figure(w.area_m2) +
            " m&#178;</figcaption></figure>\n";
   out += "</div>\n";
+  return out;
+}
+
+}  // namespace
+
+std::string html(const content& c) {
+  const std::string unit = c.error_unit.empty() ? "" : " " + c.error_unit;
+  std::string out = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>urbandict report: " + markup_escaped(c.title) +
+                    "</title>\n<style>" + style_sheet + "</style>\n</head>\n<body>\n";
+  out += "<h1>Urban dictionary: " + markup_escaped(c.title) + "</h1>\n";
+  out += "<p class=\"lead\">" + std::to_string(c.words) + " words re-instantiate all " + std::to_string(c.structures) +
+         " structures, each within the error bound &#949; = " + figure(c.eps) + markup_escaped(unit) + ".</p>\n";
+
+  out += summary_html(c, unit);
+  out += steps_html(c, unit);
+
+  out += "<h2>Where the words stand</h2>\n<p>Word sites (the clusters that hold words, as hulls) and the words' parcels, north up, "
+         "in ground metres (an azimuthal equidistant projection about the words' centre). " +
+         std::to_string(c.sites.size()) + " sites, " + std::to_string(c.word_places.size()) + " words.</p>\n" + svg_map(c);
+
+  out += words_html(c, unit);
   if (c.image) out += image_html(*c.image);
   out += "<section class=\"notes\">\n<p>[1] The two step charts follow Fig. 8 of the paper this "
          "tool implements, &#8220;Urban Dictionaries: Modeling and Simplifying City Environments&#8221;, "
