@@ -3,10 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
-#include <sstream>
 #include <string>
 
-#include <cpl_vsi.h>
 #include <gdal_priv.h>
 #include <ogr_geometry.h>
 
@@ -32,31 +30,10 @@ std::vector<std::uint8_t> scaled_band(const word_atlas& atlas, const std::vector
 
 std::vector<std::uint8_t> atlas_png(const word_atlas& atlas) {
   const std::string failed = "cannot write the roofs' texture as PNG";
-  GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
-  GDALDriver* png = GetGDALDriverManager()->GetDriverByName("PNG");
-  if (!mem || !png || atlas.bands < 1) throw error(status::output, failed);
-  std::unique_ptr<GDALDataset> ds(mem->Create("", atlas.width, atlas.height, 3, GDT_Byte, nullptr));
-  if (!ds) throw error(status::output, failed);
-  for (int b = 0; b < 3; ++b) {
-    const int from = atlas.bands >= 3 ? b : 0;
-    auto bytes = scaled_band(atlas, atlas.pixels[static_cast<std::size_t>(from)]);
-    if (ds->GetRasterBand(b + 1)->RasterIO(GF_Write, 0, 0, atlas.width, atlas.height, bytes.data(), atlas.width, atlas.height, GDT_Byte, 0, 0, nullptr) != CE_None)
-      throw error(status::output, failed);
-  }
-  std::ostringstream name;
-  name << "/vsimem/urbandict-roof-texture-" << static_cast<const void*>(ds.get()) << ".png";
-  std::unique_ptr<GDALDataset> written(png->CreateCopy(name.str().c_str(), ds.get(), FALSE, nullptr, nullptr, nullptr));
-  if (!written) throw error(status::output, failed);
-  written.reset();
-  vsi_l_offset length = 0;
-  GByte* data = VSIGetMemFileBuffer(name.str().c_str(), &length, FALSE);
-  std::vector<std::uint8_t> out;
-  if (data) out.assign(data, data + length);
-  VSIUnlink(name.str().c_str());
-  const std::string sidecar = name.str() + ".aux.xml";
-  VSIUnlink(sidecar.c_str());
-  if (out.empty()) throw error(status::output, failed);
-  return out;
+  if (atlas.bands < 1) throw error(status::output, failed);
+  std::vector<std::vector<std::uint8_t>> rgb;
+  for (int b = 0; b < 3; ++b) rgb.push_back(scaled_band(atlas, atlas.pixels[static_cast<std::size_t>(atlas.bands >= 3 ? b : 0)]));
+  return png_bytes(atlas.width, atlas.height, rgb, status::output, failed);
 }
 
 roof_texture make_roof_texture(const city_model& model, const io::result_dataset& result, const io::raster_source& raster, const word_atlas& atlas) {

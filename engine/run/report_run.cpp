@@ -67,23 +67,10 @@ constexpr double difference_full_scale = 0.25;
 
 // An 8-bit image of 1 or 3 bands as a PNG data: URI (GDAL's PNG driver, in memory).
 std::string png_uri(int width, int height, const std::vector<std::vector<unsigned char>>& bands) {
-  static std::atomic<unsigned> next{0};
-  const std::string name = "/vsimem/urbandict-picture-" + std::to_string(next++) + ".png";
-  GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
-  std::unique_ptr<GDALDataset> ds(mem->Create("", width, height, static_cast<int>(bands.size()), GDT_Byte, nullptr));
-  for (std::size_t b = 0; b < bands.size(); ++b)
-    if (ds->GetRasterBand(static_cast<int>(b) + 1)->RasterIO(GF_Write, 0, 0, width, height, const_cast<unsigned char*>(bands[b].data()), width, height,
-                                                             GDT_Byte, 0, 0, nullptr) != CE_None)
-      throw error(status::internal, "cannot draw a picture of the rebuilt imagery");
-  GDALDataset* png = GetGDALDriverManager()->GetDriverByName("PNG")->CreateCopy(name.c_str(), ds.get(), FALSE, nullptr, nullptr, nullptr);
-  if (png == nullptr) throw error(status::internal, "cannot draw a picture of the rebuilt imagery");
-  GDALClose(png);
-  vsi_l_offset size = 0;
-  GByte* bytes = VSIGetMemFileBuffer(name.c_str(), &size, FALSE);
-  char* text = CPLBase64Encode(static_cast<int>(size), bytes);
+  const auto bytes = exporting::png_bytes(width, height, bands, status::internal, "cannot draw a picture of the rebuilt imagery");
+  char* text = CPLBase64Encode(static_cast<int>(bytes.size()), bytes.data());
   std::string uri = std::string("data:image/png;base64,") + text;
   CPLFree(text);
-  VSIUnlink(name.c_str());
   return uri;
 }
 
