@@ -59,6 +59,8 @@ add_library(urbandict_engine STATIC
   dictionary/detail/word_assignment.cpp
   dictionary/detail/word_cover.cpp
   dictionary/acquisition.cpp
+  dictionary/merge.cpp
+  partition/plan.cpp
   reconstruct/placement.cpp
   export/staged_output.cpp
   export/result_layers.cpp
@@ -77,6 +79,7 @@ add_library(urbandict_engine STATIC
   run/run.cpp
   run/steps.cpp
   run/results.cpp
+  run/partitioned_build.cpp
   run/algorithms/registry.cpp
   run/algorithms/inspect.cpp
   run/algorithms/build.cpp

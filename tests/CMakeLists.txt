@@ -60,7 +60,9 @@ add_executable(urbandict_integration_tests
   integration/dictionary/acquisition_sites_test.cpp
   integration/synthesize/synthesize_test.cpp
   integration/capi/capi_test.cpp
+  integration/partition/partitioned_build_test.cpp
   support/engine_support.cpp
+  support/ray_check.cpp
   support/test_support.cpp
   support/tiled_city.cpp)
 target_include_directories(urbandict_integration_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

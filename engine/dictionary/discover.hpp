@@ -130,6 +130,11 @@ struct discovery {
   std::vector<step_record> steps;
   std::vector<cluster_site> sites;     // the clusters that hold words, by id
   std::vector<std::int64_t> cluster_of;  // per structure, its cluster id (1..)
+  // The queue's words and the representatives of its families (the class tree cut at a tenth
+  // of eps), ascending: the candidate words of a large layer's cover, whatever this layer's
+  // size. A partitioned build's merge offers them (with the words) to the whole city.
+  std::vector<std::size_t> offered;
+  std::vector<cluster_site> offered_sites;  // the clusters of `offered` that hold no word, by id (no words, none served)
   statistics stats;
 };
 
@@ -158,7 +163,8 @@ std::optional<double> level_for_words(const std::vector<tree_node>& tree, const 
 // merges of the kept nodes only (never measured again: each takes its recorded representative
 // and cost) and the joins, which the queue takes independently of the words (a join's key and
 // legality are its radius), so they are grown again from `sites` and `adjacency` and come out
-// the same. Then each structure is laid onto its class's representative by one compare() and
+// the same (a partitioned build's steps hold its partitions' joins: the city's are grown, across
+// the partitions' borders, the ones past its recorded joins after the last merge). Then each structure is laid onto its class's representative by one compare() and
 // sampled_error() (what the instances need: rotation, mirror and error). No local search.
 // `tree` and `steps` as discover() wrote them (representatives as structure indices).
 // Throws std::invalid_argument if the tree or steps do not fit the structures.

@@ -11,7 +11,7 @@
 namespace urbandict::dictionary {
 
 std::vector<site> layer_sites(const geom::metric_frame& frame, const std::vector<geom::structure>& structures,
-                              const std::vector<similarity::signature>& signatures) {
+                              const std::vector<similarity::signature>& signatures, const geom::point* centre) {
   std::vector<site> out(structures.size());
   if (structures.empty()) return out;
   // The plane's centre: the mean of the centroids, the longitudes' as directions (a layer
@@ -22,8 +22,8 @@ std::vector<site> layer_sites(const geom::metric_frame& frame, const std::vector
     lon_mean.add(s.origin_lonlat.x);
     lat0 += s.origin_lonlat.y;
   }
-  const double lon0 = lon_mean.degrees();
-  lat0 /= static_cast<double>(structures.size());
+  const double lon0 = centre != nullptr ? centre->x : lon_mean.degrees();
+  lat0 = centre != nullptr ? centre->y : lat0 / static_cast<double>(structures.size());
   const GeographicLib::AzimuthalEquidistant aeqd(frame.geodesic());
   for (std::size_t i = 0; i < structures.size(); ++i) {
     double azimuth = 0, scale = 0;

@@ -25,8 +25,9 @@ struct adjacency_edge {
 
 // One site per structure (same order). Distances between sites are true to a few parts in 10^5
 // across a city (the plane is azimuthal-equidistant about its centre).
+// `centre` (longitude, latitude) is the plane's centre; null: the structures' mean centroid.
 std::vector<site> layer_sites(const geom::metric_frame& frame, const std::vector<geom::structure>& structures,
-                              const std::vector<similarity::signature>& signatures);
+                              const std::vector<similarity::signature>& signatures, const geom::point* centre = nullptr);
 
 // Pairs of structures at most gap_m apart, sorted by (a, b). Native distances are turned into
 // ground metres with each pair's mean scale (sqrt of ground area over native area), which is

@@ -90,9 +90,9 @@ std::vector<usable> accept_all(const geos_context& geos, const metric_frame& fra
   std::vector<usable> list;
   list.reserve(verdicts.size());
   for (auto& v : verdicts) {
-    if (v.rejected) out.rejected.push_back(std::move(*v.rejected));
+    if (v.rejected && options.owns(source, v.rejected->fid)) out.rejected.push_back(std::move(*v.rejected));
     if (!v.kept) continue;
-    if (v.repaired) ++repaired;
+    if (v.repaired && options.owns(source, v.kept->fid)) ++repaired;
     v.kept->geometry = adopt(geos, std::move(v.kept->geometry));
     list.push_back(std::move(*v.kept));
   }
@@ -102,7 +102,7 @@ std::vector<usable> accept_all(const geos_context& geos, const metric_frame& fra
 // A feature whose geometry is byte for byte that of an earlier one (a layer loaded twice, a
 // copy pasted back) would count twice as a structure: the first is kept, the others rejected.
 // Sorting (hash, position) pairs costs 16 bytes a feature, not a second copy of the geometries.
-void reject_duplicates(std::vector<usable>& list, const std::string& source, assembly& out) {
+void reject_duplicates(std::vector<usable>& list, const std::string& source, const assembly_options& options, assembly& out) {
   std::vector<std::pair<std::size_t, std::size_t>> keyed(list.size());
   for (std::size_t i = 0; i < list.size(); ++i) {
     const auto& wkb = list[i].source->wkb;
@@ -117,7 +117,8 @@ void reject_duplicates(std::vector<usable>& list, const std::string& source, ass
       const usable& copy = list[keyed[b].second];
       if (duplicate[keyed[b].second] || copy.source->wkb != kept.source->wkb) continue;
       duplicate[keyed[b].second] = true;
-      out.rejected.push_back(rejected_feature{source, copy.fid, "duplicate_geometry",
+      if (options.owns(source, copy.fid))
+        out.rejected.push_back(rejected_feature{source, copy.fid, "duplicate_geometry",
                                               "the same geometry as " + source + " feature " + std::to_string(kept.fid) + ", which is kept",
                                               copy.source->wkb});
     }
@@ -214,10 +215,13 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
   std::vector<usable> building_list, parcel_list;
   if (buildings != nullptr) {
     building_list = accept_all(geos, frame, *buildings, "buildings", options, out, out.buildings_repaired, progress);
-    reject_duplicates(building_list, "buildings", out);
+    reject_duplicates(building_list, "buildings", options, out);
     out.heights_with_value = out.heights_missing = 0;
-    for (const auto& b : building_list) (b.height_m ? out.heights_with_value : out.heights_missing) += 1;
-    out.buildings_accepted = static_cast<std::int64_t>(building_list.size());
+    for (const auto& b : building_list)
+      if (options.owns("buildings", b.fid)) {
+        (b.height_m ? out.heights_with_value : out.heights_missing) += 1;
+        ++out.buildings_accepted;
+      }
   }
   if (buildings != nullptr) progress.report(0.3, "repaired buildings");
 
@@ -233,8 +237,8 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
     }
   } else {
     parcel_list = accept_all(geos, frame, *parcels, "parcels", options, out, out.parcels_repaired, progress);
-    reject_duplicates(parcel_list, "parcels", out);
-    out.parcels_accepted = static_cast<std::int64_t>(parcel_list.size());
+    reject_duplicates(parcel_list, "parcels", options, out);
+    out.parcels_accepted = std::count_if(parcel_list.begin(), parcel_list.end(), [&](const usable& u) { return options.owns("parcels", u.fid); });
     progress.report(0.6, "repaired parcels");
 
     // Each building goes to the parcel holding most of its area; every parcel holding at
@@ -268,9 +272,11 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
       }
       GEOSPreparedGeom_destroy_r(h, prepared);
       if (!home[b]) {
-        out.rejected.push_back(rejected_feature{"buildings", building_list[b].fid, "building_on_no_parcel",
-                                                "the building overlaps no accepted parcel", building_list[b].source->wkb});
-        ++out.buildings_on_no_parcel;
+        if (options.owns("buildings", building_list[b].fid)) {
+          out.rejected.push_back(rejected_feature{"buildings", building_list[b].fid, "building_on_no_parcel",
+                                                  "the building overlaps no accepted parcel", building_list[b].source->wkb});
+          ++out.buildings_on_no_parcel;
+        }
         continue;
       }
       for (const auto& [p, share] : shares)
@@ -312,6 +318,21 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
       footings.push_back(std::move(f));
       progress.check();
     }
+  }
+
+  if (options.owned) {
+    // The margin's structures are its owners' to make.
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < out.structures.size(); ++i) {
+      if (!options.owns(out.structures[i].source, out.structures[i].source_fid)) continue;
+      if (i != kept) {
+        out.structures[kept] = std::move(out.structures[i]);
+        footings[kept] = std::move(footings[i]);
+      }
+      ++kept;
+    }
+    out.structures.resize(kept);
+    footings.resize(kept);
   }
 
   // Each structure's frame, measures and local shapes, on every core: the geodesic area and

@@ -3,6 +3,7 @@
 // parcels joined by a building that spans them (the paper's section 5), or, with no parcel
 // layer, one building. Features that cannot be used are returned with a reason, never dropped.
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -48,6 +49,11 @@ struct assembly_options {
   double min_area_m2 = 1.0;
   double building_share_min = 0.1;
   double height_per_unit = 1.0;    // metres per unit of the buildings' numeric field
+  // A partition of a partitioned build reads its features with a margin around them: given,
+  // only the features it owns are counted and rejected, and only the structures whose
+  // source_fid it owns are made (the others are the margin's, joined as usual).
+  std::function<bool(const std::string& source, std::int64_t fid)> owned;
+  bool owns(const std::string& source, std::int64_t fid) const { return !owned || owned(source, fid); }
 };
 
 struct assembly {

@@ -162,22 +162,30 @@ void output_dataset::discard() noexcept {
   for (const char* suffix : {"", "-journal", "-wal", "-shm"}) fs::remove(m_temporary + suffix, ec);
 }
 
-std::int64_t output_dataset::write_layer(const std::string& name, const std::vector<output_row>& rows) {
+std::int64_t output_dataset::write_layer(const std::string& name, const std::vector<output_row>& rows) { return write_rows(name, rows, false); }
+
+std::int64_t output_dataset::append_layer(const std::string& name, const std::vector<output_row>& rows) { return write_rows(name, rows, true); }
+
+std::int64_t output_dataset::write_rows(const std::string& name, const std::vector<output_row>& rows, bool append) {
   gdal_error_capture gdal_errors;
   const nlohmann::json& schema = layer_schema(name);
   const OGRwkbGeometryType type = geometry_type(schema["geometry"]);
   OGRSpatialReference srs;
   srs.importFromWkt(m_crs_wkt.c_str());
   srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
-  CPLStringList options;
-  if (m_driver == "GPKG") options.AddString(("DESCRIPTION=" + schema["description"].get<std::string>()).c_str());
-  OGRLayer* layer = m_ds->CreateLayer(name.c_str(), type == wkbNone ? nullptr : &srs, type, options.List());
-  if (layer == nullptr) throw error(status::output, "cannot create layer '" + name + "' in '" + m_target + "'" + gdal_says(gdal_errors));
   const auto& fields = schema["fields"];
-  for (const auto& f : fields) {
-    OGRFieldDefn defn(f["name"].get<std::string>().c_str(), field_type(f["type"]));
-    if (layer->CreateField(&defn) != OGRERR_NONE)
-      throw error(status::output, "cannot create field '" + f["name"].get<std::string>() + "' of layer '" + name + "'" + gdal_says(gdal_errors));
+  const bool created = std::find(m_layers.begin(), m_layers.end(), name) != m_layers.end();
+  OGRLayer* layer = append && created ? m_ds->GetLayerByName(name.c_str()) : nullptr;
+  if (layer == nullptr) {
+    CPLStringList options;
+    if (m_driver == "GPKG") options.AddString(("DESCRIPTION=" + schema["description"].get<std::string>()).c_str());
+    layer = m_ds->CreateLayer(name.c_str(), type == wkbNone ? nullptr : &srs, type, options.List());
+    if (layer == nullptr) throw error(status::output, "cannot create layer '" + name + "' in '" + m_target + "'" + gdal_says(gdal_errors));
+    for (const auto& f : fields) {
+      OGRFieldDefn defn(f["name"].get<std::string>().c_str(), field_type(f["type"]));
+      if (layer->CreateField(&defn) != OGRERR_NONE)
+        throw error(status::output, "cannot create field '" + f["name"].get<std::string>() + "' of layer '" + name + "'" + gdal_says(gdal_errors));
+    }
   }
   if (m_ds->StartTransaction() != OGRERR_NONE) throw error(status::output, "cannot write '" + m_target + "'" + gdal_says(gdal_errors));
   std::int64_t written = 0;
@@ -218,7 +226,7 @@ std::int64_t output_dataset::write_layer(const std::string& name, const std::vec
   }
   if (m_ds->CommitTransaction() != OGRERR_NONE)
     throw error(status::output, "cannot write layer '" + name + "' to '" + m_target + "'" + gdal_says(gdal_errors));
-  m_layers.push_back(name);
+  if (!created) m_layers.push_back(name);
   return written;
 }
 

@@ -62,6 +62,9 @@ public:
   // A row without exactly one value per declared field, or with a WKB that does not parse, is
   // a bug of its builder: urbandict::error(status::internal), nothing written short.
   std::int64_t write_layer(const std::string& name, const std::vector<output_row>& rows);
+  // The same, but the first call creates the layer and each later one adds its rows after
+  // those written before (a partitioned build writes each partition's as it is made).
+  std::int64_t append_layer(const std::string& name, const std::vector<output_row>& rows);
   // A GeoPackage related-tables relation (a mapping table of base fid -> related fid), written
   // by commit() with SQLite directly (GDAL 3.6 cannot write them). Ignored by other formats.
   struct relation {
@@ -81,6 +84,7 @@ public:
   const std::string& target() const noexcept { return m_target; }
 
 private:
+  std::int64_t write_rows(const std::string& name, const std::vector<output_row>& rows, bool append);
   void discard() noexcept;
   std::string m_target;
   std::string m_temporary;

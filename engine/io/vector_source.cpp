@@ -150,6 +150,19 @@ int numeric_field_index(OGRLayer& layer, const std::string& what, const std::str
 
 }  // namespace
 
+std::optional<std::int64_t> count_features(const std::string& role, const request::vector_source& source) {
+  gdal_error_capture gdal_errors;
+  std::unique_ptr<GDALDataset, dataset_closer> ds(GDALDataset::Open(source.path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY, nullptr, nullptr, nullptr));
+  if (!ds) return std::nullopt;
+  try {
+    OGRLayer* layer = choose_layer(*ds, role, source.path, source.layer);
+    if (!layer->TestCapability(OLCFastFeatureCount)) return std::nullopt;
+    return layer->GetFeatureCount(FALSE);
+  } catch (const error&) {
+    return std::nullopt;
+  }
+}
+
 vector_layer read_vector_layer(const std::string& role, const request::vector_source& source,
                                const read_options& options, const progress& progress) {
   gdal_error_capture gdal_errors;
@@ -220,11 +233,22 @@ vector_layer read_vector_layer(const std::string& role, const request::vector_so
   }
 
   const int field = options.numeric_field.empty() ? -1 : numeric_field_index(*layer, what, options.numeric_field);
+  if (options.only_within) {
+    const window& w = *options.only_within;
+    double min_x = w.min_x, min_y = w.min_y, max_x = w.max_x, max_y = w.max_y;
+    if (to_target) {
+      // The rectangle in the target CRS, back into the layer's, densified along its edges.
+      std::unique_ptr<OGRCoordinateTransformation> back(to_target->GetInverse());
+      if (!back || !back->TransformBounds(w.min_x, w.min_y, w.max_x, w.max_y, &min_x, &min_y, &max_x, &max_y, 21))
+        throw error(status::input_invalid, what + ": a partition's window cannot be taken into its CRS " + in_quotes(out.crs.name) + gdal_says(gdal_errors));
+    }
+    layer->SetSpatialFilterRect(min_x, min_y, max_x, max_y);
+  }
   const GIntBig expected = layer->GetFeatureCount(FALSE);
   layer->ResetReading();
   gdal_errors.clear();
   std::int64_t read = 0;
-  for (std::unique_ptr<OGRFeature> feature(layer->GetNextFeature()); feature; feature.reset(layer->GetNextFeature())) {
+  auto take = [&](const std::unique_ptr<OGRFeature>& feature) {
     vector_feature f;
     f.fid = feature->GetFID();
     if (field >= 0 && feature->IsFieldSetAndNotNull(field)) f.value = feature->GetFieldAsDouble(field);
@@ -237,20 +261,29 @@ vector_layer read_vector_layer(const std::string& role, const request::vector_so
       linear->flattenTo2D();
       if (to_target && linear->transform(to_target.get()) != OGRERR_NONE) {
         f.problem = "cannot transform it to " + options.target->name + gdal_says(gdal_errors);
+        if (options.each) options.each(f.fid, nullptr);
+      } else if (options.each) {
+        options.each(f.fid, linear.get());
       } else {
         f.wkb.resize(linear->WkbSize());
         linear->exportToWkb(wkbNDR, f.wkb.data(), wkbVariantIso);
       }
+    } else if (options.each) {
+      options.each(f.fid, nullptr);
     }
-    out.features.push_back(std::move(f));
+    if (!options.each) out.features.push_back(std::move(f));
     if (++read % 4096 == 0) progress.report(expected > 0 ? static_cast<double>(read) / static_cast<double>(expected) : 0.5, "reading " + role);
-  }
+  };
+  for (std::unique_ptr<OGRFeature> feature(layer->GetNextFeature()); feature; feature.reset(layer->GetNextFeature())) take(feature);
+  for (const std::int64_t fid : options.also_fids)
+    if (std::unique_ptr<OGRFeature> feature(layer->GetFeature(fid)); feature) take(feature);
   // A failure while reading means features were lost: stop rather than drop them silently.
   if (!gdal_errors.last_error().empty())
     throw error(status::input_invalid, what + " cannot be read completely (after " + std::to_string(read) + " features)" + gdal_says(gdal_errors));
 
   char** files = ds->GetFileList();
-  for (char** f = files; f != nullptr && *f != nullptr; ++f) out.files.push_back(fingerprint_file(*f));
+  for (char** f = files; f != nullptr && *f != nullptr; ++f)
+    if (options.fingerprint) out.files.push_back(fingerprint_file(*f));
   // OGR reads a Shapefile without its .dbf as geometries with no fields: usable as shapes,
   // but worth a warning, since a lost .dbf is usually a copying mistake, not the intent.
   if (out.driver == "ESRI Shapefile" && EQUAL(CPLGetExtension(source.path.c_str()), "shp")) {

@@ -28,7 +28,7 @@ std::size_t geometry_bytes(const geom::geos_context& geos, const GEOSGeometry* g
 }  // namespace
 
 std::vector<instance_shapes> reconstruct_instances(const geom::assembly& built, const geom::metric_frame& frame, const dictionary_layer& layer,
-                                                   const dictionary::discovery& d, const progress& progress) {
+                                                   const dictionary::discovery& d, const progress& progress, std::size_t first) {
   const auto& structures = built.structures;
   const auto& sigs = layer.sigs;
   const std::size_t n = structures.size();
@@ -37,7 +37,8 @@ std::vector<instance_shapes> reconstruct_instances(const geom::assembly& built, 
   // through PROJ.
   std::vector<instance_shapes> shapes(n);
   geom::thread_contexts pool(frame);
-  parallel_for_with(n, 0, progress, [&] { return pool.make(); }, [&](geom::thread_context* w, std::size_t s) {
+  parallel_for_with(n - first, 0, progress, [&] { return pool.make(); }, [&](geom::thread_context* w, std::size_t i) {
+    const std::size_t s = first + i;
     const auto& inst = d.instances[s];
     const std::size_t r = d.words[inst.word].representative;
     const reconstruct::placement at{sigs[r].centroid, sigs[s].centroid, inst.alignment.rotation_deg, inst.alignment.mirrored};
@@ -55,27 +56,28 @@ std::vector<instance_shapes> reconstruct_instances(const geom::assembly& built, 
 }
 
 instance_rows make_instance_rows(const geom::assembly& built, const geom::geos_context& geos, const dictionary::discovery& d,
-                                 std::vector<instance_shapes>& shapes, const progress& progress, double from, double to) {
+                                 std::vector<instance_shapes>& shapes, const progress& progress, double from, double to, std::size_t first) {
   const auto& structures = built.structures;
   const std::size_t n = structures.size();
   std::vector<geom::point> centroids(n);
   for (std::size_t i = 0; i < n; ++i) centroids[i] = native_centroid(geos, structures[i].geometry.get());
   instance_rows out;
-  out.instances.reserve(n);
+  out.instances.reserve(n - first);
   instance_measures& m = out.measures;
-  m.errors.resize(n);
-  m.ious.resize(n);
-  m.hausdorff.resize(n);
+  m.errors.resize(n - first);
+  m.ious.resize(n - first);
+  m.hausdorff.resize(n - first);
   io::row_builder instance_row("instances"), building_row("instance_buildings");
-  for (std::size_t s = 0; s < n; ++s) {
+  for (std::size_t s = first; s < n; ++s) {
     progress.check();
     const auto& inst = d.instances[s];
     const std::size_t r = d.words[inst.word].representative;
     const auto& f = shapes[s].fit;
     if (!f) ++m.failed_fits;
-    m.errors[s] = inst.alignment.distance;
-    m.ious[s] = f ? f->iou : NAN;
-    m.hausdorff[s] = f ? f->hausdorff_m : NAN;
+    const std::size_t k = s - first;
+    m.errors[k] = inst.alignment.distance;
+    m.ious[k] = f ? f->iou : NAN;
+    m.hausdorff[k] = f ? f->hausdorff_m : NAN;
     m.bytes_before += shapes[s].bytes_before;
     const auto& st = structures[s];
     out.instances.push_back(instance_row.set("structure_id", st.id)
@@ -86,7 +88,7 @@ instance_rows make_instance_rows(const geom::assembly& built, const geom::geos_c
                                 .set("mirrored", static_cast<std::int64_t>(inst.alignment.mirrored ? 1 : 0))
                                 .set("dx", centroids[s].x - centroids[r].x)
                                 .set("dy", centroids[s].y - centroids[r].y)
-                                .set("error_m", m.errors[s])
+                                .set("error_m", m.errors[k])
                                 .set("parcel_error_m", inst.alignment.parcel_term)
                                 .set("building_error_m", inst.alignment.building_term)
                                 .set("iou", f ? io::field_value(f->iou) : io::field_value(std::monostate{}))

@@ -22,6 +22,29 @@ const char* kind_name(dictionary::step_kind k) {
 
 }  // namespace
 
+std::vector<io::output_row> structure_rows(const geom::geos_context& geos, const std::vector<geom::structure>& structures, std::size_t first) {
+  std::vector<io::output_row> rows;
+  rows.reserve(structures.size() - first);
+  io::row_builder row("structures");
+  for (std::size_t i = first; i < structures.size(); ++i) {
+    const geom::structure& s = structures[i];
+    rows.push_back(row.set("structure_id", s.id)
+                       .set("source", s.source)
+                       .set("source_fid", s.source_fid)
+                       .set("parcel_fids", joined(s.parcel_fids))
+                       .set("building_fids", joined(s.building_fids))
+                       .set("building_count", static_cast<std::int64_t>(s.building_fids.size()))
+                       .set("area_m2", s.area_m2)
+                       .set("perimeter_m", s.perimeter_m)
+                       .set("building_area_m2", s.building_area_m2)
+                       .set("height_m", optional_field(s.height_m))
+                       .set("max_height_m", optional_field(s.max_height_m))
+                       .set("scale_factor", optional_field(s.scale_factor))
+                       .take(geom::to_wkb(geos, s.geometry.get())));
+  }
+  return rows;
+}
+
 std::vector<io::output_row> word_rows(const geom::assembly& built, const geom::geos_context& geos, const dictionary::discovery& d) {
   const auto& structures = built.structures;
   std::vector<io::output_row> rows;

@@ -32,7 +32,7 @@ void record_discovery_timing(const dictionary::statistics& stats, json& timing) 
 }  // namespace
 
 dictionary_layer::dictionary_layer(const algorithms::build_params& p, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
-                                   const similarity::image_sampler* images, const progress& progress)
+                                   const similarity::image_sampler* images, const progress& progress, layer_scope within)
     : spectra(built.structures.size(), p.angles * p.oversample) {
   const auto& structures = built.structures;
   const std::size_t n = structures.size();
@@ -61,8 +61,10 @@ dictionary_layer::dictionary_layer(const algorithms::build_params& p, const geom
     for (std::size_t i = 0; i < n; ++i) all[i].image = &patches[i];
   }
   timing["signatures_s"] = clock.lap();
-  sites = dictionary::layer_sites(frame, structures, sigs);
-  adjacency = dictionary::adjacency(geos, structures, p.adjacency_gap_m);
+  if (!within.placement_only) {
+    sites = dictionary::layer_sites(frame, structures, sigs, within.sites_centre);
+    adjacency = dictionary::adjacency(geos, structures, p.adjacency_gap_m);
+  }
   timing["adjacency_s"] = clock.lap();
   layer_turn = geom::layer_axis_turns(frame, structures, progress);
   timing["layer_turns_s"] = clock.lap();

@@ -24,9 +24,16 @@ namespace urbandict::run {
 // What a build's dictionary needs of the layer whatever its eps: each structure's signature
 // and spectra (and image patch), its site, the adjacency and the turn of its local frame to the
 // layer's axes. Made once, and shared by every eps of a build given several.
+// What a partitioned build's layers differ in: the plane of the sites is the whole city's,
+// and where words are only laid onto structures (its merge), no sites or adjacency are made.
+struct layer_scope {
+  const geom::point* sites_centre = nullptr;  // null: the structures' own mean centroid
+  bool placement_only = false;
+};
+
 struct dictionary_layer {
   dictionary_layer(const algorithms::build_params& parameters, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
-                   const similarity::image_sampler* images, const progress& progress);
+                   const similarity::image_sampler* images, const progress& progress, layer_scope within = {});
   dictionary_layer(const dictionary_layer&) = delete;  // `all` points into `spectra` and `patches`
   dictionary_layer& operator=(const dictionary_layer&) = delete;
 

@@ -26,10 +26,10 @@ std::string with_eps(const std::string& path, double eps) {
   return path.substr(0, dot) + tag + path.substr(dot);
 }
 
-std::vector<io::output_row> rejected_rows(const geom::assembly& built) {
+std::vector<io::output_row> rejected_rows(const std::vector<geom::rejected_feature>& rejected) {
   std::vector<io::output_row> rows;
   io::row_builder row("rejected");
-  for (const auto& r : built.rejected)
+  for (const auto& r : rejected)
     rows.push_back(row.set("source", r.source)
                        .set("source_fid", r.fid)
                        .set("reason", r.reason)
@@ -123,11 +123,15 @@ std::vector<eps_result> eps_results(const json& recorded, const std::string& out
 }
 
 std::string write_results(context& c, assembled_inputs& a, result_writer& writer, const progress& progress) {
+  return write_results(c, result_inputs{a.report, a.frame_layer->crs.wkt, a.built.rejected}, writer, progress);
+}
+
+std::string write_results(context& c, const result_inputs& in, result_writer& writer, const progress& progress) {
   const request::run_request& asked = c.asked();
   const request::run_request& request = c.request();
   const std::vector<eps_result>& results = c.prepared.results;
   io::input_files& inputs = c.prepared.inputs;
-  json& report = a.report;
+  json& report = in.report;
   // The files each source was read from, as its reader listed them (the same as the check
   // before the work found, unless a file appeared meanwhile).
   for (const char* role : input_roles)
@@ -143,11 +147,11 @@ std::string write_results(context& c, assembled_inputs& a, result_writer& writer
     const auto [from, to] = writer.span(k, results.size());
     json one = shared_report;
     one["parameters"] = results.size() > 1 ? r.parameters : asked.parameters;
-    outputs.push_back(std::make_unique<io::output_dataset>(r.output, request.overwrite, inputs, a.frame_layer->crs.wkt));
+    outputs.push_back(std::make_unique<io::output_dataset>(r.output, request.overwrite, inputs, in.crs_wkt));
     io::output_dataset& output = *outputs.back();
     json layers = json::array();
     writer.write(k, r, one, output, layers, progress.sub(from, to));
-    layers.push_back({{"name", "rejected"}, {"features", output.write_layer("rejected", rejected_rows(a.built))}});
+    layers.push_back({{"name", "rejected"}, {"features", output.write_layer("rejected", rejected_rows(in.rejected))}});
     layers.push_back({{"name", "run"}, {"features", 0}});
     one["output"] = {{"path", r.output}, {"driver", output.driver()}, {"layers", layers}};
     one["output"]["relations"] = relations_json(layers);

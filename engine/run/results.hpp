@@ -45,4 +45,14 @@ public:
 // and returns the report's text.
 std::string write_results(context& c, assembled_inputs& a, result_writer& writer, const progress& progress);
 
+// What write_results takes of the inputs: the report so far (its inputs, structures and
+// rejected sections), the layers' CRS, and the rejected features (read once the results are
+// written: a partitioned build finds them as it goes).
+struct result_inputs {
+  nlohmann::json& report;
+  const std::string& crs_wkt;
+  const std::vector<geom::rejected_feature>& rejected;
+};
+std::string write_results(context& c, const result_inputs& in, result_writer& writer, const progress& progress);
+
 }  // namespace urbandict::run

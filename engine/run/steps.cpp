@@ -30,24 +30,6 @@ json crs_json(const io::crs_description& c) {
 
 json optional_json(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 
-json stats_json(std::vector<double> values) {
-  if (values.empty()) return json::object();
-  std::sort(values.begin(), values.end());
-  double total = 0;
-  for (double v : values) total += v;
-  const std::size_t n = values.size();
-  const double median = n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
-  return {{"min", values.front()}, {"median", median}, {"mean", total / static_cast<double>(n)}, {"max", values.back()}, {"total", total}};
-}
-
-json vector_input_json(const io::vector_layer& layer, std::int64_t accepted, std::int64_t repaired,
-                       const std::vector<geom::rejected_feature>& rejected) {
-  const auto count = std::count_if(rejected.begin(), rejected.end(), [&](const geom::rejected_feature& r) { return r.source == layer.role; });
-  return {{"path", layer.path}, {"layer", layer.layer}, {"driver", layer.driver}, {"geometry_type", layer.geometry_type},
-          {"crs", crs_json(layer.crs)}, {"features", layer.features.size()}, {"accepted", accepted}, {"rejected", count},
-          {"repaired", repaired}, {"files", files_json(layer.files)}};
-}
-
 // Raster facts and how many structures it covers (centroid on a valid pixel).
 json raster_json(const io::raster_source& raster, const geom::metric_frame& frame, const geom::assembly& built, json& warnings) {
   const io::raster_info& info = raster.info();
@@ -108,6 +90,24 @@ void after_reading(const io::vector_layer& layer, json& warnings) {
 }
 
 }  // namespace
+
+json stats_json(std::vector<double> values) {
+  if (values.empty()) return json::object();
+  std::sort(values.begin(), values.end());
+  double total = 0;
+  for (double v : values) total += v;
+  const std::size_t n = values.size();
+  const double median = n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+  return {{"min", values.front()}, {"median", median}, {"mean", total / static_cast<double>(n)}, {"max", values.back()}, {"total", total}};
+}
+
+json vector_input_json(const io::vector_layer& layer, std::int64_t accepted, std::int64_t repaired,
+                       const std::vector<geom::rejected_feature>& rejected) {
+  const auto count = std::count_if(rejected.begin(), rejected.end(), [&](const geom::rejected_feature& r) { return r.source == layer.role; });
+  return {{"path", layer.path}, {"layer", layer.layer}, {"driver", layer.driver}, {"geometry_type", layer.geometry_type},
+          {"crs", crs_json(layer.crs)}, {"features", layer.features.size()}, {"accepted", accepted}, {"rejected", count},
+          {"repaired", repaired}, {"files", files_json(layer.files)}};
+}
 
 json files_json(const std::vector<io::file_fingerprint>& files) {
   json list = json::array();
@@ -220,22 +220,31 @@ void assembled_inputs::describe_inputs(context& c, const progress& progress) {
     if (layer != nullptr) std::vector<io::vector_feature>().swap(layer->features);
 }
 
-void assembled_inputs::describe_structures() {
-  std::vector<double> areas;
-  std::int64_t joined_count = 0, with_buildings = 0;
-  for (const auto& s : built.structures) {
-    areas.push_back(s.area_m2);
-    joined_count += s.parcel_fids.size() > 1 ? 1 : 0;
-    with_buildings += s.building_fids.empty() ? 0 : 1;
-  }
-  report["structures"] = {{"count", built.structures.size()}, {"joined", joined_count}, {"with_buildings", with_buildings}, {"area_m2", stats_json(areas)}};
+void structure_tally::add(const geom::structure& s) {
+  areas.push_back(s.area_m2);
+  joined += s.parcel_fids.size() > 1 ? 1 : 0;
+  with_buildings += s.building_fids.empty() ? 0 : 1;
+}
+
+json structure_tally::section() const {
+  return {{"count", areas.size()}, {"joined", joined}, {"with_buildings", with_buildings}, {"area_m2", stats_json(areas)}};
+}
+
+json rejected_json(const std::vector<geom::rejected_feature>& rejected) {
   json by_reason = json::object();
   json examples = json::array();
-  for (const auto& r : built.rejected) {
+  for (const auto& r : rejected) {
     by_reason[r.reason] = by_reason.value(r.reason, 0) + 1;
     if (examples.size() < 20) examples.push_back({{"source", r.source}, {"fid", r.fid}, {"reason", r.reason}, {"detail", r.detail}});
   }
-  report["rejected"] = {{"count", built.rejected.size()}, {"by_reason", by_reason}, {"examples", examples}};
+  return {{"count", rejected.size()}, {"by_reason", by_reason}, {"examples", examples}};
+}
+
+void assembled_inputs::describe_structures() {
+  structure_tally tally;
+  for (const auto& s : built.structures) tally.add(s);
+  report["structures"] = tally.section();
+  report["rejected"] = rejected_json(built.rejected);
 }
 
 }  // namespace urbandict::run

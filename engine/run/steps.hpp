@@ -30,6 +30,25 @@ std::array<std::string, 4> input_paths(const request::inputs& in);
 // The report's list of the files an input is made of.
 nlohmann::json files_json(const std::vector<io::file_fingerprint>& files);
 
+// Minimum, median, mean, maximum and total of some values ({} for none).
+nlohmann::json stats_json(std::vector<double> values);
+
+// The report's section of one vector input: the layer, its CRS and files, and its features'
+// fate (`rejected` may hold the other layer's too).
+nlohmann::json vector_input_json(const io::vector_layer& layer, std::int64_t accepted, std::int64_t repaired,
+                                 const std::vector<geom::rejected_feature>& rejected);
+
+// The report's structures section, one structure at a time.
+struct structure_tally {
+  std::vector<double> areas;
+  std::int64_t joined = 0, with_buildings = 0;
+  void add(const geom::structure& s);
+  nlohmann::json section() const;
+};
+
+// The report's rejected section: the count, per reason, and the first 20.
+nlohmann::json rejected_json(const std::vector<geom::rejected_feature>& rejected);
+
 // The libraries' versions, as every report records them.
 nlohmann::json versions_json();
 

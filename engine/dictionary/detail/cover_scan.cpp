@@ -11,22 +11,6 @@
 namespace urbandict::dictionary::detail {
 namespace {
 
-// On a large layer, the candidates a structure is compared with in the words' cover: those of
-// least lower bound within reach, at most this many. A diverse city built of distorted copies
-// of a few hundred shapes has ever more of them within reach as it grows (168 a structure on
-// average at 10 000 plots; 216 at 100 000 under this limit), and each is a comparison and
-// 16 bytes of the cover. 128 took a quarter less time at 100 000 plots (distort 0.15, eps
-// 1 m: 69 s against 93.5 s) for 1.8 % more words (5 002 against 4 914), and at 10 000 plots
-// and 2 m 570 words against 558, 4.8 % above the exact minimum's bound instead of 2.6 %.
-constexpr std::size_t crowd_limit = 256;
-
-// On a large layer, the shapes measure the pairs in the band past eps only for a structure with
-// fewer cover entries than this: 325 000 measurements of the band on the diverse 10 000-plot
-// city (distort 0.15, eps 1 m) gave 861 pairs, and one choice more for a structure that has
-// many changes little. With 16 the diverse 10 000-plot cities (distort 0.05 and 0.15, eps 0.5,
-// 1 and 2 m) took between 2 words fewer and 2 more than with every pair measured, in half the
-// scan's time.
-constexpr std::size_t band_hungry = 16;
 
 }  // namespace
 
@@ -67,6 +51,10 @@ void word_cover::choose_candidates() {
     std::sort(m_candidate_rep.begin(), m_candidate_rep.end());
     m_candidate_rep.erase(std::unique(m_candidate_rep.begin(), m_candidate_rep.end()), m_candidate_rep.end());
   }
+  m_out.offered.assign(m_queue_rep.begin(), m_queue_rep.end());
+  m_out.offered.insert(m_out.offered.end(), m_families.representatives.begin(), m_families.representatives.end());
+  std::sort(m_out.offered.begin(), m_out.offered.end());
+  m_out.offered.erase(std::unique(m_out.offered.begin(), m_out.offered.end()), m_out.offered.end());
   m_candidate_of.assign(n, none);
   for (std::uint32_t c = 0; c < m_candidate_rep.size(); ++c) m_candidate_of[m_candidate_rep[c]] = c;
   m_candidates = m_candidate_rep.size();

@@ -79,8 +79,12 @@ discovery queue_run::replay(const std::vector<adjacency_edge>& adjacency, const 
   std::size_t done = 0;
   for (const step_record& s : steps) {
     if (++done % check_every == 0) m_p.report(0.8 * static_cast<double>(done) / static_cast<double>(steps.size()), "cutting the class tree");
+    // The joins are a function of the sites and the adjacency alone, never of the merges: a
+    // recorded join takes the next join these structures make, if any is left. A partitioned
+    // build's steps hold each partition's joins, not the city's, so its cut grows the city's
+    // clusters, across the partitions' borders, and takes what is left after the last merge.
     if (s.kind == step_kind::join) {
-      if (!replay_next_join(out)) throw std::invalid_argument("the joins of the build's steps do not come out of these structures");
+      replay_next_join(out);
       continue;
     }
     if (s.kind != step_kind::merge) continue;
@@ -101,7 +105,8 @@ discovery queue_run::replay(const std::vector<adjacency_edge>& adjacency, const 
     execute_merge(out, a, b, std::move(merged), s.key);
     slot_of_node[static_cast<std::size_t>(t.node)] = a;
   }
-  if (replay_next_join(out)) throw std::invalid_argument("these structures make more joins than the build's steps hold");
+  while (replay_next_join(out)) {
+  }
   out.stats.words_after_queue = live_classes();
   m_p.report(0.8, "instances");
   finish(out);

@@ -152,6 +152,17 @@ void word_cover::order_words() {
 }
 
 // Clusters: numbered 1.. by their lowest structure; the sites are those holding words.
+cluster_site word_cover::site_of(std::size_t r) const {
+  const cluster& k = m_queue.cluster_at(m_queue.cluster_of(r));
+  cluster_site site;
+  site.id = m_out.cluster_of[r];
+  site.structures.assign(k.members.begin(), k.members.end());
+  site.radius_m = k.radius;
+  site.x = k.sx / static_cast<double>(k.members.size());
+  site.y = k.sy / static_cast<double>(k.members.size());
+  return site;
+}
+
 void word_cover::number_sites() {
   const std::size_t n = m_all.size();
   std::vector<std::int64_t> cluster_id(n, 0);
@@ -169,20 +180,20 @@ void word_cover::number_sites() {
     m_out.words[w].cluster = id;
     if (site_index[static_cast<std::size_t>(id)] < 0) {
       site_index[static_cast<std::size_t>(id)] = static_cast<std::int64_t>(m_out.sites.size());
-      const cluster& k = m_queue.cluster_at(m_queue.cluster_of(r));
-      cluster_site site;
-      site.id = id;
-      site.structures.assign(k.members.begin(), k.members.end());
-      site.radius_m = k.radius;
-      site.x = k.sx / static_cast<double>(k.members.size());
-      site.y = k.sy / static_cast<double>(k.members.size());
-      m_out.sites.push_back(std::move(site));
+      m_out.sites.push_back(site_of(r));
     }
     auto& site = m_out.sites[static_cast<std::size_t>(site_index[static_cast<std::size_t>(id)])];
     site.words.push_back(w);
     site.served += m_out.words[w].members.size();
   }
   std::sort(m_out.sites.begin(), m_out.sites.end(), [](const cluster_site& x, const cluster_site& y) { return x.id < y.id; });
+  for (const std::size_t r : m_out.offered) {
+    const std::int64_t id = m_out.cluster_of[r];
+    if (site_index[static_cast<std::size_t>(id)] >= 0) continue;
+    site_index[static_cast<std::size_t>(id)] = static_cast<std::int64_t>(m_out.sites.size() + m_out.offered_sites.size());
+    m_out.offered_sites.push_back(site_of(r));
+  }
+  std::sort(m_out.offered_sites.begin(), m_out.offered_sites.end(), [](const cluster_site& x, const cluster_site& y) { return x.id < y.id; });
 }
 
 }  // namespace urbandict::dictionary::detail

@@ -31,6 +31,23 @@ namespace urbandict::dictionary::detail {
 // (distort 0.05, eps 1 m) a tenth of eps took 586 words, a quarter 571, against a minimum of 560.
 constexpr double shape_band = 0.25;
 
+// On a large layer, the candidates a structure is compared with in the words' cover: those of
+// least lower bound within reach, at most this many. A diverse city built of distorted copies
+// of a few hundred shapes has ever more of them within reach as it grows (168 a structure on
+// average at 10 000 plots; 216 at 100 000 under this limit), and each is a comparison and
+// 16 bytes of the cover. 128 took a quarter less time at 100 000 plots (distort 0.15, eps
+// 1 m: 69 s against 93.5 s) for 1.8 % more words (5 002 against 4 914), and at 10 000 plots
+// and 2 m 570 words against 558, 4.8 % above the exact minimum's bound instead of 2.6 %.
+constexpr std::size_t crowd_limit = 256;
+
+// On a large layer, the shapes measure the pairs in the band past eps only for a structure with
+// fewer cover entries than this: 325 000 measurements of the band on the diverse 10 000-plot
+// city (distort 0.15, eps 1 m) gave 861 pairs, and one choice more for a structure that has
+// many changes little. With 16 the diverse 10 000-plot cities (distort 0.05 and 0.15, eps 0.5,
+// 1 and 2 m) took between 2 words fewer and 2 more than with every pair measured, in half the
+// scan's time.
+constexpr std::size_t band_hungry = 16;
+
 // A structure's cover entries, nearest first, ties to the lower candidate: the order its word is
 // chosen and measured in.
 inline bool nearer_first(const cover_entry& x, const cover_entry& y) {
@@ -83,6 +100,8 @@ private:
   // The words ordered by representative again, the instances renumbered.
   void order_words();
   void number_sites();
+  // The site of structure r's cluster, without its words (m_out.cluster_of numbered).
+  cluster_site site_of(std::size_t r) const;
   const cover_entry* best_other(std::uint32_t s, std::uint32_t skip) const;
 
   queue_run& m_queue;

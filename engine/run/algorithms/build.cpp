@@ -2,7 +2,9 @@
 
 #include "geom/geos.hpp"
 #include "io/result_source.hpp"
+#include "run/detail/dictionary_stages.hpp"
 #include "run/dictionary_run.hpp"
+#include "run/partitioned_build.hpp"
 #include "run/report_run.hpp"
 #include "run/results.hpp"
 #include "run/rows.hpp"
@@ -12,28 +14,6 @@ namespace urbandict::run::algorithms {
 namespace {
 
 using nlohmann::json;
-
-std::vector<io::output_row> structure_rows(const geom::geos_context& geos, const geom::assembly& built) {
-  std::vector<io::output_row> rows;
-  rows.reserve(built.structures.size());
-  io::row_builder row("structures");
-  for (const auto& s : built.structures) {
-    rows.push_back(row.set("structure_id", s.id)
-                       .set("source", s.source)
-                       .set("source_fid", s.source_fid)
-                       .set("parcel_fids", joined(s.parcel_fids))
-                       .set("building_fids", joined(s.building_fids))
-                       .set("building_count", static_cast<std::int64_t>(s.building_fids.size()))
-                       .set("area_m2", s.area_m2)
-                       .set("perimeter_m", s.perimeter_m)
-                       .set("building_area_m2", s.building_area_m2)
-                       .set("height_m", optional_field(s.height_m))
-                       .set("max_height_m", optional_field(s.max_height_m))
-                       .set("scale_factor", optional_field(s.scale_factor))
-                       .take(geom::to_wkb(geos, s.geometry.get())));
-  }
-  return rows;
-}
 
 // Each result: its structures layer, then its dictionary's layers, from what every eps shares
 // (the signatures, sites, adjacency and frame turns) and, for a cut, the stored tree.
@@ -59,7 +39,7 @@ public:
     if (k > 0) m_inputs.clock.lap();  // the time since is the last result's, not this one's
     // The rows are made again for each result rather than kept: at city scale their WKB is
     // half a kilobyte a structure, not to be held through the dictionary's search.
-    layers.push_back({{"name", "structures"}, {"features", output.write_layer("structures", structure_rows(m_context.geos, m_inputs.built))}});
+    layers.push_back({{"name", "structures"}, {"features", output.write_layer("structures", detail::structure_rows(m_context.geos, m_inputs.built.structures))}});
     progress.report(m_inputs.plan.structures_end_within_result(), "wrote structures");
     m_inputs.early_timing["summary_and_structures_s"] = m_inputs.clock.lap();
     build_params at = m_parameters;
@@ -86,7 +66,10 @@ private:
 
 }  // namespace
 
-std::string run(const build_params& parameters, context& c, const progress& progress) { return build_results(parameters, c, progress); }
+std::string run(const build_params& parameters, context& c, const progress& progress) {
+  if (const auto size = partition_size_for(parameters, c)) return partitioned_build(parameters, c, *size, progress);
+  return build_results(parameters, c, progress);
+}
 
 std::vector<eps_result> results(const build_params& parameters, const request::run_request& request) {
   return eps_results(request.parameters, parameters.output, parameters.report_html.value_or(std::string()), "eps",

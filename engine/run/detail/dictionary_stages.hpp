@@ -74,8 +74,10 @@ struct instance_shapes {
   std::vector<std::vector<unsigned char>> building_wkb;  // empty where PROJ could not take one back
   std::size_t bytes_before = 0;
 };
+// Of the structures from `first` on (a partitioned build's merge puts its words first); the
+// shapes before `first` are left empty.
 std::vector<instance_shapes> reconstruct_instances(const geom::assembly& built, const geom::metric_frame& frame, const dictionary_layer& layer,
-                                                   const dictionary::discovery& d, const progress& progress);
+                                                   const dictionary::discovery& d, const progress& progress, std::size_t first = 0);
 
 // What the instance rows measured, in structure order, for the metrics.
 struct instance_measures {
@@ -89,8 +91,11 @@ struct instance_rows {
   std::vector<io::output_row> instances, buildings;
   instance_measures measures;
 };
+// Rows and measures of the structures from `first` on (the measures indexed from `first`).
 instance_rows make_instance_rows(const geom::assembly& built, const geom::geos_context& geos, const dictionary::discovery& d,
-                                 std::vector<instance_shapes>& shapes, const progress& progress, double from, double to);
+                                 std::vector<instance_shapes>& shapes, const progress& progress, double from, double to, std::size_t first = 0);
+// The structures layer's rows, of the structures from `first` on.
+std::vector<io::output_row> structure_rows(const geom::geos_context& geos, const std::vector<geom::structure>& structures, std::size_t first = 0);
 std::vector<io::output_row> word_rows(const geom::assembly& built, const geom::geos_context& geos, const dictionary::discovery& d);
 std::vector<io::output_row> cluster_rows(const geom::assembly& built, const geom::geos_context& geos, const dictionary::discovery& d);
 std::vector<io::output_row> acquisition_rows(const dictionary::discovery& d, std::size_t structures, const std::vector<io::output_row>& clusters);

@@ -1,0 +1,66 @@
+#include "dictionary/merge.hpp"
+
+#include <algorithm>
+#include <numeric>
+#include <stdexcept>
+
+#include "core/parallel.hpp"
+#include "dictionary/detail/queue.hpp"
+#include "dictionary/detail/word_cover.hpp"
+#include "similarity/candidate_index.hpp"
+
+namespace urbandict::dictionary {
+
+std::vector<std::vector<cover_entry>> merge_pairs(const std::vector<similarity::prepared>& all, std::size_t first,
+                                                  const std::vector<own_word>& own, const options& o, const progress& p) {
+  const std::size_t members = all.size() - first;
+  if (own.size() != members) throw std::invalid_argument("merge_pairs: one own word per member");
+  std::vector<std::uint32_t> candidates(first);
+  std::iota(candidates.begin(), candidates.end(), std::uint32_t{0});
+  std::vector<std::vector<cover_entry>> out(members);
+  if (first == 0) return out;
+  const similarity::candidate_index index(all, candidates, o.compare);
+  // As the words' cover scans: past eps by the spectra, within the shape band, the shapes
+  // decide, for a structure with few pairs (one more choice matters where there are few).
+  const double band = o.held_alignment ? detail::shape_band * o.eps : 0.0;
+  const double reach = (o.eps + band) * (1 + detail::bound_slack);
+  parallel_for(members, o.threads, p, [&](std::size_t i) {
+    thread_local std::vector<std::uint32_t> near;
+    thread_local std::vector<std::pair<similarity::comparison, std::uint32_t>> in_band;
+    in_band.clear();
+    const std::size_t s = first + i;
+    std::vector<cover_entry> mine{{own[i].error, own[i].candidate, true}};
+    index.nearest_within(s, reach, detail::crowd_limit, near);
+    for (const std::uint32_t c : near) {
+      if (c == own[i].candidate) continue;
+      const similarity::comparison found = similarity::compare(all[c], all[s], o.compare);
+      const detail::measured m = detail::judge(all, o, c, s, found);
+      if (m.within) mine.push_back({m.error, c});
+      else if (band > 0 && found.distance <= o.eps + band && !(m.distance <= o.eps && m.error <= o.eps)) in_band.emplace_back(found, c);
+    }
+    if (mine.size() < detail::band_hungry)
+      for (const auto& [found, c] : in_band) {
+        const similarity::comparison held = o.held_alignment(c, s, found, false);
+        if (held.distance <= o.eps && (!o.admissible || o.admissible(c, s, held))) mine.push_back({held.distance, c, true});
+      }
+    std::sort(mine.begin(), mine.end(), detail::nearer_first);
+    out[i] = std::move(mine);
+  }, 32, "merging words");
+  return out;
+}
+
+std::vector<std::uint32_t> merge_cover(const cover_problem& problem, std::vector<std::uint32_t> partitions_words) {
+  // Greedy set cover and the partitions' own words, each improved; the fewer words win (the
+  // partitions' on a tie), then iterated local search, as discover()'s search on a small layer.
+  std::vector<std::uint32_t> chosen = improve_cover(problem, greedy_cover(problem));
+  std::sort(partitions_words.begin(), partitions_words.end());
+  partitions_words.erase(std::unique(partitions_words.begin(), partitions_words.end()), partitions_words.end());
+  std::vector<std::uint32_t> own = improve_cover(problem, std::move(partitions_words));
+  if (own.size() <= chosen.size()) chosen = std::move(own);
+  const int iterations = static_cast<int>(std::min<std::size_t>(200000, 200 * chosen.size() + 2000));
+  chosen = improve_cover(problem, iterated_cover(problem, std::move(chosen), iterations));
+  if (!is_cover(problem, chosen)) throw std::logic_error("the merge's local search lost a structure's word");
+  return chosen;
+}
+
+}  // namespace urbandict::dictionary

@@ -1,0 +1,667 @@
+#include "run/partitioned_build.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include "core/error.hpp"
+#include "core/log.hpp"
+#include "core/parallel.hpp"
+#include "core/stage_clock.hpp"
+#include "core/version.hpp"
+#include "dictionary/acquisition.hpp"
+#include "dictionary/merge.hpp"
+#include "io/result_source.hpp"
+#include "partition/plan.hpp"
+#include "run/detail/dictionary_stages.hpp"
+#include "run/report_run.hpp"
+#include "run/results.hpp"
+#include "run/rows.hpp"
+#include "run/steps.hpp"
+
+namespace urbandict::run {
+namespace {
+
+using nlohmann::json;
+constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
+
+
+// A partition's word, offered to the merge as a candidate.
+struct candidate_word {
+  geom::structure structure;  // its id the city's
+  std::uint32_t partition = 0;
+  std::size_t local = 0;      // its index among its partition's structures
+  std::int64_t cluster = 0;   // its site, as the city numbers clusters
+};
+
+// A partition's word site (a cluster holding one of its words), as the city numbers clusters.
+struct site_record {
+  std::int64_t id = 0;
+  std::size_t structures = 0;
+  double radius_m = 0, x = 0, y = 0;
+  std::vector<unsigned char> hull;
+  std::vector<std::size_t> words;  // the city's words standing in it
+  std::size_t served = 0;
+};
+
+// What the merge keeps of a partition between its reads.
+struct partition_record {
+  std::size_t first = 0;  // the city's index of its first structure (the merge's element)
+  std::size_t count = 0;
+  std::vector<std::int64_t> source_fids;
+  std::vector<std::int64_t> ids;  // per structure, its id in the city: 1..N in the order of source_fid
+  std::vector<dictionary::own_word> own;  // per structure, its word among the candidates
+  std::vector<dictionary::tree_node> tree;
+  std::vector<dictionary::step_record> steps;
+  std::int64_t words = 0, clusters = 0, word_sites = 0;  // after its queue and search
+};
+
+// The metrics of the report's dictionary section, summed over the partitions' instances.
+struct metric_sums {
+  std::size_t structures = 0, fitted = 0, hausdorff_measured = 0, failed_fits = 0, bytes_before = 0;
+  double error_sum = 0, error_max = 0, area_sum = 0, iou_area_sum = 0, iou_min = 1, hausdorff_sum = 0, hausdorff_max = 0;
+  void add(const geom::structure& s, double error, double iou, double hausdorff) {
+    ++structures;
+    error_sum += error;
+    error_max = std::max(error_max, error);
+    if (!std::isfinite(iou)) return;
+    ++fitted;
+    area_sum += s.area_m2;
+    iou_area_sum += iou * s.area_m2;
+    iou_min = std::min(iou_min, iou);
+    if (!std::isfinite(hausdorff)) return;
+    ++hausdorff_measured;
+    hausdorff_sum += hausdorff;
+    hausdorff_max = std::max(hausdorff_max, hausdorff);
+  }
+};
+
+// Where partition p of k starts within a stage that runs from `from` to `to`.
+double share(double from, double to, std::size_t p, std::size_t k) { return from + (to - from) * static_cast<double>(p) / static_cast<double>(k); }
+
+class partitioned_writer final : public result_writer {
+public:
+  partitioned_writer(const algorithms::build_params& parameters, context& c, const partition::plan& plan, const geom::metric_frame& frame,
+                     const geom::point& centre, std::vector<geom::rejected_feature>& rejected, stage_clock& clock)
+      : m_parameters(parameters), m_context(c), m_plan(plan), m_frame(frame), m_centre(centre), m_rejected(rejected), m_clock(clock) {}
+
+  void prepare(json&) override {}
+  std::pair<double, double> span(std::size_t, std::size_t) const override { return {0.05, 0.99}; }
+
+  void write(std::size_t, const eps_result&, json& one, io::output_dataset& output, json& layers, const progress& progress) override {
+    const std::size_t k = m_plan.partitions();
+    for (std::uint32_t p = 0; p < k; ++p) build_partition(p, progress.sub(share(0.0, 0.6, p, k), share(0.0, 0.6, p + 1, k)));
+    number_structures();
+    m_timing["partitions_s"] = m_clock.lap();
+    if (m_structures == 0) throw_none_usable();
+    std::stable_sort(m_rejected.begin(), m_rejected.end(), [](const geom::rejected_feature& a, const geom::rejected_feature& b) {
+      return a.source != b.source ? a.source > b.source : a.fid < b.fid;  // as assemble() orders them: parcels first, then buildings
+    });
+    describe(one);
+    dictionary::cover_problem problem{m_structures, std::vector<std::vector<std::uint32_t>>(m_words.size())};
+    std::vector<std::vector<dictionary::cover_entry>> near(m_structures);
+    for (std::uint32_t p = 0; p < k; ++p) pair_partition(p, problem, near, progress.sub(share(0.6, 0.75, p, k), share(0.6, 0.75, p + 1, k)));
+    m_timing["merge_pairs_s"] = m_clock.lap();
+    progress.report(0.75, "merging words");
+    choose_words(problem);
+    problem = {};
+    m_timing["merge_cover_s"] = m_clock.lap();
+    for (std::uint32_t p = 0; p < k; ++p)
+      write_partition(p, near, output, progress.sub(share(0.76, 0.96, p, k), share(0.76, 0.96, p + 1, k)));
+    m_timing["instances_s"] = m_clock.lap();
+    write_city_layers(output, layers);
+    m_timing["write_s"] = m_clock.lap();
+    one["dictionary"] = metrics();
+  }
+
+  json html(const json&, const eps_result& result, io::publication& published) override {
+    io::result_dataset written = io::read_result(published.temporary_of(result.output));
+    written.path = result.output;
+    return write_html_report(written, result.html, published, urbandict::progress());
+  }
+
+private:
+  // Partition p's structures, read through its window: those it owns, ids the city's once the
+  // partitions before it are counted.
+  geom::assembly read(std::uint32_t p, const progress& progress) {
+    const auto& in = m_context.request().inputs;
+    std::optional<io::vector_layer> parcels, buildings;
+    io::read_options options;
+    options.assume_crs = in.assume_crs;
+    options.only_within = m_plan.reads[p];
+    options.fingerprint = false;
+    if (in.parcels) {
+      if (p == 0) options.also_fids = m_plan.frame_unplaced;
+      parcels = io::read_vector_layer("parcels", *in.parcels, options, progress.sub(0.0, 0.2));
+    }
+    if (in.buildings) {
+      options.numeric_field = !in.height_field.empty() ? in.height_field : in.floors_field;
+      options.target = parcels ? &m_plan.parcels->crs : nullptr;
+      options.also_fids = p != 0 ? std::vector<std::int64_t>{} : in.parcels ? m_plan.buildings_unplaced : m_plan.frame_unplaced;
+      buildings = io::read_vector_layer("buildings", *in.buildings, options, progress.sub(0.2, 0.3));
+    }
+    geom::assembly_options assembly_options;
+    assembly_options.min_area_m2 = in.min_area_m2;
+    assembly_options.building_share_min = in.building_share_min;
+    assembly_options.height_per_unit = in.floors_field.empty() ? 1.0 : in.storey_height_m;
+    assembly_options.owned = [&](const std::string& source, std::int64_t fid) { return m_plan.owns(p, source, fid); };
+    geom::assembly a = geom::assemble(m_context.geos, m_frame, parcels ? &*parcels : nullptr, buildings ? &*buildings : nullptr, assembly_options,
+                                      progress.sub(0.3, 1.0));
+    if (p < m_partitions.size()) {
+      const partition_record& r = m_partitions[p];
+      // The same features make the same structures at every read; anything else is a bug.
+      if (a.structures.size() != r.count)
+        throw error(status::internal, "partition " + std::to_string(p + 1) + " made " + std::to_string(a.structures.size()) + " structures, not the " +
+                                          std::to_string(r.count) + " it made before");
+      for (std::size_t i = 0; i < a.structures.size(); ++i) a.structures[i].id = r.ids[i];
+    }
+    return a;
+  }
+
+  // The dictionary's options with the checks on the shapes of `a`, as a build's.
+  struct held_options {
+    held_options(const algorithms::build_params& p, const geom::assembly& a, const geom::geos_context& geos, const dictionary_layer& layer)
+        : o(detail::dictionary_options(p, nullptr)), checks(a, geos, layer, o.threads) {
+      checks.attach(o, p.min_iou);
+    }
+    dictionary::options o;
+    detail::shape_checks checks;
+  };
+
+  // The first read: the partition's own dictionary, whose words become candidates.
+  void build_partition(std::uint32_t p, const progress& progress) {
+    geom::assembly a = read(p, progress.sub(0.0, 0.3));
+    m_parcels_accepted += a.parcels_accepted;
+    m_parcels_repaired += a.parcels_repaired;
+    m_buildings_accepted += a.buildings_accepted;
+    m_buildings_repaired += a.buildings_repaired;
+    m_on_no_parcel += a.buildings_on_no_parcel;
+    m_heights_with_value += a.heights_with_value;
+    m_heights_missing += a.heights_missing;
+    for (auto& r : a.rejected) m_rejected.push_back(std::move(r));
+    partition_record record;
+    record.first = m_structures;
+    record.count = a.structures.size();
+    m_structures += record.count;
+    for (const auto& s : a.structures) {
+      record.source_fids.push_back(s.source_fid);
+      m_tally.add(s);
+    }
+    if (record.count > 0) {
+      const dictionary_layer layer(m_parameters, a, m_context.geos, m_frame, nullptr, progress.sub(0.3, 0.4), {&m_centre, false});
+      const held_options held_by(m_parameters, a, m_context.geos, layer);
+      const dictionary::options& o = held_by.o;
+      const dictionary::discovery d = dictionary::discover(layer.all, layer.sites, layer.adjacency, o, progress.sub(0.4, 1.0));
+      // Every cluster a candidate stands in may become a word site of the city.
+      dictionary::discovery sites;
+      sites.sites = d.sites;
+      sites.sites.insert(sites.sites.end(), d.offered_sites.begin(), d.offered_sites.end());
+      const std::vector<io::output_row> hulls = detail::cluster_rows(a, m_context.geos, sites);
+      for (std::size_t i = 0; i < sites.sites.size(); ++i) {
+        const auto& site = sites.sites[i];
+        m_sites.push_back({m_clusters + site.id, site.structures.size(), site.radius_m, site.x, site.y, hulls[i].wkb, {}, 0});
+      }
+      // The candidates it offers: its words, its queue's words and its families' representatives.
+      std::vector<std::size_t> offered = d.offered;
+      for (const auto& w : d.words) offered.push_back(w.representative);
+      std::sort(offered.begin(), offered.end());
+      offered.erase(std::unique(offered.begin(), offered.end()), offered.end());
+      const std::uint32_t base = static_cast<std::uint32_t>(m_words.size());
+      std::vector<std::uint32_t> candidate_of(record.count, none);
+      for (std::size_t c = 0; c < offered.size(); ++c) candidate_of[offered[c]] = base + static_cast<std::uint32_t>(c);
+      record.own.resize(record.count);
+      for (std::size_t s = 0; s < record.count; ++s)
+        record.own[s] = {candidate_of[d.words[d.instances[s].word].representative], d.instances[s].alignment.distance};
+      record.tree = d.tree;
+      record.steps = d.steps;
+      record.words = static_cast<std::int64_t>(d.words.size());
+      record.clusters = d.cluster_of.empty() ? 0 : *std::max_element(d.cluster_of.begin(), d.cluster_of.end());
+      record.word_sites = static_cast<std::int64_t>(d.sites.size());
+      for (const std::size_t s : offered) m_words.push_back({std::move(a.structures[s]), p, s, m_clusters + d.cluster_of[s]});
+      m_clusters += record.clusters;
+      m_merges += d.tree.size() - record.count;
+    }
+    m_partitions.push_back(std::move(record));
+  }
+
+  // The city's structure ids, as a build of the whole layer numbers them: 1..N in the order of
+  // source_fid (a structure's lowest FID, one structure's alone).
+  void number_structures() {
+    std::vector<std::pair<std::int64_t, std::pair<std::uint32_t, std::size_t>>> order;
+    order.reserve(m_structures);
+    for (std::uint32_t p = 0; p < m_partitions.size(); ++p)
+      for (std::size_t i = 0; i < m_partitions[p].count; ++i) order.push_back({m_partitions[p].source_fids[i], {p, i}});
+    std::sort(order.begin(), order.end());
+    for (auto& r : m_partitions) r.ids.resize(r.count);
+    for (std::size_t k = 0; k < order.size(); ++k) m_partitions[order[k].second.first].ids[order[k].second.second] = static_cast<std::int64_t>(k) + 1;
+    for (auto& w : m_words) w.structure.id = m_partitions[w.partition].ids[w.local];
+  }
+
+  // The candidate words moved in front of a partition's structures, and back.
+  geom::assembly with_words_first(const std::vector<std::uint32_t>& words, geom::assembly a) {
+    geom::assembly combined;
+    combined.structures.reserve(words.size() + a.structures.size());
+    for (const std::uint32_t w : words) combined.structures.push_back(std::move(m_words[w].structure));
+    for (auto& s : a.structures) combined.structures.push_back(std::move(s));
+    return combined;
+  }
+  void words_back(const std::vector<std::uint32_t>& words, geom::assembly& combined) {
+    for (std::size_t i = 0; i < words.size(); ++i) m_words[words[i]].structure = std::move(combined.structures[i]);
+  }
+
+  // The second read: every structure's pairs with the candidate words.
+  void pair_partition(std::uint32_t p, dictionary::cover_problem& problem, std::vector<std::vector<dictionary::cover_entry>>& near,
+                      const progress& progress) {
+    const partition_record& r = m_partitions[p];
+    if (r.count == 0) return;
+    std::vector<std::uint32_t> all_words(m_words.size());
+    for (std::uint32_t w = 0; w < all_words.size(); ++w) all_words[w] = w;
+    geom::assembly combined = with_words_first(all_words, read(p, progress.sub(0.0, 0.3)));
+    {
+      const dictionary_layer layer(m_parameters, combined, m_context.geos, m_frame, nullptr, progress.sub(0.3, 0.4), {&m_centre, true});
+      const held_options held_by(m_parameters, combined, m_context.geos, layer);
+      const dictionary::options& o = held_by.o;
+      std::vector<std::vector<dictionary::cover_entry>> pairs = dictionary::merge_pairs(layer.all, all_words.size(), r.own, o, progress.sub(0.4, 1.0));
+      for (std::size_t i = 0; i < r.count; ++i) {
+        const auto element = static_cast<std::uint32_t>(r.first + i);
+        for (const auto& e : pairs[i]) problem.covers[e.candidate].push_back(element);
+        near[element] = std::move(pairs[i]);
+      }
+    }
+    words_back(all_words, combined);
+  }
+
+  void choose_words(const dictionary::cover_problem& problem) {
+    std::vector<std::uint32_t> own;
+    for (const auto& r : m_partitions)
+      for (const auto& o : r.own) own.push_back(o.candidate);
+    m_chosen = dictionary::merge_cover(problem, std::move(own));
+    std::sort(m_chosen.begin(), m_chosen.end());
+    m_word_of.assign(m_words.size(), none);
+    for (std::size_t g = 0; g < m_chosen.size(); ++g) m_word_of[m_chosen[g]] = static_cast<std::uint32_t>(g);
+    m_words_chosen = m_chosen.size();
+    m_word_members.assign(m_chosen.size(), 0);
+    m_word_error_max.assign(m_chosen.size(), 0.0);
+    m_word_error_sum.assign(m_chosen.size(), 0.0);
+  }
+
+  // The third read: each structure under the nearest chosen word its shapes hold it to (or its
+  // partition's own word, which then becomes a word of the city), its rows written.
+  void write_partition(std::uint32_t p, const std::vector<std::vector<dictionary::cover_entry>>& near, io::output_dataset& output,
+                       const progress& progress) {
+    const partition_record& r = m_partitions[p];
+    if (r.count == 0) return;
+    const std::vector<std::uint32_t> words = m_chosen;  // the city's words so far, in word order
+    const std::size_t first = words.size();
+    geom::assembly combined = with_words_first(words, read(p, progress.sub(0.0, 0.25)));
+    {
+      const dictionary_layer layer(m_parameters, combined, m_context.geos, m_frame, nullptr, progress.sub(0.25, 0.35), {&m_centre, true});
+      const held_options held_by(m_parameters, combined, m_context.geos, layer);
+      const dictionary::options& o = held_by.o;
+      dictionary::discovery d;
+      for (std::size_t g = 0; g < first; ++g) d.words.push_back({g, {}, 0, 0, m_words[words[g]].cluster, 0});
+      d.instances.resize(combined.structures.size());
+      d.cluster_of.assign(combined.structures.size(), 0);
+      for (std::size_t g = 0; g < first; ++g) d.cluster_of[g] = d.words[g].cluster;
+      std::vector<char> held(r.count, 0);
+      std::vector<std::size_t> city_word(first);  // per entry of d.words, the city's word index
+      for (std::size_t g = 0; g < first; ++g) city_word[g] = g;
+      parallel_for(r.count, o.threads, progress.sub(0.35, 0.5), [&](std::size_t i) {
+        const std::size_t s = first + i;
+        for (const auto& e : near[r.first + i]) {
+          const std::uint32_t g = m_word_of[e.candidate];
+          if (g == none || g >= first) continue;
+          const similarity::comparison c = o.held_alignment(g, s, similarity::compare(layer.all[g], layer.all[s], o.compare), false);
+          if (c.distance <= o.eps && (!o.admissible || o.admissible(g, s, c))) {
+            d.instances[s] = {g, c};
+            held[i] = 1;
+            return;
+          }
+        }
+      }, 16, "holding words");
+      // A structure no chosen word holds on its shapes keeps its partition's word, held there.
+      for (std::size_t i = 0; i < r.count; ++i) {
+        if (held[i]) continue;
+        const std::size_t s = first + i;
+        const dictionary::own_word& own = r.own[i];
+        const candidate_word& w = m_words[own.candidate];
+        const std::size_t rep = first + w.local;
+        similarity::comparison c;  // a word of its own is exact
+        for (const bool turns : {false, true}) {
+          if (rep == s) break;
+          c = o.held_alignment(rep, s, similarity::compare(layer.all[rep], layer.all[s], o.compare), turns);
+          if (c.distance <= o.eps && (!o.admissible || o.admissible(rep, s, c))) break;
+        }
+        if (!(c.distance <= o.eps))
+          throw error(status::internal, "structure " + std::to_string(combined.structures[s].id) + ": its partition's word no longer holds it within eps");
+        if (m_word_of[own.candidate] == none) add_word(own.candidate);
+        auto it = std::find_if(d.words.begin() + static_cast<std::ptrdiff_t>(first), d.words.end(), [&](const auto& x) { return x.representative == rep; });
+        if (it == d.words.end()) {
+          d.words.push_back({rep, {}, 0, 0, w.cluster, 0});
+          it = d.words.end() - 1;
+          d.cluster_of[rep] = w.cluster;
+          city_word.push_back(m_word_of[own.candidate]);
+        }
+        d.instances[s] = {static_cast<std::size_t>(it - d.words.begin()), c};
+        ++m_shape_kept;
+      }
+      std::vector<detail::instance_shapes> shapes = detail::reconstruct_instances(combined, m_frame, layer, d, progress.sub(0.5, 0.85), first);
+      for (std::size_t s = first; s < combined.structures.size(); ++s) d.instances[s].word = city_word[d.instances[s].word];
+      // make_instance_rows reads each word's representative by its city index.
+      dictionary::discovery by_city = d;
+      by_city.words.assign(m_chosen.size(), {});
+      for (std::size_t j = 0; j < d.words.size(); ++j) by_city.words[city_word[j]] = d.words[j];
+      detail::instance_rows rows = detail::make_instance_rows(combined, m_context.geos, by_city, shapes, progress, 0.85, 0.9, first);
+      for (std::size_t i = 0; i < r.count; ++i) {
+        const std::size_t s = first + i;
+        const std::size_t g = by_city.instances[s].word;
+        const double e = by_city.instances[s].alignment.distance;
+        ++m_word_members[g];
+        m_word_error_max[g] = std::max(m_word_error_max[g], e);
+        m_word_error_sum[g] += e;
+        m_sums.add(combined.structures[s], rows.measures.errors[i], rows.measures.ious[i], rows.measures.hausdorff[i]);
+        m_instance_word.emplace_back(static_cast<std::int64_t>(m_instance_word.size()) + 1, static_cast<std::int64_t>(g) + 1);  // the row's FID
+      }
+      m_sums.failed_fits += rows.measures.failed_fits;
+      m_sums.bytes_before += rows.measures.bytes_before;
+      output.append_layer("structures", detail::structure_rows(m_context.geos, combined.structures, first));
+      output.append_layer("instances", rows.instances);
+      m_instance_buildings += output.append_layer("instance_buildings", rows.buildings);
+    }
+    words_back(words, combined);
+    progress.report(1.0, "wrote partition " + std::to_string(p + 1));
+  }
+
+  void add_word(std::uint32_t candidate) {
+    m_word_of[candidate] = static_cast<std::uint32_t>(m_chosen.size());
+    m_chosen.push_back(candidate);
+    m_word_members.push_back(0);
+    m_word_error_max.push_back(0.0);
+    m_word_error_sum.push_back(0.0);
+  }
+
+  // The layers of the whole city: its words, their sites, the class tree and the steps.
+  void write_city_layers(io::output_dataset& output, json& layers) {
+    const auto& geos = m_context.geos;
+    auto add_layer = [&](const char* name, std::int64_t features) { layers.push_back({{"name", name}, {"features", features}}); };
+    add_layer("structures", static_cast<std::int64_t>(m_structures));
+    // Each word's site; each site's words and the structures its words serve.
+    std::sort(m_sites.begin(), m_sites.end(), [](const site_record& a, const site_record& b) { return a.id < b.id; });
+    std::vector<std::size_t> site_index(static_cast<std::size_t>(m_clusters) + 1, std::numeric_limits<std::size_t>::max());
+    for (std::size_t i = 0; i < m_sites.size(); ++i) site_index[static_cast<std::size_t>(m_sites[i].id)] = i;
+    std::vector<io::output_row> word_rows;
+    io::row_builder word_row("dictionary");
+    std::size_t bytes_after = 0;
+    for (std::size_t g = 0; g < m_chosen.size(); ++g) {
+      const candidate_word& w = m_words[m_chosen[g]];
+      site_record& site = m_sites[site_index[static_cast<std::size_t>(w.cluster)]];
+      site.words.push_back(g);
+      site.served += m_word_members[g];
+      const auto& st = w.structure;
+      word_rows.push_back(word_row.set("word_id", static_cast<std::int64_t>(g) + 1)
+                              .set("structure_id", st.id)
+                              .set("source_fid", st.source_fid)
+                              .set("parcel_fids", joined(st.parcel_fids))
+                              .set("member_count", static_cast<std::int64_t>(m_word_members[g]))
+                              .set("max_error_m", m_word_error_max[g])
+                              .set("mean_error_m", m_word_members[g] > 0 ? m_word_error_sum[g] / static_cast<double>(m_word_members[g]) : 0.0)
+                              .set("area_m2", st.area_m2)
+                              .set("building_count", static_cast<std::int64_t>(st.building_fids.size()))
+                              .set("height_m", optional_field(st.height_m))
+                              .set("cluster_id", w.cluster)
+                              .take(geom::to_wkb(geos, st.geometry.get())));
+      bytes_after += word_rows.back().wkb.size();
+    }
+    constexpr std::size_t transform_bytes = 8 + 8 + 1 + 8 + 8;  // word id, rotation, mirror, dx, dy
+    m_bytes_after = bytes_after + m_structures * transform_bytes;
+    add_layer("dictionary", output.write_layer("dictionary", word_rows));
+    add_layer("instances", static_cast<std::int64_t>(m_structures));
+    add_layer("instance_buildings", m_instance_buildings);
+    // The word sites: the partitions' clusters that hold a word of the city.
+    dictionary::discovery d;
+    std::vector<io::output_row> cluster_rows;
+    io::row_builder cluster_row("clusters");
+    for (const auto& site : m_sites) {
+      if (site.words.empty()) continue;
+      std::string ids;
+      for (const std::size_t w : site.words) ids += (ids.empty() ? "" : ",") + std::to_string(w + 1);
+      cluster_rows.push_back(cluster_row.set("cluster_id", site.id)
+                                 .set("word_count", static_cast<std::int64_t>(site.words.size()))
+                                 .set("structure_count", static_cast<std::int64_t>(site.structures))
+                                 .set("structures_served", static_cast<std::int64_t>(site.served))
+                                 .set("radius_m", site.radius_m)
+                                 .set("word_ids", ids)
+                                 .take(site.hull));
+      dictionary::cluster_site s;
+      s.id = site.id;
+      s.words = site.words;
+      s.served = site.served;
+      s.radius_m = site.radius_m;
+      s.x = site.x;
+      s.y = site.y;
+      d.sites.push_back(std::move(s));
+    }
+    m_word_sites = d.sites.size();
+    for (const auto& s : d.sites) m_site_radius_sum += s.radius_m;
+    add_layer("clusters", output.write_layer("clusters", cluster_rows));
+    add_layer("acquisition_sites", output.write_layer("acquisition_sites", detail::acquisition_rows(d, m_structures, cluster_rows)));
+    add_layer("class_tree", output.write_layer("class_tree", tree_rows()));
+    d.steps = city_steps();
+    add_layer("steps", output.write_layer("steps", detail::step_rows(d, m_structures)));
+    std::vector<std::pair<std::int64_t, std::int64_t>> word_site;
+    std::vector<std::int64_t> site_fid(static_cast<std::size_t>(m_clusters) + 1, 0);
+    for (std::size_t i = 0; i < d.sites.size(); ++i) site_fid[static_cast<std::size_t>(d.sites[i].id)] = static_cast<std::int64_t>(i) + 1;
+    for (std::size_t g = 0; g < m_chosen.size(); ++g) word_site.emplace_back(static_cast<std::int64_t>(g) + 1, site_fid[static_cast<std::size_t>(m_words[m_chosen[g]].cluster)]);
+    output.add_relation({"instances", "dictionary", "instance_word", std::move(m_instance_word)});
+    output.add_relation({"dictionary", "clusters", "word_site", std::move(word_site)});
+  }
+
+  // Each partition's class tree, numbered as the city's: leaves 1..N are the structures by id,
+  // the partitions' merges follow in partition order, each step numbered after the steps before.
+  std::vector<io::output_row> tree_rows() const {
+    std::vector<io::output_row> rows(m_structures);
+    rows.reserve(m_structures + m_merges);
+    io::row_builder tree_row("class_tree");
+    std::int64_t merges_before = 0, steps_before = 0;
+    for (const auto& r : m_partitions) {
+      auto node_of = [&](std::int64_t node) {
+        const auto local = static_cast<std::size_t>(node);
+        return local <= r.count ? r.ids[local - 1] : static_cast<std::int64_t>(m_structures) + merges_before + node - static_cast<std::int64_t>(r.count);
+      };
+      for (std::size_t i = 0; i < r.tree.size(); ++i) {
+        const auto& t = r.tree[i];
+        io::output_row row = tree_row.set("node", node_of(t.node))
+                                 .set("parent", t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(node_of(t.parent)))
+                                 .set("representative", r.ids[t.representative])
+                                 .set("representative_fid", r.source_fids[t.representative])
+                                 .set("members", static_cast<std::int64_t>(t.members))
+                                 .set("formed_at_error_m", t.formed_at_error)
+                                 .set("step", t.step == 0 ? 0 : t.step + steps_before)
+                                 .take();
+        if (i < r.count) rows[static_cast<std::size_t>(r.ids[i]) - 1] = std::move(row);
+        else rows.push_back(std::move(row));
+      }
+      merges_before += static_cast<std::int64_t>(r.tree.size() - r.count);
+      steps_before += static_cast<std::int64_t>(r.steps.size());
+    }
+    return rows;
+  }
+
+  // The partitions' steps in turn, as steps of the city: the words and clusters after each are
+  // the partition's own plus the partitions before it as they ended and those after it as they
+  // began (every structure its own class and cluster). Then the merge, as one retire step.
+  std::vector<dictionary::step_record> city_steps() const {
+    std::vector<dictionary::step_record> out;
+    std::int64_t words_before = 0, clusters_before = 0, sites_before = 0, step = 0;
+    std::int64_t after = static_cast<std::int64_t>(m_structures);
+    for (const auto& r : m_partitions) {
+      after -= static_cast<std::int64_t>(r.count);
+      for (auto s : r.steps) {
+        s.step = ++step;
+        s.words += words_before + after;
+        s.clusters += clusters_before + after;
+        s.word_sites += sites_before + after;
+        out.push_back(s);
+      }
+      words_before += r.words;
+      clusters_before += r.clusters;
+      sites_before += r.word_sites;
+    }
+    dictionary::step_record merged;
+    merged.step = ++step;
+    merged.kind = dictionary::step_kind::retire;
+    merged.words = static_cast<std::int64_t>(m_chosen.size());
+    merged.clusters = m_clusters;
+    merged.word_sites = static_cast<std::int64_t>(m_word_sites);
+    merged.mean_site_radius_m = m_word_sites > 0 ? m_site_radius_sum / static_cast<double>(m_word_sites) : 0.0;
+    out.push_back(merged);
+    return out;
+  }
+
+  [[noreturn]] void throw_none_usable() const {
+    std::string why;
+    for (const auto& [reason, n] : rejected_json(m_rejected)["by_reason"].items()) why += (why.empty() ? "" : ", ") + reason + " " + std::to_string(n.get<std::int64_t>());
+    const io::vector_layer& layer = m_plan.parcels ? *m_plan.parcels : *m_plan.buildings;
+    throw error(status::input_invalid, layer.role + " layer '" + layer.layer + "' of '" + layer.path + "': none of its " +
+                                           std::to_string(m_plan.parcels ? m_plan.parcel_features : m_plan.building_features) +
+                                           " features is a usable polygon (" + why + ")");
+  }
+
+  // The report's inputs, structures and rejected sections, once every partition has been read.
+  void describe(json& one) const {
+    const auto& in = m_context.request().inputs;
+    if (m_plan.parcels) {
+      one["inputs"]["parcels"] = vector_input_json(*m_plan.parcels, m_parcels_accepted, m_parcels_repaired, m_rejected);
+      one["inputs"]["parcels"]["features"] = m_plan.parcel_features;
+    }
+    if (m_plan.buildings) {
+      json b = vector_input_json(*m_plan.buildings, m_buildings_accepted, m_buildings_repaired, m_rejected);
+      b["features"] = m_plan.building_features;
+      b["on_no_parcel"] = m_on_no_parcel;
+      if (!in.height_field.empty() || !in.floors_field.empty())
+        b["height"] = {{"field", !in.height_field.empty() ? in.height_field : in.floors_field},
+                       {"kind", !in.height_field.empty() ? "height" : "floors"},
+                       {"with_value", m_heights_with_value}, {"missing", m_heights_missing}};
+      one["inputs"]["buildings"] = b;
+    }
+    one["structures"] = m_tally.section();
+    one["rejected"] = rejected_json(m_rejected);
+    one["partitions"] = {{"count", m_plan.partitions()}, {"size", m_plan.frame_features}, {"candidate_words", m_words.size()}};
+  }
+
+  json metrics() const {
+    const dictionary::options o = detail::dictionary_options(m_parameters, nullptr);
+    const std::size_t n = m_structures;
+    const auto words = static_cast<double>(m_chosen.size());
+    json timing = m_timing;
+    return {{"structures", n},
+            {"words", m_chosen.size()},
+            {"words_per_structure", n > 0 ? words / static_cast<double>(n) : 0.0},
+            {"eps", o.eps},
+            {"units", o.compare.units == similarity::error_units::relative ? "relative" : "metres"},
+            {"norm", o.compare.norm == similarity::error_norm::max ? "max" : "rms"},
+            {"lambda", o.lambda},
+            {"error", {{"mean", n > 0 ? m_sums.error_sum / static_cast<double>(n) : 0.0}, {"max", m_sums.error_max}}},
+            {"iou", {{"area_weighted_mean", m_sums.area_sum > 0 ? m_sums.iou_area_sum / m_sums.area_sum : 0.0},
+                     {"min", m_sums.fitted > 0 ? m_sums.iou_min : 0.0}, {"measured", m_sums.fitted}, {"not_measured", m_sums.failed_fits}}},
+            {"hausdorff_m", {{"mean", m_sums.hausdorff_measured > 0 ? m_sums.hausdorff_sum / static_cast<double>(m_sums.hausdorff_measured) : 0.0},
+                             {"max", m_sums.hausdorff_max}}},
+            {"geometry_bytes", {{"before", m_sums.bytes_before}, {"after", m_bytes_after},
+                                {"ratio", m_sums.bytes_before > 0 ? static_cast<double>(m_bytes_after) / static_cast<double>(m_sums.bytes_before) : 0.0}}},
+            {"word_sites", {{"count", m_word_sites}, {"mean_radius_m", m_word_sites > 0 ? m_site_radius_sum / static_cast<double>(m_word_sites) : 0.0},
+                            {"clusters", m_clusters}}},
+            {"partitions", {{"count", m_partitions.size()}, {"candidate_words", m_words.size()}, {"words_chosen_by_cover", m_words_chosen},
+                            {"kept_partition_word", m_shape_kept}}},
+            {"timing", timing}};
+  }
+
+  const algorithms::build_params& m_parameters;
+  context& m_context;
+  const partition::plan& m_plan;
+  const geom::metric_frame& m_frame;
+  const geom::point& m_centre;
+  std::vector<geom::rejected_feature>& m_rejected;
+  stage_clock& m_clock;
+  json m_timing = json::object();
+
+  std::vector<partition_record> m_partitions;
+  std::vector<candidate_word> m_words;     // every partition's words, in partition order
+  std::vector<site_record> m_sites;
+  std::size_t m_structures = 0, m_merges = 0;
+  std::int64_t m_instance_buildings = 0;
+  std::int64_t m_clusters = 0;
+  structure_tally m_tally;
+  std::int64_t m_parcels_accepted = 0, m_parcels_repaired = 0, m_buildings_accepted = 0, m_buildings_repaired = 0, m_on_no_parcel = 0,
+               m_heights_with_value = 0, m_heights_missing = 0;
+
+  std::vector<std::uint32_t> m_chosen;     // the city's words, as candidates, in word order
+  std::vector<std::uint32_t> m_word_of;    // per candidate, its word index, or none
+  std::size_t m_words_chosen = 0, m_shape_kept = 0, m_word_sites = 0, m_bytes_after = 0;
+  double m_site_radius_sum = 0;
+  std::vector<std::size_t> m_word_members;
+  std::vector<double> m_word_error_max, m_word_error_sum;
+  std::vector<std::pair<std::int64_t, std::int64_t>> m_instance_word;
+  metric_sums m_sums;
+};
+
+// The centre of the sites' plane: the frame layer's mean centroid, the longitudes' as
+// directions, as an unpartitioned build centres it.
+geom::point plane_centre(const geom::metric_frame& frame, const std::vector<std::pair<double, double>>& centroids) {
+  geom::longitude_mean lon;
+  double lat = 0;
+  std::size_t n = 0;
+  for (const auto& [x, y] : centroids) {
+    const geom::point p = frame.to_lonlat(x, y);
+    if (!std::isfinite(p.x) || !std::isfinite(p.y)) continue;
+    lon.add(p.x);
+    lat += p.y;
+    ++n;
+  }
+  return {n > 0 ? lon.degrees() : 0.0, n > 0 ? lat / static_cast<double>(n) : 0.0};
+}
+
+}  // namespace
+
+std::optional<std::size_t> partition_size_for(const algorithms::build_params& parameters, const context& c) {
+  if (parameters.partition_size) return static_cast<std::size_t>(*parameters.partition_size);
+  const auto& in = c.request().inputs;
+  // What a partitioned build refuses stays one build, however large.
+  if ((parameters.eps_listed && parameters.eps.size() > 1) || (parameters.image_weight > 0 && !in.raster.empty())) return std::nullopt;
+  const auto count = io::count_features(in.parcels ? "parcels" : "buildings", in.parcels ? *in.parcels : *in.buildings);
+  if (count && *count > static_cast<std::int64_t>(auto_partition_above)) return auto_partition_size;
+  return std::nullopt;
+}
+
+std::string partitioned_build(const algorithms::build_params& parameters, context& c, std::size_t size, const progress& progress) {
+  if (parameters.eps_listed && parameters.eps.size() > 1)
+    throw error(status::bad_request, "parameters.partition_size: a build in partitions takes one eps (build each eps on its own)");
+  if (parameters.image_weight > 0 && !c.request().inputs.raster.empty())
+    throw error(status::bad_request, "parameters.partition_size: a build in partitions has no image term (image_weight 0, or no partition_size)");
+  stage_clock clock;
+  partition::plan plan = partition::make_plan(c.request().inputs, size, progress.sub(0.0, 0.05));
+  if (plan.parcel_features + plan.building_features == 0) throw error(status::input_invalid, "the " + plan.frame_role + " layer has no features");
+  const io::vector_layer& frame_layer = plan.parcels ? *plan.parcels : *plan.buildings;
+  const geom::metric_frame frame(c.proj, frame_layer.crs.wkt, frame_layer.role + " layer '" + frame_layer.layer + "' of '" + frame_layer.path + "'");
+  const geom::point centre = plane_centre(frame, plan.centroids);
+  std::vector<std::pair<double, double>>().swap(plan.centroids);
+  log::emit(log::level::notice, "building in " + std::to_string(plan.partitions()) + " partitions of at most " + std::to_string(size) + " " + plan.frame_role);
+
+  json report;
+  report["urbandict_version"] = version_string();
+  report["algorithm"] = c.asked().algorithm;
+  report["parameters"] = c.asked().parameters;
+  report["versions"] = versions_json();
+  report["inputs"] = json::object();
+  for (const auto* layer : {plan.parcels ? &*plan.parcels : nullptr, plan.buildings ? &*plan.buildings : nullptr})
+    if (layer != nullptr) report["inputs"][layer->role] = {{"path", layer->path}, {"layer", layer->layer}, {"files", files_json(layer->files)}};
+  report["structures"] = {{"count", 0}};
+  report["rejected"] = {{"count", 0}, {"by_reason", json::object()}};
+  std::vector<geom::rejected_feature> rejected;
+  partitioned_writer writer(parameters, c, plan, frame, centre, rejected, clock);
+  return write_results(c, result_inputs{report, frame_layer.crs.wkt, rejected}, writer, progress);
+}
+
+}  // namespace urbandict::run

@@ -1,0 +1,129 @@
+// The build in partitions (build --partition-size) through the whole run, on real files: a
+// diverse city of stretched and sheared copies of the Bubenec plots, split into several
+// partitions, against the same city built whole. Every structure in exactly one instance,
+// every error within eps and confirmed on the shapes as an independent checker casts its rays,
+// one class tree holding every structure once, a cut of the result, the words within 2 % of
+// the whole build's, the inputs' rejections counted once, and bit-identical reruns.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include <nlohmann/json.hpp>
+#include <ogrsf_frmts.h>
+
+#include "core/progress.hpp"
+#include "run/run.hpp"
+#include "support/ray_check.hpp"
+#include "support/test_support.hpp"
+
+namespace urbandict {
+namespace {
+
+using nlohmann::json;
+
+json run_request(const std::string& algorithm, json parameters) {
+  parameters["overwrite"] = true;
+  return json::parse(run::execute(json({{"algorithm", algorithm}, {"parameters", parameters}}).dump(), progress()));
+}
+
+struct partitioned_city : ::testing::Test {
+  static void SetUpTestSuite() {
+    dir = test::scratch_dir("partitioned");
+    city = test::tiled_bubenec(dir, 5, 0.15);  // 5 x 406 plots, no two alike
+    whole = run_request("build", {{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"output", dir + "/whole.gpkg"}});
+    parts = run_request("build", {{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"partition_size", 400}, {"output", dir + "/parts.gpkg"}});
+  }
+  static inline std::string dir, city;
+  static inline json whole, parts;
+  static constexpr double eps = 1.0;
+};
+
+TEST_F(partitioned_city, SplitsIntoSeveralPartitionsOfAtMostTheSize) {
+  ASSERT_TRUE(parts.contains("partitions")) << parts.dump(2);
+  EXPECT_GE(parts["partitions"]["count"].get<int>(), 5);
+  for (const auto& size : parts["partitions"]["size"]) {
+    EXPECT_LE(size.get<int>(), 400);
+    EXPECT_GE(size.get<int>(), 200);
+  }
+}
+
+TEST_F(partitioned_city, EveryStructureIsInExactlyOneInstanceWithinEpsOnItsShapes) {
+  const auto structures = test::read_layer_rows(dir + "/parts.gpkg", "structures");
+  const auto instances = test::read_layer_rows(dir + "/parts.gpkg", "instances");
+  EXPECT_EQ(structures.size(), whole["structures"]["count"].get<std::size_t>());
+  EXPECT_EQ(instances.size(), structures.size());
+  std::set<std::int64_t> ids, fids;
+  for (const auto& inst : instances) {
+    EXPECT_TRUE(ids.insert(static_cast<std::int64_t>(inst.number.at("structure_id"))).second);
+    EXPECT_TRUE(fids.insert(static_cast<std::int64_t>(inst.number.at("parcel_fid"))).second);
+  }
+  EXPECT_EQ(*ids.begin(), 1);
+  EXPECT_EQ(*ids.rbegin(), static_cast<std::int64_t>(structures.size()));
+  double worst_excess = -1;
+  EXPECT_EQ(test::expect_errors_confirmed_on_rays(city, dir + "/parts.gpkg", eps, worst_excess), structures.size());
+  EXPECT_LE(parts["dictionary"]["error"]["max"].get<double>(), eps);
+}
+
+TEST_F(partitioned_city, TakesWordsWithinTwoPercentOfTheWholeBuild) {
+  const auto words = parts["dictionary"]["words"].get<double>(), whole_words = whole["dictionary"]["words"].get<double>();
+  std::cout << "words: partitioned " << words << ", whole " << whole_words << ", candidates " << parts["partitions"]["candidate_words"] << "\n";
+  EXPECT_LE(words, 1.02 * whole_words);
+  EXPECT_EQ(test::read_layer_rows(dir + "/parts.gpkg", "dictionary").size(), static_cast<std::size_t>(words));
+  // Every word's members are its instances.
+  std::map<std::int64_t, std::int64_t> members;
+  for (const auto& inst : test::read_layer_rows(dir + "/parts.gpkg", "instances")) ++members[static_cast<std::int64_t>(inst.number.at("word_id"))];
+  for (const auto& w : test::read_layer_rows(dir + "/parts.gpkg", "dictionary"))
+    EXPECT_EQ(members[static_cast<std::int64_t>(w.number.at("word_id"))], static_cast<std::int64_t>(w.number.at("member_count")));
+  // IoU does not fall much below the whole build's.
+  EXPECT_GE(parts["dictionary"]["iou"]["area_weighted_mean"].get<double>(), whole["dictionary"]["iou"]["area_weighted_mean"].get<double>() - 0.01);
+}
+
+TEST_F(partitioned_city, HoldsOneClassTreeWithEveryStructureALeafOnce) {
+  const auto tree = test::read_layer_rows(dir + "/parts.gpkg", "class_tree");
+  const std::size_t n = whole["structures"]["count"].get<std::size_t>();
+  std::set<std::int64_t> nodes;
+  for (const auto& t : tree) EXPECT_TRUE(nodes.insert(static_cast<std::int64_t>(t.number.at("node"))).second);
+  ASSERT_GE(nodes.size(), n);
+  EXPECT_EQ(*nodes.begin(), 1);
+  EXPECT_EQ(*nodes.rbegin(), static_cast<std::int64_t>(nodes.size()));  // numbered 1..nodes, no gap
+  for (const auto& t : tree) {
+    const auto parent = t.number.find("parent");
+    if (parent == t.number.end()) continue;  // a root
+    EXPECT_TRUE(nodes.count(static_cast<std::int64_t>(parent->second))) << "node " << t.number.at("node");
+    EXPECT_GT(parent->second, t.number.at("node"));
+  }
+}
+
+TEST_F(partitioned_city, CutsLikeAnyBuild) {
+  const json cut = run_request("cut", {{"result", dir + "/parts.gpkg"}, {"eps", 0.5}, {"output", dir + "/cut.gpkg"}});
+  const auto instances = test::read_layer_rows(dir + "/cut.gpkg", "instances");
+  EXPECT_EQ(instances.size(), whole["structures"]["count"].get<std::size_t>());
+  for (const auto& inst : instances) EXPECT_LE(inst.number.at("error_m"), 0.5);
+  EXPECT_GE(cut["dictionary"]["words"].get<int>(), parts["dictionary"]["words"].get<int>());
+}
+
+TEST_F(partitioned_city, IsTheSameBytesTwice) {
+  const std::string first = test::digest(dir + "/parts.gpkg");
+  run_request("build", {{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"partition_size", 400}, {"output", dir + "/parts.gpkg"}});
+  EXPECT_EQ(first, test::digest(dir + "/parts.gpkg"));
+}
+
+// Bad features are rejected once, by the partition that owns them, as the whole build rejects them.
+TEST(Partitioned, RejectsEachBadFeatureOnceAsTheWholeBuildDoes) {
+  const std::string dir = test::scratch_dir("partitioned-rejected");
+  const std::string tenerife = test::test_data("tenerife_parcels.fgb");
+  const json whole = run_request("build", {{"parcels", tenerife}, {"eps", 1.0}, {"output", dir + "/whole.gpkg"}});
+  const json parts = run_request("build", {{"parcels", tenerife}, {"eps", 1.0}, {"partition_size", 40}, {"output", dir + "/parts.gpkg"}});
+  EXPECT_GT(parts["partitions"]["count"].get<int>(), 1);
+  EXPECT_EQ(parts["rejected"]["count"], whole["rejected"]["count"]);
+  EXPECT_EQ(parts["rejected"]["by_reason"], whole["rejected"]["by_reason"]);
+  EXPECT_EQ(parts["structures"]["count"], whole["structures"]["count"]);
+  EXPECT_EQ(parts["inputs"]["parcels"]["accepted"], whole["inputs"]["parcels"]["accepted"]);
+  EXPECT_EQ(parts["inputs"]["parcels"]["features"], whole["inputs"]["parcels"]["features"]);
+  EXPECT_EQ(test::read_layer_rows(dir + "/parts.gpkg", "rejected").size(), test::read_layer_rows(dir + "/whole.gpkg", "rejected").size());
+}
+
+}  // namespace
+}  // namespace urbandict
