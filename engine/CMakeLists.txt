@@ -80,6 +80,7 @@ add_library(urbandict_engine STATIC
   run/steps.cpp
   run/results.cpp
   run/partitioned_build.cpp
+  run/partition_state.cpp
   run/algorithms/registry.cpp
   run/algorithms/inspect.cpp
   run/algorithms/build.cpp

@@ -20,6 +20,10 @@
 #   URBANDICT_BENCH_EPS  --eps for build (default 1)
 #   URBANDICT_BENCH_LAYERS  "plots,buildings" (default) or "plots": the plots alone, for both the
 #                        copy and the build (the dictionary at scale in docs/benchmarks.md)
+#   URBANDICT_BENCH_DISTORT  D: a diverse city, each copy stretched and sheared (make_tiled_city.py
+#                        --distort D; default 0, copies alike)
+#   URBANDICT_BENCH_PARTITION  N: also time build --partition-size N on the same input (step
+#                        "partitioned"), beside the build of the whole layer; "only": that alone
 # Logs of every step are kept in $URBANDICT_BENCH_DIR/logs/.
 set -euo pipefail
 
@@ -28,6 +32,11 @@ cli="${URBANDICT_CLI:-$here/build/plugin/cli/urbandict}"
 bench="${URBANDICT_BENCH_DIR:-/tmp/urbandict-bench}"
 eps="${URBANDICT_BENCH_EPS:-1}"
 layers="${URBANDICT_BENCH_LAYERS:-plots,buildings}"
+partition="${URBANDICT_BENCH_PARTITION:-}"
+distort="${URBANDICT_BENCH_DISTORT:-0}"
+whole=1
+if [[ "$partition" == only:* ]]; then whole=0; partition="${partition#only:}"; fi
+[[ -z "$partition" || "$partition" =~ ^[1-9][0-9]*$ ]] || { echo "bench_e2e: URBANDICT_BENCH_PARTITION is '$partition', not N or only:N" >&2; exit 2; }
 case "$layers" in
   plots,buildings | plots) ;;
   *) echo "bench_e2e: URBANDICT_BENCH_LAYERS is '$layers', not 'plots,buildings' or 'plots'" >&2; exit 2 ;;
@@ -95,7 +104,7 @@ echo "  binaries $binaries"
 echo "  gdal     $(ogr2ogr --version | head -1)"
 echo "  machine  $(nproc) cores, ${cpu:-unknown CPU}, $(awk '/MemTotal/ {printf "%.0f GiB RAM", $2/1048576}' /proc/meminfo)"
 echo "  load     $(cut -d' ' -f1-3 /proc/loadavg) (1/5/15 min) at start"
-echo "  input    tiled copies of real Prague-Bubenec shapes ($src), EPSG:32633, seed $seed, layers $layers"
+echo "  input    tiled copies of real Prague-Bubenec shapes ($src), EPSG:32633, seed $seed, distort $distort, layers $layers"
 echo "  cache    $bench"
 echo
 
@@ -126,10 +135,11 @@ run() {
 rows=()
 for n in "${sizes[@]}"; do
   city="$bench/cities/bubenec-tiled-$n-$key.gpkg"
+  [ "$distort" = 0 ] || city="$bench/cities/bubenec-tiled-$n-$key-d$distort.gpkg"
   if [ ! -f "$city" ]; then
     echo "making $city ..." >&2
     /usr/bin/python3 "$tiler" "$src" --layer plots --buildings-layer buildings \
-      --parcels "$n" --seed "$seed" -o "$city" 2>&1 | sed 's/^/  /' >&2
+      --parcels "$n" --seed "$seed" --distort "$distort" -o "$city" 2>&1 | sed 's/^/  /' >&2
   fi
   inputs=(--parcels "$city" --parcels-layer plots)
   copied=(plots)
@@ -149,11 +159,20 @@ for n in "${sizes[@]}"; do
   run inspect "$bench/logs/inspect-$n.log" "$cli" inspect "${inputs[@]}" -q
   rows+=("$n inspect $t_sec $t_kb")
 
-  echo "size $n: urbandict build ..." >&2
-  run build "$bench/logs/build-$n.log" "$cli" build "${inputs[@]}" -q --eps "$eps" \
-    -o "$bench/out/build-$n.gpkg" --overwrite
-  rows+=("$n build $t_sec $t_kb")
-  echo "  ogr2ogr ${o_sec}s, build ${t_sec}s" >&2
+  if [ "$whole" = 1 ]; then
+    echo "size $n: urbandict build ..." >&2
+    run build "$bench/logs/build-$n.log" "$cli" build "${inputs[@]}" -q --eps "$eps" \
+      -o "$bench/out/build-$n.gpkg" --overwrite
+    rows+=("$n build $t_sec $t_kb")
+    echo "  ogr2ogr ${o_sec}s, build ${t_sec}s" >&2
+  fi
+  if [ -n "$partition" ]; then
+    echo "size $n: urbandict build --partition-size $partition ..." >&2
+    run partitioned "$bench/logs/partitioned-$n.log" "$cli" build "${inputs[@]}" -q --eps "$eps" --partition-size "$partition" \
+      -o "$bench/out/partitioned-$n.gpkg" --overwrite
+    rows+=("$n partitioned $t_sec $t_kb")
+    echo "  partitioned ${t_sec}s, $((t_kb / 1024)) MB" >&2
+  fi
 done
 
 # x ogr2ogr: seconds over ogr2ogr's seconds on the same input. Extra RSS per parcel: (peak RSS -

@@ -51,13 +51,14 @@ std::vector<std::vector<cover_entry>> merge_pairs(const std::vector<similarity::
 
 std::vector<std::uint32_t> merge_cover(const cover_problem& problem, std::vector<std::uint32_t> partitions_words) {
   // Greedy set cover and the partitions' own words, each improved; the fewer words win (the
-  // partitions' on a tie), then iterated local search, as discover()'s search on a small layer.
+  // partitions' on a tie), then iterated local search.
   std::vector<std::uint32_t> chosen = improve_cover(problem, greedy_cover(problem));
   std::sort(partitions_words.begin(), partitions_words.end());
   partitions_words.erase(std::unique(partitions_words.begin(), partitions_words.end()), partitions_words.end());
   std::vector<std::uint32_t> own = improve_cover(problem, std::move(partitions_words));
   if (own.size() <= chosen.size()) chosen = std::move(own);
-  const int iterations = static_cast<int>(std::min<std::size_t>(200000, 200 * chosen.size() + 2000));
+  // As long as discover()'s search on a large layer: 20 iterations a word.
+  const int iterations = static_cast<int>(std::min<std::size_t>(200000, 20 * chosen.size() + 2000));
   chosen = improve_cover(problem, iterated_cover(problem, std::move(chosen), iterations));
   if (!is_cover(problem, chosen)) throw std::logic_error("the merge's local search lost a structure's word");
   return chosen;

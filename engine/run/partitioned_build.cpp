@@ -1,11 +1,16 @@
 #include "run/partitioned_build.hpp"
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
 #include <cmath>
 #include <limits>
 #include <memory>
 #include <utility>
 #include <vector>
+
+#include <stdlib.h>
 
 #include "core/error.hpp"
 #include "core/log.hpp"
@@ -17,6 +22,7 @@
 #include "io/result_source.hpp"
 #include "partition/plan.hpp"
 #include "run/detail/dictionary_stages.hpp"
+#include "run/partition_state.hpp"
 #include "run/report_run.hpp"
 #include "run/results.hpp"
 #include "run/rows.hpp"
@@ -29,7 +35,7 @@ using nlohmann::json;
 constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
 
 
-// A partition's word, offered to the merge as a candidate.
+// A partition's candidate word, offered to the merge.
 struct candidate_word {
   geom::structure structure;  // its id the city's
   std::uint32_t partition = 0;
@@ -84,16 +90,27 @@ double share(double from, double to, std::size_t p, std::size_t k) { return from
 
 class partitioned_writer final : public result_writer {
 public:
+  // `merge_only`: the partitions' files are in `work_dir` already.
   partitioned_writer(const algorithms::build_params& parameters, context& c, const partition::plan& plan, const geom::metric_frame& frame,
-                     const geom::point& centre, std::vector<geom::rejected_feature>& rejected, stage_clock& clock)
-      : m_parameters(parameters), m_context(c), m_plan(plan), m_frame(frame), m_centre(centre), m_rejected(rejected), m_clock(clock) {}
+                     const geom::point& centre, std::string work_dir, bool merge_only, std::vector<geom::rejected_feature>& rejected,
+                     stage_clock& clock)
+      : m_parameters(parameters), m_context(c), m_plan(plan), m_frame(frame), m_centre(centre), m_work_dir(std::move(work_dir)),
+        m_merge_only(merge_only), m_rejected(rejected), m_clock(clock) {}
 
   void prepare(json&) override {}
   std::pair<double, double> span(std::size_t, std::size_t) const override { return {0.05, 0.99}; }
 
   void write(std::size_t, const eps_result&, json& one, io::output_dataset& output, json& layers, const progress& progress) override {
     const std::size_t k = m_plan.partitions();
-    for (std::uint32_t p = 0; p < k; ++p) build_partition(p, progress.sub(share(0.0, 0.6, p, k), share(0.0, 0.6, p + 1, k)));
+    // Each partition built into its file of the work directory (a distributed build's workers
+    // have built them already), then every file read back: one path for both, the same bytes.
+    if (!m_merge_only)
+      for (std::uint32_t p = 0; p < k; ++p) {
+        const partition_state state = build_partition(m_parameters, m_context, m_plan, m_frame, m_centre, p,
+                                                      progress.sub(share(0.0, 0.6, p, k), share(0.0, 0.6, p + 1, k)));
+        save_partition(state, m_context.geos, partition_file(m_work_dir, p));
+      }
+    for (std::uint32_t p = 0; p < k; ++p) absorb(load_partition(partition_file(m_work_dir, p), m_context.geos));
     number_structures();
     m_timing["partitions_s"] = m_clock.lap();
     if (m_structures == 0) throw_none_usable();
@@ -124,40 +141,15 @@ public:
   }
 
 private:
-  // Partition p's structures, read through its window: those it owns, ids the city's once the
-  // partitions before it are counted.
+  // Partition p's structures as the merge reads them again: its ids the city's.
   geom::assembly read(std::uint32_t p, const progress& progress) {
-    const auto& in = m_context.request().inputs;
-    std::optional<io::vector_layer> parcels, buildings;
-    io::read_options options;
-    options.assume_crs = in.assume_crs;
-    options.only_within = m_plan.reads[p];
-    options.fingerprint = false;
-    if (in.parcels) {
-      if (p == 0) options.also_fids = m_plan.frame_unplaced;
-      parcels = io::read_vector_layer("parcels", *in.parcels, options, progress.sub(0.0, 0.2));
-    }
-    if (in.buildings) {
-      options.numeric_field = !in.height_field.empty() ? in.height_field : in.floors_field;
-      options.target = parcels ? &m_plan.parcels->crs : nullptr;
-      options.also_fids = p != 0 ? std::vector<std::int64_t>{} : in.parcels ? m_plan.buildings_unplaced : m_plan.frame_unplaced;
-      buildings = io::read_vector_layer("buildings", *in.buildings, options, progress.sub(0.2, 0.3));
-    }
-    geom::assembly_options assembly_options;
-    assembly_options.min_area_m2 = in.min_area_m2;
-    assembly_options.building_share_min = in.building_share_min;
-    assembly_options.height_per_unit = in.floors_field.empty() ? 1.0 : in.storey_height_m;
-    assembly_options.owned = [&](const std::string& source, std::int64_t fid) { return m_plan.owns(p, source, fid); };
-    geom::assembly a = geom::assemble(m_context.geos, m_frame, parcels ? &*parcels : nullptr, buildings ? &*buildings : nullptr, assembly_options,
-                                      progress.sub(0.3, 1.0));
-    if (p < m_partitions.size()) {
-      const partition_record& r = m_partitions[p];
-      // The same features make the same structures at every read; anything else is a bug.
-      if (a.structures.size() != r.count)
-        throw error(status::internal, "partition " + std::to_string(p + 1) + " made " + std::to_string(a.structures.size()) + " structures, not the " +
-                                          std::to_string(r.count) + " it made before");
-      for (std::size_t i = 0; i < a.structures.size(); ++i) a.structures[i].id = r.ids[i];
-    }
+    geom::assembly a = read_partition(m_context, m_plan, m_frame, p, progress);
+    const partition_record& r = m_partitions[p];
+    // The same features make the same structures at every read; anything else is a bug.
+    if (a.structures.size() != r.count)
+      throw error(status::internal, "partition " + std::to_string(p + 1) + " made " + std::to_string(a.structures.size()) + " structures, not the " +
+                                        std::to_string(r.count) + " it made before");
+    for (std::size_t i = 0; i < a.structures.size(); ++i) a.structures[i].id = r.ids[i];
     return a;
   }
 
@@ -171,59 +163,38 @@ private:
     detail::shape_checks checks;
   };
 
-  // The first read: the partition's own dictionary, whose words become candidates.
-  void build_partition(std::uint32_t p, const progress& progress) {
-    geom::assembly a = read(p, progress.sub(0.0, 0.3));
-    m_parcels_accepted += a.parcels_accepted;
-    m_parcels_repaired += a.parcels_repaired;
-    m_buildings_accepted += a.buildings_accepted;
-    m_buildings_repaired += a.buildings_repaired;
-    m_on_no_parcel += a.buildings_on_no_parcel;
-    m_heights_with_value += a.heights_with_value;
-    m_heights_missing += a.heights_missing;
-    for (auto& r : a.rejected) m_rejected.push_back(std::move(r));
+  // A partition's state taken into the city's: its structures after those before it, its
+  // candidates after theirs, its clusters numbered after theirs.
+  void absorb(partition_state state) {
+    m_parcels_accepted += state.counts.parcels_accepted;
+    m_parcels_repaired += state.counts.parcels_repaired;
+    m_buildings_accepted += state.counts.buildings_accepted;
+    m_buildings_repaired += state.counts.buildings_repaired;
+    m_on_no_parcel += state.counts.buildings_on_no_parcel;
+    m_heights_with_value += state.counts.heights_with_value;
+    m_heights_missing += state.counts.heights_missing;
+    for (auto& r : state.rejected) m_rejected.push_back(std::move(r));
+    m_tally.areas.insert(m_tally.areas.end(), state.tally.areas.begin(), state.tally.areas.end());
+    m_tally.joined += state.tally.joined;
+    m_tally.with_buildings += state.tally.with_buildings;
     partition_record record;
     record.first = m_structures;
-    record.count = a.structures.size();
+    record.count = state.count;
     m_structures += record.count;
-    for (const auto& s : a.structures) {
-      record.source_fids.push_back(s.source_fid);
-      m_tally.add(s);
-    }
-    if (record.count > 0) {
-      const dictionary_layer layer(m_parameters, a, m_context.geos, m_frame, nullptr, progress.sub(0.3, 0.4), {&m_centre, false});
-      const held_options held_by(m_parameters, a, m_context.geos, layer);
-      const dictionary::options& o = held_by.o;
-      const dictionary::discovery d = dictionary::discover(layer.all, layer.sites, layer.adjacency, o, progress.sub(0.4, 1.0));
-      // Every cluster a candidate stands in may become a word site of the city.
-      dictionary::discovery sites;
-      sites.sites = d.sites;
-      sites.sites.insert(sites.sites.end(), d.offered_sites.begin(), d.offered_sites.end());
-      const std::vector<io::output_row> hulls = detail::cluster_rows(a, m_context.geos, sites);
-      for (std::size_t i = 0; i < sites.sites.size(); ++i) {
-        const auto& site = sites.sites[i];
-        m_sites.push_back({m_clusters + site.id, site.structures.size(), site.radius_m, site.x, site.y, hulls[i].wkb, {}, 0});
-      }
-      // The candidates it offers: its words, its queue's words and its families' representatives.
-      std::vector<std::size_t> offered = d.offered;
-      for (const auto& w : d.words) offered.push_back(w.representative);
-      std::sort(offered.begin(), offered.end());
-      offered.erase(std::unique(offered.begin(), offered.end()), offered.end());
-      const std::uint32_t base = static_cast<std::uint32_t>(m_words.size());
-      std::vector<std::uint32_t> candidate_of(record.count, none);
-      for (std::size_t c = 0; c < offered.size(); ++c) candidate_of[offered[c]] = base + static_cast<std::uint32_t>(c);
-      record.own.resize(record.count);
-      for (std::size_t s = 0; s < record.count; ++s)
-        record.own[s] = {candidate_of[d.words[d.instances[s].word].representative], d.instances[s].alignment.distance};
-      record.tree = d.tree;
-      record.steps = d.steps;
-      record.words = static_cast<std::int64_t>(d.words.size());
-      record.clusters = d.cluster_of.empty() ? 0 : *std::max_element(d.cluster_of.begin(), d.cluster_of.end());
-      record.word_sites = static_cast<std::int64_t>(d.sites.size());
-      for (const std::size_t s : offered) m_words.push_back({std::move(a.structures[s]), p, s, m_clusters + d.cluster_of[s]});
-      m_clusters += record.clusters;
-      m_merges += d.tree.size() - record.count;
-    }
+    record.source_fids = std::move(state.source_fids);
+    for (auto& site : state.sites) m_sites.push_back({m_clusters + site.id, site.structures, site.radius_m, site.x, site.y, std::move(site.hull), {}, 0});
+    const auto base = static_cast<std::uint32_t>(m_words.size());
+    record.own = std::move(state.own);
+    for (auto& o : record.own) o.candidate += base;
+    record.tree = std::move(state.tree);
+    record.steps = std::move(state.steps);
+    record.words = state.words;
+    record.clusters = state.clusters;
+    record.word_sites = state.word_sites;
+    for (std::size_t k = 0; k < state.candidates.size(); ++k)
+      m_words.push_back({std::move(state.candidates[k]), state.partition, state.candidate_index[k], m_clusters + state.candidate_cluster[k]});
+    m_clusters += record.clusters;
+    m_merges += record.tree.size() - record.count;
     m_partitions.push_back(std::move(record));
   }
 
@@ -583,6 +554,8 @@ private:
   const partition::plan& m_plan;
   const geom::metric_frame& m_frame;
   const geom::point& m_centre;
+  const std::string m_work_dir;
+  const bool m_merge_only;
   std::vector<geom::rejected_feature>& m_rejected;
   stage_clock& m_clock;
   json m_timing = json::object();
@@ -605,6 +578,24 @@ private:
   std::vector<double> m_word_error_max, m_word_error_sum;
   std::vector<std::pair<std::int64_t, std::int64_t>> m_instance_word;
   metric_sums m_sums;
+};
+
+// A folder of the system's temporary directory, removed with everything in it.
+struct scratch_folder {
+  scratch_folder() {
+    std::string name = (std::filesystem::temp_directory_path() / "urbandict-partitions-XXXXXX").string();
+    if (::mkdtemp(name.data()) == nullptr)
+      throw error(status::output, "cannot make a folder for the partitions' files in '" + std::filesystem::temp_directory_path().string() + "': " +
+                                      std::strerror(errno) + " (give one: work_dir)");
+    path = name;
+  }
+  ~scratch_folder() {
+    std::error_code ignored;
+    std::filesystem::remove_all(path, ignored);
+  }
+  scratch_folder(const scratch_folder&) = delete;
+  scratch_folder& operator=(const scratch_folder&) = delete;
+  std::string path;
 };
 
 // The centre of the sites' plane: the frame layer's mean centroid, the longitudes' as
@@ -649,18 +640,41 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
   std::vector<std::pair<double, double>>().swap(plan.centroids);
   log::emit(log::level::notice, "building in " + std::to_string(plan.partitions()) + " partitions of at most " + std::to_string(size) + " " + plan.frame_role);
 
+  using step = algorithms::choice::partition_step;
   json report;
   report["urbandict_version"] = version_string();
   report["algorithm"] = c.asked().algorithm;
   report["parameters"] = c.asked().parameters;
   report["versions"] = versions_json();
+  report["partitions"] = {{"count", plan.partitions()}, {"size", plan.frame_features}};
+  if (parameters.partition_step == step::plan) return report.dump(2);
+  if (parameters.partition_step == step::partition) {
+    if (!parameters.partition_index || !parameters.work_dir)
+      throw error(status::bad_request, "parameters.partition_step: a partition step needs partition_index and work_dir");
+    if (*parameters.partition_index >= static_cast<std::int64_t>(plan.partitions()))
+      throw error(status::bad_request, "parameters.partition_index: " + std::to_string(*parameters.partition_index) + " is past the plan's " +
+                                           std::to_string(plan.partitions()) + " partitions (0 to " + std::to_string(plan.partitions() - 1) + ")");
+    const auto p = static_cast<std::uint32_t>(*parameters.partition_index);
+    const partition_state state = build_partition(parameters, c, plan, frame, centre, p, progress.sub(0.05, 0.95));
+    const std::string file = partition_file(*parameters.work_dir, p);
+    save_partition(state, c.geos, file);
+    report["partition"] = {{"index", p}, {"structures", state.count}, {"candidate_words", state.candidates.size()}, {"words", state.words}, {"file", file}};
+    progress.report(1.0, "partition " + std::to_string(p + 1) + " built");
+    return report.dump(2);
+  }
+  if (parameters.partition_step == step::merge && !parameters.work_dir)
+    throw error(status::bad_request, "parameters.partition_step: a merge needs the work_dir its partitions were built into");
+  // On one machine, unless told where: a folder of its own, removed whatever happens.
+  std::optional<scratch_folder> scratch;
+  if (!parameters.work_dir) scratch.emplace();
+  const std::string work_dir = parameters.work_dir ? *parameters.work_dir : scratch->path;
   report["inputs"] = json::object();
   for (const auto* layer : {plan.parcels ? &*plan.parcels : nullptr, plan.buildings ? &*plan.buildings : nullptr})
     if (layer != nullptr) report["inputs"][layer->role] = {{"path", layer->path}, {"layer", layer->layer}, {"files", files_json(layer->files)}};
   report["structures"] = {{"count", 0}};
   report["rejected"] = {{"count", 0}, {"by_reason", json::object()}};
   std::vector<geom::rejected_feature> rejected;
-  partitioned_writer writer(parameters, c, plan, frame, centre, rejected, clock);
+  partitioned_writer writer(parameters, c, plan, frame, centre, work_dir, parameters.partition_step == step::merge, rejected, clock);
   return write_results(c, result_inputs{report, frame_layer.crs.wkt, rejected}, writer, progress);
 }
 

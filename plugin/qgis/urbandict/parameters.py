@@ -80,9 +80,10 @@ def is_overwrite(parameter):
 
 
 def is_hidden(parameter):
-    """Not in the form: layer names come from the chosen layer's source (its URI), and the
-    permission to overwrite from QGIS's save dialog."""
-    return parameter.get("role") == "layer_name" or is_overwrite(parameter)
+    """Not in the form: layer names come from the chosen layer's source (its URI), the
+    permission to overwrite from QGIS's save dialog, and a distributed build's steps are its
+    workers' (python3 -m urbandict.distributed), not a form's."""
+    return parameter.get("role") in ("layer_name", "distributed_task") or is_overwrite(parameter)
 
 
 def definition(parameter, algorithm):

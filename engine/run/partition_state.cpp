@@ -1,0 +1,317 @@
+#include "run/partition_state.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <optional>
+
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.hpp"
+#include "core/version.hpp"
+#include "run/detail/dictionary_stages.hpp"
+#include "run/dictionary_run.hpp"
+
+namespace urbandict::run {
+namespace {
+
+using nlohmann::json;
+
+// The file's own version: a merge refuses a file another version wrote.
+constexpr int state_format = 1;
+
+// Doubles as their bytes (the file is read on the machines of one build: same byte order).
+json doubles(const std::vector<double>& v) {
+  std::vector<std::uint8_t> bytes(v.size() * sizeof(double));
+  if (!v.empty()) std::memcpy(bytes.data(), v.data(), bytes.size());
+  return json::binary(std::move(bytes));
+}
+
+std::vector<double> doubles_of(const json& j) {
+  const auto& bytes = j.get_binary();
+  std::vector<double> v(bytes.size() / sizeof(double));
+  if (!v.empty()) std::memcpy(v.data(), bytes.data(), v.size() * sizeof(double));
+  return v;
+}
+
+json ring_json(const std::vector<geom::point>& ring) {
+  std::vector<double> xy;
+  xy.reserve(2 * ring.size());
+  for (const auto& p : ring) {
+    xy.push_back(p.x);
+    xy.push_back(p.y);
+  }
+  return doubles(xy);
+}
+
+std::vector<geom::point> ring_of(const json& j) {
+  const std::vector<double> xy = doubles_of(j);
+  std::vector<geom::point> ring(xy.size() / 2);
+  for (std::size_t i = 0; i < ring.size(); ++i) ring[i] = {xy[2 * i], xy[2 * i + 1]};
+  return ring;
+}
+
+json shape_json(const geom::local_shape& shape) {
+  json out = json::array();
+  for (const auto& polygon : shape) {
+    json holes = json::array();
+    for (const auto& h : polygon.holes) holes.push_back(ring_json(h));
+    out.push_back({ring_json(polygon.shell), holes});
+  }
+  return out;
+}
+
+geom::local_shape shape_of(const json& j) {
+  geom::local_shape shape;
+  for (const auto& polygon : j) {
+    geom::local_polygon p;
+    p.shell = ring_of(polygon.at(0));
+    for (const auto& h : polygon.at(1)) p.holes.push_back(ring_of(h));
+    shape.push_back(std::move(p));
+  }
+  return shape;
+}
+
+json optional_number(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+std::optional<double> optional_of(const json& j) { return j.is_null() ? std::nullopt : std::optional<double>(j.get<double>()); }
+
+json bytes(const std::vector<unsigned char>& b) { return json::binary(std::vector<std::uint8_t>(b.begin(), b.end())); }
+std::vector<unsigned char> bytes_of(const json& j) {
+  const auto& b = j.get_binary();
+  return {b.begin(), b.end()};
+}
+
+json structure_json(const geom::structure& s, const geom::geos_context& geos) {
+  json buildings = json::array();
+  for (const auto& b : s.building_shapes) buildings.push_back(shape_json(b));
+  return {{"source", s.source}, {"source_fid", s.source_fid}, {"parcel_fids", s.parcel_fids}, {"building_fids", s.building_fids},
+          {"geometry", bytes(geom::to_wkb(geos, s.geometry.get()))}, {"area_m2", s.area_m2}, {"perimeter_m", s.perimeter_m},
+          {"building_area_m2", s.building_area_m2}, {"height_m", optional_number(s.height_m)}, {"max_height_m", optional_number(s.max_height_m)},
+          {"scale_factor", optional_number(s.scale_factor)}, {"origin", {s.origin_lonlat.x, s.origin_lonlat.y}},
+          {"shape", shape_json(s.shape)}, {"building_shapes", buildings}};
+}
+
+geom::structure structure_of(const json& j, const geom::geos_context& geos) {
+  geom::structure s;
+  s.source = j.at("source").get<std::string>();
+  s.source_fid = j.at("source_fid").get<std::int64_t>();
+  s.parcel_fids = j.at("parcel_fids").get<std::vector<std::int64_t>>();
+  s.building_fids = j.at("building_fids").get<std::vector<std::int64_t>>();
+  const std::vector<unsigned char> wkb = bytes_of(j.at("geometry"));
+  s.geometry = geom::from_wkb(geos, wkb.data(), wkb.size());
+  if (!s.geometry) throw std::runtime_error("a candidate's geometry does not parse");
+  s.area_m2 = j.at("area_m2").get<double>();
+  s.perimeter_m = j.at("perimeter_m").get<double>();
+  s.building_area_m2 = j.at("building_area_m2").get<double>();
+  s.height_m = optional_of(j.at("height_m"));
+  s.max_height_m = optional_of(j.at("max_height_m"));
+  s.scale_factor = optional_of(j.at("scale_factor"));
+  s.origin_lonlat = {j.at("origin").at(0).get<double>(), j.at("origin").at(1).get<double>()};
+  s.shape = shape_of(j.at("shape"));
+  for (const auto& b : j.at("building_shapes")) s.building_shapes.push_back(shape_of(b));
+  return s;
+}
+
+json counts_json(const geom::assembly& a) {
+  return {a.parcels_accepted, a.parcels_repaired, a.buildings_accepted, a.buildings_repaired, a.buildings_on_no_parcel, a.heights_with_value, a.heights_missing};
+}
+
+geom::assembly counts_of(const json& j) {
+  geom::assembly a;
+  a.parcels_accepted = j.at(0);
+  a.parcels_repaired = j.at(1);
+  a.buildings_accepted = j.at(2);
+  a.buildings_repaired = j.at(3);
+  a.buildings_on_no_parcel = j.at(4);
+  a.heights_with_value = j.at(5);
+  a.heights_missing = j.at(6);
+  return a;
+}
+
+json state_json(const partition_state& s, const geom::geos_context& geos) {
+  json own = json::array(), tree = json::array(), steps = json::array(), candidates = json::array(), sites = json::array(), rejected = json::array();
+  for (const auto& o : s.own) own.push_back({o.candidate, o.error});
+  for (const auto& t : s.tree) tree.push_back({t.node, t.parent, t.representative, t.members, t.formed_at_error, t.step});
+  for (const auto& t : s.steps)
+    steps.push_back({t.step, static_cast<int>(t.kind), t.cost, t.key, t.words, t.clusters, t.word_sites, t.mean_site_radius_m});
+  for (const auto& c : s.candidates) candidates.push_back(structure_json(c, geos));
+  for (const auto& site : s.sites) sites.push_back({site.id, site.structures, site.radius_m, site.x, site.y, bytes(site.hull)});
+  for (const auto& r : s.rejected) rejected.push_back({r.source, r.fid, r.reason, r.detail, bytes(r.wkb)});
+  return {{"format", state_format}, {"urbandict", version_string()}, {"partition", s.partition}, {"count", s.count},
+          {"source_fids", s.source_fids}, {"own", own}, {"tree", tree}, {"steps", steps}, {"words", s.words}, {"clusters", s.clusters},
+          {"word_sites", s.word_sites}, {"candidates", candidates}, {"candidate_index", s.candidate_index},
+          {"candidate_cluster", s.candidate_cluster}, {"sites", sites}, {"rejected", rejected}, {"counts", counts_json(s.counts)},
+          {"tally", {doubles(s.tally.areas), s.tally.joined, s.tally.with_buildings}}};
+}
+
+partition_state state_of(const json& j, const geom::geos_context& geos) {
+  partition_state s;
+  s.partition = j.at("partition");
+  s.count = j.at("count");
+  s.source_fids = j.at("source_fids").get<std::vector<std::int64_t>>();
+  for (const auto& o : j.at("own")) s.own.push_back({o.at(0).get<std::uint32_t>(), o.at(1).get<double>()});
+  for (const auto& t : j.at("tree"))
+    s.tree.push_back({t.at(0).get<std::int64_t>(), t.at(1).get<std::int64_t>(), t.at(2).get<std::size_t>(), t.at(3).get<std::size_t>(),
+                      t.at(4).get<double>(), t.at(5).get<std::int64_t>()});
+  for (const auto& t : j.at("steps")) {
+    dictionary::step_record r;
+    r.step = t.at(0);
+    r.kind = static_cast<dictionary::step_kind>(t.at(1).get<int>());
+    r.cost = t.at(2);
+    r.key = t.at(3);
+    r.words = t.at(4);
+    r.clusters = t.at(5);
+    r.word_sites = t.at(6);
+    r.mean_site_radius_m = t.at(7);
+    s.steps.push_back(r);
+  }
+  s.words = j.at("words");
+  s.clusters = j.at("clusters");
+  s.word_sites = j.at("word_sites");
+  for (const auto& c : j.at("candidates")) s.candidates.push_back(structure_of(c, geos));
+  s.candidate_index = j.at("candidate_index").get<std::vector<std::size_t>>();
+  s.candidate_cluster = j.at("candidate_cluster").get<std::vector<std::int64_t>>();
+  for (const auto& site : j.at("sites"))
+    s.sites.push_back({site.at(0).get<std::int64_t>(), site.at(1).get<std::size_t>(), site.at(2).get<double>(), site.at(3).get<double>(),
+                       site.at(4).get<double>(), bytes_of(site.at(5))});
+  for (const auto& r : j.at("rejected"))
+    s.rejected.push_back({r.at(0).get<std::string>(), r.at(1).get<std::int64_t>(), r.at(2).get<std::string>(), r.at(3).get<std::string>(), bytes_of(r.at(4))});
+  s.counts = counts_of(j.at("counts"));
+  s.tally.areas = doubles_of(j.at("tally").at(0));
+  s.tally.joined = j.at("tally").at(1);
+  s.tally.with_buildings = j.at("tally").at(2);
+  if (s.own.size() != s.count || s.source_fids.size() != s.count || s.candidate_index.size() != s.candidates.size() ||
+      s.candidate_cluster.size() != s.candidates.size())
+    throw std::runtime_error("its parts do not agree in size");
+  for (const auto& o : s.own)
+    if (o.candidate >= s.candidates.size()) throw std::runtime_error("a structure's word is not one of its candidates");
+  return s;
+}
+
+}  // namespace
+
+geom::assembly read_partition(const context& c, const partition::plan& plan, const geom::metric_frame& frame, std::uint32_t p,
+                              const progress& progress) {
+  const auto& in = c.request().inputs;
+  std::optional<io::vector_layer> parcels, buildings;
+  io::read_options options;
+  options.assume_crs = in.assume_crs;
+  options.only_within = plan.reads[p];
+  options.fingerprint = false;
+  if (in.parcels) {
+    if (p == 0) options.also_fids = plan.frame_unplaced;
+    parcels = io::read_vector_layer("parcels", *in.parcels, options, progress.sub(0.0, 0.2));
+  }
+  if (in.buildings) {
+    options.numeric_field = !in.height_field.empty() ? in.height_field : in.floors_field;
+    options.target = parcels ? &plan.parcels->crs : nullptr;
+    options.also_fids = p != 0 ? std::vector<std::int64_t>{} : in.parcels ? plan.buildings_unplaced : plan.frame_unplaced;
+    buildings = io::read_vector_layer("buildings", *in.buildings, options, progress.sub(0.2, 0.3));
+  }
+  geom::assembly_options assembly_options;
+  assembly_options.min_area_m2 = in.min_area_m2;
+  assembly_options.building_share_min = in.building_share_min;
+  assembly_options.height_per_unit = in.floors_field.empty() ? 1.0 : in.storey_height_m;
+  assembly_options.owned = [&](const std::string& source, std::int64_t fid) { return plan.owns(p, source, fid); };
+  return geom::assemble(c.geos, frame, parcels ? &*parcels : nullptr, buildings ? &*buildings : nullptr, assembly_options, progress.sub(0.3, 1.0));
+}
+
+partition_state build_partition(const algorithms::build_params& parameters, const context& c, const partition::plan& plan,
+                                const geom::metric_frame& frame, const geom::point& centre, std::uint32_t p, const progress& progress) {
+  geom::assembly a = read_partition(c, plan, frame, p, progress.sub(0.0, 0.3));
+  partition_state state;
+  state.partition = p;
+  state.count = a.structures.size();
+  state.rejected = std::move(a.rejected);
+  state.counts = std::move(a);
+  geom::assembly& built = state.counts;  // the structures, until they are taken below
+  for (const auto& s : built.structures) {
+    state.source_fids.push_back(s.source_fid);
+    state.tally.add(s);
+  }
+  if (state.count > 0) {
+    const dictionary_layer layer(parameters, built, c.geos, frame, nullptr, progress.sub(0.3, 0.4), {&centre, false});
+    dictionary::options o = detail::dictionary_options(parameters, nullptr);
+    detail::shape_checks checks(built, c.geos, layer, o.threads);
+    checks.attach(o, parameters.min_iou);
+    const dictionary::discovery d = dictionary::discover(layer.all, layer.sites, layer.adjacency, o, progress.sub(0.4, 1.0));
+    // Every cluster a candidate stands in may become a word site of the city.
+    dictionary::discovery sites;
+    sites.sites = d.sites;
+    sites.sites.insert(sites.sites.end(), d.offered_sites.begin(), d.offered_sites.end());
+    std::sort(sites.sites.begin(), sites.sites.end(), [](const auto& x, const auto& y) { return x.id < y.id; });
+    const std::vector<io::output_row> hulls = detail::cluster_rows(built, c.geos, sites);
+    for (std::size_t i = 0; i < sites.sites.size(); ++i) {
+      const auto& site = sites.sites[i];
+      state.sites.push_back({site.id, site.structures.size(), site.radius_m, site.x, site.y, hulls[i].wkb});
+    }
+    // The candidates it offers: its words, its queue's words and its families' representatives.
+    std::vector<std::size_t> offered = d.offered;
+    for (const auto& w : d.words) offered.push_back(w.representative);
+    std::sort(offered.begin(), offered.end());
+    offered.erase(std::unique(offered.begin(), offered.end()), offered.end());
+    std::vector<std::uint32_t> candidate_of(state.count, 0);
+    for (std::size_t k = 0; k < offered.size(); ++k) candidate_of[offered[k]] = static_cast<std::uint32_t>(k);
+    state.own.resize(state.count);
+    for (std::size_t s = 0; s < state.count; ++s)
+      state.own[s] = {candidate_of[d.words[d.instances[s].word].representative], d.instances[s].alignment.distance};
+    state.tree = d.tree;
+    state.steps = d.steps;
+    state.words = static_cast<std::int64_t>(d.words.size());
+    state.clusters = d.cluster_of.empty() ? 0 : *std::max_element(d.cluster_of.begin(), d.cluster_of.end());
+    state.word_sites = static_cast<std::int64_t>(d.sites.size());
+    for (const std::size_t s : offered) {
+      state.candidates.push_back(std::move(built.structures[s]));
+      state.candidate_index.push_back(s);
+      state.candidate_cluster.push_back(d.cluster_of[s]);
+    }
+  }
+  std::vector<geom::structure>().swap(built.structures);
+  return state;
+}
+
+std::string partition_file(const std::string& work_dir, std::uint32_t p) { return work_dir + "/partition-" + std::to_string(p + 1) + ".cbor"; }
+
+void save_partition(const partition_state& state, const geom::geos_context& geos, const std::string& path) {
+  const std::vector<std::uint8_t> data = json::to_cbor(state_json(state, geos));
+  const std::string temporary = path + ".tmp-" + std::to_string(::getpid());
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    out.write(reinterpret_cast<const char*>(data.data()), static_cast<std::streamsize>(data.size()));
+    out.flush();
+    if (!out) {
+      const int why = errno;
+      std::remove(temporary.c_str());
+      throw error(status::output, "cannot write the partition's file '" + temporary + "': " + std::strerror(why));
+    }
+  }
+  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
+    const int why = errno;
+    std::remove(temporary.c_str());
+    throw error(status::output, "cannot put the partition's file in place as '" + path + "': " + std::strerror(why));
+  }
+}
+
+partition_state load_partition(const std::string& path, const geom::geos_context& geos) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw error(status::input_invalid, "the partition's file '" + path + "' cannot be read: " + std::strerror(errno) +
+                                                  " (is every partition built into this work directory?)");
+  const std::vector<std::uint8_t> data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  try {
+    const json j = json::from_cbor(data);
+    if (j.at("format") != state_format || j.at("urbandict") != version_string())
+      throw std::runtime_error("it was written by urbandict " + j.at("urbandict").dump() + ", not by this one (" + version_string() + ")");
+    return state_of(j, geos);
+  } catch (const error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw error(status::input_invalid, "the partition's file '" + path + "' is not one this build can read: " + e.what());
+  }
+}
+
+}  // namespace urbandict::run

@@ -1,0 +1,71 @@
+#pragma once
+// One partition of a build in partitions (run/partitioned_build.hpp): its structures read
+// through its window, its own dictionary, and what the merge needs of it, kept as one file of
+// the work directory. The file is what travels between a distributed build's workers: every
+// worker reads the inputs by path and writes its partition's file, and the merge reads them
+// all. The same file is written and read on one machine, so a distributed build and a local
+// one write the same bytes.
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/progress.hpp"
+#include "dictionary/discover.hpp"
+#include "dictionary/merge.hpp"
+#include "geom/structures.hpp"
+#include "partition/plan.hpp"
+#include "run/algorithms/parameters.hpp"
+#include "run/context.hpp"
+#include "run/steps.hpp"
+
+namespace urbandict::run {
+
+// A cluster of a partition in which one of its candidate words stands.
+struct partition_site {
+  std::int64_t id = 0;  // the partition's numbering, 1..
+  std::size_t structures = 0;
+  double radius_m = 0, x = 0, y = 0;  // x, y in the sites' plane of the whole city
+  std::vector<unsigned char> hull;    // the convex hull of its structures, WKB in the layer's CRS
+};
+
+struct partition_state {
+  std::uint32_t partition = 0;
+  std::size_t count = 0;                      // its structures
+  std::vector<std::int64_t> source_fids;      // per structure, in the order of source_fid
+  std::vector<dictionary::own_word> own;      // per structure, its word: an index into candidates
+  std::vector<dictionary::tree_node> tree;    // as discover() wrote it
+  std::vector<dictionary::step_record> steps;
+  std::int64_t words = 0, clusters = 0, word_sites = 0;  // after its queue and search
+  // Its words, its queue's words and its families' representatives, ascending by structure.
+  std::vector<geom::structure> candidates;
+  std::vector<std::size_t> candidate_index;     // each one's index among the partition's structures
+  std::vector<std::int64_t> candidate_cluster;  // each one's cluster
+  std::vector<partition_site> sites;
+  std::vector<geom::rejected_feature> rejected;
+  geom::assembly counts;  // the accepted, repaired and height counts of what it owns (no structures)
+  structure_tally tally;
+};
+
+// Partition p's structures, read through its window and assembled, those it owns only, in the
+// order of source_fid; its rejections and counts of what it owns.
+geom::assembly read_partition(const context& c, const partition::plan& plan, const geom::metric_frame& frame, std::uint32_t p,
+                              const progress& progress);
+
+// Partition p built on its own: signatures, candidates, its queue and words' cover. `centre`
+// is the sites' plane's, the whole city's.
+partition_state build_partition(const algorithms::build_params& parameters, const context& c, const partition::plan& plan,
+                                const geom::metric_frame& frame, const geom::point& centre, std::uint32_t p, const progress& progress);
+
+// The file of partition p in a work directory.
+std::string partition_file(const std::string& work_dir, std::uint32_t p);
+
+// Writes the state to `path` whole or not at all (a temporary file renamed over it: a task
+// that is run again replaces it). Throws urbandict::error(status::output).
+void save_partition(const partition_state& state, const geom::geos_context& geos, const std::string& path);
+
+// Reads what save_partition wrote. Throws urbandict::error(status::input_invalid) naming the
+// file when it is missing, truncated or not of this version.
+partition_state load_partition(const std::string& path, const geom::geos_context& geos);
+
+}  // namespace urbandict::run
