@@ -9,6 +9,7 @@ packages=(cmake make g++ pkg-config libgdal-dev gdal-bin libproj-dev proj-bin li
   libgtest-dev libbenchmark-dev libssl-dev nlohmann-json3-dev libcli11-dev libkissfft-dev
   libmimalloc-dev  # the CLI's allocator (plugin/cli/CMakeLists.txt)
   python3-gdal python3-jsonschema
+  python3-distributed  # Dask distributed: python3 -m urbandict.distributed (docs/scale.md)
   json-schema-test-suite  # proves the request checker (tests/unit/request/json_schema_suite_test.cpp)
   clang libclang-rt-14-dev  # libFuzzer, for scripts/fuzz.sh (docs/fuzzing-and-sanitizers.md)
   nodejs npm  # the 3D export tests' readers (glTF-Validator, three.js) come from npm: tests/export/npm_tools.sh

@@ -28,6 +28,11 @@ import os
 import re
 import threading
 
+# urbandict.distributed (python3 -m urbandict.distributed) lives beside this module, in
+# urbandict_submodules/: a module with a __path__ takes submodules as a package does, and this
+# one stays the single file the QGIS plugin ships.
+__path__ = [os.path.join(os.path.dirname(os.path.abspath(__file__)), "urbandict_submodules")]
+
 __all__ = [
     "Error", "Interrupted", "LibraryError", "Context", "library_path", "load_library", "version",
     "version_number", "abi_version", "errstr", "algorithms", "run", "check",

@@ -16,7 +16,10 @@ set(common_env
 
 add_test(NAME python.binding COMMAND ${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python_binding_test.py)
 set_tests_properties(python.binding PROPERTIES ENVIRONMENT "${common_env}" TIMEOUT 300)
-set(host_tests python.binding packaging.install)
+# urbandict.distributed on a Dask LocalCluster of 2 worker processes, one of them killed mid-run.
+add_test(NAME python.distributed COMMAND ${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/distributed_test.py)
+set_tests_properties(python.distributed PROPERTIES ENVIRONMENT "${common_env}" TIMEOUT 900)
+set(host_tests python.binding python.distributed packaging.install)
 
 # The QGIS tests load the plugin folder staged by qgis_plugin_zip (plugin/qgis), which is
 # exactly what the zip holds; one of them unpacks the zip itself.
