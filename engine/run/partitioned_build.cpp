@@ -85,6 +85,27 @@ struct metric_sums {
   }
 };
 
+// The report's inputs section: the layers as the plan read them, every feature, and what the
+// partitions (all, or the one a step built) accepted, repaired and rejected.
+json inputs_json(const request::inputs& in, const partition::plan& plan, const geom::assembly& counts, const std::vector<geom::rejected_feature>& rejected) {
+  json out = json::object();
+  if (plan.parcels) {
+    out["parcels"] = vector_input_json(*plan.parcels, counts.parcels_accepted, counts.parcels_repaired, rejected);
+    out["parcels"]["features"] = plan.parcel_features;
+  }
+  if (plan.buildings) {
+    json b = vector_input_json(*plan.buildings, counts.buildings_accepted, counts.buildings_repaired, rejected);
+    b["features"] = plan.building_features;
+    b["on_no_parcel"] = counts.buildings_on_no_parcel;
+    if (!in.height_field.empty() || !in.floors_field.empty())
+      b["height"] = {{"field", !in.height_field.empty() ? in.height_field : in.floors_field},
+                     {"kind", !in.height_field.empty() ? "height" : "floors"},
+                     {"with_value", counts.heights_with_value}, {"missing", counts.heights_missing}};
+    out["buildings"] = b;
+  }
+  return out;
+}
+
 // Where partition p of k starts within a stage that runs from `from` to `to`.
 double share(double from, double to, std::size_t p, std::size_t k) { return from + (to - from) * static_cast<double>(p) / static_cast<double>(k); }
 
@@ -166,13 +187,13 @@ private:
   // A partition's state taken into the city's: its structures after those before it, its
   // candidates after theirs, its clusters numbered after theirs.
   void absorb(partition_state state) {
-    m_parcels_accepted += state.counts.parcels_accepted;
-    m_parcels_repaired += state.counts.parcels_repaired;
-    m_buildings_accepted += state.counts.buildings_accepted;
-    m_buildings_repaired += state.counts.buildings_repaired;
-    m_on_no_parcel += state.counts.buildings_on_no_parcel;
-    m_heights_with_value += state.counts.heights_with_value;
-    m_heights_missing += state.counts.heights_missing;
+    m_counts.parcels_accepted += state.counts.parcels_accepted;
+    m_counts.parcels_repaired += state.counts.parcels_repaired;
+    m_counts.buildings_accepted += state.counts.buildings_accepted;
+    m_counts.buildings_repaired += state.counts.buildings_repaired;
+    m_counts.buildings_on_no_parcel += state.counts.buildings_on_no_parcel;
+    m_counts.heights_with_value += state.counts.heights_with_value;
+    m_counts.heights_missing += state.counts.heights_missing;
     for (auto& r : state.rejected) m_rejected.push_back(std::move(r));
     m_tally.areas.insert(m_tally.areas.end(), state.tally.areas.begin(), state.tally.areas.end());
     m_tally.joined += state.tally.joined;
@@ -503,21 +524,7 @@ private:
 
   // The report's inputs, structures and rejected sections, once every partition has been read.
   void describe(json& one) const {
-    const auto& in = m_context.request().inputs;
-    if (m_plan.parcels) {
-      one["inputs"]["parcels"] = vector_input_json(*m_plan.parcels, m_parcels_accepted, m_parcels_repaired, m_rejected);
-      one["inputs"]["parcels"]["features"] = m_plan.parcel_features;
-    }
-    if (m_plan.buildings) {
-      json b = vector_input_json(*m_plan.buildings, m_buildings_accepted, m_buildings_repaired, m_rejected);
-      b["features"] = m_plan.building_features;
-      b["on_no_parcel"] = m_on_no_parcel;
-      if (!in.height_field.empty() || !in.floors_field.empty())
-        b["height"] = {{"field", !in.height_field.empty() ? in.height_field : in.floors_field},
-                       {"kind", !in.height_field.empty() ? "height" : "floors"},
-                       {"with_value", m_heights_with_value}, {"missing", m_heights_missing}};
-      one["inputs"]["buildings"] = b;
-    }
+    one["inputs"] = inputs_json(m_context.request().inputs, m_plan, m_counts, m_rejected);
     one["structures"] = m_tally.section();
     one["rejected"] = rejected_json(m_rejected);
     one["partitions"] = {{"count", m_plan.partitions()}, {"size", m_plan.frame_features}, {"candidate_words", m_words.size()}};
@@ -567,8 +574,7 @@ private:
   std::int64_t m_instance_buildings = 0;
   std::int64_t m_clusters = 0;
   structure_tally m_tally;
-  std::int64_t m_parcels_accepted = 0, m_parcels_repaired = 0, m_buildings_accepted = 0, m_buildings_repaired = 0, m_on_no_parcel = 0,
-               m_heights_with_value = 0, m_heights_missing = 0;
+  geom::assembly m_counts;  // the partitions' accepted, repaired and height counts, summed (no structures)
 
   std::vector<std::uint32_t> m_chosen;     // the city's words, as candidates, in word order
   std::vector<std::uint32_t> m_word_of;    // per candidate, its word index, or none
@@ -647,7 +653,10 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
   report["parameters"] = c.asked().parameters;
   report["versions"] = versions_json();
   report["partitions"] = {{"count", plan.partitions()}, {"size", plan.frame_features}};
-  if (parameters.partition_step == step::plan) return report.dump(2);
+  report["inputs"] = inputs_json(c.request().inputs, plan, geom::assembly{}, {});
+  report["structures"] = {{"count", 0}};  // a plan makes none; a partition step says its own
+  report["rejected"] = {{"count", 0}, {"by_reason", json::object()}};
+  if (parameters.partition_step == step::plan) return finished_report(report, c.warnings, c.gdal_errors);
   if (parameters.partition_step == step::partition) {
     if (!parameters.partition_index || !parameters.work_dir)
       throw error(status::bad_request, "parameters.partition_step: a partition step needs partition_index and work_dir");
@@ -659,8 +668,11 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
     const std::string file = partition_file(*parameters.work_dir, p);
     save_partition(state, c.geos, file);
     report["partition"] = {{"index", p}, {"structures", state.count}, {"candidate_words", state.candidates.size()}, {"words", state.words}, {"file", file}};
+    report["inputs"] = inputs_json(c.request().inputs, plan, state.counts, state.rejected);
+    report["structures"] = state.tally.section();
+    report["rejected"] = rejected_json(state.rejected);
     progress.report(1.0, "partition " + std::to_string(p + 1) + " built");
-    return report.dump(2);
+    return finished_report(report, c.warnings, c.gdal_errors);
   }
   if (parameters.partition_step == step::merge && !parameters.work_dir)
     throw error(status::bad_request, "parameters.partition_step: a merge needs the work_dir its partitions were built into");
@@ -668,11 +680,6 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
   std::optional<scratch_folder> scratch;
   if (!parameters.work_dir) scratch.emplace();
   const std::string work_dir = parameters.work_dir ? *parameters.work_dir : scratch->path;
-  report["inputs"] = json::object();
-  for (const auto* layer : {plan.parcels ? &*plan.parcels : nullptr, plan.buildings ? &*plan.buildings : nullptr})
-    if (layer != nullptr) report["inputs"][layer->role] = {{"path", layer->path}, {"layer", layer->layer}, {"files", files_json(layer->files)}};
-  report["structures"] = {{"count", 0}};
-  report["rejected"] = {{"count", 0}, {"by_reason", json::object()}};
   std::vector<geom::rejected_feature> rejected;
   partitioned_writer writer(parameters, c, plan, frame, centre, work_dir, parameters.partition_step == step::merge, rejected, clock);
   return write_results(c, result_inputs{report, frame_layer.crs.wkt, rejected}, writer, progress);

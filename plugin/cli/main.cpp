@@ -131,8 +131,22 @@ void print_outputs(const json& report) {
     std::printf("%-11s%s (%lld bytes)\n", "report", report["report"]["path"].get<std::string>().c_str(), report["report"]["bytes"].get<long long>());
 }
 
+// A distributed build's plan or partition step: what it planned or built, and where.
+void print_partition_step(const json& report) {
+  const json& p = report["partitions"];
+  std::printf("%-11s%zu partitions of", "plan", p["count"].get<std::size_t>());
+  for (const auto& n : p["size"]) std::printf(" %lld", n.get<long long>());
+  std::printf(" features\n");
+  if (!report.contains("partition")) return;
+  const json& one = report["partition"];
+  std::printf("%-11s%lld: %lld structures, %lld words, %lld candidate words, in %s\n", "partition", one["index"].get<long long>(),
+              one["structures"].get<long long>(), one["words"].get<long long>(), one["candidate_words"].get<long long>(),
+              one["file"].get<std::string>().c_str());
+}
+
 void print_summary(const json& report) {
   if (report["algorithm"] == "report") return print_report_summary(report);
+  if (report.contains("partitions") && !report.contains("output")) return print_partition_step(report);
   const json& inputs = report["inputs"];
   if (inputs.contains("parcels")) print_vector_input("parcels", inputs["parcels"]);
   if (inputs.contains("buildings")) print_vector_input("buildings", inputs["buildings"]);
@@ -214,6 +228,10 @@ void print_summary(const json& report) {
     }
   }
   if (report.contains("dictionary")) print_dictionary(report["dictionary"]);
+  if (report.contains("partitions") && report.contains("dictionary") && report["dictionary"].contains("partitions"))
+    std::printf("%-11s%zu, offering %lld candidate words; %lld structures kept their partition's word\n", "partitions",
+                report["partitions"]["count"].get<std::size_t>(), report["dictionary"]["partitions"]["candidate_words"].get<long long>(),
+                report["dictionary"]["partitions"]["kept_partition_word"].get<long long>());
   if (report.contains("export") && report["export"].contains("crs")) {
     const json& e = report["export"];
     std::printf("%-11s%lld of %lld structures in 3D (%lld words), in %s: %s\n", "export", e["structures"]["exported"].get<long long>(),

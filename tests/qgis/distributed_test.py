@@ -9,6 +9,7 @@
 """
 
 import hashlib
+import json
 import os
 import signal
 import sqlite3
@@ -19,11 +20,15 @@ import threading
 import time
 import unittest
 
+import jsonschema
+
 sys.path.insert(0, os.environ["URBANDICT_PYTHON"])
 import urbandict  # noqa: E402
 from urbandict import distributed  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+with open(os.path.join(HERE, "..", "..", "schemas", "v1", "report.schema.json")) as f:
+    REPORT_SCHEMA = json.load(f)
 TILER = os.path.join(HERE, "..", "..", "scripts", "make_tiled_city.py")
 # What a result holds of its own path (the request in the run table, the project's layer
 # sources): every other table must be the same bytes.
@@ -59,6 +64,13 @@ class Distributed(unittest.TestCase):
         local = urbandict.run("build", self.parameters("local.gpkg", 400))
         remote = distributed.build(self.parameters("dask.gpkg", 400), workers=2)
         self.assertGreater(remote["partitions"]["count"], 2)
+        jsonschema.validate(remote, REPORT_SCHEMA)
+        jsonschema.validate(distributed.run_step(self.parameters("unused.gpkg", 400), "plan"), REPORT_SCHEMA)
+        one = dict(self.parameters("unused.gpkg", 400), work_dir=self.dir)
+        partition = distributed.run_step(one, "partition", 1)
+        jsonschema.validate(partition, REPORT_SCHEMA)
+        self.assertEqual(partition["partition"]["index"], 1)
+        self.assertTrue(os.path.exists(partition["partition"]["file"]))
         self.assertEqual(remote["dictionary"]["words"], local["dictionary"]["words"])
         a, b = table_digests(os.path.join(self.dir, "local.gpkg")), table_digests(os.path.join(self.dir, "dask.gpkg"))
         self.assertEqual(sorted(a), sorted(b))
