@@ -39,82 +39,162 @@ std::vector<double> doubles_of(const json& j) {
   return v;
 }
 
-json ring_json(const std::vector<geom::point>& ring) {
-  std::vector<double> xy;
-  xy.reserve(2 * ring.size());
-  for (const auto& p : ring) {
-    xy.push_back(p.x);
-    xy.push_back(p.y);
+// A work file's blocks: each its length (8 bytes, little-endian) and that many bytes: CBOR for a
+// state, for structures the plain encoding below (a structure's shapes are most of a partition's
+// file, and a JSON document of them would cost more than assembling them again).
+constexpr std::size_t structures_per_block = 4096;
+
+// Plain values as their bytes (the file is read on the machines of one build: same byte order).
+class byte_writer {
+public:
+  template <typename T>
+  void put(T v) {
+    const auto* b = reinterpret_cast<const std::uint8_t*>(&v);
+    bytes.insert(bytes.end(), b, b + sizeof v);
   }
-  return doubles(xy);
-}
-
-std::vector<geom::point> ring_of(const json& j) {
-  const std::vector<double> xy = doubles_of(j);
-  std::vector<geom::point> ring(xy.size() / 2);
-  for (std::size_t i = 0; i < ring.size(); ++i) ring[i] = {xy[2 * i], xy[2 * i + 1]};
-  return ring;
-}
-
-json shape_json(const geom::local_shape& shape) {
-  json out = json::array();
-  for (const auto& polygon : shape) {
-    json holes = json::array();
-    for (const auto& h : polygon.holes) holes.push_back(ring_json(h));
-    out.push_back({ring_json(polygon.shell), holes});
+  void put(const std::string& v) {
+    put<std::uint64_t>(v.size());
+    bytes.insert(bytes.end(), v.begin(), v.end());
   }
-  return out;
-}
-
-geom::local_shape shape_of(const json& j) {
-  geom::local_shape shape;
-  for (const auto& polygon : j) {
-    geom::local_polygon p;
-    p.shell = ring_of(polygon.at(0));
-    for (const auto& h : polygon.at(1)) p.holes.push_back(ring_of(h));
-    shape.push_back(std::move(p));
+  template <typename T>
+  void put_all(const std::vector<T>& v) {
+    put<std::uint64_t>(v.size());
+    for (const T& x : v) put(x);
   }
-  return shape;
+  void put(const std::optional<double>& v) {
+    put<std::uint8_t>(v ? 1 : 0);
+    put<double>(v.value_or(0.0));
+  }
+  void put(const std::vector<geom::point>& ring) {
+    put<std::uint64_t>(ring.size());
+    for (const auto& q : ring) {
+      put(q.x);
+      put(q.y);
+    }
+  }
+  void put(const geom::local_shape& shape) {
+    put<std::uint64_t>(shape.size());
+    for (const auto& polygon : shape) {
+      put(polygon.shell);
+      put<std::uint64_t>(polygon.holes.size());
+      for (const auto& h : polygon.holes) put(h);
+    }
+  }
+  std::vector<std::uint8_t> bytes;
+};
+
+class byte_reader {
+public:
+  explicit byte_reader(const std::vector<std::uint8_t>& data) : m_at(data.data()), m_end(data.data() + data.size()) {}
+  bool done() const { return m_at == m_end; }
+  template <typename T>
+  T get() {
+    T v;
+    take(&v, sizeof v);
+    return v;
+  }
+  std::string text() {
+    std::string v(count(1), '\0');
+    take(v.data(), v.size());
+    return v;
+  }
+  std::vector<std::int64_t> ids() {
+    std::vector<std::int64_t> v(count(8));
+    for (auto& x : v) x = get<std::int64_t>();
+    return v;
+  }
+  std::optional<double> maybe() {
+    const bool set = get<std::uint8_t>() != 0;
+    const double v = get<double>();
+    return set ? std::optional<double>(v) : std::nullopt;
+  }
+  std::vector<geom::point> ring() {
+    std::vector<geom::point> v(count(16));
+    for (auto& q : v) {
+      q.x = get<double>();
+      q.y = get<double>();
+    }
+    return v;
+  }
+  geom::local_shape shape() {
+    geom::local_shape v(count(24));
+    for (auto& polygon : v) {
+      polygon.shell = ring();
+      polygon.holes.resize(count(8));
+      for (auto& h : polygon.holes) h = ring();
+    }
+    return v;
+  }
+  std::vector<unsigned char> blob() {
+    std::vector<unsigned char> v(count(1));
+    take(v.data(), v.size());
+    return v;
+  }
+
+private:
+  // A count of items of at least `size` bytes each, no more than the bytes left can hold.
+  std::size_t count(std::size_t size) {
+    const auto n = get<std::uint64_t>();
+    if (n > static_cast<std::uint64_t>(m_end - m_at) / size) throw std::runtime_error("it ends inside a structure");
+    return static_cast<std::size_t>(n);
+  }
+  void take(void* out, std::size_t n) {
+    if (static_cast<std::size_t>(m_end - m_at) < n) throw std::runtime_error("it ends inside a structure");
+    if (n > 0) std::memcpy(out, m_at, n);
+    m_at += n;
+  }
+  const std::uint8_t* m_at;
+  const std::uint8_t* m_end;
+};
+
+void put_structure(byte_writer& w, const geom::structure& s, const geom::geos_context& geos) {
+  w.put(s.source);
+  w.put(s.source_fid);
+  w.put_all(s.parcel_fids);
+  w.put_all(s.building_fids);
+  const std::vector<unsigned char> wkb = geom::to_wkb(geos, s.geometry.get());
+  w.put<std::uint64_t>(wkb.size());
+  w.bytes.insert(w.bytes.end(), wkb.begin(), wkb.end());
+  w.put(s.area_m2);
+  w.put(s.perimeter_m);
+  w.put(s.building_area_m2);
+  w.put(s.height_m);
+  w.put(s.max_height_m);
+  w.put(s.scale_factor);
+  w.put(s.origin_lonlat.x);
+  w.put(s.origin_lonlat.y);
+  w.put(s.shape);
+  w.put<std::uint64_t>(s.building_shapes.size());
+  for (const auto& b : s.building_shapes) w.put(b);
 }
 
-json optional_number(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
-std::optional<double> optional_of(const json& j) { return j.is_null() ? std::nullopt : std::optional<double>(j.get<double>()); }
+geom::structure get_structure(byte_reader& r, const geom::geos_context& geos) {
+  geom::structure s;
+  s.source = r.text();
+  s.source_fid = r.get<std::int64_t>();
+  s.parcel_fids = r.ids();
+  s.building_fids = r.ids();
+  const std::vector<unsigned char> wkb = r.blob();
+  s.geometry = geom::from_wkb(geos, wkb.data(), wkb.size());
+  if (!s.geometry) throw std::runtime_error("a structure's geometry does not parse");
+  s.area_m2 = r.get<double>();
+  s.perimeter_m = r.get<double>();
+  s.building_area_m2 = r.get<double>();
+  s.height_m = r.maybe();
+  s.max_height_m = r.maybe();
+  s.scale_factor = r.maybe();
+  s.origin_lonlat.x = r.get<double>();
+  s.origin_lonlat.y = r.get<double>();
+  s.shape = r.shape();
+  s.building_shapes.resize(static_cast<std::size_t>(r.get<std::uint64_t>()));
+  for (auto& b : s.building_shapes) b = r.shape();
+  return s;
+}
 
 json bytes(const std::vector<unsigned char>& b) { return json::binary(std::vector<std::uint8_t>(b.begin(), b.end())); }
 std::vector<unsigned char> bytes_of(const json& j) {
   const auto& b = j.get_binary();
   return {b.begin(), b.end()};
-}
-
-json structure_json(const geom::structure& s, const geom::geos_context& geos) {
-  json buildings = json::array();
-  for (const auto& b : s.building_shapes) buildings.push_back(shape_json(b));
-  return {{"source", s.source}, {"source_fid", s.source_fid}, {"parcel_fids", s.parcel_fids}, {"building_fids", s.building_fids},
-          {"geometry", bytes(geom::to_wkb(geos, s.geometry.get()))}, {"area_m2", s.area_m2}, {"perimeter_m", s.perimeter_m},
-          {"building_area_m2", s.building_area_m2}, {"height_m", optional_number(s.height_m)}, {"max_height_m", optional_number(s.max_height_m)},
-          {"scale_factor", optional_number(s.scale_factor)}, {"origin", {s.origin_lonlat.x, s.origin_lonlat.y}},
-          {"shape", shape_json(s.shape)}, {"building_shapes", buildings}};
-}
-
-geom::structure structure_of(const json& j, const geom::geos_context& geos) {
-  geom::structure s;
-  s.source = j.at("source").get<std::string>();
-  s.source_fid = j.at("source_fid").get<std::int64_t>();
-  s.parcel_fids = j.at("parcel_fids").get<std::vector<std::int64_t>>();
-  s.building_fids = j.at("building_fids").get<std::vector<std::int64_t>>();
-  const std::vector<unsigned char> wkb = bytes_of(j.at("geometry"));
-  s.geometry = geom::from_wkb(geos, wkb.data(), wkb.size());
-  if (!s.geometry) throw std::runtime_error("a candidate's geometry does not parse");
-  s.area_m2 = j.at("area_m2").get<double>();
-  s.perimeter_m = j.at("perimeter_m").get<double>();
-  s.building_area_m2 = j.at("building_area_m2").get<double>();
-  s.height_m = optional_of(j.at("height_m"));
-  s.max_height_m = optional_of(j.at("max_height_m"));
-  s.scale_factor = optional_of(j.at("scale_factor"));
-  s.origin_lonlat = {j.at("origin").at(0).get<double>(), j.at("origin").at(1).get<double>()};
-  s.shape = shape_of(j.at("shape"));
-  for (const auto& b : j.at("building_shapes")) s.building_shapes.push_back(shape_of(b));
-  return s;
 }
 
 json counts_json(const geom::assembly& a) {
@@ -134,17 +214,18 @@ geom::assembly counts_of(const json& j) {
 }
 
 json state_json(const partition_state& s, const geom::geos_context& geos) {
-  json own = json::array(), tree = json::array(), steps = json::array(), candidates = json::array(), sites = json::array(), rejected = json::array();
+  json own = json::array(), tree = json::array(), steps = json::array(), sites = json::array(), rejected = json::array();
   for (const auto& o : s.own) own.push_back({o.candidate, o.error});
   for (const auto& t : s.tree) tree.push_back({t.node, t.parent, t.representative, t.members, t.formed_at_error, t.step});
   for (const auto& t : s.steps)
     steps.push_back({t.step, static_cast<int>(t.kind), t.cost, t.key, t.words, t.clusters, t.word_sites, t.mean_site_radius_m});
-  for (const auto& c : s.candidates) candidates.push_back(structure_json(c, geos));
+  byte_writer encoded;
+  for (const auto& c : s.candidates) put_structure(encoded, c, geos);
   for (const auto& site : s.sites) sites.push_back({site.id, site.structures, site.radius_m, site.x, site.y, bytes(site.hull)});
   for (const auto& r : s.rejected) rejected.push_back({r.source, r.fid, r.reason, r.detail, bytes(r.wkb)});
   return {{"format", state_format}, {"urbandict", version_string()}, {"partition", s.partition}, {"count", s.count},
           {"source_fids", s.source_fids}, {"own", own}, {"tree", tree}, {"steps", steps}, {"words", s.words}, {"clusters", s.clusters},
-          {"word_sites", s.word_sites}, {"candidates", candidates}, {"candidate_index", s.candidate_index},
+          {"word_sites", s.word_sites}, {"candidates", json::binary(std::move(encoded.bytes))}, {"candidate_index", s.candidate_index},
           {"candidate_cluster", s.candidate_cluster}, {"sites", sites}, {"rejected", rejected}, {"counts", counts_json(s.counts)},
           {"tally", {doubles(s.tally.areas), s.tally.joined, s.tally.with_buildings}}};
 }
@@ -173,7 +254,7 @@ partition_state state_of(const json& j, const geom::geos_context& geos) {
   s.words = j.at("words");
   s.clusters = j.at("clusters");
   s.word_sites = j.at("word_sites");
-  for (const auto& c : j.at("candidates")) s.candidates.push_back(structure_of(c, geos));
+  for (byte_reader r(j.at("candidates").get_binary()); !r.done();) s.candidates.push_back(get_structure(r, geos));
   s.candidate_index = j.at("candidate_index").get<std::vector<std::size_t>>();
   s.candidate_cluster = j.at("candidate_cluster").get<std::vector<std::int64_t>>();
   for (const auto& site : j.at("sites"))
@@ -191,6 +272,56 @@ partition_state state_of(const json& j, const geom::geos_context& geos) {
   for (const auto& o : s.own)
     if (o.candidate >= s.candidates.size()) throw std::runtime_error("a structure's word is not one of its candidates");
   return s;
+}
+
+void write_block(std::ofstream& out, const std::vector<std::uint8_t>& data) {
+  std::uint8_t length[8];
+  for (int i = 0; i < 8; ++i) length[i] = static_cast<std::uint8_t>(static_cast<std::uint64_t>(data.size()) >> (8 * i));
+  out.write(reinterpret_cast<const char*>(length), 8);
+  out.write(reinterpret_cast<const char*>(data.data()), static_cast<std::streamsize>(data.size()));
+}
+
+// The next block into `data`; false at the end of the file. Throws on a truncated block.
+bool read_block(std::ifstream& in, std::vector<std::uint8_t>& data) {
+  std::uint8_t length[8];
+  if (!in.read(reinterpret_cast<char*>(length), 8)) {
+    if (in.gcount() == 0) return false;
+    throw std::runtime_error("it ends inside a block's length");
+  }
+  std::uint64_t n = 0;
+  for (int i = 0; i < 8; ++i) n |= static_cast<std::uint64_t>(length[i]) << (8 * i);
+  data.resize(static_cast<std::size_t>(n));
+  if (!in.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(n))) throw std::runtime_error("it ends inside a block");
+  return true;
+}
+
+std::ifstream open_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw error(status::input_invalid, "the partition's file '" + path + "' cannot be read: " + std::strerror(errno) +
+                                                  " (is every partition built into this work directory?)");
+  return in;
+}
+
+// Writes a work file to `path` whole or not at all: a temporary file beside it, renamed over it
+// (a task that is run again replaces it).
+template <typename Fn>
+void write_whole(const std::string& path, Fn&& write) {
+  const std::string temporary = path + ".tmp-" + std::to_string(::getpid());
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    if (out) write(out);
+    out.flush();
+    if (!out) {
+      const int why = errno;
+      std::remove(temporary.c_str());
+      throw error(status::output, "cannot write the partition's file '" + temporary + "': " + std::strerror(why));
+    }
+  }
+  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
+    const int why = errno;
+    std::remove(temporary.c_str());
+    throw error(status::output, "cannot put the partition's file in place as '" + path + "': " + std::strerror(why));
+  }
 }
 
 }  // namespace
@@ -222,8 +353,10 @@ geom::assembly read_partition(const context& c, const partition::plan& plan, con
 }
 
 partition_state build_partition(const algorithms::build_params& parameters, const context& c, const partition::plan& plan,
-                                const geom::metric_frame& frame, const geom::point& centre, std::uint32_t p, const progress& progress) {
+                                const geom::metric_frame& frame, const geom::point& centre, std::uint32_t p, const std::string& structures_path,
+                                const progress& progress) {
   geom::assembly a = read_partition(c, plan, frame, p, progress.sub(0.0, 0.3));
+  save_structures(a.structures, c.geos, structures_path);
   partition_state state;
   state.partition = p;
   state.count = a.structures.size();
@@ -277,32 +410,42 @@ partition_state build_partition(const algorithms::build_params& parameters, cons
 
 std::string partition_file(const std::string& work_dir, std::uint32_t p) { return work_dir + "/partition-" + std::to_string(p + 1) + ".cbor"; }
 
+std::string structures_file(const std::string& work_dir, std::uint32_t p) {
+  return work_dir + "/partition-" + std::to_string(p + 1) + "-structures.cbor";
+}
+
 void save_partition(const partition_state& state, const geom::geos_context& geos, const std::string& path) {
-  const std::vector<std::uint8_t> data = json::to_cbor(state_json(state, geos));
-  const std::string temporary = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(data.data()), static_cast<std::streamsize>(data.size()));
-    out.flush();
-    if (!out) {
-      const int why = errno;
-      std::remove(temporary.c_str());
-      throw error(status::output, "cannot write the partition's file '" + temporary + "': " + std::strerror(why));
+  write_whole(path, [&](std::ofstream& out) { write_block(out, json::to_cbor(state_json(state, geos))); });
+}
+
+void save_structures(const std::vector<geom::structure>& structures, const geom::geos_context& geos, const std::string& path) {
+  write_whole(path, [&](std::ofstream& out) {
+    for (std::size_t from = 0; from < structures.size(); from += structures_per_block) {
+      byte_writer block;
+      for (std::size_t i = from; i < std::min(structures.size(), from + structures_per_block); ++i) put_structure(block, structures[i], geos);
+      write_block(out, block.bytes);
     }
+  });
+}
+
+std::vector<geom::structure> load_structures(const std::string& path, const geom::geos_context& geos) {
+  std::ifstream in = open_file(path);
+  std::vector<geom::structure> out;
+  try {
+    std::vector<std::uint8_t> data;
+    while (read_block(in, data))
+      for (byte_reader r(data); !r.done();) out.push_back(get_structure(r, geos));
+  } catch (const std::exception& e) {
+    throw error(status::input_invalid, "the partition's file '" + path + "' is not one this build can read: " + e.what());
   }
-  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
-    const int why = errno;
-    std::remove(temporary.c_str());
-    throw error(status::output, "cannot put the partition's file in place as '" + path + "': " + std::strerror(why));
-  }
+  return out;
 }
 
 partition_state load_partition(const std::string& path, const geom::geos_context& geos) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw error(status::input_invalid, "the partition's file '" + path + "' cannot be read: " + std::strerror(errno) +
-                                                  " (is every partition built into this work directory?)");
-  const std::vector<std::uint8_t> data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::ifstream in = open_file(path);
   try {
+    std::vector<std::uint8_t> data;
+    if (!read_block(in, data)) throw std::runtime_error("it is empty");
     const json j = json::from_cbor(data);
     if (j.at("format") != state_format || j.at("urbandict") != version_string())
       throw std::runtime_error("it was written by urbandict " + j.at("urbandict").dump() + ", not by this one (" + version_string() + ")");

@@ -53,12 +53,22 @@ geom::assembly read_partition(const context& c, const partition::plan& plan, con
                               const progress& progress);
 
 // Partition p built on its own: signatures, candidates, its queue and words' cover. `centre`
-// is the sites' plane's, the whole city's.
+// is the sites' plane's, the whole city's. Its structures, as assembled, are written to
+// `structures_path` (save_structures) for the merge, which then need not read and assemble
+// the inputs again.
 partition_state build_partition(const algorithms::build_params& parameters, const context& c, const partition::plan& plan,
-                                const geom::metric_frame& frame, const geom::point& centre, std::uint32_t p, const progress& progress);
+                                const geom::metric_frame& frame, const geom::point& centre, std::uint32_t p, const std::string& structures_path,
+                                const progress& progress);
 
-// The file of partition p in a work directory.
+// The files of partition p in a work directory: its state, and its structures.
 std::string partition_file(const std::string& work_dir, std::uint32_t p);
+std::string structures_file(const std::string& work_dir, std::uint32_t p);
+
+// A partition's structures, exactly as assembled (their geometry, local shapes and measures),
+// written in blocks so that no block's encoding holds more than a few thousand at once; whole
+// or not at all. load_structures reads them back in the same order.
+void save_structures(const std::vector<geom::structure>& structures, const geom::geos_context& geos, const std::string& path);
+std::vector<geom::structure> load_structures(const std::string& path, const geom::geos_context& geos);
 
 // Writes the state to `path` whole or not at all (a temporary file renamed over it: a task
 // that is run again replaces it). Throws urbandict::error(status::output).

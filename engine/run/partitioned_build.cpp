@@ -127,7 +127,7 @@ public:
     // have built them already), then every file read back: one path for both, the same bytes.
     if (!m_merge_only)
       for (std::uint32_t p = 0; p < k; ++p) {
-        const partition_state state = build_partition(m_parameters, m_context, m_plan, m_frame, m_centre, p,
+        const partition_state state = build_partition(m_parameters, m_context, m_plan, m_frame, m_centre, p, structures_file(m_work_dir, p),
                                                       progress.sub(share(0.0, 0.6, p, k), share(0.0, 0.6, p + 1, k)));
         save_partition(state, m_context.geos, partition_file(m_work_dir, p));
       }
@@ -162,14 +162,15 @@ public:
   }
 
 private:
-  // Partition p's structures as the merge reads them again: its ids the city's.
+  // Partition p's structures as its build assembled them, from its file: ids the city's.
   geom::assembly read(std::uint32_t p, const progress& progress) {
-    geom::assembly a = read_partition(m_context, m_plan, m_frame, p, progress);
+    geom::assembly a;
+    a.structures = load_structures(structures_file(m_work_dir, p), m_context.geos);
+    progress.report(1.0, "read partition " + std::to_string(p + 1));
     const partition_record& r = m_partitions[p];
-    // The same features make the same structures at every read; anything else is a bug.
     if (a.structures.size() != r.count)
-      throw error(status::internal, "partition " + std::to_string(p + 1) + " made " + std::to_string(a.structures.size()) + " structures, not the " +
-                                        std::to_string(r.count) + " it made before");
+      throw error(status::input_invalid, "the structures file of partition " + std::to_string(p + 1) + " holds " + std::to_string(a.structures.size()) +
+                                             " structures, not the " + std::to_string(r.count) + " its state says");
     for (std::size_t i = 0; i < a.structures.size(); ++i) a.structures[i].id = r.ids[i];
     return a;
   }
@@ -664,7 +665,7 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
       throw error(status::bad_request, "parameters.partition_index: " + std::to_string(*parameters.partition_index) + " is past the plan's " +
                                            std::to_string(plan.partitions()) + " partitions (0 to " + std::to_string(plan.partitions() - 1) + ")");
     const auto p = static_cast<std::uint32_t>(*parameters.partition_index);
-    const partition_state state = build_partition(parameters, c, plan, frame, centre, p, progress.sub(0.05, 0.95));
+    const partition_state state = build_partition(parameters, c, plan, frame, centre, p, structures_file(*parameters.work_dir, p), progress.sub(0.05, 0.95));
     const std::string file = partition_file(*parameters.work_dir, p);
     save_partition(state, c.geos, file);
     report["partition"] = {{"index", p}, {"structures", state.count}, {"candidate_words", state.candidates.size()}, {"words", state.words}, {"file", file}};
