@@ -22,6 +22,7 @@
 #include "io/result_source.hpp"
 #include "partition/plan.hpp"
 #include "run/detail/dictionary_stages.hpp"
+#include "run/detail/partitioned_layers.hpp"
 #include "run/partition_state.hpp"
 #include "run/report_run.hpp"
 #include "run/results.hpp"
@@ -53,18 +54,6 @@ struct site_record {
   std::size_t served = 0;
 };
 
-// What the merge keeps of a partition between its reads.
-struct partition_record {
-  std::size_t first = 0;  // the city's index of its first structure (the merge's element)
-  std::size_t count = 0;
-  std::vector<std::int64_t> source_fids;
-  std::vector<std::int64_t> ids;  // per structure, its id in the city: 1..N in the order of source_fid
-  std::vector<dictionary::own_word> own;  // per structure, its word among the candidates
-  std::vector<dictionary::tree_node> tree;
-  std::vector<dictionary::step_record> steps;
-  std::int64_t words = 0, clusters = 0, word_sites = 0;  // after its queue and search
-};
-
 // The metrics of the report's dictionary section, summed over the partitions' instances.
 struct metric_sums {
   std::size_t structures = 0, fitted = 0, hausdorff_measured = 0, failed_fits = 0, bytes_before = 0;
@@ -84,27 +73,6 @@ struct metric_sums {
     hausdorff_max = std::max(hausdorff_max, hausdorff);
   }
 };
-
-// The report's inputs section: the layers as the plan read them, every feature, and what the
-// partitions (all, or the one a step built) accepted, repaired and rejected.
-json inputs_json(const request::inputs& in, const partition::plan& plan, const geom::assembly& counts, const std::vector<geom::rejected_feature>& rejected) {
-  json out = json::object();
-  if (plan.parcels) {
-    out["parcels"] = vector_input_json(*plan.parcels, counts.parcels_accepted, counts.parcels_repaired, rejected);
-    out["parcels"]["features"] = plan.parcel_features;
-  }
-  if (plan.buildings) {
-    json b = vector_input_json(*plan.buildings, counts.buildings_accepted, counts.buildings_repaired, rejected);
-    b["features"] = plan.building_features;
-    b["on_no_parcel"] = counts.buildings_on_no_parcel;
-    if (!in.height_field.empty() || !in.floors_field.empty())
-      b["height"] = {{"field", !in.height_field.empty() ? in.height_field : in.floors_field},
-                     {"kind", !in.height_field.empty() ? "height" : "floors"},
-                     {"with_value", counts.heights_with_value}, {"missing", counts.heights_missing}};
-    out["buildings"] = b;
-  }
-  return out;
-}
 
 // Where partition p of k starts within a stage that runs from `from` to `to`.
 double share(double from, double to, std::size_t p, std::size_t k) { return from + (to - from) * static_cast<double>(p) / static_cast<double>(k); }
@@ -140,12 +108,16 @@ public:
     });
     describe(one);
     dictionary::cover_problem problem{m_structures, std::vector<std::vector<std::uint32_t>>(m_words.size())};
-    std::vector<std::vector<dictionary::cover_entry>> near(m_structures);
-    for (std::uint32_t p = 0; p < k; ++p) pair_partition(p, problem, near, progress.sub(share(0.6, 0.75, p, k), share(0.6, 0.75, p + 1, k)));
+    // Per candidate, beside the elements it covers, its distance to each: 8 bytes a pair, the
+    // merge's largest holding at city scale.
+    std::vector<std::vector<float>> distances(m_words.size());
+    for (std::uint32_t p = 0; p < k; ++p) pair_partition(p, problem, distances, progress.sub(share(0.6, 0.75, p, k), share(0.6, 0.75, p + 1, k)));
     m_timing["merge_pairs_s"] = m_clock.lap();
     progress.report(0.75, "merging words");
     choose_words(problem);
+    const chosen_pairs near = pairs_with_chosen(problem, distances);
     problem = {};
+    distances = {};
     m_timing["merge_cover_s"] = m_clock.lap();
     for (std::uint32_t p = 0; p < k; ++p)
       write_partition(p, near, output, progress.sub(share(0.76, 0.96, p, k), share(0.76, 0.96, p + 1, k)));
@@ -167,7 +139,7 @@ private:
     geom::assembly a;
     a.structures = load_structures(structures_file(m_work_dir, p), m_context.geos);
     progress.report(1.0, "read partition " + std::to_string(p + 1));
-    const partition_record& r = m_partitions[p];
+    const detail::partition_record& r = m_partitions[p];
     if (a.structures.size() != r.count)
       throw error(status::input_invalid, "the structures file of partition " + std::to_string(p + 1) + " holds " + std::to_string(a.structures.size()) +
                                              " structures, not the " + std::to_string(r.count) + " its state says");
@@ -199,7 +171,7 @@ private:
     m_tally.areas.insert(m_tally.areas.end(), state.tally.areas.begin(), state.tally.areas.end());
     m_tally.joined += state.tally.joined;
     m_tally.with_buildings += state.tally.with_buildings;
-    partition_record record;
+    detail::partition_record record;
     record.first = m_structures;
     record.count = state.count;
     m_structures += record.count;
@@ -246,9 +218,8 @@ private:
   }
 
   // The second read: every structure's pairs with the candidate words.
-  void pair_partition(std::uint32_t p, dictionary::cover_problem& problem, std::vector<std::vector<dictionary::cover_entry>>& near,
-                      const progress& progress) {
-    const partition_record& r = m_partitions[p];
+  void pair_partition(std::uint32_t p, dictionary::cover_problem& problem, std::vector<std::vector<float>>& distances, const progress& progress) {
+    const detail::partition_record& r = m_partitions[p];
     if (r.count == 0) return;
     std::vector<std::uint32_t> all_words(m_words.size());
     for (std::uint32_t w = 0; w < all_words.size(); ++w) all_words[w] = w;
@@ -260,8 +231,11 @@ private:
       std::vector<std::vector<dictionary::cover_entry>> pairs = dictionary::merge_pairs(layer.all, all_words.size(), r.own, o, progress.sub(0.4, 1.0));
       for (std::size_t i = 0; i < r.count; ++i) {
         const auto element = static_cast<std::uint32_t>(r.first + i);
-        for (const auto& e : pairs[i]) problem.covers[e.candidate].push_back(element);
-        near[element] = std::move(pairs[i]);
+        for (const auto& e : pairs[i]) {
+          problem.covers[e.candidate].push_back(element);
+          distances[e.candidate].push_back(static_cast<float>(e.distance));
+        }
+        std::vector<dictionary::cover_entry>().swap(pairs[i]);
       }
     }
     words_back(all_words, combined);
@@ -283,9 +257,37 @@ private:
 
   // The third read: each structure under the nearest chosen word its shapes hold it to (or its
   // partition's own word, which then becomes a word of the city), its rows written.
-  void write_partition(std::uint32_t p, const std::vector<std::vector<dictionary::cover_entry>>& near, io::output_dataset& output,
+  // Per structure, the chosen words it pairs with, nearest first (ties to the lower word): what
+  // the instances need of the merge's pairs, in one block.
+  struct chosen_pairs {
+    std::vector<std::size_t> first;  // per element, where its words start in `words` (and one past the last)
+    std::vector<std::uint32_t> words;
+  };
+
+  chosen_pairs pairs_with_chosen(const dictionary::cover_problem& problem, const std::vector<std::vector<float>>& distances) const {
+    chosen_pairs out;
+    out.first.assign(m_structures + 1, 0);
+    for (const std::uint32_t c : m_chosen)
+      for (const std::uint32_t e : problem.covers[c]) ++out.first[e + 1];
+    for (std::size_t e = 0; e < m_structures; ++e) out.first[e + 1] += out.first[e];
+    std::vector<std::pair<float, std::uint32_t>> entries(out.first.back());
+    std::vector<std::size_t> next(out.first.begin(), out.first.end() - 1);
+    for (std::size_t g = 0; g < m_chosen.size(); ++g) {
+      const std::uint32_t c = m_chosen[g];
+      for (std::size_t k = 0; k < problem.covers[c].size(); ++k)
+        entries[next[problem.covers[c][k]]++] = {distances[c][k], static_cast<std::uint32_t>(g)};
+    }
+    out.words.resize(entries.size());
+    for (std::size_t e = 0; e < m_structures; ++e) {
+      std::sort(entries.begin() + static_cast<std::ptrdiff_t>(out.first[e]), entries.begin() + static_cast<std::ptrdiff_t>(out.first[e + 1]));
+      for (std::size_t k = out.first[e]; k < out.first[e + 1]; ++k) out.words[k] = entries[k].second;
+    }
+    return out;
+  }
+
+  void write_partition(std::uint32_t p, const chosen_pairs& near, io::output_dataset& output,
                        const progress& progress) {
-    const partition_record& r = m_partitions[p];
+    const detail::partition_record& r = m_partitions[p];
     if (r.count == 0) return;
     const std::vector<std::uint32_t> words = m_chosen;  // the city's words so far, in word order
     const std::size_t first = words.size();
@@ -302,18 +304,20 @@ private:
       std::vector<char> held(r.count, 0);
       std::vector<std::size_t> city_word(first);  // per entry of d.words, the city's word index
       for (std::size_t g = 0; g < first; ++g) city_word[g] = g;
+      // The chosen words at their spectra's angle first, nearest first; then turned (80
+      // measurements a word), as a build settles a structure its word's shapes refuse.
       parallel_for(r.count, o.threads, progress.sub(0.35, 0.5), [&](std::size_t i) {
-        const std::size_t s = first + i;
-        for (const auto& e : near[r.first + i]) {
-          const std::uint32_t g = m_word_of[e.candidate];
-          if (g == none || g >= first) continue;
-          const similarity::comparison c = o.held_alignment(g, s, similarity::compare(layer.all[g], layer.all[s], o.compare), false);
-          if (c.distance <= o.eps && (!o.admissible || o.admissible(g, s, c))) {
-            d.instances[s] = {g, c};
-            held[i] = 1;
-            return;
+        const std::size_t s = first + i, element = r.first + i;
+        for (const bool turns : {false, true})
+          for (std::size_t k = near.first[element]; k < near.first[element + 1]; ++k) {
+            const std::uint32_t g = near.words[k];
+            const similarity::comparison c = o.held_alignment(g, s, similarity::compare(layer.all[g], layer.all[s], o.compare), turns);
+            if (c.distance <= o.eps && (!o.admissible || o.admissible(g, s, c))) {
+              d.instances[s] = {g, c};
+              held[i] = 1;
+              return;
+            }
           }
-        }
       }, 16, "holding words");
       // A structure no chosen word holds on its shapes keeps its partition's word, held there.
       for (std::size_t i = 0; i < r.count; ++i) {
@@ -441,7 +445,7 @@ private:
     for (const auto& s : d.sites) m_site_radius_sum += s.radius_m;
     add_layer("clusters", output.write_layer("clusters", cluster_rows));
     add_layer("acquisition_sites", output.write_layer("acquisition_sites", detail::acquisition_rows(d, m_structures, cluster_rows)));
-    add_layer("class_tree", output.write_layer("class_tree", tree_rows()));
+    add_layer("class_tree", output.write_layer("class_tree", detail::city_class_tree_rows(m_partitions, m_structures, m_merges)));
     d.steps = city_steps();
     add_layer("steps", output.write_layer("steps", detail::step_rows(d, m_structures)));
     std::vector<std::pair<std::int64_t, std::int64_t>> word_site;
@@ -452,66 +456,14 @@ private:
     output.add_relation({"dictionary", "clusters", "word_site", std::move(word_site)});
   }
 
-  // Each partition's class tree, numbered as the city's: leaves 1..N are the structures by id,
-  // the partitions' merges follow in partition order, each step numbered after the steps before.
-  std::vector<io::output_row> tree_rows() const {
-    std::vector<io::output_row> rows(m_structures);
-    rows.reserve(m_structures + m_merges);
-    io::row_builder tree_row("class_tree");
-    std::int64_t merges_before = 0, steps_before = 0;
-    for (const auto& r : m_partitions) {
-      auto node_of = [&](std::int64_t node) {
-        const auto local = static_cast<std::size_t>(node);
-        return local <= r.count ? r.ids[local - 1] : static_cast<std::int64_t>(m_structures) + merges_before + node - static_cast<std::int64_t>(r.count);
-      };
-      for (std::size_t i = 0; i < r.tree.size(); ++i) {
-        const auto& t = r.tree[i];
-        io::output_row row = tree_row.set("node", node_of(t.node))
-                                 .set("parent", t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(node_of(t.parent)))
-                                 .set("representative", r.ids[t.representative])
-                                 .set("representative_fid", r.source_fids[t.representative])
-                                 .set("members", static_cast<std::int64_t>(t.members))
-                                 .set("formed_at_error_m", t.formed_at_error)
-                                 .set("step", t.step == 0 ? 0 : t.step + steps_before)
-                                 .take();
-        if (i < r.count) rows[static_cast<std::size_t>(r.ids[i]) - 1] = std::move(row);
-        else rows.push_back(std::move(row));
-      }
-      merges_before += static_cast<std::int64_t>(r.tree.size() - r.count);
-      steps_before += static_cast<std::int64_t>(r.steps.size());
-    }
-    return rows;
-  }
-
-  // The partitions' steps in turn, as steps of the city: the words and clusters after each are
-  // the partition's own plus the partitions before it as they ended and those after it as they
-  // began (every structure its own class and cluster). Then the merge, as one retire step.
   std::vector<dictionary::step_record> city_steps() const {
-    std::vector<dictionary::step_record> out;
-    std::int64_t words_before = 0, clusters_before = 0, sites_before = 0, step = 0;
-    std::int64_t after = static_cast<std::int64_t>(m_structures);
-    for (const auto& r : m_partitions) {
-      after -= static_cast<std::int64_t>(r.count);
-      for (auto s : r.steps) {
-        s.step = ++step;
-        s.words += words_before + after;
-        s.clusters += clusters_before + after;
-        s.word_sites += sites_before + after;
-        out.push_back(s);
-      }
-      words_before += r.words;
-      clusters_before += r.clusters;
-      sites_before += r.word_sites;
-    }
     dictionary::step_record merged;
-    merged.step = ++step;
     merged.kind = dictionary::step_kind::retire;
     merged.words = static_cast<std::int64_t>(m_chosen.size());
     merged.clusters = m_clusters;
     merged.word_sites = static_cast<std::int64_t>(m_word_sites);
     merged.mean_site_radius_m = m_word_sites > 0 ? m_site_radius_sum / static_cast<double>(m_word_sites) : 0.0;
-    out.push_back(merged);
-    return out;
+    return detail::city_steps(m_partitions, m_structures, merged);
   }
 
   [[noreturn]] void throw_none_usable() const {
@@ -525,7 +477,7 @@ private:
 
   // The report's inputs, structures and rejected sections, once every partition has been read.
   void describe(json& one) const {
-    one["inputs"] = inputs_json(m_context.request().inputs, m_plan, m_counts, m_rejected);
+    one["inputs"] = detail::partition_inputs_json(m_context.request().inputs, m_plan, m_counts, m_rejected);
     one["structures"] = m_tally.section();
     one["rejected"] = rejected_json(m_rejected);
     one["partitions"] = {{"count", m_plan.partitions()}, {"size", m_plan.frame_features}, {"candidate_words", m_words.size()}};
@@ -568,7 +520,7 @@ private:
   stage_clock& m_clock;
   json m_timing = json::object();
 
-  std::vector<partition_record> m_partitions;
+  std::vector<detail::partition_record> m_partitions;
   std::vector<candidate_word> m_words;     // every partition's words, in partition order
   std::vector<site_record> m_sites;
   std::size_t m_structures = 0, m_merges = 0;
@@ -654,7 +606,7 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
   report["parameters"] = c.asked().parameters;
   report["versions"] = versions_json();
   report["partitions"] = {{"count", plan.partitions()}, {"size", plan.frame_features}};
-  report["inputs"] = inputs_json(c.request().inputs, plan, geom::assembly{}, {});
+  report["inputs"] = detail::partition_inputs_json(c.request().inputs, plan, geom::assembly{}, {});
   report["structures"] = {{"count", 0}};  // a plan makes none; a partition step says its own
   report["rejected"] = {{"count", 0}, {"by_reason", json::object()}};
   if (parameters.partition_step == step::plan) return finished_report(report, c.warnings, c.gdal_errors);
@@ -669,7 +621,7 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
     const std::string file = partition_file(*parameters.work_dir, p);
     save_partition(state, c.geos, file);
     report["partition"] = {{"index", p}, {"structures", state.count}, {"candidate_words", state.candidates.size()}, {"words", state.words}, {"file", file}};
-    report["inputs"] = inputs_json(c.request().inputs, plan, state.counts, state.rejected);
+    report["inputs"] = detail::partition_inputs_json(c.request().inputs, plan, state.counts, state.rejected);
     report["structures"] = state.tally.section();
     report["rejected"] = rejected_json(state.rejected);
     progress.report(1.0, "partition " + std::to_string(p + 1) + " built");

@@ -1,0 +1,48 @@
+#pragma once
+// The city's layers and report sections of a build in partitions (run/partitioned_build.cpp)
+// that are made from what each partition kept: the class tree, the steps, the inputs. Internal
+// to the build's run: nothing outside engine/run/ includes this.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "dictionary/discover.hpp"
+#include "dictionary/merge.hpp"
+#include "geom/structures.hpp"
+#include "io/layer_writer.hpp"
+#include "partition/plan.hpp"
+#include "request/request.hpp"
+
+namespace urbandict::run::detail {
+
+// What the merge keeps of a partition between its reads.
+struct partition_record {
+  std::size_t first = 0;  // the city's index of its first structure (the merge's element)
+  std::size_t count = 0;
+  std::vector<std::int64_t> source_fids;
+  std::vector<std::int64_t> ids;  // per structure, its id in the city: 1..N in the order of source_fid
+  std::vector<dictionary::own_word> own;  // per structure, its word among the candidates
+  std::vector<dictionary::tree_node> tree;
+  std::vector<dictionary::step_record> steps;
+  std::int64_t words = 0, clusters = 0, word_sites = 0;  // after its queue and search
+};
+
+// Each partition's class tree, numbered as the city's: leaves 1..N are the structures by id, the
+// partitions' merges follow in partition order (`merges` of them), each step numbered after
+// the steps before. Every partition's tree is a subtree of the table.
+std::vector<io::output_row> city_class_tree_rows(const std::vector<partition_record>& partitions, std::size_t structures, std::size_t merges);
+
+// The partitions' steps in turn, as steps of the city: the words and clusters after each are
+// the partition's own plus the partitions before it as they ended and those after it as they
+// began (every structure its own class and cluster). Then `merged`, the merge's step.
+std::vector<dictionary::step_record> city_steps(const std::vector<partition_record>& partitions, std::size_t structures,
+                                                dictionary::step_record merged);
+
+// The report's inputs section: the layers as the plan read them, every feature, and what the
+// partitions (all, or the one a step built) accepted, repaired and rejected.
+nlohmann::json partition_inputs_json(const request::inputs& in, const partition::plan& plan, const geom::assembly& counts,
+                                     const std::vector<geom::rejected_feature>& rejected);
+
+}  // namespace urbandict::run::detail

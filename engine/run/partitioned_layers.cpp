@@ -1,0 +1,78 @@
+#include "run/detail/partitioned_layers.hpp"
+
+#include "run/steps.hpp"
+
+namespace urbandict::run::detail {
+
+std::vector<io::output_row> city_class_tree_rows(const std::vector<partition_record>& partitions, std::size_t structures, std::size_t merges) {
+  std::vector<io::output_row> rows(structures);
+  rows.reserve(structures + merges);
+  io::row_builder tree_row("class_tree");
+  std::int64_t merges_before = 0, steps_before = 0;
+  for (const auto& r : partitions) {
+    auto node_of = [&](std::int64_t node) {
+      const auto local = static_cast<std::size_t>(node);
+      return local <= r.count ? r.ids[local - 1] : static_cast<std::int64_t>(structures) + merges_before + node - static_cast<std::int64_t>(r.count);
+    };
+    for (std::size_t i = 0; i < r.tree.size(); ++i) {
+      const auto& t = r.tree[i];
+      io::output_row row = tree_row.set("node", node_of(t.node))
+                               .set("parent", t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(node_of(t.parent)))
+                               .set("representative", r.ids[t.representative])
+                               .set("representative_fid", r.source_fids[t.representative])
+                               .set("members", static_cast<std::int64_t>(t.members))
+                               .set("formed_at_error_m", t.formed_at_error)
+                               .set("step", t.step == 0 ? 0 : t.step + steps_before)
+                               .take();
+      if (i < r.count) rows[static_cast<std::size_t>(r.ids[i]) - 1] = std::move(row);
+      else rows.push_back(std::move(row));
+    }
+    merges_before += static_cast<std::int64_t>(r.tree.size() - r.count);
+    steps_before += static_cast<std::int64_t>(r.steps.size());
+  }
+  return rows;
+}
+
+std::vector<dictionary::step_record> city_steps(const std::vector<partition_record>& partitions, std::size_t structures,
+                                                dictionary::step_record merged) {
+  std::vector<dictionary::step_record> out;
+  std::int64_t words_before = 0, clusters_before = 0, sites_before = 0, step = 0;
+  auto after = static_cast<std::int64_t>(structures);
+  for (const auto& r : partitions) {
+    after -= static_cast<std::int64_t>(r.count);
+    for (auto s : r.steps) {
+      s.step = ++step;
+      s.words += words_before + after;
+      s.clusters += clusters_before + after;
+      s.word_sites += sites_before + after;
+      out.push_back(s);
+    }
+    words_before += r.words;
+    clusters_before += r.clusters;
+    sites_before += r.word_sites;
+  }
+  merged.step = ++step;
+  out.push_back(merged);
+  return out;
+}
+
+nlohmann::json partition_inputs_json(const request::inputs& in, const partition::plan& plan, const geom::assembly& counts, const std::vector<geom::rejected_feature>& rejected) {
+  nlohmann::json out = nlohmann::json::object();
+  if (plan.parcels) {
+    out["parcels"] = vector_input_json(*plan.parcels, counts.parcels_accepted, counts.parcels_repaired, rejected);
+    out["parcels"]["features"] = plan.parcel_features;
+  }
+  if (plan.buildings) {
+    nlohmann::json b = vector_input_json(*plan.buildings, counts.buildings_accepted, counts.buildings_repaired, rejected);
+    b["features"] = plan.building_features;
+    b["on_no_parcel"] = counts.buildings_on_no_parcel;
+    if (!in.height_field.empty() || !in.floors_field.empty())
+      b["height"] = {{"field", !in.height_field.empty() ? in.height_field : in.floors_field},
+                     {"kind", !in.height_field.empty() ? "height" : "floors"},
+                     {"with_value", counts.heights_with_value}, {"missing", counts.heights_missing}};
+    out["buildings"] = b;
+  }
+  return out;
+}
+
+}  // namespace urbandict::run::detail
