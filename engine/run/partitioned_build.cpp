@@ -54,26 +54,6 @@ struct site_record {
   std::size_t served = 0;
 };
 
-// The metrics of the report's dictionary section, summed over the partitions' instances.
-struct metric_sums {
-  std::size_t structures = 0, fitted = 0, hausdorff_measured = 0, failed_fits = 0, bytes_before = 0;
-  double error_sum = 0, error_max = 0, area_sum = 0, iou_area_sum = 0, iou_min = 1, hausdorff_sum = 0, hausdorff_max = 0;
-  void add(const geom::structure& s, double error, double iou, double hausdorff) {
-    ++structures;
-    error_sum += error;
-    error_max = std::max(error_max, error);
-    if (!std::isfinite(iou)) return;
-    ++fitted;
-    area_sum += s.area_m2;
-    iou_area_sum += iou * s.area_m2;
-    iou_min = std::min(iou_min, iou);
-    if (!std::isfinite(hausdorff)) return;
-    ++hausdorff_measured;
-    hausdorff_sum += hausdorff;
-    hausdorff_max = std::max(hausdorff_max, hausdorff);
-  }
-};
-
 // Where partition p of k starts within a stage that runs from `from` to `to`.
 double share(double from, double to, std::size_t p, std::size_t k) { return from + (to - from) * static_cast<double>(p) / static_cast<double>(k); }
 
@@ -484,29 +464,13 @@ private:
   }
 
   json metrics() const {
-    const dictionary::options o = detail::dictionary_options(m_parameters, nullptr);
-    const std::size_t n = m_structures;
-    const auto words = static_cast<double>(m_chosen.size());
-    json timing = m_timing;
-    return {{"structures", n},
-            {"words", m_chosen.size()},
-            {"words_per_structure", n > 0 ? words / static_cast<double>(n) : 0.0},
-            {"eps", o.eps},
-            {"units", o.compare.units == similarity::error_units::relative ? "relative" : "metres"},
-            {"norm", o.compare.norm == similarity::error_norm::max ? "max" : "rms"},
-            {"lambda", o.lambda},
-            {"error", {{"mean", n > 0 ? m_sums.error_sum / static_cast<double>(n) : 0.0}, {"max", m_sums.error_max}}},
-            {"iou", {{"area_weighted_mean", m_sums.area_sum > 0 ? m_sums.iou_area_sum / m_sums.area_sum : 0.0},
-                     {"min", m_sums.fitted > 0 ? m_sums.iou_min : 0.0}, {"measured", m_sums.fitted}, {"not_measured", m_sums.failed_fits}}},
-            {"hausdorff_m", {{"mean", m_sums.hausdorff_measured > 0 ? m_sums.hausdorff_sum / static_cast<double>(m_sums.hausdorff_measured) : 0.0},
-                             {"max", m_sums.hausdorff_max}}},
-            {"geometry_bytes", {{"before", m_sums.bytes_before}, {"after", m_bytes_after},
-                                {"ratio", m_sums.bytes_before > 0 ? static_cast<double>(m_bytes_after) / static_cast<double>(m_sums.bytes_before) : 0.0}}},
-            {"word_sites", {{"count", m_word_sites}, {"mean_radius_m", m_word_sites > 0 ? m_site_radius_sum / static_cast<double>(m_word_sites) : 0.0},
-                            {"clusters", m_clusters}}},
-            {"partitions", {{"count", m_partitions.size()}, {"candidate_words", m_words.size()}, {"words_chosen_by_cover", m_words_chosen},
-                            {"kept_partition_word", m_shape_kept}}},
-            {"timing", timing}};
+    json out = m_sums.section(detail::dictionary_options(m_parameters, nullptr), m_chosen.size(), m_bytes_after);
+    out["word_sites"] = {{"count", m_word_sites}, {"mean_radius_m", m_word_sites > 0 ? m_site_radius_sum / static_cast<double>(m_word_sites) : 0.0},
+                         {"clusters", m_clusters}};
+    out["partitions"] = {{"count", m_partitions.size()}, {"candidate_words", m_words.size()}, {"words_chosen_by_cover", m_words_chosen},
+                         {"kept_partition_word", m_shape_kept}};
+    out["timing"] = m_timing;
+    return out;
   }
 
   const algorithms::build_params& m_parameters;
@@ -536,42 +500,8 @@ private:
   std::vector<std::size_t> m_word_members;
   std::vector<double> m_word_error_max, m_word_error_sum;
   std::vector<std::pair<std::int64_t, std::int64_t>> m_instance_word;
-  metric_sums m_sums;
+  detail::metric_sums m_sums;
 };
-
-// A folder of the system's temporary directory, removed with everything in it.
-struct scratch_folder {
-  scratch_folder() {
-    std::string name = (std::filesystem::temp_directory_path() / "urbandict-partitions-XXXXXX").string();
-    if (::mkdtemp(name.data()) == nullptr)
-      throw error(status::output, "cannot make a folder for the partitions' files in '" + std::filesystem::temp_directory_path().string() + "': " +
-                                      std::strerror(errno) + " (give one: work_dir)");
-    path = name;
-  }
-  ~scratch_folder() {
-    std::error_code ignored;
-    std::filesystem::remove_all(path, ignored);
-  }
-  scratch_folder(const scratch_folder&) = delete;
-  scratch_folder& operator=(const scratch_folder&) = delete;
-  std::string path;
-};
-
-// The centre of the sites' plane: the frame layer's mean centroid, the longitudes' as
-// directions, as an unpartitioned build centres it.
-geom::point plane_centre(const geom::metric_frame& frame, const std::vector<std::pair<double, double>>& centroids) {
-  geom::longitude_mean lon;
-  double lat = 0;
-  std::size_t n = 0;
-  for (const auto& [x, y] : centroids) {
-    const geom::point p = frame.to_lonlat(x, y);
-    if (!std::isfinite(p.x) || !std::isfinite(p.y)) continue;
-    lon.add(p.x);
-    lat += p.y;
-    ++n;
-  }
-  return {n > 0 ? lon.degrees() : 0.0, n > 0 ? lat / static_cast<double>(n) : 0.0};
-}
 
 }  // namespace
 
@@ -595,7 +525,7 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
   if (plan.parcel_features + plan.building_features == 0) throw error(status::input_invalid, "the " + plan.frame_role + " layer has no features");
   const io::vector_layer& frame_layer = plan.parcels ? *plan.parcels : *plan.buildings;
   const geom::metric_frame frame(c.proj, frame_layer.crs.wkt, frame_layer.role + " layer '" + frame_layer.layer + "' of '" + frame_layer.path + "'");
-  const geom::point centre = plane_centre(frame, plan.centroids);
+  const geom::point centre = detail::plane_centre(frame, plan.centroids);
   std::vector<std::pair<double, double>>().swap(plan.centroids);
   log::emit(log::level::notice, "building in " + std::to_string(plan.partitions()) + " partitions of at most " + std::to_string(size) + " " + plan.frame_role);
 
@@ -630,7 +560,7 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
   if (parameters.partition_step == step::merge && !parameters.work_dir)
     throw error(status::bad_request, "parameters.partition_step: a merge needs the work_dir its partitions were built into");
   // On one machine, unless told where: a folder of its own, removed whatever happens.
-  std::optional<scratch_folder> scratch;
+  std::optional<detail::scratch_folder> scratch;
   if (!parameters.work_dir) scratch.emplace();
   const std::string work_dir = parameters.work_dir ? *parameters.work_dir : scratch->path;
   std::vector<geom::rejected_feature> rejected;

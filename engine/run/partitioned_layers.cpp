@@ -1,5 +1,14 @@
 #include "run/detail/partitioned_layers.hpp"
 
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+
+#include <stdlib.h>
+
+#include "core/error.hpp"
 #include "run/steps.hpp"
 
 namespace urbandict::run::detail {
@@ -73,6 +82,33 @@ nlohmann::json partition_inputs_json(const request::inputs& in, const partition:
     out["buildings"] = b;
   }
   return out;
+}
+
+scratch_folder::scratch_folder() {
+  std::string name = (std::filesystem::temp_directory_path() / "urbandict-partitions-XXXXXX").string();
+  if (::mkdtemp(name.data()) == nullptr)
+    throw error(status::output, "cannot make a folder for the partitions' files in '" + std::filesystem::temp_directory_path().string() + "': " +
+                                    std::strerror(errno) + " (give one: work_dir)");
+  path = name;
+}
+
+scratch_folder::~scratch_folder() {
+  std::error_code ignored;
+  std::filesystem::remove_all(path, ignored);
+}
+
+geom::point plane_centre(const geom::metric_frame& frame, const std::vector<std::pair<double, double>>& centroids) {
+  geom::longitude_mean lon;
+  double lat = 0;
+  std::size_t n = 0;
+  for (const auto& [x, y] : centroids) {
+    const geom::point p = frame.to_lonlat(x, y);
+    if (!std::isfinite(p.x) || !std::isfinite(p.y)) continue;
+    lon.add(p.x);
+    lat += p.y;
+    ++n;
+  }
+  return {n > 0 ? lon.degrees() : 0.0, n > 0 ? lat / static_cast<double>(n) : 0.0};
 }
 
 }  // namespace urbandict::run::detail

@@ -104,6 +104,17 @@ std::vector<io::output_row> step_rows(const dictionary::discovery& d, std::size_
 // The related tables hosts follow: an instance to its word, a word to its site.
 void add_relations(const dictionary::discovery& d, io::output_dataset& output);
 
+// The report's dictionary metrics as sums over the instances, one at a time (a build in
+// partitions adds each partition's as it writes them).
+struct metric_sums {
+  std::size_t structures = 0, fitted = 0, hausdorff_measured = 0, failed_fits = 0, bytes_before = 0;
+  double error_sum = 0, error_max = 0, area_sum = 0, iou_area_sum = 0, iou_min = 1, hausdorff_sum = 0, hausdorff_max = 0;
+  void add(const geom::structure& s, double error, double iou, double hausdorff);
+  // The section's members a build's metrics have (words, error, IoU, Hausdorff, bytes), for
+  // `words` words whose geometry and transforms take `bytes_after` bytes.
+  nlohmann::json section(const dictionary::options& o, std::size_t words, std::size_t bytes_after) const;
+};
+
 // The report's "dictionary" section. `bytes_after` is the words' geometry's WKB size.
 nlohmann::json dictionary_metrics(const geom::assembly& built, const dictionary_layer& layer, const dictionary::options& o,
                                   const dictionary::discovery& d, const instance_measures& m, std::size_t bytes_after, nlohmann::json timing);

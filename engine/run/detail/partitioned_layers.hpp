@@ -1,15 +1,19 @@
 #pragma once
-// The city's layers and report sections of a build in partitions (run/partitioned_build.cpp)
-// that are made from what each partition kept: the class tree, the steps, the inputs. Internal
-// to the build's run: nothing outside engine/run/ includes this.
+// The parts of a build in partitions (run/partitioned_build.cpp) that are made from what each
+// partition kept: the class tree, the steps, the inputs and the metrics of the city; and its
+// work folder and sites' plane (its metrics are dictionary_stages.hpp's metric_sums). Internal to the build's run: nothing outside engine/run/
+// includes this.
 #include <cstddef>
 #include <cstdint>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "dictionary/discover.hpp"
 #include "dictionary/merge.hpp"
+#include "geom/metric_frame.hpp"
 #include "geom/structures.hpp"
 #include "io/layer_writer.hpp"
 #include "partition/plan.hpp"
@@ -44,5 +48,20 @@ std::vector<dictionary::step_record> city_steps(const std::vector<partition_reco
 // partitions (all, or the one a step built) accepted, repaired and rejected.
 nlohmann::json partition_inputs_json(const request::inputs& in, const partition::plan& plan, const geom::assembly& counts,
                                      const std::vector<geom::rejected_feature>& rejected);
+
+// A folder of the system's temporary directory, removed with everything in it. Throws
+// urbandict::error(status::output) when it cannot be made.
+struct scratch_folder {
+  scratch_folder();
+  ~scratch_folder();
+  scratch_folder(const scratch_folder&) = delete;
+  scratch_folder& operator=(const scratch_folder&) = delete;
+  std::string path;
+};
+
+// The centre of the sites' plane (longitude, latitude): the frame layer's mean centroid, the
+// longitudes' as directions, as a build of the whole layer centres it. `centroids` in the
+// frame's CRS.
+geom::point plane_centre(const geom::metric_frame& frame, const std::vector<std::pair<double, double>>& centroids);
 
 }  // namespace urbandict::run::detail
