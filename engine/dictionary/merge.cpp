@@ -31,12 +31,26 @@ std::vector<std::vector<cover_entry>> merge_pairs(const std::vector<similarity::
     const std::size_t s = first + i;
     std::vector<cover_entry> mine{{own[i].error, own[i].candidate, true}};
     index.nearest_within(s, reach, detail::crowd_limit, near);
+    thread_local std::vector<std::pair<similarity::comparison, cover_entry>> within;
+    within.clear();
     for (const std::uint32_t c : near) {
       if (c == own[i].candidate) continue;
       const similarity::comparison found = similarity::compare(all[c], all[s], o.compare);
       const detail::measured m = detail::judge(all, o, c, s, found);
-      if (m.within) mine.push_back({m.error, c});
+      if (m.within) within.push_back({found, {m.error, c}});
       else if (band > 0 && found.distance <= o.eps + band && !(m.distance <= o.eps && m.error <= o.eps)) in_band.emplace_back(found, c);
+    }
+    // Every pair the spectra accept is held on the shapes now, as the instance will be: a pair
+    // the cover chose and the shapes then refused would cost the city a word, since the merge
+    // has no mending pass. (Holding only the nearest 16 took 5 860 words on the diverse 100 000
+    // city in 4 partitions, against 4 893 holding them all and 4 935 built whole.)
+    for (const auto& [found, e] : within) {
+      if (!o.held_alignment) {
+        mine.push_back(e);
+        continue;
+      }
+      const similarity::comparison held = o.held_alignment(e.candidate, s, found, false);
+      if (held.distance <= o.eps && (!o.admissible || o.admissible(e.candidate, s, held))) mine.push_back({held.distance, e.candidate, true});
     }
     if (mine.size() < detail::band_hungry)
       for (const auto& [found, c] : in_band) {

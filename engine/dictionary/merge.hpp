@@ -23,9 +23,9 @@ struct own_word {
 
 // For each member m of all[first..] (one partition's structures, after the candidates
 // all[0..first)): the candidates within eps of it by the spectra (the error sampled, as the
-// words' cover of discover() measures them), at most crowd_limit nearest by their spectral bound,
-// those just past eps that its shapes hold (for a member with few pairs), and its own word with
-// its own error; nearest first, ties to the lower candidate. On every
+// words' cover of discover() measures them) and then held on the shapes, at most crowd_limit
+// nearest by their spectral bound, those just past eps that its shapes hold (for a member with
+// few pairs), and its own word with its own error; nearest first, ties to the lower candidate. On every
 // core; the same result for any number of threads.
 std::vector<std::vector<cover_entry>> merge_pairs(const std::vector<similarity::prepared>& all, std::size_t first,
                                                   const std::vector<own_word>& own, const options& o, const progress& p);
