@@ -223,7 +223,7 @@ json state_json(const partition_state& s, const geom::geos_context& geos) {
   for (const auto& c : s.candidates) put_structure(encoded, c, geos);
   for (const auto& site : s.sites) sites.push_back({site.id, site.structures, site.radius_m, site.x, site.y, bytes(site.hull)});
   for (const auto& r : s.rejected) rejected.push_back({r.source, r.fid, r.reason, r.detail, bytes(r.wkb)});
-  return {{"format", state_format}, {"urbandict", version_string()}, {"partition", s.partition}, {"count", s.count},
+  return {{"format", state_format}, {"urbandict", version_string()}, {"key", s.key}, {"partition", s.partition}, {"count", s.count},
           {"source_fids", s.source_fids}, {"own", own}, {"tree", tree}, {"steps", steps}, {"words", s.words}, {"clusters", s.clusters},
           {"word_sites", s.word_sites}, {"candidates", json::binary(std::move(encoded.bytes))}, {"candidate_index", s.candidate_index},
           {"candidate_cluster", s.candidate_cluster}, {"sites", sites}, {"rejected", rejected}, {"counts", counts_json(s.counts)},
@@ -232,6 +232,7 @@ json state_json(const partition_state& s, const geom::geos_context& geos) {
 
 partition_state state_of(const json& j, const geom::geos_context& geos) {
   partition_state s;
+  s.key = j.at("key").get<std::string>();
   s.partition = j.at("partition");
   s.count = j.at("count");
   s.source_fids = j.at("source_fids").get<std::vector<std::int64_t>>();
@@ -406,6 +407,16 @@ partition_state build_partition(const algorithms::build_params& parameters, cons
   }
   std::vector<geom::structure>().swap(built.structures);
   return state;
+}
+
+std::string partition_key(const context& c, const partition::plan& plan) {
+  json parameters = c.request().parameters;
+  for (const char* where : {"output", "report_html", "overwrite", "partition_step", "partition_index", "work_dir"}) parameters.erase(where);
+  json files = json::array();
+  for (const auto* layer : {plan.parcels ? &*plan.parcels : nullptr, plan.buildings ? &*plan.buildings : nullptr})
+    if (layer != nullptr)
+      for (const auto& f : layer->files) files.push_back(f.sha256);
+  return json({{"parameters", parameters}, {"inputs", files}}).dump();
 }
 
 std::string partition_file(const std::string& work_dir, std::uint32_t p) { return work_dir + "/partition-" + std::to_string(p + 1) + ".cbor"; }

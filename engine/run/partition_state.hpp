@@ -30,6 +30,8 @@ struct partition_site {
 };
 
 struct partition_state {
+  // What it was built from (partition_key): a merge refuses a file of another build.
+  std::string key;
   std::uint32_t partition = 0;
   std::size_t count = 0;                      // its structures
   std::vector<std::int64_t> source_fids;      // per structure, in the order of source_fid
@@ -59,6 +61,10 @@ geom::assembly read_partition(const context& c, const partition::plan& plan, con
 partition_state build_partition(const algorithms::build_params& parameters, const context& c, const partition::plan& plan,
                                 const geom::metric_frame& frame, const geom::point& centre, std::uint32_t p, const std::string& structures_path,
                                 const progress& progress);
+
+// What a partition's files are built from, as text: the build's parameters that shape them
+// (all but where the outputs go and which step runs) and every input file's SHA-256.
+std::string partition_key(const context& c, const partition::plan& plan);
 
 // The files of partition p in a work directory: its state, and its structures.
 std::string partition_file(const std::string& work_dir, std::uint32_t p);

@@ -64,7 +64,7 @@ public:
                      const geom::point& centre, std::string work_dir, bool merge_only, std::vector<geom::rejected_feature>& rejected,
                      stage_clock& clock)
       : m_parameters(parameters), m_context(c), m_plan(plan), m_frame(frame), m_centre(centre), m_work_dir(std::move(work_dir)),
-        m_merge_only(merge_only), m_rejected(rejected), m_clock(clock) {}
+        m_merge_only(merge_only), m_key(partition_key(c, plan)), m_rejected(rejected), m_clock(clock) {}
 
   void prepare(json&) override {}
   std::pair<double, double> span(std::size_t, std::size_t) const override { return {0.05, 0.99}; }
@@ -75,11 +75,20 @@ public:
     // have built them already), then every file read back: one path for both, the same bytes.
     if (!m_merge_only)
       for (std::uint32_t p = 0; p < k; ++p) {
-        const partition_state state = build_partition(m_parameters, m_context, m_plan, m_frame, m_centre, p, structures_file(m_work_dir, p),
-                                                      progress.sub(share(0.0, 0.6, p, k), share(0.0, 0.6, p + 1, k)));
+        partition_state state = build_partition(m_parameters, m_context, m_plan, m_frame, m_centre, p, structures_file(m_work_dir, p),
+                                                progress.sub(share(0.0, 0.6, p, k), share(0.0, 0.6, p + 1, k)));
+        state.key = m_key;
         save_partition(state, m_context.geos, partition_file(m_work_dir, p));
       }
-    for (std::uint32_t p = 0; p < k; ++p) absorb(load_partition(partition_file(m_work_dir, p), m_context.geos));
+    for (std::uint32_t p = 0; p < k; ++p) {
+      const std::string file = partition_file(m_work_dir, p);
+      partition_state state = load_partition(file, m_context.geos);
+      // A work directory another build used (other inputs or parameters) must not be merged.
+      if (state.key != m_key || state.partition != p)
+        throw error(status::input_invalid, "the partition's file '" + file + "' was built from other inputs or parameters than this merge's "
+                                           "(a work directory holds one build's partitions: give each build its own)");
+      absorb(std::move(state));
+    }
     number_structures();
     m_timing["partitions_s"] = m_clock.lap();
     if (m_structures == 0) throw_none_usable();
@@ -480,6 +489,7 @@ private:
   const geom::point& m_centre;
   const std::string m_work_dir;
   const bool m_merge_only;
+  const std::string m_key;  // what this build's partitions are built from (partition_key)
   std::vector<geom::rejected_feature>& m_rejected;
   stage_clock& m_clock;
   json m_timing = json::object();
@@ -547,7 +557,8 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
       throw error(status::bad_request, "parameters.partition_index: " + std::to_string(*parameters.partition_index) + " is past the plan's " +
                                            std::to_string(plan.partitions()) + " partitions (0 to " + std::to_string(plan.partitions() - 1) + ")");
     const auto p = static_cast<std::uint32_t>(*parameters.partition_index);
-    const partition_state state = build_partition(parameters, c, plan, frame, centre, p, structures_file(*parameters.work_dir, p), progress.sub(0.05, 0.95));
+    partition_state state = build_partition(parameters, c, plan, frame, centre, p, structures_file(*parameters.work_dir, p), progress.sub(0.05, 0.95));
+    state.key = partition_key(c, plan);
     const std::string file = partition_file(*parameters.work_dir, p);
     save_partition(state, c.geos, file);
     report["partition"] = {{"index", p}, {"structures", state.count}, {"candidate_words", state.candidates.size()}, {"words", state.words}, {"file", file}};

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <ogrsf_frmts.h>
 
+#include "core/error.hpp"
 #include "core/progress.hpp"
 #include "run/run.hpp"
 #include "support/ray_check.hpp"
@@ -108,6 +109,41 @@ TEST_F(partitioned_city, IsTheSameBytesTwice) {
   const std::string first = test::digest(dir + "/parts.gpkg");
   run_request("build", {{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"partition_size", 400}, {"output", dir + "/parts.gpkg"}});
   EXPECT_EQ(first, test::digest(dir + "/parts.gpkg"));
+}
+
+// The steps a distributed build runs, one at a time: the plan, each partition into a work
+// directory, then the merge, which writes what the build in one run writes; a merge with other
+// parameters than its partitions' refuses them, naming the file, and writes nothing.
+TEST_F(partitioned_city, StepByStepIsTheSameAndAMergeRefusesAnotherBuildsPartitions) {
+  const std::string work = dir + "/work";
+  std::filesystem::create_directories(work);
+  json base = {{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"partition_size", 400}, {"work_dir", work}, {"output", dir + "/steps.gpkg"}};
+  json plan = base;
+  plan["partition_step"] = "plan";
+  const int count = run_request("build", plan)["partitions"]["count"];
+  EXPECT_EQ(count, parts["partitions"]["count"].get<int>());
+  for (int p = count - 1; p >= 0; --p) {  // in any order
+    json one = base;
+    one["partition_step"] = "partition";
+    one["partition_index"] = p;
+    EXPECT_EQ(run_request("build", one)["partition"]["index"], p);
+  }
+  json other = base;
+  other["partition_step"] = "merge";
+  other["eps"] = 2.0;
+  other["output"] = dir + "/other.gpkg";
+  try {
+    run_request("build", other);
+    ADD_FAILURE() << "a merge at another eps took the partitions";
+  } catch (const error& e) {
+    EXPECT_NE(std::string(e.what()).find("built from other inputs or parameters"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + "/other.gpkg"));
+  json merge = base;
+  merge["partition_step"] = "merge";
+  run_request("build", merge);
+  for (const char* layer : {"structures", "instances", "dictionary", "class_tree", "steps", "clusters"})
+    EXPECT_EQ(test::read_layer_rows(dir + "/steps.gpkg", layer).size(), test::read_layer_rows(dir + "/parts.gpkg", layer).size()) << layer;
 }
 
 // Bad features are rejected once, by the partition that owns them, as the whole build rejects them.
