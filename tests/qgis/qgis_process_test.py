@@ -100,8 +100,8 @@ class QgisProcessTest(unittest.TestCase):
             r = self.qgis("help", "urbandict:" + algorithm)
             self.assertEqual(r.returncode, 0, r.stderr)
             for p in description["parameters"]:
-                if p["role"] in ("layer_name", "overwrite"):
-                    continue  # taken from the layer's URI / the save dialog, not asked for
+                if p["role"] in ("layer_name", "overwrite", "distributed_task"):
+                    continue  # taken from the layer's URI / the save dialog / run by workers, not asked for
                 # Labelled with the schema's title, the description printed once, then the
                 # default and range.
                 self.assertIn("\n%s: %s\n" % (p["id"].upper(), p["title"]), r.stdout, (algorithm, p["id"]))

@@ -88,11 +88,14 @@ class EngineAlgorithm(QgsProcessingAlgorithm):
             limits = params.constraints(p)
             lines.append("<b>%s</b> (%s)%s" % (params.label(p), params.qgis_name(p["id"]),
                                                ": " + limits if limits else ""))
-        hidden = [p["id"] for p in self._description["parameters"]
-                  if params.is_hidden(p) and not params.is_overwrite(p)]
+        hidden = [p["id"] for p in self._description["parameters"] if p.get("role") == "layer_name"]
         if hidden:
             lines.append("The layer of each vector input (%s) is the one chosen in QGIS, taken "
                          "from the layer's source." % ", ".join(hidden))
+        steps = [p["id"] for p in self._description["parameters"] if p.get("role") == "distributed_task"]
+        if steps:
+            lines.append("The steps of a build shared by several machines (%s) are run by its "
+                         "workers, not from this form: python3 -m urbandict.distributed." % ", ".join(steps))
         if any(params.is_overwrite(p) for p in self._description["parameters"]):
             lines.append("An output file that exists is replaced, as the save dialog confirmed "
                          "(never an input).")
