@@ -1,16 +1,9 @@
 #include "run/partitioned_build.hpp"
 
 #include <algorithm>
-#include <cerrno>
-#include <cstring>
-#include <filesystem>
-#include <cmath>
 #include <limits>
-#include <memory>
 #include <utility>
 #include <vector>
-
-#include <stdlib.h>
 
 #include "core/error.hpp"
 #include "core/log.hpp"
