@@ -356,9 +356,7 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
 
   std::stable_sort(out.structures.begin(), out.structures.end(), [](const structure& a, const structure& b) { return a.source_fid < b.source_fid; });
   for (std::size_t i = 0; i < out.structures.size(); ++i) out.structures[i].id = static_cast<std::int64_t>(i) + 1;
-  std::stable_sort(out.rejected.begin(), out.rejected.end(), [](const rejected_feature& a, const rejected_feature& b) {
-    return a.source != b.source ? a.source > b.source : a.fid < b.fid;  // parcels first, then buildings
-  });
+  std::stable_sort(out.rejected.begin(), out.rejected.end(), rejected_before);
   progress.report(1.0, "built structures");
   return out;
 }

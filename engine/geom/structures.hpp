@@ -27,6 +27,11 @@ struct rejected_feature {
   std::vector<unsigned char> wkb;  // the geometry as read, when there was one
 };
 
+// The order assemble() lists rejections in: parcels first, then buildings, each by FID.
+inline bool rejected_before(const rejected_feature& a, const rejected_feature& b) {
+  return a.source != b.source ? a.source > b.source : a.fid < b.fid;
+}
+
 struct structure {
   std::int64_t id = 0;             // 1..N in the order of source_fid
   std::string source;              // "parcels" or "buildings"

@@ -85,9 +85,7 @@ public:
     number_structures();
     m_timing["partitions_s"] = m_clock.lap();
     if (m_structures == 0) throw_none_usable();
-    std::stable_sort(m_rejected.begin(), m_rejected.end(), [](const geom::rejected_feature& a, const geom::rejected_feature& b) {
-      return a.source != b.source ? a.source > b.source : a.fid < b.fid;  // as assemble() orders them: parcels first, then buildings
-    });
+    std::stable_sort(m_rejected.begin(), m_rejected.end(), geom::rejected_before);  // as assemble() orders them
     describe(one);
     dictionary::cover_problem problem{m_structures, std::vector<std::vector<std::uint32_t>>(m_words.size())};
     // Per candidate, beside the elements it covers, its distance to each: 8 bytes a pair, the
