@@ -81,6 +81,7 @@ add_library(urbandict_engine STATIC
   run/results.cpp
   run/partitioned_build.cpp
   run/partition_state.cpp
+  run/partitioned_clusters.cpp
   run/partitioned_layers.cpp
   run/algorithms/registry.cpp
   run/algorithms/inspect.cpp

@@ -63,6 +63,38 @@ std::vector<std::vector<cover_entry>> merge_pairs(const std::vector<similarity::
   return out;
 }
 
+std::vector<std::uint32_t> duplicate_of(const std::vector<similarity::prepared>& all, double tolerance, const options& o, const progress& p) {
+  const std::size_t n = all.size();
+  std::vector<std::uint32_t> everyone(n);
+  std::iota(everyone.begin(), everyone.end(), std::uint32_t{0});
+  std::vector<std::uint32_t> out = everyone;
+  if (n < 2) return out;
+  const similarity::candidate_index index(all, everyone, o.compare);
+  options within = o;
+  within.eps = tolerance;
+  within.admissible = nullptr;
+  // Per candidate, the lower candidates within the tolerance of it, ascending; then, in
+  // candidate order, the first of them that is no duplicate itself.
+  std::vector<std::vector<std::uint32_t>> lower(n);
+  parallel_for(n, o.threads, p, [&](std::size_t c) {
+    thread_local std::vector<std::uint32_t> near;
+    index.within(c, tolerance * (1 + detail::bound_slack), near);
+    for (const std::uint32_t d : near) {
+      if (d >= c) continue;
+      const similarity::comparison found = similarity::compare(all[d], all[c], o.compare);
+      if (detail::judge(all, within, d, c, found).within) lower[c].push_back(d);
+    }
+    std::sort(lower[c].begin(), lower[c].end());
+  }, 64, "finding duplicate words");
+  for (std::size_t c = 0; c < n; ++c)
+    for (const std::uint32_t d : lower[c])
+      if (out[d] == d) {
+        out[c] = d;
+        break;
+      }
+  return out;
+}
+
 std::vector<std::uint32_t> merge_cover(const cover_problem& problem, std::vector<std::uint32_t> partitions_words) {
   // Greedy set cover and the partitions' own words, each improved; the fewer words win (the
   // partitions' on a tie), then iterated local search.

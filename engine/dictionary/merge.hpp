@@ -30,6 +30,14 @@ struct own_word {
 std::vector<std::vector<cover_entry>> merge_pairs(const std::vector<similarity::prepared>& all, std::size_t first,
                                                   const std::vector<own_word>& own, const options& o, const progress& p);
 
+// Per candidate of `all`, the lowest candidate it duplicates (itself if none): two
+// partitions that saw copies of one shape each offer it, and the merge needs it once. A
+// candidate duplicates a lower one when their sampled error, at their spectra's alignment, is
+// at most `tolerance` (and the lower one duplicates none). What the merge then claims of the
+// duplicate's pairs the instances hold on the shapes again, so the guarantee does not rest on
+// the tolerance. On every core; the same result for any number of threads.
+std::vector<std::uint32_t> duplicate_of(const std::vector<similarity::prepared>& all, double tolerance, const options& o, const progress& p);
+
 // The fewest candidates that cover every element: greedy set cover or `partitions_words`
 // (the partitions' own answer, a cover), improved by local search as discover() improves its
 // own. Deterministic.

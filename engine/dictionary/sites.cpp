@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <queue>
 
 #include <GeographicLib/AzimuthalEquidistant.hpp>
 
@@ -84,6 +85,105 @@ std::vector<adjacency_edge> adjacency(const geom::geos_context& geos, const std:
   for (const auto& list : edges_of) edges.insert(edges.end(), list.begin(), list.end());
   GEOSSTRtree_destroy_r(h, tree);
   return edges;
+}
+
+grown_clusters grow_clusters(const std::vector<site>& sites, const std::vector<adjacency_edge>& adjacency, double radius_max_m) {
+  const std::size_t n = sites.size();
+  struct slot {
+    std::vector<std::uint32_t> members, neighbours;
+    double sx = 0, sy = 0;
+    std::uint32_t stamp = 0;
+    bool live = true;
+  };
+  struct join {
+    double key;
+    std::uint32_t a, b, va, vb;
+  };
+  // Smallest key first, then the lower slots: the queue's order among its joins.
+  const auto later = [](const join& x, const join& y) {
+    if (x.key != y.key) return x.key > y.key;
+    if (x.a != y.a) return x.a > y.a;
+    return x.b > y.b;
+  };
+  std::vector<slot> slots(n);
+  std::vector<std::uint32_t> parent(n);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    slots[i].members = {i};
+    slots[i].sx = sites[i].x;
+    slots[i].sy = sites[i].y;
+    parent[i] = i;
+  }
+  const auto find = [&](std::uint32_t s) {
+    while (parent[s] != s) s = parent[s] = parent[parent[s]];
+    return s;
+  };
+  const auto union_radius = [&](const slot& x, const slot& y) {
+    const double count = static_cast<double>(x.members.size() + y.members.size());
+    const double cx = (x.sx + y.sx) / count, cy = (x.sy + y.sy) / count;
+    double radius = 0;
+    for (const slot* k : {&x, &y})
+      for (const std::uint32_t m : k->members) radius = std::max(radius, std::hypot(sites[m].x - cx, sites[m].y - cy) + sites[m].reach_m);
+    return radius;
+  };
+  std::priority_queue<join, std::vector<join>, decltype(later)> queue(later);
+  const auto offer = [&](std::uint32_t a, std::uint32_t b) {
+    a = find(a);
+    b = find(b);
+    if (a == b) return;
+    if (a > b) std::swap(a, b);
+    const double radius = union_radius(slots[a], slots[b]);
+    if (!(radius <= radius_max_m)) return;
+    queue.push({radius / radius_max_m, a, b, slots[a].stamp, slots[b].stamp});
+  };
+  for (const auto& e : adjacency) {
+    if (e.a >= n || e.b >= n || e.a == e.b) continue;
+    slots[e.a].neighbours.push_back(e.b);
+    slots[e.b].neighbours.push_back(e.a);
+    offer(e.a, e.b);
+  }
+  grown_clusters out;
+  while (!queue.empty()) {
+    const join j = queue.top();
+    queue.pop();
+    slot &A = slots[j.a], &B = slots[j.b];
+    if (!A.live || !B.live || A.stamp != j.va || B.stamp != j.vb) continue;
+    A.members.insert(A.members.end(), B.members.begin(), B.members.end());
+    std::sort(A.members.begin(), A.members.end());
+    A.sx += B.sx;
+    A.sy += B.sy;
+    ++A.stamp;
+    A.neighbours.insert(A.neighbours.end(), B.neighbours.begin(), B.neighbours.end());
+    B.live = false;
+    std::vector<std::uint32_t>().swap(B.members);
+    std::vector<std::uint32_t>().swap(B.neighbours);
+    parent[j.b] = j.a;
+    ++out.joins;
+    // As the queue offers them: each neighbour slot once, as it resolves now, ascending.
+    std::vector<std::uint32_t>& nb = A.neighbours;
+    for (auto& x : nb) x = find(x);
+    std::sort(nb.begin(), nb.end());
+    nb.erase(std::unique(nb.begin(), nb.end()), nb.end());
+    nb.erase(std::remove(nb.begin(), nb.end(), j.a), nb.end());
+    for (const std::uint32_t x : std::vector<std::uint32_t>(nb)) offer(j.a, x);
+  }
+  std::vector<std::int64_t> id_of_slot(n, 0);
+  out.cluster_of.resize(n);
+  for (std::uint32_t s = 0; s < n; ++s) {
+    const std::uint32_t c = find(s);
+    if (id_of_slot[c] == 0) {
+      id_of_slot[c] = static_cast<std::int64_t>(out.clusters.size()) + 1;
+      const slot& k = slots[c];
+      const double count = static_cast<double>(k.members.size());
+      grown_clusters::cluster one;
+      one.structures = k.members.size();
+      one.x = k.sx / count;
+      one.y = k.sy / count;
+      for (const std::uint32_t m : k.members) one.radius_m = std::max(one.radius_m, std::hypot(sites[m].x - k.sx / count, sites[m].y - k.sy / count) + sites[m].reach_m);
+      out.clusters.push_back(one);
+    }
+    out.cluster_of[s] = id_of_slot[c];
+  }
+  return out;
 }
 
 }  // namespace urbandict::dictionary

@@ -34,4 +34,22 @@ std::vector<site> layer_sites(const geom::metric_frame& frame, const std::vector
 // exact for conformal projections and within the anisotropy of degrees for geographic CRSs.
 std::vector<adjacency_edge> adjacency(const geom::geos_context& geos, const std::vector<geom::structure>& structures, double gap_m);
 
+// The spatial clusters as the queue grows them, grown alone. The queue's joins are a function
+// of the sites and the adjacency alone, never of its merges: adjacent clusters are joined in
+// the order of their joined radius (ties to the lower slots, a cluster's slot its lowest
+// structure) while that radius is at most radius_max_m. So the clusters of a layer are these,
+// whether the layer was built whole or in partitions whose sites and adjacency are put
+// together. `sites` in structure order, `adjacency` indices into them.
+struct grown_clusters {
+  struct cluster {
+    std::size_t structures = 0;
+    double radius_m = 0;  // the farthest reach of a member from the mean of the members' sites
+    double x = 0, y = 0;  // the mean of its members' sites
+  };
+  std::vector<std::int64_t> cluster_of;  // per structure, 1.. numbered by their lowest structure
+  std::vector<cluster> clusters;         // cluster id - 1
+  std::size_t joins = 0;
+};
+grown_clusters grow_clusters(const std::vector<site>& sites, const std::vector<adjacency_edge>& adjacency, double radius_max_m);
+
 }  // namespace urbandict::dictionary

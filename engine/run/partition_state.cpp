@@ -15,6 +15,7 @@
 #include "core/error.hpp"
 #include "core/version.hpp"
 #include "run/detail/dictionary_stages.hpp"
+#include "run/detail/partitioned_clusters.hpp"
 #include "run/dictionary_run.hpp"
 
 namespace urbandict::run {
@@ -23,7 +24,7 @@ namespace {
 using nlohmann::json;
 
 // The file's own version: a merge refuses a file another version wrote.
-constexpr int state_format = 1;
+constexpr int state_format = 2;
 
 // Doubles as their bytes (the file is read on the machines of one build: same byte order).
 json doubles(const std::vector<double>& v) {
@@ -214,19 +215,25 @@ geom::assembly counts_of(const json& j) {
 }
 
 json state_json(const partition_state& s, const geom::geos_context& geos) {
-  json own = json::array(), tree = json::array(), steps = json::array(), sites = json::array(), rejected = json::array();
+  json own = json::array(), tree = json::array(), steps = json::array(), rejected = json::array();
   for (const auto& o : s.own) own.push_back({o.candidate, o.error});
   for (const auto& t : s.tree) tree.push_back({t.node, t.parent, t.representative, t.members, t.formed_at_error, t.step});
   for (const auto& t : s.steps)
     steps.push_back({t.step, static_cast<int>(t.kind), t.cost, t.key, t.words, t.clusters, t.word_sites, t.mean_site_radius_m});
   byte_writer encoded;
   for (const auto& c : s.candidates) put_structure(encoded, c, geos);
-  for (const auto& site : s.sites) sites.push_back({site.id, site.structures, site.radius_m, site.x, site.y, bytes(site.hull)});
+  std::vector<double> site_numbers, gaps;
+  std::vector<std::uint32_t> ends;
+  for (const auto& site : s.sites) site_numbers.insert(site_numbers.end(), {site.x, site.y, site.reach_m});
+  for (const auto& e : s.adjacency) {
+    ends.insert(ends.end(), {e.a, e.b});
+    gaps.push_back(e.gap_m);
+  }
   for (const auto& r : s.rejected) rejected.push_back({r.source, r.fid, r.reason, r.detail, bytes(r.wkb)});
   return {{"format", state_format}, {"urbandict", version_string()}, {"key", s.key}, {"partition", s.partition}, {"count", s.count},
           {"source_fids", s.source_fids}, {"own", own}, {"tree", tree}, {"steps", steps}, {"words", s.words}, {"clusters", s.clusters},
           {"word_sites", s.word_sites}, {"candidates", json::binary(std::move(encoded.bytes))}, {"candidate_index", s.candidate_index},
-          {"candidate_cluster", s.candidate_cluster}, {"sites", sites}, {"rejected", rejected}, {"counts", counts_json(s.counts)},
+          {"sites", doubles(site_numbers)}, {"adjacency", ends}, {"gaps", doubles(gaps)}, {"extent", doubles({s.extent.min_x, s.extent.min_y, s.extent.max_x, s.extent.max_y})}, {"rejected", rejected}, {"counts", counts_json(s.counts)},
           {"tally", {doubles(s.tally.areas), s.tally.joined, s.tally.with_buildings}}};
 }
 
@@ -257,18 +264,24 @@ partition_state state_of(const json& j, const geom::geos_context& geos) {
   s.word_sites = j.at("word_sites");
   for (byte_reader r(j.at("candidates").get_binary()); !r.done();) s.candidates.push_back(get_structure(r, geos));
   s.candidate_index = j.at("candidate_index").get<std::vector<std::size_t>>();
-  s.candidate_cluster = j.at("candidate_cluster").get<std::vector<std::int64_t>>();
-  for (const auto& site : j.at("sites"))
-    s.sites.push_back({site.at(0).get<std::int64_t>(), site.at(1).get<std::size_t>(), site.at(2).get<double>(), site.at(3).get<double>(),
-                       site.at(4).get<double>(), bytes_of(site.at(5))});
+  const std::vector<double> site_numbers = doubles_of(j.at("sites")), gaps = doubles_of(j.at("gaps"));
+  const auto ends = j.at("adjacency").get<std::vector<std::uint32_t>>();
+  const std::vector<double> extent = doubles_of(j.at("extent"));
+  if (extent.size() != 4) throw std::runtime_error("its extent is not 4 numbers");
+  s.extent = {extent[0], extent[1], extent[2], extent[3]};
+  if (site_numbers.size() != 3 * s.count || ends.size() != 2 * gaps.size()) throw std::runtime_error("its sites or adjacency do not agree in size");
+  for (std::size_t i = 0; i < s.count; ++i) s.sites.push_back({site_numbers[3 * i], site_numbers[3 * i + 1], site_numbers[3 * i + 2]});
+  for (std::size_t k = 0; k < gaps.size(); ++k) {
+    if (ends[2 * k] >= s.count || ends[2 * k + 1] >= s.count) throw std::runtime_error("an adjacency edge names a structure it does not hold");
+    s.adjacency.push_back({ends[2 * k], ends[2 * k + 1], gaps[k]});
+  }
   for (const auto& r : j.at("rejected"))
     s.rejected.push_back({r.at(0).get<std::string>(), r.at(1).get<std::int64_t>(), r.at(2).get<std::string>(), r.at(3).get<std::string>(), bytes_of(r.at(4))});
   s.counts = counts_of(j.at("counts"));
   s.tally.areas = doubles_of(j.at("tally").at(0));
   s.tally.joined = j.at("tally").at(1);
   s.tally.with_buildings = j.at("tally").at(2);
-  if (s.own.size() != s.count || s.source_fids.size() != s.count || s.candidate_index.size() != s.candidates.size() ||
-      s.candidate_cluster.size() != s.candidates.size())
+  if (s.own.size() != s.count || s.source_fids.size() != s.count || s.candidate_index.size() != s.candidates.size())
     throw std::runtime_error("its parts do not agree in size");
   for (const auto& o : s.own)
     if (o.candidate >= s.candidates.size()) throw std::runtime_error("a structure's word is not one of its candidates");
@@ -368,22 +381,16 @@ partition_state build_partition(const algorithms::build_params& parameters, cons
     state.source_fids.push_back(s.source_fid);
     state.tally.add(s);
   }
+  state.extent = detail::extent_of(c.geos, built.structures);
   if (state.count > 0) {
     const dictionary_layer layer(parameters, built, c.geos, frame, nullptr, progress.sub(0.3, 0.4), {&centre, false});
     dictionary::options o = detail::dictionary_options(parameters, nullptr);
     detail::shape_checks checks(built, c.geos, layer, o.threads);
     checks.attach(o, parameters.min_iou);
     const dictionary::discovery d = dictionary::discover(layer.all, layer.sites, layer.adjacency, o, progress.sub(0.4, 1.0));
-    // Every cluster a candidate stands in may become a word site of the city.
-    dictionary::discovery sites;
-    sites.sites = d.sites;
-    sites.sites.insert(sites.sites.end(), d.offered_sites.begin(), d.offered_sites.end());
-    std::sort(sites.sites.begin(), sites.sites.end(), [](const auto& x, const auto& y) { return x.id < y.id; });
-    const std::vector<io::output_row> hulls = detail::cluster_rows(built, c.geos, sites);
-    for (std::size_t i = 0; i < sites.sites.size(); ++i) {
-      const auto& site = sites.sites[i];
-      state.sites.push_back({site.id, site.structures.size(), site.radius_m, site.x, site.y, hulls[i].wkb});
-    }
+    // The city's clusters are grown in the merge, across the partitions' borders.
+    state.sites = layer.sites;
+    state.adjacency = layer.adjacency;
     // The candidates it offers: its words, its queue's words and its families' representatives.
     std::vector<std::size_t> offered = d.offered;
     for (const auto& w : d.words) offered.push_back(w.representative);
@@ -402,7 +409,6 @@ partition_state build_partition(const algorithms::build_params& parameters, cons
     for (const std::size_t s : offered) {
       state.candidates.push_back(std::move(built.structures[s]));
       state.candidate_index.push_back(s);
-      state.candidate_cluster.push_back(d.cluster_of[s]);
     }
   }
   std::vector<geom::structure>().swap(built.structures);

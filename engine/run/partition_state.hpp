@@ -21,14 +21,6 @@
 
 namespace urbandict::run {
 
-// A cluster of a partition in which one of its candidate words stands.
-struct partition_site {
-  std::int64_t id = 0;  // the partition's numbering, 1..
-  std::size_t structures = 0;
-  double radius_m = 0, x = 0, y = 0;  // x, y in the sites' plane of the whole city
-  std::vector<unsigned char> hull;    // the convex hull of its structures, WKB in the layer's CRS
-};
-
 struct partition_state {
   // What it was built from (partition_key): a merge refuses a file of another build.
   std::string key;
@@ -42,8 +34,11 @@ struct partition_state {
   // Its words, its queue's words and its families' representatives, ascending by structure.
   std::vector<geom::structure> candidates;
   std::vector<std::size_t> candidate_index;     // each one's index among the partition's structures
-  std::vector<std::int64_t> candidate_cluster;  // each one's cluster
-  std::vector<partition_site> sites;
+  // Per structure, its site in the sites' plane of the whole city; the adjacency among its
+  // structures (indices among them): the merge grows the city's clusters from these.
+  std::vector<dictionary::site> sites;
+  std::vector<dictionary::adjacency_edge> adjacency;
+  io::window extent;  // the envelope of its structures, in the layer's CRS
   std::vector<geom::rejected_feature> rejected;
   geom::assembly counts;  // the accepted, repaired and height counts of what it owns (no structures)
   structure_tally tally;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <limits>
+#include <map>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -15,6 +17,7 @@
 #include "io/result_source.hpp"
 #include "partition/plan.hpp"
 #include "run/detail/dictionary_stages.hpp"
+#include "run/detail/partitioned_clusters.hpp"
 #include "run/detail/partitioned_layers.hpp"
 #include "run/partition_state.hpp"
 #include "run/report_run.hpp"
@@ -27,6 +30,10 @@ namespace {
 
 using nlohmann::json;
 constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
+// Two candidate words within this share of eps of each other are copies of one shape. At 2 %
+// the tiled cities' copies are found (they differ by how the rays fall on a turned copy); a
+// diverse city's stretched shapes are not.
+constexpr double duplicate_tolerance = 0.02;
 
 
 // A partition's candidate word, offered to the merge.
@@ -34,17 +41,7 @@ struct candidate_word {
   geom::structure structure;  // its id the city's
   std::uint32_t partition = 0;
   std::size_t local = 0;      // its index among its partition's structures
-  std::int64_t cluster = 0;   // its site, as the city numbers clusters
-};
-
-// A partition's word site (a cluster holding one of its words), as the city numbers clusters.
-struct site_record {
-  std::int64_t id = 0;
-  std::size_t structures = 0;
-  double radius_m = 0, x = 0, y = 0;
-  std::vector<unsigned char> hull;
-  std::vector<std::size_t> words;  // the city's words standing in it
-  std::size_t served = 0;
+  std::int64_t cluster = 0;   // its cluster in the city (city_clusters), once grown
 };
 
 // Where partition p of k starts within a stage that runs from `from` to `to`.
@@ -87,12 +84,16 @@ public:
     if (m_structures == 0) throw_none_usable();
     std::stable_sort(m_rejected.begin(), m_rejected.end(), geom::rejected_before);  // as assemble() orders them
     describe(one);
+    find_duplicates(progress.sub(0.6, 0.62));
+    m_timing["merge_duplicates_s"] = m_clock.lap();
     dictionary::cover_problem problem{m_structures, std::vector<std::vector<std::uint32_t>>(m_words.size())};
     // Per candidate, beside the elements it covers, its distance to each: 8 bytes a pair, the
     // merge's largest holding at city scale.
     std::vector<std::vector<float>> distances(m_words.size());
-    for (std::uint32_t p = 0; p < k; ++p) pair_partition(p, problem, distances, progress.sub(share(0.6, 0.75, p, k), share(0.6, 0.75, p + 1, k)));
+    for (std::uint32_t p = 0; p < k; ++p) pair_partition(p, problem, distances, progress.sub(share(0.62, 0.75, p, k), share(0.62, 0.75, p + 1, k)));
     m_timing["merge_pairs_s"] = m_clock.lap();
+    grow_clusters();
+    m_timing["merge_clusters_s"] = m_clock.lap();
     progress.report(0.75, "merging words");
     choose_words(problem);
     const chosen_pairs near = pairs_with_chosen(problem, distances);
@@ -156,7 +157,9 @@ private:
     record.count = state.count;
     m_structures += record.count;
     record.source_fids = std::move(state.source_fids);
-    for (auto& site : state.sites) m_sites.push_back({m_clusters + site.id, site.structures, site.radius_m, site.x, site.y, std::move(site.hull), {}, 0});
+    m_extents.push_back(state.extent);
+    m_partition_sites.push_back(std::move(state.sites));
+    m_partition_adjacency.push_back(std::move(state.adjacency));
     const auto base = static_cast<std::uint32_t>(m_words.size());
     record.own = std::move(state.own);
     for (auto& o : record.own) o.candidate += base;
@@ -165,10 +168,9 @@ private:
     record.words = state.words;
     record.clusters = state.clusters;
     record.word_sites = state.word_sites;
-    for (std::size_t k = 0; k < state.candidates.size(); ++k)
-      m_words.push_back({std::move(state.candidates[k]), state.partition, state.candidate_index[k], m_clusters + state.candidate_cluster[k]});
-    m_clusters += record.clusters;
     m_merges += record.tree.size() - record.count;
+    for (std::size_t k = 0; k < state.candidates.size(); ++k)
+      m_words.push_back({std::move(state.candidates[k]), state.partition, state.candidate_index[k], 0});
     m_partitions.push_back(std::move(record));
   }
 
@@ -183,6 +185,21 @@ private:
     for (auto& r : m_partitions) r.ids.resize(r.count);
     for (std::size_t k = 0; k < order.size(); ++k) m_partitions[order[k].second.first].ids[order[k].second.second] = static_cast<std::int64_t>(k) + 1;
     for (auto& w : m_words) w.structure.id = m_partitions[w.partition].ids[w.local];
+    m_city.emplace(std::move(m_extents), m_structures, m_parameters.adjacency_gap_m, m_parameters.cluster_radius_max_m);
+    for (std::size_t p = 0; p < m_partitions.size(); ++p) m_city->add_partition(m_partition_sites[p], m_partition_adjacency[p], m_partitions[p].ids);
+    m_partition_sites = {};
+    m_partition_adjacency = {};
+  }
+
+  // The city's clusters, joined across the partitions' borders; each candidate's, and the
+  // hulls of those a word may stand in.
+  void grow_clusters() {
+    m_city->grow(m_context.geos);
+    m_clusters = static_cast<std::int64_t>(m_city->count());
+    for (auto& w : m_words) {
+      w.cluster = m_city->cluster_of(w.structure.id);
+      m_city->want_hull(w.cluster);
+    }
   }
 
   // The candidate words moved in front of a partition's structures, and back.
@@ -197,34 +214,59 @@ private:
     for (std::size_t i = 0; i < words.size(); ++i) m_words[words[i]].structure = std::move(combined.structures[i]);
   }
 
-  // The second read: every structure's pairs with the candidate words.
+  // The candidates that are copies of a lower one (partitions that saw copies of one shape
+  // each offer it) leave the merge: m_kept holds the rest, ascending, and each candidate's
+  // structures are paired with its first copy's pairs instead.
+  void find_duplicates(const progress& progress) {
+    std::vector<std::uint32_t> everyone(m_words.size());
+    for (std::uint32_t w = 0; w < everyone.size(); ++w) everyone[w] = w;
+    geom::assembly words = with_words_first(everyone, {});
+    {
+      const dictionary_layer layer(m_parameters, words, m_context.geos, m_frame, nullptr, progress.sub(0.0, 0.5), {&m_centre, true});
+      const dictionary::options o = detail::dictionary_options(m_parameters, nullptr);
+      m_copy_of = dictionary::duplicate_of(layer.all, duplicate_tolerance * o.eps, o, progress.sub(0.5, 1.0));
+    }
+    words_back(everyone, words);
+    m_kept.clear();
+    m_kept_at.assign(m_words.size(), none);
+    for (std::uint32_t w = 0; w < m_words.size(); ++w)
+      if (m_copy_of[w] == w) {
+        m_kept_at[w] = static_cast<std::uint32_t>(m_kept.size());
+        m_kept.push_back(w);
+      }
+  }
+
+  // The second read: every structure's pairs with the kept candidate words.
   void pair_partition(std::uint32_t p, dictionary::cover_problem& problem, std::vector<std::vector<float>>& distances, const progress& progress) {
     const detail::partition_record& r = m_partitions[p];
     if (r.count == 0) return;
-    std::vector<std::uint32_t> all_words(m_words.size());
-    for (std::uint32_t w = 0; w < all_words.size(); ++w) all_words[w] = w;
-    geom::assembly combined = with_words_first(all_words, read(p, progress.sub(0.0, 0.3)));
+    geom::assembly combined = with_words_first(m_kept, read(p, progress.sub(0.0, 0.3)));
+    m_city->keep_border(p, combined.structures, m_kept.size(), m_context.geos);
     {
       const dictionary_layer layer(m_parameters, combined, m_context.geos, m_frame, nullptr, progress.sub(0.3, 0.4), {&m_centre, true});
       const held_options held_by(m_parameters, combined, m_context.geos, layer);
       const dictionary::options& o = held_by.o;
-      std::vector<std::vector<dictionary::cover_entry>> pairs = dictionary::merge_pairs(layer.all, all_words.size(), r.own, o, progress.sub(0.4, 1.0));
+      // A structure whose own word is a copy: its copy's first stands for it, at its error
+      // (the instances hold it on the shapes, or take the structure's own word back).
+      std::vector<dictionary::own_word> own = r.own;
+      for (auto& w : own) w.candidate = m_kept_at[m_copy_of[w.candidate]];
+      std::vector<std::vector<dictionary::cover_entry>> pairs = dictionary::merge_pairs(layer.all, m_kept.size(), own, o, progress.sub(0.4, 1.0));
       for (std::size_t i = 0; i < r.count; ++i) {
         const auto element = static_cast<std::uint32_t>(r.first + i);
         for (const auto& e : pairs[i]) {
-          problem.covers[e.candidate].push_back(element);
-          distances[e.candidate].push_back(static_cast<float>(e.distance));
+          problem.covers[m_kept[e.candidate]].push_back(element);
+          distances[m_kept[e.candidate]].push_back(static_cast<float>(e.distance));
         }
         std::vector<dictionary::cover_entry>().swap(pairs[i]);
       }
     }
-    words_back(all_words, combined);
+    words_back(m_kept, combined);
   }
 
   void choose_words(const dictionary::cover_problem& problem) {
     std::vector<std::uint32_t> own;
     for (const auto& r : m_partitions)
-      for (const auto& o : r.own) own.push_back(o.candidate);
+      for (const auto& o : r.own) own.push_back(m_copy_of[o.candidate]);
     m_chosen = dictionary::merge_cover(problem, std::move(own));
     std::sort(m_chosen.begin(), m_chosen.end());
     m_word_of.assign(m_words.size(), none);
@@ -272,6 +314,7 @@ private:
     const std::vector<std::uint32_t> words = m_chosen;  // the city's words so far, in word order
     const std::size_t first = words.size();
     geom::assembly combined = with_words_first(words, read(p, progress.sub(0.0, 0.25)));
+    m_city->add_hulls(combined.structures, first, m_context.geos);
     {
       const dictionary_layer layer(m_parameters, combined, m_context.geos, m_frame, nullptr, progress.sub(0.25, 0.35), {&m_centre, true});
       const held_options held_by(m_parameters, combined, m_context.geos, layer);
@@ -365,16 +408,16 @@ private:
     const auto& geos = m_context.geos;
     auto add_layer = [&](const char* name, std::int64_t features) { layers.push_back({{"name", name}, {"features", features}}); };
     add_layer("structures", static_cast<std::int64_t>(m_structures));
-    // Each word's site; each site's words and the structures its words serve.
-    std::sort(m_sites.begin(), m_sites.end(), [](const site_record& a, const site_record& b) { return a.id < b.id; });
-    std::vector<std::size_t> site_index(static_cast<std::size_t>(m_clusters) + 1, std::numeric_limits<std::size_t>::max());
-    for (std::size_t i = 0; i < m_sites.size(); ++i) site_index[static_cast<std::size_t>(m_sites[i].id)] = i;
+    // Each word's site (its cluster in the city); each site's words and the structures its
+    // words serve, in the order of the clusters' ids.
+    std::map<std::int64_t, dictionary::cluster_site> sites;
     std::vector<io::output_row> word_rows;
     io::row_builder word_row("dictionary");
     std::size_t bytes_after = 0;
     for (std::size_t g = 0; g < m_chosen.size(); ++g) {
       const candidate_word& w = m_words[m_chosen[g]];
-      site_record& site = m_sites[site_index[static_cast<std::size_t>(w.cluster)]];
+      dictionary::cluster_site& site = sites[w.cluster];
+      site.id = w.cluster;
       site.words.push_back(g);
       site.served += m_word_members[g];
       const auto& st = w.structure;
@@ -397,29 +440,25 @@ private:
     add_layer("dictionary", output.write_layer("dictionary", word_rows));
     add_layer("instances", static_cast<std::int64_t>(m_structures));
     add_layer("instance_buildings", m_instance_buildings);
-    // The word sites: the partitions' clusters that hold a word of the city.
+    // The word sites: the city's clusters that hold a word.
     dictionary::discovery d;
     std::vector<io::output_row> cluster_rows;
     io::row_builder cluster_row("clusters");
-    for (const auto& site : m_sites) {
-      if (site.words.empty()) continue;
+    for (auto& [id, site] : sites) {
+      const dictionary::grown_clusters::cluster& grown = m_city->cluster(id);
+      site.radius_m = grown.radius_m;
+      site.x = grown.x;
+      site.y = grown.y;
       std::string ids;
       for (const std::size_t w : site.words) ids += (ids.empty() ? "" : ",") + std::to_string(w + 1);
-      cluster_rows.push_back(cluster_row.set("cluster_id", site.id)
+      cluster_rows.push_back(cluster_row.set("cluster_id", id)
                                  .set("word_count", static_cast<std::int64_t>(site.words.size()))
-                                 .set("structure_count", static_cast<std::int64_t>(site.structures))
+                                 .set("structure_count", static_cast<std::int64_t>(grown.structures))
                                  .set("structures_served", static_cast<std::int64_t>(site.served))
                                  .set("radius_m", site.radius_m)
                                  .set("word_ids", ids)
-                                 .take(site.hull));
-      dictionary::cluster_site s;
-      s.id = site.id;
-      s.words = site.words;
-      s.served = site.served;
-      s.radius_m = site.radius_m;
-      s.x = site.x;
-      s.y = site.y;
-      d.sites.push_back(std::move(s));
+                                 .take(m_city->hull(id, geos)));
+      d.sites.push_back(std::move(site));
     }
     m_word_sites = d.sites.size();
     for (const auto& s : d.sites) m_site_radius_sum += s.radius_m;
@@ -467,7 +506,8 @@ private:
     json out = m_sums.section(detail::dictionary_options(m_parameters, nullptr), m_chosen.size(), m_bytes_after);
     out["word_sites"] = {{"count", m_word_sites}, {"mean_radius_m", m_word_sites > 0 ? m_site_radius_sum / static_cast<double>(m_word_sites) : 0.0},
                          {"clusters", m_clusters}};
-    out["partitions"] = {{"count", m_partitions.size()}, {"candidate_words", m_words.size()}, {"words_chosen_by_cover", m_words_chosen},
+    out["partitions"] = {{"count", m_partitions.size()}, {"candidate_words", m_words.size()}, {"duplicate_words", m_words.size() - m_kept.size()},
+                         {"border_structures", m_city->border_structures()}, {"border_edges", m_city->border_edges()}, {"words_chosen_by_cover", m_words_chosen},
                          {"kept_partition_word", m_shape_kept}};
     out["timing"] = m_timing;
     return out;
@@ -487,7 +527,13 @@ private:
 
   std::vector<detail::partition_record> m_partitions;
   std::vector<candidate_word> m_words;     // every partition's words, in partition order
-  std::vector<site_record> m_sites;
+  std::vector<std::uint32_t> m_copy_of;    // per candidate, the first it is a copy of (itself if none)
+  std::vector<std::uint32_t> m_kept;       // the candidates that are no copy, ascending
+  std::vector<std::uint32_t> m_kept_at;    // per kept candidate, its index in m_kept; none for copies
+  std::vector<io::window> m_extents;  // per partition, until the city's clusters are made
+  std::vector<std::vector<dictionary::site>> m_partition_sites;
+  std::vector<std::vector<dictionary::adjacency_edge>> m_partition_adjacency;
+  std::optional<detail::city_clusters> m_city;
   std::size_t m_structures = 0, m_merges = 0;
   std::int64_t m_instance_buildings = 0;
   std::int64_t m_clusters = 0;

@@ -16,6 +16,8 @@
 #include <ogrsf_frmts.h>
 
 #include "core/progress.hpp"
+#include "dictionary/discover.hpp"
+#include "dictionary/sites.hpp"
 #include "geom/geos.hpp"
 #include "geom/metric_frame.hpp"
 #include "reconstruct/placement.hpp"
@@ -314,6 +316,38 @@ TEST(Dictionary, DiverseCityTakesNoMoreWordsThanAGreedyCoverOfEveryPair) {
   std::cout << n << " structures: " << words << " words; a greedy cover of every pair " << greedy_words
             << "; largest RMS above the error " << worst_excess << " m\n";
   EXPECT_LE(words, greedy_words);
+}
+
+// The clusters grown from the sites and the adjacency alone (what a build in partitions does
+// across its borders) are the queue's, whatever it merged meanwhile: the same structures in
+// the same clusters, numbered alike, with the same centres and radii, at a tight radius limit
+// and the default, with site-steering on and off.
+TEST(Dictionary, ClustersGrownAloneAreTheQueues) {
+  const std::string dir = test::scratch_dir("dictionary-clusters");
+  const std::string city = tiled_bubenec(dir, 3, 0.15);
+  signed_layer layer;
+  sign(layer, {city, "plots"});
+  const auto& structures = layer.built.result.structures;
+  const auto sites = dictionary::layer_sites(*layer.built.frame, structures, layer.sigs);
+  const auto adjacency = dictionary::adjacency(layer.built.geos, structures, 1.0);
+  for (const double radius : {40.0, 150.0})
+    for (const double lambda : {0.0, 0.5}) {
+      dictionary::options o;
+      o.cluster_radius_max_m = radius;
+      o.lambda = lambda;
+      const dictionary::discovery d = dictionary::discover(layer.prepared, sites, adjacency, o, progress());
+      const dictionary::grown_clusters grown = dictionary::grow_clusters(sites, adjacency, radius);
+      EXPECT_EQ(grown.joins, d.stats.joins) << "radius " << radius << ", lambda " << lambda;
+      EXPECT_GT(grown.joins, structures.size() / 4);
+      ASSERT_EQ(grown.cluster_of, d.cluster_of) << "radius " << radius << ", lambda " << lambda;
+      for (const auto& site : d.sites) {
+        const auto& c = grown.clusters.at(static_cast<std::size_t>(site.id - 1));
+        EXPECT_EQ(c.structures, site.structures.size());
+        EXPECT_EQ(c.radius_m, site.radius_m);
+        EXPECT_EQ(c.x, site.x);
+        EXPECT_EQ(c.y, site.y);
+      }
+    }
 }
 
 TEST(Dictionary, WordsNeverIncreaseWithEps) {

@@ -81,6 +81,34 @@ TEST_F(partitioned_city, TakesWordsWithinTwoPercentOfTheWholeBuild) {
   EXPECT_GE(parts["dictionary"]["iou"]["area_weighted_mean"].get<double>(), whole["dictionary"]["iou"]["area_weighted_mean"].get<double>() - 0.01);
 }
 
+// The clusters grow across the partitions' borders as a build of the whole layer grows them:
+// the same clusters (numbered alike, by their lowest structure), so a word the two builds share
+// stands in the same cluster, of the same structures and radius.
+TEST_F(partitioned_city, JoinsClustersAcrossTheBordersAsTheWholeBuild) {
+  EXPECT_GT(parts["dictionary"]["partitions"]["border_edges"].get<int>(), 0);
+  EXPECT_EQ(parts["dictionary"]["word_sites"]["clusters"], whole["dictionary"]["word_sites"]["clusters"]);
+  std::map<std::int64_t, std::map<std::string, double>> whole_site, parts_site;
+  for (const auto& c : test::read_layer_rows(dir + "/whole.gpkg", "clusters")) whole_site[static_cast<std::int64_t>(c.number.at("cluster_id"))] = c.number;
+  for (const auto& c : test::read_layer_rows(dir + "/parts.gpkg", "clusters")) parts_site[static_cast<std::int64_t>(c.number.at("cluster_id"))] = c.number;
+  std::map<std::int64_t, std::int64_t> whole_cluster_of;  // word's structure id -> its cluster
+  for (const auto& w : test::read_layer_rows(dir + "/whole.gpkg", "dictionary"))
+    whole_cluster_of[static_cast<std::int64_t>(w.number.at("structure_id"))] = static_cast<std::int64_t>(w.number.at("cluster_id"));
+  std::size_t shared = 0;
+  for (const auto& w : test::read_layer_rows(dir + "/parts.gpkg", "dictionary")) {
+    const auto id = static_cast<std::int64_t>(w.number.at("structure_id")), cluster = static_cast<std::int64_t>(w.number.at("cluster_id"));
+    ASSERT_TRUE(parts_site.count(cluster)) << "word " << w.number.at("word_id") << " stands in cluster " << cluster << ", not a row of clusters";
+    const auto found = whole_cluster_of.find(id);
+    if (found == whole_cluster_of.end()) continue;
+    ++shared;
+    EXPECT_EQ(found->second, cluster) << "structure " << id;
+    const auto& mine = parts_site[cluster];
+    const auto& theirs = whole_site.at(found->second);
+    EXPECT_EQ(mine.at("structure_count"), theirs.at("structure_count")) << "cluster " << cluster;
+    EXPECT_NEAR(mine.at("radius_m"), theirs.at("radius_m"), 1e-3) << "cluster " << cluster;
+  }
+  EXPECT_GT(shared, 100u);
+}
+
 TEST_F(partitioned_city, HoldsOneClassTreeWithEveryStructureALeafOnce) {
   const auto tree = test::read_layer_rows(dir + "/parts.gpkg", "class_tree");
   const std::size_t n = whole["structures"]["count"].get<std::size_t>();
