@@ -99,4 +99,31 @@ private:
   std::vector<std::string> m_layers;  // written, in order
 };
 
+// Rows appended to one layer of `out` in blocks, so that a table of millions of rows (a city's
+// class tree and steps) is never held whole: every `block` rows added go to append_layer, and
+// finish() writes the rest (creating the layer when no row came) and returns the rows written.
+class layer_appender {
+public:
+  layer_appender(output_dataset& out, std::string layer, std::size_t block = 65536) : m_out(out), m_layer(std::move(layer)), m_block(block) {}
+  void add(output_row row) {
+    m_rows.push_back(std::move(row));
+    if (m_rows.size() >= m_block) flush();
+  }
+  std::int64_t finish() {
+    if (!m_rows.empty() || m_written == 0) flush();
+    return m_written;
+  }
+
+private:
+  void flush() {
+    m_written += m_out.append_layer(m_layer, m_rows);
+    m_rows.clear();
+  }
+  output_dataset& m_out;
+  std::string m_layer;
+  std::size_t m_block;
+  std::vector<output_row> m_rows;
+  std::int64_t m_written = 0;
+};
+
 }  // namespace urbandict::io

@@ -110,40 +110,41 @@ std::vector<io::output_row> acquisition_rows(const dictionary::discovery& d, std
   return rows;
 }
 
-std::vector<io::output_row> class_tree_rows(const geom::assembly& built, const dictionary::discovery& d) {
+std::int64_t write_class_tree(const geom::assembly& built, const dictionary::discovery& d, io::output_dataset& output) {
   const auto& structures = built.structures;
-  std::vector<io::output_row> rows;
-  rows.reserve(d.tree.size());
+  io::layer_appender rows(output, "class_tree");
   io::row_builder tree_row("class_tree");
   for (const auto& t : d.tree)
-    rows.push_back(tree_row.set("node", t.node)
-                       .set("parent", t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(t.parent))
-                       .set("representative", structures[t.representative].id)
-                       .set("representative_fid", structures[t.representative].source_fid)
-                       .set("members", static_cast<std::int64_t>(t.members))
-                       .set("formed_at_error_m", t.formed_at_error)
-                       .set("step", t.step)
-                       .take());
-  return rows;
+    rows.add(tree_row.set("node", t.node)
+                 .set("parent", t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(t.parent))
+                 .set("representative", structures[t.representative].id)
+                 .set("representative_fid", structures[t.representative].source_fid)
+                 .set("members", static_cast<std::int64_t>(t.members))
+                 .set("formed_at_error_m", t.formed_at_error)
+                 .set("step", t.step)
+                 .take());
+  return rows.finish();
 }
 
-std::vector<io::output_row> step_rows(const dictionary::discovery& d, std::size_t n) {
-  std::vector<io::output_row> rows;
-  rows.reserve(d.steps.size());
-  io::row_builder step_row("steps");
-  for (const auto& s : d.steps)
-    rows.push_back(step_row.set("step", s.step)
-                       .set("kind", std::string(kind_name(s.kind)))
-                       .set("cost", s.cost)
-                       .set("queue_key", s.key)
-                       .set("words", s.words)
-                       .set("clusters", s.clusters)
-                       .set("word_sites", s.word_sites)
-                       .set("mean_site_radius_m", s.mean_site_radius_m)
-                       .set("instancing_benefit", s.words > 0 ? static_cast<double>(n) / static_cast<double>(s.words) : 0.0)
-                       .set("clustering_benefit", s.word_sites > 0 ? static_cast<double>(n) / static_cast<double>(s.word_sites) : 0.0)
-                       .take());
-  return rows;
+io::output_row step_row(io::row_builder& step_builder, const dictionary::step_record& s, std::size_t n) {
+  return step_builder.set("step", s.step)
+      .set("kind", std::string(kind_name(s.kind)))
+      .set("cost", s.cost)
+      .set("queue_key", s.key)
+      .set("words", s.words)
+      .set("clusters", s.clusters)
+      .set("word_sites", s.word_sites)
+      .set("mean_site_radius_m", s.mean_site_radius_m)
+      .set("instancing_benefit", s.words > 0 ? static_cast<double>(n) / static_cast<double>(s.words) : 0.0)
+      .set("clustering_benefit", s.word_sites > 0 ? static_cast<double>(n) / static_cast<double>(s.word_sites) : 0.0)
+      .take();
+}
+
+std::int64_t write_steps(const dictionary::discovery& d, std::size_t n, io::output_dataset& output) {
+  io::layer_appender rows(output, "steps");
+  io::row_builder builder("steps");
+  for (const auto& s : d.steps) rows.add(step_row(builder, s, n));
+  return rows.finish();
 }
 
 void add_relations(const dictionary::discovery& d, io::output_dataset& output) {

@@ -110,8 +110,8 @@ json build_dictionary(const algorithms::build_params& p, const geom::assembly& b
   write("instance_buildings", instances.buildings);
   write("clusters", cluster_rows);
   write("acquisition_sites", acquisition_rows);
-  write("class_tree", detail::class_tree_rows(built, d));
-  write("steps", detail::step_rows(d, n));
+  layers.push_back({{"name", "class_tree"}, {"features", detail::write_class_tree(built, d, output)}});
+  layers.push_back({{"name", "steps"}, {"features", detail::write_steps(d, n, output)}});
   // Hosts follow these (GeoPackage related tables): an instance to its word, a word to its site.
   detail::add_relations(d, output);
   lap("write_s");

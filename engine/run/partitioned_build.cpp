@@ -168,7 +168,6 @@ private:
     record.words = state.words;
     record.clusters = state.clusters;
     record.word_sites = state.word_sites;
-    m_merges += record.tree.size() - record.count;
     for (std::size_t k = 0; k < state.candidates.size(); ++k)
       m_words.push_back({std::move(state.candidates[k]), state.partition, state.candidate_index[k], 0});
     m_partitions.push_back(std::move(record));
@@ -464,9 +463,8 @@ private:
     for (const auto& s : d.sites) m_site_radius_sum += s.radius_m;
     add_layer("clusters", output.write_layer("clusters", cluster_rows));
     add_layer("acquisition_sites", output.write_layer("acquisition_sites", detail::acquisition_rows(d, m_structures, cluster_rows)));
-    add_layer("class_tree", output.write_layer("class_tree", detail::city_class_tree_rows(m_partitions, m_structures, m_merges)));
-    d.steps = city_steps();
-    add_layer("steps", output.write_layer("steps", detail::step_rows(d, m_structures)));
+    add_layer("class_tree", detail::write_city_class_tree(output, m_partitions, m_structures));
+    add_layer("steps", detail::write_city_steps(output, m_partitions, m_structures, merge_step()));
     std::vector<std::pair<std::int64_t, std::int64_t>> word_site;
     std::vector<std::int64_t> site_fid(static_cast<std::size_t>(m_clusters) + 1, 0);
     for (std::size_t i = 0; i < d.sites.size(); ++i) site_fid[static_cast<std::size_t>(d.sites[i].id)] = static_cast<std::int64_t>(i) + 1;
@@ -475,14 +473,15 @@ private:
     output.add_relation({"dictionary", "clusters", "word_site", std::move(word_site)});
   }
 
-  std::vector<dictionary::step_record> city_steps() const {
+  // The merge's own step, after every partition's: its words and sites are the city's.
+  dictionary::step_record merge_step() const {
     dictionary::step_record merged;
     merged.kind = dictionary::step_kind::retire;
     merged.words = static_cast<std::int64_t>(m_chosen.size());
     merged.clusters = m_clusters;
     merged.word_sites = static_cast<std::int64_t>(m_word_sites);
     merged.mean_site_radius_m = m_word_sites > 0 ? m_site_radius_sum / static_cast<double>(m_word_sites) : 0.0;
-    return detail::city_steps(m_partitions, m_structures, merged);
+    return merged;
   }
 
   [[noreturn]] void throw_none_usable() const {
@@ -534,7 +533,7 @@ private:
   std::vector<std::vector<dictionary::site>> m_partition_sites;
   std::vector<std::vector<dictionary::adjacency_edge>> m_partition_adjacency;
   std::optional<detail::city_clusters> m_city;
-  std::size_t m_structures = 0, m_merges = 0;
+  std::size_t m_structures = 0;
   std::int64_t m_instance_buildings = 0;
   std::int64_t m_clusters = 0;
   structure_tally m_tally;

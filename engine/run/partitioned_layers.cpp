@@ -9,42 +9,67 @@
 #include <stdlib.h>
 
 #include "core/error.hpp"
+#include "run/detail/dictionary_stages.hpp"
 #include "run/steps.hpp"
 
 namespace urbandict::run::detail {
 
-std::vector<io::output_row> city_class_tree_rows(const std::vector<partition_record>& partitions, std::size_t structures, std::size_t merges) {
-  std::vector<io::output_row> rows(structures);
-  rows.reserve(structures + merges);
+std::int64_t write_city_class_tree(io::output_dataset& output, const std::vector<partition_record>& partitions, std::size_t structures) {
   io::row_builder tree_row("class_tree");
-  std::int64_t merges_before = 0, steps_before = 0;
+  io::layer_appender rows(output, "class_tree");
+  // A partition's node as the city numbers it: its leaves are the city's structures by id, its
+  // merges follow the merges of the partitions before it.
+  const auto node_of = [structures](const partition_record& r, std::int64_t merges_before, std::int64_t node) {
+    const auto local = static_cast<std::size_t>(node);
+    return local <= r.count ? r.ids[local - 1] : static_cast<std::int64_t>(structures) + merges_before + node - static_cast<std::int64_t>(r.count);
+  };
+  // The leaves first, in the order of the city's ids (rows 1..N): each one's parent and FID.
+  std::vector<std::int64_t> parent(structures, 0), fid(structures, 0);
+  std::int64_t merges_before = 0;
   for (const auto& r : partitions) {
-    auto node_of = [&](std::int64_t node) {
-      const auto local = static_cast<std::size_t>(node);
-      return local <= r.count ? r.ids[local - 1] : static_cast<std::int64_t>(structures) + merges_before + node - static_cast<std::int64_t>(r.count);
-    };
-    for (std::size_t i = 0; i < r.tree.size(); ++i) {
+    for (std::size_t i = 0; i < r.count; ++i) {
+      const auto leaf = static_cast<std::size_t>(r.ids[i] - 1);
+      parent[leaf] = r.tree[i].parent == 0 ? 0 : node_of(r, merges_before, r.tree[i].parent);
+      fid[leaf] = r.source_fids[i];
+    }
+    merges_before += static_cast<std::int64_t>(r.tree.size() - r.count);
+  }
+  for (std::size_t leaf = 0; leaf < structures; ++leaf)
+    rows.add(tree_row.set("node", static_cast<std::int64_t>(leaf) + 1)
+                 .set("parent", parent[leaf] == 0 ? io::field_value(std::monostate{}) : io::field_value(parent[leaf]))
+                 .set("representative", static_cast<std::int64_t>(leaf) + 1)
+                 .set("representative_fid", fid[leaf])
+                 .set("members", std::int64_t{1})
+                 .set("formed_at_error_m", 0.0)
+                 .set("step", std::int64_t{0})
+                 .take());
+  std::vector<std::int64_t>().swap(parent);
+  std::vector<std::int64_t>().swap(fid);
+  // Then each partition's merges, partition by partition.
+  merges_before = 0;
+  std::int64_t steps_before = 0;
+  for (const auto& r : partitions) {
+    for (std::size_t i = r.count; i < r.tree.size(); ++i) {
       const auto& t = r.tree[i];
-      io::output_row row = tree_row.set("node", node_of(t.node))
-                               .set("parent", t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(node_of(t.parent)))
-                               .set("representative", r.ids[t.representative])
-                               .set("representative_fid", r.source_fids[t.representative])
-                               .set("members", static_cast<std::int64_t>(t.members))
-                               .set("formed_at_error_m", t.formed_at_error)
-                               .set("step", t.step == 0 ? 0 : t.step + steps_before)
-                               .take();
-      if (i < r.count) rows[static_cast<std::size_t>(r.ids[i]) - 1] = std::move(row);
-      else rows.push_back(std::move(row));
+      rows.add(tree_row.set("node", node_of(r, merges_before, t.node))
+                   .set("parent", t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(node_of(r, merges_before, t.parent)))
+                   .set("representative", r.ids[t.representative])
+                   .set("representative_fid", r.source_fids[t.representative])
+                   .set("members", static_cast<std::int64_t>(t.members))
+                   .set("formed_at_error_m", t.formed_at_error)
+                   .set("step", t.step == 0 ? 0 : t.step + steps_before)
+                   .take());
     }
     merges_before += static_cast<std::int64_t>(r.tree.size() - r.count);
     steps_before += static_cast<std::int64_t>(r.steps.size());
   }
-  return rows;
+  return rows.finish();
 }
 
-std::vector<dictionary::step_record> city_steps(const std::vector<partition_record>& partitions, std::size_t structures,
-                                                dictionary::step_record merged) {
-  std::vector<dictionary::step_record> out;
+std::int64_t write_city_steps(io::output_dataset& output, const std::vector<partition_record>& partitions, std::size_t structures,
+                              dictionary::step_record merged) {
+  io::layer_appender rows(output, "steps");
+  io::row_builder builder("steps");
   std::int64_t words_before = 0, clusters_before = 0, sites_before = 0, step = 0;
   auto after = static_cast<std::int64_t>(structures);
   for (const auto& r : partitions) {
@@ -54,15 +79,15 @@ std::vector<dictionary::step_record> city_steps(const std::vector<partition_reco
       s.words += words_before + after;
       s.clusters += clusters_before + after;
       s.word_sites += sites_before + after;
-      out.push_back(s);
+      rows.add(step_row(builder, s, structures));
     }
     words_before += r.words;
     clusters_before += r.clusters;
     sites_before += r.word_sites;
   }
   merged.step = ++step;
-  out.push_back(merged);
-  return out;
+  rows.add(step_row(builder, merged, structures));
+  return rows.finish();
 }
 
 nlohmann::json partition_inputs_json(const request::inputs& in, const partition::plan& plan, const geom::assembly& counts, const std::vector<geom::rejected_feature>& rejected) {

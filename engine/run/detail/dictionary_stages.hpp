@@ -99,8 +99,12 @@ std::vector<io::output_row> structure_rows(const geom::geos_context& geos, const
 std::vector<io::output_row> word_rows(const geom::assembly& built, const geom::geos_context& geos, const dictionary::discovery& d);
 std::vector<io::output_row> cluster_rows(const geom::assembly& built, const geom::geos_context& geos, const dictionary::discovery& d);
 std::vector<io::output_row> acquisition_rows(const dictionary::discovery& d, std::size_t structures, const std::vector<io::output_row>& clusters);
-std::vector<io::output_row> class_tree_rows(const geom::assembly& built, const dictionary::discovery& d);
-std::vector<io::output_row> step_rows(const dictionary::discovery& d, std::size_t structures);
+// The class tree's and the steps' rows written in blocks (a city's are millions of rows, never
+// held whole); each returns the rows written.
+std::int64_t write_class_tree(const geom::assembly& built, const dictionary::discovery& d, io::output_dataset& output);
+// One step's row (`builder` of the steps layer), `structures` in the layer.
+io::output_row step_row(io::row_builder& builder, const dictionary::step_record& step, std::size_t structures);
+std::int64_t write_steps(const dictionary::discovery& d, std::size_t structures, io::output_dataset& output);
 // The related tables hosts follow: an instance to its word, a word to its site.
 void add_relations(const dictionary::discovery& d, io::output_dataset& output);
 

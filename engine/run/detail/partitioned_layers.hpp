@@ -33,16 +33,17 @@ struct partition_record {
   std::int64_t words = 0, clusters = 0, word_sites = 0;  // after its queue and search
 };
 
-// Each partition's class tree, numbered as the city's: leaves 1..N are the structures by id, the
-// partitions' merges follow in partition order (`merges` of them), each step numbered after
-// the steps before. Every partition's tree is a subtree of the table.
-std::vector<io::output_row> city_class_tree_rows(const std::vector<partition_record>& partitions, std::size_t structures, std::size_t merges);
+// Each partition's class tree written as the city's, in blocks: leaves 1..N are the structures
+// by id (rows 1..N), the partitions' merges follow in partition order, each step numbered after
+// the steps before. Every partition's tree is a subtree of the table. Returns the rows.
+std::int64_t write_city_class_tree(io::output_dataset& output, const std::vector<partition_record>& partitions, std::size_t structures);
 
-// The partitions' steps in turn, as steps of the city: the words and clusters after each are
-// the partition's own plus the partitions before it as they ended and those after it as they
-// began (every structure its own class and cluster). Then `merged`, the merge's step.
-std::vector<dictionary::step_record> city_steps(const std::vector<partition_record>& partitions, std::size_t structures,
-                                                dictionary::step_record merged);
+// The partitions' steps in turn written as steps of the city, in blocks: the words and clusters
+// after each are the partition's own plus the partitions before it as they ended and those
+// after it as they began (every structure its own class and cluster). Then `merged`, the
+// merge's step. Returns the rows.
+std::int64_t write_city_steps(io::output_dataset& output, const std::vector<partition_record>& partitions, std::size_t structures,
+                              dictionary::step_record merged);
 
 // The report's inputs section: the layers as the plan read them, every feature, and what the
 // partitions (all, or the one a step built) accepted, repaired and rejected.
