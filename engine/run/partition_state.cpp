@@ -237,7 +237,7 @@ json state_json(const partition_state& s, const geom::geos_context& geos) {
           {"tally", {doubles(s.tally.areas), s.tally.joined, s.tally.with_buildings}}};
 }
 
-partition_state state_of(const json& j, const geom::geos_context& geos) {
+partition_state state_of(const json& j, const geom::geos_context& geos, bool candidates) {
   partition_state s;
   s.key = j.at("key").get<std::string>();
   s.partition = j.at("partition");
@@ -262,7 +262,8 @@ partition_state state_of(const json& j, const geom::geos_context& geos) {
   s.words = j.at("words");
   s.clusters = j.at("clusters");
   s.word_sites = j.at("word_sites");
-  for (byte_reader r(j.at("candidates").get_binary()); !r.done();) s.candidates.push_back(get_structure(r, geos));
+  if (candidates)
+    for (byte_reader r(j.at("candidates").get_binary()); !r.done();) s.candidates.push_back(get_structure(r, geos));
   s.candidate_index = j.at("candidate_index").get<std::vector<std::size_t>>();
   const std::vector<double> site_numbers = doubles_of(j.at("sites")), gaps = doubles_of(j.at("gaps"));
   const auto ends = j.at("adjacency").get<std::vector<std::uint32_t>>();
@@ -281,10 +282,10 @@ partition_state state_of(const json& j, const geom::geos_context& geos) {
   s.tally.areas = doubles_of(j.at("tally").at(0));
   s.tally.joined = j.at("tally").at(1);
   s.tally.with_buildings = j.at("tally").at(2);
-  if (s.own.size() != s.count || s.source_fids.size() != s.count || s.candidate_index.size() != s.candidates.size())
+  if (s.own.size() != s.count || s.source_fids.size() != s.count || (candidates && s.candidate_index.size() != s.candidates.size()))
     throw std::runtime_error("its parts do not agree in size");
   for (const auto& o : s.own)
-    if (o.candidate >= s.candidates.size()) throw std::runtime_error("a structure's word is not one of its candidates");
+    if (o.candidate >= s.candidate_index.size()) throw std::runtime_error("a structure's word is not one of its candidates");
   return s;
 }
 
@@ -458,7 +459,7 @@ std::vector<geom::structure> load_structures(const std::string& path, const geom
   return out;
 }
 
-partition_state load_partition(const std::string& path, const geom::geos_context& geos) {
+partition_state load_partition(const std::string& path, const geom::geos_context& geos, bool candidates) {
   std::ifstream in = open_file(path);
   try {
     std::vector<std::uint8_t> data;
@@ -466,7 +467,7 @@ partition_state load_partition(const std::string& path, const geom::geos_context
     const json j = json::from_cbor(data);
     if (j.at("format") != state_format || j.at("urbandict") != version_string())
       throw std::runtime_error("it was written by urbandict " + j.at("urbandict").dump() + ", not by this one (" + version_string() + ")");
-    return state_of(j, geos);
+    return state_of(j, geos, candidates);
   } catch (const error&) {
     throw;
   } catch (const std::exception& e) {

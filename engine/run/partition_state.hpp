@@ -75,8 +75,9 @@ std::vector<geom::structure> load_structures(const std::string& path, const geom
 // that is run again replaces it). Throws urbandict::error(status::output).
 void save_partition(const partition_state& state, const geom::geos_context& geos, const std::string& path);
 
-// Reads what save_partition wrote. Throws urbandict::error(status::input_invalid) naming the
-// file when it is missing, truncated or not of this version.
-partition_state load_partition(const std::string& path, const geom::geos_context& geos);
+// Reads what save_partition wrote; without `candidates`, all but the candidates' structures
+// (candidate_index still says which they are). Throws urbandict::error(status::input_invalid)
+// naming the file when it is missing, truncated or not of this version.
+partition_state load_partition(const std::string& path, const geom::geos_context& geos, bool candidates = true);
 
 }  // namespace urbandict::run

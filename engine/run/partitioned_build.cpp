@@ -163,8 +163,6 @@ private:
     const auto base = static_cast<std::uint32_t>(m_words.size());
     record.own = std::move(state.own);
     for (auto& o : record.own) o.candidate += base;
-    record.tree = std::move(state.tree);
-    record.steps = std::move(state.steps);
     record.words = state.words;
     record.clusters = state.clusters;
     record.word_sites = state.word_sites;
@@ -463,8 +461,14 @@ private:
     for (const auto& s : d.sites) m_site_radius_sum += s.radius_m;
     add_layer("clusters", output.write_layer("clusters", cluster_rows));
     add_layer("acquisition_sites", output.write_layer("acquisition_sites", detail::acquisition_rows(d, m_structures, cluster_rows)));
-    add_layer("class_tree", detail::write_city_class_tree(output, m_partitions, m_structures));
-    add_layer("steps", detail::write_city_steps(output, m_partitions, m_structures, merge_step()));
+    // The partitions' class trees and steps, from their files again.
+    const auto history = [&](std::size_t p) {
+      partition_state state = load_partition(partition_file(m_work_dir, static_cast<std::uint32_t>(p)), geos, false);
+      return detail::partition_history{std::move(state.tree), std::move(state.steps)};
+    };
+    const auto [tree_rows, step_rows] = detail::write_city_history(output, m_partitions, m_structures, merge_step(), history);
+    add_layer("class_tree", tree_rows);
+    add_layer("steps", step_rows);
     std::vector<std::pair<std::int64_t, std::int64_t>> word_site;
     std::vector<std::int64_t> site_fid(static_cast<std::size_t>(m_clusters) + 1, 0);
     for (std::size_t i = 0; i < d.sites.size(); ++i) site_fid[static_cast<std::size_t>(d.sites[i].id)] = static_cast<std::int64_t>(i) + 1;

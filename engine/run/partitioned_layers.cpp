@@ -14,9 +14,10 @@
 
 namespace urbandict::run::detail {
 
-std::int64_t write_city_class_tree(io::output_dataset& output, const std::vector<partition_record>& partitions, std::size_t structures) {
-  io::row_builder tree_row("class_tree");
-  io::layer_appender rows(output, "class_tree");
+std::pair<std::int64_t, std::int64_t> write_city_history(io::output_dataset& output, const std::vector<partition_record>& partitions,
+                                                         std::size_t structures, dictionary::step_record merged, const history_loader& history) {
+  io::row_builder tree_row("class_tree"), step_builder("steps");
+  io::layer_appender tree_rows(output, "class_tree"), step_rows(output, "steps");
   // A partition's node as the city numbers it: its leaves are the city's structures by id, its
   // merges follow the merges of the partitions before it.
   const auto node_of = [structures](const partition_record& r, std::int64_t merges_before, std::int64_t node) {
@@ -26,68 +27,65 @@ std::int64_t write_city_class_tree(io::output_dataset& output, const std::vector
   // The leaves first, in the order of the city's ids (rows 1..N): each one's parent and FID.
   std::vector<std::int64_t> parent(structures, 0), fid(structures, 0);
   std::int64_t merges_before = 0;
-  for (const auto& r : partitions) {
+  for (std::size_t p = 0; p < partitions.size(); ++p) {
+    const partition_record& r = partitions[p];
+    const std::vector<dictionary::tree_node> tree = history(p).tree;
+    if (tree.size() < r.count) throw error(status::input_invalid, "partition " + std::to_string(p + 1) + "'s class tree has fewer leaves than structures");
     for (std::size_t i = 0; i < r.count; ++i) {
       const auto leaf = static_cast<std::size_t>(r.ids[i] - 1);
-      parent[leaf] = r.tree[i].parent == 0 ? 0 : node_of(r, merges_before, r.tree[i].parent);
+      parent[leaf] = tree[i].parent == 0 ? 0 : node_of(r, merges_before, tree[i].parent);
       fid[leaf] = r.source_fids[i];
     }
-    merges_before += static_cast<std::int64_t>(r.tree.size() - r.count);
+    merges_before += static_cast<std::int64_t>(tree.size() - r.count);
   }
   for (std::size_t leaf = 0; leaf < structures; ++leaf)
-    rows.add(tree_row.set("node", static_cast<std::int64_t>(leaf) + 1)
-                 .set("parent", parent[leaf] == 0 ? io::field_value(std::monostate{}) : io::field_value(parent[leaf]))
-                 .set("representative", static_cast<std::int64_t>(leaf) + 1)
-                 .set("representative_fid", fid[leaf])
-                 .set("members", std::int64_t{1})
-                 .set("formed_at_error_m", 0.0)
-                 .set("step", std::int64_t{0})
-                 .take());
+    tree_rows.add(tree_row.set("node", static_cast<std::int64_t>(leaf) + 1)
+                      .set("parent", parent[leaf] == 0 ? io::field_value(std::monostate{}) : io::field_value(parent[leaf]))
+                      .set("representative", static_cast<std::int64_t>(leaf) + 1)
+                      .set("representative_fid", fid[leaf])
+                      .set("members", std::int64_t{1})
+                      .set("formed_at_error_m", 0.0)
+                      .set("step", std::int64_t{0})
+                      .take());
   std::vector<std::int64_t>().swap(parent);
   std::vector<std::int64_t>().swap(fid);
-  // Then each partition's merges, partition by partition.
+  // Then each partition's merges and steps, partition by partition. A step's words and clusters
+  // are the partition's own plus those of the partitions before it as they ended and of those
+  // after it as they began.
   merges_before = 0;
-  std::int64_t steps_before = 0;
-  for (const auto& r : partitions) {
-    for (std::size_t i = r.count; i < r.tree.size(); ++i) {
-      const auto& t = r.tree[i];
-      rows.add(tree_row.set("node", node_of(r, merges_before, t.node))
-                   .set("parent", t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(node_of(r, merges_before, t.parent)))
-                   .set("representative", r.ids[t.representative])
-                   .set("representative_fid", r.source_fids[t.representative])
-                   .set("members", static_cast<std::int64_t>(t.members))
-                   .set("formed_at_error_m", t.formed_at_error)
-                   .set("step", t.step == 0 ? 0 : t.step + steps_before)
-                   .take());
-    }
-    merges_before += static_cast<std::int64_t>(r.tree.size() - r.count);
-    steps_before += static_cast<std::int64_t>(r.steps.size());
-  }
-  return rows.finish();
-}
-
-std::int64_t write_city_steps(io::output_dataset& output, const std::vector<partition_record>& partitions, std::size_t structures,
-                              dictionary::step_record merged) {
-  io::layer_appender rows(output, "steps");
-  io::row_builder builder("steps");
-  std::int64_t words_before = 0, clusters_before = 0, sites_before = 0, step = 0;
+  std::int64_t steps_before = 0, words_before = 0, clusters_before = 0, sites_before = 0;
   auto after = static_cast<std::int64_t>(structures);
-  for (const auto& r : partitions) {
+  for (std::size_t p = 0; p < partitions.size(); ++p) {
+    const partition_record& r = partitions[p];
+    const partition_history h = history(p);
+    for (std::size_t i = r.count; i < h.tree.size(); ++i) {
+      const auto& t = h.tree[i];
+      tree_rows.add(tree_row.set("node", node_of(r, merges_before, t.node))
+                        .set("parent", t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(node_of(r, merges_before, t.parent)))
+                        .set("representative", r.ids[t.representative])
+                        .set("representative_fid", r.source_fids[t.representative])
+                        .set("members", static_cast<std::int64_t>(t.members))
+                        .set("formed_at_error_m", t.formed_at_error)
+                        .set("step", t.step == 0 ? 0 : t.step + steps_before)
+                        .take());
+    }
     after -= static_cast<std::int64_t>(r.count);
-    for (auto s : r.steps) {
-      s.step = ++step;
+    for (auto s : h.steps) {
+      s.step += steps_before;
       s.words += words_before + after;
       s.clusters += clusters_before + after;
       s.word_sites += sites_before + after;
-      rows.add(step_row(builder, s, structures));
+      step_rows.add(step_row(step_builder, s, structures));
     }
+    merges_before += static_cast<std::int64_t>(h.tree.size() - r.count);
+    steps_before += static_cast<std::int64_t>(h.steps.size());
     words_before += r.words;
     clusters_before += r.clusters;
     sites_before += r.word_sites;
   }
-  merged.step = ++step;
-  rows.add(step_row(builder, merged, structures));
-  return rows.finish();
+  merged.step = steps_before + 1;
+  step_rows.add(step_row(step_builder, merged, structures));
+  return {tree_rows.finish(), step_rows.finish()};
 }
 
 nlohmann::json partition_inputs_json(const request::inputs& in, const partition::plan& plan, const geom::assembly& counts, const std::vector<geom::rejected_feature>& rejected) {

@@ -5,6 +5,7 @@
 // includes this.
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -28,22 +29,26 @@ struct partition_record {
   std::vector<std::int64_t> source_fids;
   std::vector<std::int64_t> ids;  // per structure, its id in the city: 1..N in the order of source_fid
   std::vector<dictionary::own_word> own;  // per structure, its word among the candidates
-  std::vector<dictionary::tree_node> tree;
-  std::vector<dictionary::step_record> steps;
   std::int64_t words = 0, clusters = 0, word_sites = 0;  // after its queue and search
 };
 
-// Each partition's class tree written as the city's, in blocks: leaves 1..N are the structures
-// by id (rows 1..N), the partitions' merges follow in partition order, each step numbered after
-// the steps before. Every partition's tree is a subtree of the table. Returns the rows.
-std::int64_t write_city_class_tree(io::output_dataset& output, const std::vector<partition_record>& partitions, std::size_t structures);
+// A partition's class tree and steps, as its file holds them: the merge reads them again for
+// the city's tables rather than hold them (two of each a structure).
+struct partition_history {
+  std::vector<dictionary::tree_node> tree;
+  std::vector<dictionary::step_record> steps;
+};
+using history_loader = std::function<partition_history(std::size_t partition)>;
 
-// The partitions' steps in turn written as steps of the city, in blocks: the words and clusters
-// after each are the partition's own plus the partitions before it as they ended and those
-// after it as they began (every structure its own class and cluster). Then `merged`, the
-// merge's step. Returns the rows.
-std::int64_t write_city_steps(io::output_dataset& output, const std::vector<partition_record>& partitions, std::size_t structures,
-                              dictionary::step_record merged);
+// The city's class tree and steps, written in blocks. The tree: leaves 1..N are the
+// structures by id (rows 1..N), the partitions' merges follow in partition order, each step
+// numbered after the steps before: every partition's tree is a subtree of the table. The steps:
+// the partitions' in turn, the words and clusters after each the partition's own plus the
+// partitions before it as they ended and those after it as they began (every structure its own
+// class and cluster); then `merged`, the merge's step. Each partition's history is loaded twice.
+// Returns the rows of each.
+std::pair<std::int64_t, std::int64_t> write_city_history(io::output_dataset& output, const std::vector<partition_record>& partitions,
+                                                         std::size_t structures, dictionary::step_record merged, const history_loader& history);
 
 // The report's inputs section: the layers as the plan read them, every feature, and what the
 // partitions (all, or the one a step built) accepted, repaired and rejected.
