@@ -130,11 +130,11 @@ struct discovery {
   std::vector<step_record> steps;
   std::vector<cluster_site> sites;     // the clusters that hold words, by id
   std::vector<std::int64_t> cluster_of;  // per structure, its cluster id (1..)
-  // The queue's words and the representatives of its families (the class tree cut at a tenth
-  // of eps), ascending: the candidate words of a large layer's cover, whatever this layer's
-  // size. A partitioned build's merge offers them (with the words) to the whole city.
+  // The queue's words (its classes' representatives before the words' cover), ascending. A
+  // partition of a build in partitions offers them, with its words, to the city's merge. Not
+  // its families' representatives: on a diverse city nearly every structure is one, and
+  // the merge spent most of its time and memory on them for a handful of words (NEWS.md).
   std::vector<std::size_t> offered;
-  std::vector<cluster_site> offered_sites;  // the clusters of `offered` that hold no word, by id (no words, none served)
   statistics stats;
 };
 

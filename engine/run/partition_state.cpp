@@ -392,7 +392,7 @@ partition_state build_partition(const algorithms::build_params& parameters, cons
     // The city's clusters are grown in the merge, across the partitions' borders.
     state.sites = layer.sites;
     state.adjacency = layer.adjacency;
-    // The candidates it offers: its words, its queue's words and its families' representatives.
+    // The candidates it offers: its words and its queue's words.
     std::vector<std::size_t> offered = d.offered;
     for (const auto& w : d.words) offered.push_back(w.representative);
     std::sort(offered.begin(), offered.end());

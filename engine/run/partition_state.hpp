@@ -31,7 +31,7 @@ struct partition_state {
   std::vector<dictionary::tree_node> tree;    // as discover() wrote it
   std::vector<dictionary::step_record> steps;
   std::int64_t words = 0, clusters = 0, word_sites = 0;  // after its queue and search
-  // Its words, its queue's words and its families' representatives, ascending by structure.
+  // Its words and its queue's words, ascending by structure.
   std::vector<geom::structure> candidates;
   std::vector<std::size_t> candidate_index;     // each one's index among the partition's structures
   // Per structure, its site in the sites' plane of the whole city; the adjacency among its

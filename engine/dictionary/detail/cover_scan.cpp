@@ -52,9 +52,6 @@ void word_cover::choose_candidates() {
     m_candidate_rep.erase(std::unique(m_candidate_rep.begin(), m_candidate_rep.end()), m_candidate_rep.end());
   }
   m_out.offered.assign(m_queue_rep.begin(), m_queue_rep.end());
-  m_out.offered.insert(m_out.offered.end(), m_families.representatives.begin(), m_families.representatives.end());
-  std::sort(m_out.offered.begin(), m_out.offered.end());
-  m_out.offered.erase(std::unique(m_out.offered.begin(), m_out.offered.end()), m_out.offered.end());
   m_candidate_of.assign(n, none);
   for (std::uint32_t c = 0; c < m_candidate_rep.size(); ++c) m_candidate_of[m_candidate_rep[c]] = c;
   m_candidates = m_candidate_rep.size();

@@ -187,13 +187,6 @@ void word_cover::number_sites() {
     site.served += m_out.words[w].members.size();
   }
   std::sort(m_out.sites.begin(), m_out.sites.end(), [](const cluster_site& x, const cluster_site& y) { return x.id < y.id; });
-  for (const std::size_t r : m_out.offered) {
-    const std::int64_t id = m_out.cluster_of[r];
-    if (site_index[static_cast<std::size_t>(id)] >= 0) continue;
-    site_index[static_cast<std::size_t>(id)] = static_cast<std::int64_t>(m_out.sites.size() + m_out.offered_sites.size());
-    m_out.offered_sites.push_back(site_of(r));
-  }
-  std::sort(m_out.offered_sites.begin(), m_out.offered_sites.end(), [](const cluster_site& x, const cluster_site& y) { return x.id < y.id; });
 }
 
 }  // namespace urbandict::dictionary::detail
