@@ -17,6 +17,7 @@
 
 #include "core/progress.hpp"
 #include "dictionary/discover.hpp"
+#include "dictionary/merge.hpp"
 #include "dictionary/sites.hpp"
 #include "geom/geos.hpp"
 #include "geom/metric_frame.hpp"
@@ -348,6 +349,34 @@ TEST(Dictionary, ClustersGrownAloneAreTheQueues) {
         EXPECT_EQ(c.y, site.y);
       }
     }
+}
+
+// What a build in partitions merges once: on copies of one block turned at random angles, most
+// structures of the later copies are duplicates (at 2 % of eps) of a lower structure, one that
+// is itself no duplicate (not all: the rays of a turned copy fall elsewhere on its boundary);
+// on a diverse city (each copy stretched and sheared) almost none is.
+TEST(Dictionary, DuplicateWordsAreTheCopiesOfAShapeAndOnlyThem) {
+  const dictionary::options o;
+  for (const double distort : {0.0, 0.15}) {
+    const std::string dir = test::scratch_dir(distort > 0 ? "dictionary-duplicates-diverse" : "dictionary-duplicates");
+    signed_layer layer;
+    sign(layer, {tiled_bubenec(dir, 3, distort), "plots"});
+    const std::size_t n = layer.prepared.size();
+    const std::vector<std::uint32_t> copy_of = dictionary::duplicate_of(layer.prepared, 0.02 * o.eps, o, progress());
+    ASSERT_EQ(copy_of.size(), n);
+    std::size_t copies = 0;
+    for (std::size_t c = 0; c < n; ++c) {
+      EXPECT_LE(copy_of[c], c);
+      EXPECT_EQ(copy_of[copy_of[c]], copy_of[c]) << "structure " << c << " is a copy of a copy";
+      if (copy_of[c] == c) continue;
+      ++copies;
+      const auto found = similarity::compare(layer.prepared[copy_of[c]], layer.prepared[c], o.compare);
+      EXPECT_LE(similarity::sampled_error(layer.prepared[copy_of[c]], layer.prepared[c], found, o.compare), 0.02 * o.eps);
+    }
+    std::cout << "distort " << distort << ": " << copies << " of " << n << " structures are duplicates\n";
+    if (distort == 0) EXPECT_GE(copies, n / 3);  // half the second and third copies at least
+    else EXPECT_LE(copies, n / 50);
+  }
 }
 
 TEST(Dictionary, WordsNeverIncreaseWithEps) {
