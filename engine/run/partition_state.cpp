@@ -233,7 +233,8 @@ json state_json(const partition_state& s, const geom::geos_context& geos) {
   return {{"format", state_format}, {"urbandict", version_string()}, {"key", s.key}, {"partition", s.partition}, {"count", s.count},
           {"source_fids", s.source_fids}, {"own", own}, {"tree", tree}, {"steps", steps}, {"words", s.words}, {"clusters", s.clusters},
           {"word_sites", s.word_sites}, {"candidates", json::binary(std::move(encoded.bytes))}, {"candidate_index", s.candidate_index},
-          {"sites", doubles(site_numbers)}, {"adjacency", ends}, {"gaps", doubles(gaps)}, {"extent", doubles({s.extent.min_x, s.extent.min_y, s.extent.max_x, s.extent.max_y})}, {"rejected", rejected}, {"counts", counts_json(s.counts)},
+          {"sites", doubles(site_numbers)}, {"adjacency", ends}, {"gaps", doubles(gaps)},
+          {"extent", doubles({s.extent.min_x, s.extent.min_y, s.extent.max_x, s.extent.max_y})}, {"rejected", rejected}, {"counts", counts_json(s.counts)},
           {"tally", {doubles(s.tally.areas), s.tally.joined, s.tally.with_buildings}}};
 }
 
