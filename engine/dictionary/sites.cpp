@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <memory>
 #include <queue>
 
@@ -34,18 +35,20 @@ std::vector<site> layer_sites(const geom::metric_frame& frame, const std::vector
   return out;
 }
 
+double native_per_metre(const geom::geos_context& geos, const geom::structure& s) {
+  double native_area = 0;
+  if (GEOSArea_r(geos.handle(), s.geometry.get(), &native_area) == 1 && native_area > 0 && s.area_m2 > 0) return std::sqrt(native_area / s.area_m2);
+  return 1.0;
+}
+
 std::vector<adjacency_edge> adjacency(const geom::geos_context& geos, const std::vector<geom::structure>& structures, double gap_m) {
   const GEOSContextHandle_t h = geos.handle();
   std::vector<adjacency_edge> edges;
   const std::size_t n = structures.size();
   if (n < 2) return edges;
   // Native units per ground metre, per structure.
-  std::vector<double> native_per_metre(n, 1.0);
-  for (std::size_t i = 0; i < n; ++i) {
-    double native_area = 0;
-    if (GEOSArea_r(h, structures[i].geometry.get(), &native_area) == 1 && native_area > 0 && structures[i].area_m2 > 0)
-      native_per_metre[i] = std::sqrt(native_area / structures[i].area_m2);
-  }
+  std::vector<double> native_per_metre(n);
+  for (std::size_t i = 0; i < n; ++i) native_per_metre[i] = dictionary::native_per_metre(geos, structures[i]);
   GEOSSTRtree* tree = GEOSSTRtree_create_r(h, 10);
   std::vector<geom::geometry_ptr> envelopes;
   envelopes.reserve(n);
@@ -117,11 +120,17 @@ grown_clusters grow_clusters(const std::vector<site>& sites, const std::vector<a
     while (parent[s] != s) s = parent[s] = parent[parent[s]];
     return s;
   };
-  const auto union_radius = [&](const slot& x, const slot& y) {
-    const double count = static_cast<double>(x.members.size() + y.members.size());
-    const double cx = (x.sx + y.sx) / count, cy = (x.sy + y.sy) / count;
+  // The farthest reach of the members of `parts` from the mean of their sites.
+  const auto radius_of = [&](std::initializer_list<const slot*> parts) {
+    double count = 0, sx = 0, sy = 0;
+    for (const slot* k : parts) {
+      count += static_cast<double>(k->members.size());
+      sx += k->sx;
+      sy += k->sy;
+    }
+    const double cx = sx / count, cy = sy / count;
     double radius = 0;
-    for (const slot* k : {&x, &y})
+    for (const slot* k : parts)
       for (const std::uint32_t m : k->members) radius = std::max(radius, std::hypot(sites[m].x - cx, sites[m].y - cy) + sites[m].reach_m);
     return radius;
   };
@@ -131,7 +140,7 @@ grown_clusters grow_clusters(const std::vector<site>& sites, const std::vector<a
     b = find(b);
     if (a == b) return;
     if (a > b) std::swap(a, b);
-    const double radius = union_radius(slots[a], slots[b]);
+    const double radius = radius_of({&slots[a], &slots[b]});
     if (!(radius <= radius_max_m)) return;
     queue.push({radius / radius_max_m, a, b, slots[a].stamp, slots[b].stamp});
   };
@@ -164,7 +173,7 @@ grown_clusters grow_clusters(const std::vector<site>& sites, const std::vector<a
     std::sort(nb.begin(), nb.end());
     nb.erase(std::unique(nb.begin(), nb.end()), nb.end());
     nb.erase(std::remove(nb.begin(), nb.end(), j.a), nb.end());
-    for (const std::uint32_t x : std::vector<std::uint32_t>(nb)) offer(j.a, x);
+    for (const std::uint32_t x : nb) offer(j.a, x);
   }
   std::vector<std::int64_t> id_of_slot(n, 0);
   out.cluster_of.resize(n);
@@ -174,12 +183,7 @@ grown_clusters grow_clusters(const std::vector<site>& sites, const std::vector<a
       id_of_slot[c] = static_cast<std::int64_t>(out.clusters.size()) + 1;
       const slot& k = slots[c];
       const double count = static_cast<double>(k.members.size());
-      grown_clusters::cluster one;
-      one.structures = k.members.size();
-      one.x = k.sx / count;
-      one.y = k.sy / count;
-      for (const std::uint32_t m : k.members) one.radius_m = std::max(one.radius_m, std::hypot(sites[m].x - k.sx / count, sites[m].y - k.sy / count) + sites[m].reach_m);
-      out.clusters.push_back(one);
+      out.clusters.push_back({k.members.size(), radius_of({&k}), k.sx / count, k.sy / count});
     }
     out.cluster_of[s] = id_of_slot[c];
   }

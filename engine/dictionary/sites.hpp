@@ -29,6 +29,10 @@ struct adjacency_edge {
 std::vector<site> layer_sites(const geom::metric_frame& frame, const std::vector<geom::structure>& structures,
                               const std::vector<similarity::signature>& signatures, const geom::point* centre = nullptr);
 
+// Native units of the layer's CRS per ground metre at a structure: the square root of its native
+// area over its ground area (1 where either is missing).
+double native_per_metre(const geom::geos_context& geos, const geom::structure& s);
+
 // Pairs of structures at most gap_m apart, sorted by (a, b). Native distances are turned into
 // ground metres with each pair's mean scale (sqrt of ground area over native area), which is
 // exact for conformal projections and within the anisotropy of degrees for geographic CRSs.

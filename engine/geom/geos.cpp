@@ -20,6 +20,16 @@ geometry_ptr from_wkb(const geos_context& ctx, const unsigned char* wkb, std::si
   return own(ctx, g);
 }
 
+std::vector<unsigned char> convex_hull_wkb(const geos_context& ctx, std::vector<GEOSGeometry*> parts) {
+  const auto collection = own(ctx, GEOSGeom_createCollection_r(ctx.handle(), GEOS_GEOMETRYCOLLECTION, parts.data(), static_cast<unsigned>(parts.size())));
+  if (!collection) {
+    for (GEOSGeometry* g : parts) GEOSGeom_destroy_r(ctx.handle(), g);
+    return {};
+  }
+  const auto hull = own(ctx, GEOSConvexHull_r(ctx.handle(), collection.get()));
+  return hull ? to_wkb(ctx, hull.get()) : std::vector<unsigned char>{};
+}
+
 std::vector<unsigned char> to_wkb(const geos_context& ctx, const GEOSGeometry* g) {
   GEOSWKBWriter* writer = GEOSWKBWriter_create_r(ctx.handle());
   GEOSWKBWriter_setOutputDimension_r(ctx.handle(), writer, 2);

@@ -39,6 +39,9 @@ inline geometry_ptr own(const geos_context& ctx, GEOSGeometry* g) { return geome
 geometry_ptr from_wkb(const geos_context& ctx, const unsigned char* wkb, std::size_t size);
 // 2D ISO WKB of g.
 std::vector<unsigned char> to_wkb(const geos_context& ctx, const GEOSGeometry* g);
+// 2D ISO WKB of the convex hull of `parts`, which it takes and frees; empty when GEOS cannot
+// make one.
+std::vector<unsigned char> convex_hull_wkb(const geos_context& ctx, std::vector<GEOSGeometry*> parts);
 
 // Calls fn(const GEOSCoordSequence*) for every ring (shells and holes) of a polygonal g.
 template <class Fn>

@@ -76,8 +76,6 @@ std::vector<io::output_row> cluster_rows(const geom::assembly& built, const geom
   for (const auto& site : d.sites) {
     std::vector<GEOSGeometry*> parts;
     for (const std::size_t s : site.structures) parts.push_back(GEOSGeom_clone_r(geos.handle(), structures[s].geometry.get()));
-    const auto collection = geom::own(geos, GEOSGeom_createCollection_r(geos.handle(), GEOS_GEOMETRYCOLLECTION, parts.data(), static_cast<unsigned>(parts.size())));
-    const auto hull = collection ? geom::own(geos, GEOSConvexHull_r(geos.handle(), collection.get())) : geom::geometry_ptr(nullptr, {geos.handle()});
     std::string ids;
     for (const std::size_t w : site.words) ids += (ids.empty() ? "" : ",") + std::to_string(w + 1);
     rows.push_back(cluster_row.set("cluster_id", site.id)
@@ -86,7 +84,7 @@ std::vector<io::output_row> cluster_rows(const geom::assembly& built, const geom
                        .set("structures_served", static_cast<std::int64_t>(site.served))
                        .set("radius_m", site.radius_m)
                        .set("word_ids", ids)
-                       .take(hull ? geom::to_wkb(geos, hull.get()) : std::vector<unsigned char>{}));
+                       .take(geom::convex_hull_wkb(geos, std::move(parts))));
   }
   return rows;
 }

@@ -24,13 +24,6 @@ std::optional<box> envelope_of(GEOSContextHandle_t h, const GEOSGeometry* g) {
   return b;
 }
 
-// Native units per ground metre of a structure, as dictionary::adjacency measures its gaps.
-double native_per_metre(GEOSContextHandle_t h, const geom::structure& s) {
-  double native_area = 0;
-  if (GEOSArea_r(h, s.geometry.get(), &native_area) == 1 && native_area > 0 && s.area_m2 > 0) return std::sqrt(native_area / s.area_m2);
-  return 1.0;
-}
-
 }  // namespace
 
 io::window extent_of(const geom::geos_context& geos, const std::vector<geom::structure>& structures) {
@@ -70,7 +63,7 @@ void city_clusters::keep_border(std::uint32_t p, const std::vector<geom::structu
     if (!b) continue;
     // Twice the gap in this structure's units: dictionary::adjacency looks 1.5 times as far,
     // for a neighbour whose scale differs a little.
-    const double grow = 2 * m_gap_m * native_per_metre(h, s) + 1e-9;
+    const double grow = 2 * m_gap_m * dictionary::native_per_metre(geos, s) + 1e-9;
     bool near_another = false;
     for (std::uint32_t q = 0; q < m_extents.size() && !near_another; ++q) {
       if (q == p) continue;
@@ -113,9 +106,8 @@ void city_clusters::add_hulls(const std::vector<geom::structure>& structures, st
     if (m_hulls[static_cast<std::size_t>(c - 1)].wanted) parts[c].push_back(GEOSGeom_clone_r(h, structures[i].geometry.get()));
   }
   for (auto& [c, geometries] : parts) {
-    const auto collection = geom::own(geos, GEOSGeom_createCollection_r(h, GEOS_GEOMETRYCOLLECTION, geometries.data(), static_cast<unsigned>(geometries.size())));
-    const auto hull = collection ? geom::own(geos, GEOSConvexHull_r(h, collection.get())) : geom::geometry_ptr(nullptr, {h});
-    if (hull) m_hulls[static_cast<std::size_t>(c - 1)].parts.push_back(geom::to_wkb(geos, hull.get()));
+    std::vector<unsigned char> hull = geom::convex_hull_wkb(geos, std::move(geometries));
+    if (!hull.empty()) m_hulls[static_cast<std::size_t>(c - 1)].parts.push_back(std::move(hull));
   }
 }
 
@@ -124,13 +116,10 @@ std::vector<unsigned char> city_clusters::hull(std::int64_t cluster_id, const ge
   if (parts.empty()) return {};
   if (parts.size() == 1) return parts[0];
   // Across a border: the hull of the partitions' hulls is the hull of all its structures.
-  const GEOSContextHandle_t h = geos.handle();
   std::vector<GEOSGeometry*> geometries;
   for (const auto& wkb : parts)
     if (auto g = geom::from_wkb(geos, wkb.data(), wkb.size())) geometries.push_back(g.release());
-  const auto collection = geom::own(geos, GEOSGeom_createCollection_r(h, GEOS_GEOMETRYCOLLECTION, geometries.data(), static_cast<unsigned>(geometries.size())));
-  const auto hull = collection ? geom::own(geos, GEOSConvexHull_r(h, collection.get())) : geom::geometry_ptr(nullptr, {h});
-  return hull ? geom::to_wkb(geos, hull.get()) : std::vector<unsigned char>{};
+  return geom::convex_hull_wkb(geos, std::move(geometries));
 }
 
 }  // namespace urbandict::run::detail
