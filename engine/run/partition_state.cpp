@@ -342,8 +342,8 @@ void write_whole(const std::string& path, Fn&& write) {
 
 }  // namespace
 
-geom::assembly read_partition(const context& c, const partition::plan& plan, const geom::metric_frame& frame, std::uint32_t p,
-                              const progress& progress) {
+geom::assembly read_partition(const context& c, const geom::geos_context& geos, const partition::plan& plan, const geom::metric_frame& frame,
+                              std::uint32_t p, const progress& progress) {
   const auto& in = c.request().inputs;
   std::optional<io::vector_layer> parcels, buildings;
   io::read_options options;
@@ -365,14 +365,14 @@ geom::assembly read_partition(const context& c, const partition::plan& plan, con
   assembly_options.building_share_min = in.building_share_min;
   assembly_options.height_per_unit = in.floors_field.empty() ? 1.0 : in.storey_height_m;
   assembly_options.owned = [&](const std::string& source, std::int64_t fid) { return plan.owns(p, source, fid); };
-  return geom::assemble(c.geos, frame, parcels ? &*parcels : nullptr, buildings ? &*buildings : nullptr, assembly_options, progress.sub(0.3, 1.0));
+  return geom::assemble(geos, frame, parcels ? &*parcels : nullptr, buildings ? &*buildings : nullptr, assembly_options, progress.sub(0.3, 1.0));
 }
 
-partition_state build_partition(const algorithms::build_params& parameters, const context& c, const partition::plan& plan,
+partition_state build_partition(const algorithms::build_params& parameters, const context& c, const geom::geos_context& geos, const partition::plan& plan,
                                 const geom::metric_frame& frame, const geom::point& centre, std::uint32_t p, const std::string& structures_path,
                                 const progress& progress) {
-  geom::assembly a = read_partition(c, plan, frame, p, progress.sub(0.0, 0.3));
-  save_structures(a.structures, c.geos, structures_path);
+  geom::assembly a = read_partition(c, geos, plan, frame, p, progress.sub(0.0, 0.3));
+  save_structures(a.structures, geos, structures_path);
   partition_state state;
   state.partition = p;
   state.count = a.structures.size();
@@ -383,11 +383,11 @@ partition_state build_partition(const algorithms::build_params& parameters, cons
     state.source_fids.push_back(s.source_fid);
     state.tally.add(s);
   }
-  state.extent = detail::extent_of(c.geos, built.structures);
+  state.extent = detail::extent_of(geos, built.structures);
   if (state.count > 0) {
-    const dictionary_layer layer(parameters, built, c.geos, frame, nullptr, progress.sub(0.3, 0.4), {&centre, false});
+    const dictionary_layer layer(parameters, built, geos, frame, nullptr, progress.sub(0.3, 0.4), {&centre, false});
     dictionary::options o = detail::dictionary_options(parameters, nullptr);
-    detail::shape_checks checks(built, c.geos, layer, o.threads);
+    detail::shape_checks checks(built, geos, layer, o.threads);
     checks.attach(o, parameters.min_iou);
     const dictionary::discovery d = dictionary::discover(layer.all, layer.sites, layer.adjacency, o, progress.sub(0.4, 1.0));
     // The city's clusters are grown in the merge, across the partitions' borders.

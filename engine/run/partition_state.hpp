@@ -45,15 +45,17 @@ struct partition_state {
 };
 
 // Partition p's structures, read through its window and assembled, those it owns only, in the
-// order of source_fid; its rejections and counts of what it owns.
-geom::assembly read_partition(const context& c, const partition::plan& plan, const geom::metric_frame& frame, std::uint32_t p,
-                              const progress& progress);
+// order of source_fid; its rejections and counts of what it owns. `geos` is the calling
+// thread's context (c.geos on the run's thread): partitions may be built on several threads.
+geom::assembly read_partition(const context& c, const geom::geos_context& geos, const partition::plan& plan, const geom::metric_frame& frame,
+                              std::uint32_t p, const progress& progress);
 
 // Partition p built on its own: signatures, candidates, its queue and words' cover. `centre`
 // is the sites' plane's, the whole city's. Its structures, as assembled, are written to
 // `structures_path` (save_structures) for the merge, which then need not read and assemble
-// the inputs again.
-partition_state build_partition(const algorithms::build_params& parameters, const context& c, const partition::plan& plan,
+// the inputs again. Reads c's request alone, so two threads may build two partitions at once,
+// each with a GEOS context of its own.
+partition_state build_partition(const algorithms::build_params& parameters, const context& c, const geom::geos_context& geos, const partition::plan& plan,
                                 const geom::metric_frame& frame, const geom::point& centre, std::uint32_t p, const std::string& structures_path,
                                 const progress& progress);
 

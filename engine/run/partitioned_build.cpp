@@ -1,6 +1,7 @@
 #include "run/partitioned_build.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <limits>
 #include <map>
 #include <optional>
@@ -11,9 +12,11 @@
 #include "core/log.hpp"
 #include "core/parallel.hpp"
 #include "core/stage_clock.hpp"
+#include "core/utf8.hpp"
 #include "core/version.hpp"
 #include "dictionary/acquisition.hpp"
 #include "dictionary/merge.hpp"
+#include "io/gdal_errors.hpp"
 #include "io/result_source.hpp"
 #include "partition/plan.hpp"
 #include "run/detail/dictionary_stages.hpp"
@@ -63,13 +66,7 @@ public:
     const std::size_t k = m_plan.partitions();
     // Each partition built into its file of the work directory (a distributed build's workers
     // have built them already), then every file read back: one path for both, the same bytes.
-    if (!m_merge_only)
-      for (std::uint32_t p = 0; p < k; ++p) {
-        partition_state state = build_partition(m_parameters, m_context, m_plan, m_frame, m_centre, p, structures_file(m_work_dir, p),
-                                                progress.sub(share(0.0, 0.6, p, k), share(0.0, 0.6, p + 1, k)));
-        state.key = m_key;
-        save_partition(state, m_context.geos, partition_file(m_work_dir, p));
-      }
+    if (!m_merge_only) build_partitions(progress.sub(0.0, 0.6));
     for (std::uint32_t p = 0; p < k; ++p) {
       const std::string file = partition_file(m_work_dir, p);
       partition_state state = load_partition(file, m_context.geos);
@@ -115,6 +112,45 @@ public:
   }
 
 private:
+  // Every partition built into its files, as many at once as the run has threads, each on one
+  // thread (or on its share of them): a partition's build leaves cores idle in its serial
+  // stages (the queue, the reading and writing), which another partition then uses. The memory
+  // is that many partitions' builds. A partition's files do not depend on which thread built it
+  // or when, so the merge reads the same bytes however they ran. Only the run's own thread
+  // reports progress (the C ABI calls callbacks on it alone); the others check for a cancel and
+  // stop once any partition fails. GDAL's warnings reach the report in partition order.
+  void build_partitions(const progress& progress) {
+    const std::size_t k = m_plan.partitions();
+    const std::size_t threads = worker_count(0);
+    const std::size_t at_once = std::min(threads, k);
+    const int each = static_cast<int>(std::max<std::size_t>(1, threads / at_once));
+    std::atomic<std::uint32_t> next{0};
+    std::vector<std::vector<std::string>> gdal_warnings(k);
+    urbandict::detail::first_failure failure;
+    urbandict::detail::on_threads(at_once, [&](bool caller) {
+      const scoped_thread_cap cap(each);
+      std::optional<geom::geos_context> own;  // a GEOS context is one thread's
+      if (!caller) own.emplace();
+      const geom::geos_context& geos = caller ? m_context.geos : *own;
+      const urbandict::progress quiet(nullptr, nullptr, &failure.stop);
+      try {
+        for (std::uint32_t p = next++; p < k && !failure.stop; p = next++) {
+          const io::gdal_error_capture errors;
+          const urbandict::progress mine = caller ? progress.sub(share(0.0, 1.0, p, k), share(0.0, 1.0, p + 1, k)) : quiet;
+          partition_state state = build_partition(m_parameters, m_context, geos, m_plan, m_frame, m_centre, p, structures_file(m_work_dir, p), mine);
+          state.key = m_key;
+          save_partition(state, geos, partition_file(m_work_dir, p));
+          gdal_warnings[p] = errors.warnings();
+        }
+      } catch (...) {
+        failure.keep(std::current_exception());
+      }
+    });
+    failure.rethrow();
+    for (const auto& partition : gdal_warnings)
+      for (const auto& w : partition) m_context.warnings.push_back("GDAL: " + as_utf8(w));
+  }
+
   // Partition p's structures as its build assembled them, from its file: ids the city's.
   geom::assembly read(std::uint32_t p, const progress& progress) {
     geom::assembly a;
@@ -597,7 +633,7 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
       throw error(status::bad_request, "parameters.partition_index: " + std::to_string(*parameters.partition_index) + " is past the plan's " +
                                            std::to_string(plan.partitions()) + " partitions (0 to " + std::to_string(plan.partitions() - 1) + ")");
     const auto p = static_cast<std::uint32_t>(*parameters.partition_index);
-    partition_state state = build_partition(parameters, c, plan, frame, centre, p, structures_file(*parameters.work_dir, p), progress.sub(0.05, 0.95));
+    partition_state state = build_partition(parameters, c, c.geos, plan, frame, centre, p, structures_file(*parameters.work_dir, p), progress.sub(0.05, 0.95));
     state.key = partition_key(c, plan);
     const std::string file = partition_file(*parameters.work_dir, p);
     save_partition(state, c.geos, file);

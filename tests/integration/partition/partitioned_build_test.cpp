@@ -14,6 +14,7 @@
 #include <ogrsf_frmts.h>
 
 #include "core/error.hpp"
+#include "core/parallel.hpp"
 #include "core/progress.hpp"
 #include "run/run.hpp"
 #include "support/ray_check.hpp"
@@ -137,6 +138,38 @@ TEST_F(partitioned_city, IsTheSameBytesTwice) {
   const std::string first = test::digest(dir + "/parts.gpkg");
   run_request("build", {{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"partition_size", 400}, {"output", dir + "/parts.gpkg"}});
   EXPECT_EQ(first, test::digest(dir + "/parts.gpkg"));
+}
+
+// On one machine the partitions are built as many at once as the run has threads; each
+// partition's files are the same whichever thread built it and when, so one thread gives the
+// same bytes.
+TEST_F(partitioned_city, IsTheSameBytesOnOneThreadAsOnSeveral) {
+  const std::string several = test::digest(dir + "/parts.gpkg");
+  {
+    const scoped_thread_cap one_thread(1);
+    run_request("build", {{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"partition_size", 400}, {"output", dir + "/parts.gpkg"}});
+  }
+  EXPECT_EQ(several, test::digest(dir + "/parts.gpkg"));
+}
+
+// A cancel while partitions are built on several threads stops them all and leaves no output.
+TEST_F(partitioned_city, StopsEveryPartitionOnACancelAndLeavesNoOutput) {
+  const std::string output = dir + "/cancelled.gpkg";
+  // Cancelled a third of the way in, while the partitions are built (the first 60 % of the
+  // build's span): the message then says which partition's stage the run's thread is in.
+  std::string cancelled_at;
+  const progress cancel_soon(
+      [](double complete, const char* message, void* user) {
+        if (complete < 0.3) return 1;
+        *static_cast<std::string*>(user) = message;
+        return 0;
+      },
+      &cancelled_at, nullptr);
+  json parameters = {{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"partition_size", 400}, {"output", output}};
+  EXPECT_THROW(run::execute(json({{"algorithm", "build"}, {"parameters", parameters}}).dump(), cancel_soon), interrupted);
+  EXPECT_FALSE(cancelled_at.empty());
+  EXPECT_EQ(cancelled_at.find("merg"), std::string::npos) << cancelled_at;
+  EXPECT_FALSE(std::filesystem::exists(output));
 }
 
 // The steps a distributed build runs, one at a time: the plan, each partition into a work
