@@ -16,6 +16,9 @@ namespace {
 
 using nlohmann::json;
 
+// The structures whose instances are made and written at once.
+constexpr std::size_t instance_block = 65536;
+
 // The discovery's own timings, with the timings.
 void record_discovery_timing(const dictionary::statistics& stats, json& timing) {
   timing["dictionary_neighbours_s"] = stats.neighbours_s;
@@ -77,7 +80,6 @@ json build_dictionary(const algorithms::build_params& p, const geom::assembly& b
   // search, its instances (the fits, then the rows), then its layers written.
   const double structures_written = plan.structures_end_within_result(), searched = plan.search_end_within_result(),
                instanced = plan.instances_end_within_result();
-  const double rows_from = searched + 0.8 * (instanced - searched);
   const std::size_t n = built.structures.size();
   json timing = layer.timing;
   stage_clock clock;
@@ -88,26 +90,42 @@ json build_dictionary(const algorithms::build_params& p, const geom::assembly& b
   const dictionary::discovery d = cut != nullptr ? dictionary::cut(layer.all, layer.sites, layer.adjacency, cut->tree, cut->steps, o, progress.sub(structures_written, searched))
                                                  : dictionary::discover(layer.all, layer.sites, layer.adjacency, o, progress.sub(structures_written, searched));
   lap("dictionary_s");
-  progress.report(searched, "fitting instances");
   record_discovery_timing(d.stats, timing);
-  std::vector<detail::instance_shapes> shapes = detail::reconstruct_instances(built, frame, layer, d, progress);
-  lap("instances_s");
-  progress.report(rows_from, "instances");
-  detail::instance_rows instances = detail::make_instance_rows(built, geos, d, shapes, progress, rows_from, instanced);
-  lap("instance_rows_s");
+  auto write = [&](const char* name, const std::vector<io::output_row>& rows) { layers.push_back({{"name", name}, {"features", output.write_layer(name, rows)}}); };
   const std::vector<io::output_row> word_rows = detail::word_rows(built, geos, d);
   std::size_t bytes_after = 0;
   for (const auto& row : word_rows) bytes_after += row.wkb.size();
   // Each instance is stored as its word and transform: word id, rotation, mirror, dx, dy.
   constexpr std::size_t transform_bytes = 8 + 8 + 1 + 8 + 8;
   bytes_after += n * transform_bytes;
+  write("dictionary", word_rows);
+  // The instances a block at a time, each block's rows written as soon as they are made: a
+  // city's instance geometries are never all held (at 1 000 000 structures, gigabytes).
+  detail::instance_measures measures;
+  std::int64_t instance_count = 0, building_count = 0;
+  double instances_s = 0, rows_s = 0;
+  auto at = [&](std::size_t s) { return searched + (instanced - searched) * static_cast<double>(s) / static_cast<double>(std::max<std::size_t>(1, n)); };
+  for (std::size_t first = 0, last = 0;; first = last) {  // once at least: an empty layer is written too
+    last = std::min(n, first + instance_block);
+    const double rows_at = at(first) + 0.8 * (at(last) - at(first));
+    progress.report(at(first), "fitting instances");
+    std::vector<detail::instance_shapes> shapes = detail::reconstruct_instances(built, frame, layer, d, progress.sub(at(first), rows_at), first, last);
+    instances_s += clock.lap();
+    detail::instance_rows rows = detail::make_instance_rows(built, geos, d, shapes, progress, rows_at, at(last), first);
+    shapes = {};
+    instance_count += output.append_layer("instances", rows.instances);
+    building_count += output.append_layer("instance_buildings", rows.buildings);
+    measures.append(rows.measures);
+    rows_s += clock.lap();
+    if (last >= n) break;
+  }
+  timing["instances_s"] = instances_s;
+  timing["instance_rows_s"] = rows_s;
+  layers.push_back({{"name", "instances"}, {"features", instance_count}});
+  layers.push_back({{"name", "instance_buildings"}, {"features", building_count}});
   const std::vector<io::output_row> cluster_rows = detail::cluster_rows(built, geos, d);
   const std::vector<io::output_row> acquisition_rows = detail::acquisition_rows(d, n, cluster_rows);
   progress.report(instanced, "writing");
-  auto write = [&](const char* name, const std::vector<io::output_row>& rows) { layers.push_back({{"name", name}, {"features", output.write_layer(name, rows)}}); };
-  write("dictionary", word_rows);
-  write("instances", instances.instances);
-  write("instance_buildings", instances.buildings);
   write("clusters", cluster_rows);
   write("acquisition_sites", acquisition_rows);
   layers.push_back({{"name", "class_tree"}, {"features", detail::write_class_tree(built, d, output)}});
@@ -115,7 +133,7 @@ json build_dictionary(const algorithms::build_params& p, const geom::assembly& b
   // Hosts follow these (GeoPackage related tables): an instance to its word, a word to its site.
   detail::add_relations(d, output);
   lap("write_s");
-  return detail::dictionary_metrics(built, layer, o, d, instances.measures, bytes_after, std::move(timing));
+  return detail::dictionary_metrics(built, layer, o, d, measures, bytes_after, std::move(timing));
 }
 
 }  // namespace urbandict::run

@@ -401,7 +401,7 @@ private:
         d.instances[s] = {static_cast<std::size_t>(it - d.words.begin()), c};
         ++m_shape_kept;
       }
-      std::vector<detail::instance_shapes> shapes = detail::reconstruct_instances(combined, m_frame, layer, d, progress.sub(0.5, 0.85), first);
+      std::vector<detail::instance_shapes> shapes = detail::reconstruct_instances(combined, m_frame, layer, d, progress.sub(0.5, 0.85), first, combined.structures.size());
       for (std::size_t s = first; s < combined.structures.size(); ++s) d.instances[s].word = city_word[d.instances[s].word];
       // make_instance_rows reads each word's representative by its city index.
       dictionary::discovery by_city = d;

@@ -74,15 +74,18 @@ struct instance_shapes {
   std::vector<std::vector<unsigned char>> building_wkb;  // empty where PROJ could not take one back
   std::size_t bytes_before = 0;
 };
-// Of the structures from `first` on (a partitioned build's merge puts its words first); the
-// shapes before `first` are left empty.
+// Of the structures [first, last) (a partitioned build's merge puts its words first; a build
+// takes its structures a block at a time, so a city's instances are never all held): shapes[i]
+// is structure first + i's.
 std::vector<instance_shapes> reconstruct_instances(const geom::assembly& built, const geom::metric_frame& frame, const dictionary_layer& layer,
-                                                   const dictionary::discovery& d, const progress& progress, std::size_t first = 0);
+                                                   const dictionary::discovery& d, const progress& progress, std::size_t first, std::size_t last);
 
 // What the instance rows measured, in structure order, for the metrics.
 struct instance_measures {
   std::vector<double> errors, ious, hausdorff;  // NaN where there is no fit
   std::size_t bytes_before = 0, failed_fits = 0;
+  // The next block's measures after these.
+  void append(const instance_measures& block);
 };
 
 // One output layer's rows each. The instances' rows take the geometry out of `shapes`; the
@@ -91,9 +94,10 @@ struct instance_rows {
   std::vector<io::output_row> instances, buildings;
   instance_measures measures;
 };
-// Rows and measures of the structures from `first` on (the measures indexed from `first`).
+// Rows and measures of the structures [first, first + shapes.size()), whose shapes
+// reconstruct_instances made (the measures indexed from `first`).
 instance_rows make_instance_rows(const geom::assembly& built, const geom::geos_context& geos, const dictionary::discovery& d,
-                                 std::vector<instance_shapes>& shapes, const progress& progress, double from, double to, std::size_t first = 0);
+                                 std::vector<instance_shapes>& shapes, const progress& progress, double from, double to, std::size_t first);
 // The structures layer's rows, of the structures from `first` on.
 std::vector<io::output_row> structure_rows(const geom::geos_context& geos, const std::vector<geom::structure>& structures, std::size_t first = 0);
 std::vector<io::output_row> word_rows(const geom::assembly& built, const geom::geos_context& geos, const dictionary::discovery& d);
