@@ -22,6 +22,7 @@ math(EXPR test_limit "300 * ${limit_scale}")
 math(EXPR robustness_limit "120 * ${limit_scale}")
 
 add_executable(urbandict_unit_tests
+  unit/core/progress_test.cpp
   unit/request/request_test.cpp
   unit/request/json_schema_suite_test.cpp
   unit/io/vector_source_test.cpp

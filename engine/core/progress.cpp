@@ -8,6 +8,7 @@ namespace urbandict {
 
 void progress::check() const {
   if (m_cancel_flag != nullptr && m_cancel_flag->load(std::memory_order_relaxed)) throw interrupted();
+  if (m_stop_flag != nullptr && m_stop_flag->load(std::memory_order_relaxed)) throw interrupted();
 }
 
 void progress::report(double fraction, const std::string& message) const {
@@ -23,6 +24,19 @@ progress progress::sub(double from, double to) const {
   scaled.m_from = m_from + (m_to - m_from) * from;
   scaled.m_to = m_from + (m_to - m_from) * to;
   return scaled;
+}
+
+progress progress::stopping_on(const std::atomic<bool>* stop) const {
+  progress stopping = *this;
+  stopping.m_stop_flag = stop;
+  return stopping;
+}
+
+progress progress::on_worker(const std::atomic<bool>* stop) const {
+  progress worker = stopping_on(stop);
+  worker.m_fn = nullptr;
+  worker.m_user_data = nullptr;
+  return worker;
 }
 
 }  // namespace urbandict

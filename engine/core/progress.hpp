@@ -25,10 +25,18 @@ public:
   // The view of this progress for a sub-step covering [from, to] of this step.
   progress sub(double from, double to) const;
 
+  // This progress, whose check() and report() also throw urbandict::interrupted once `stop` is
+  // set (work beside it on another thread failed).
+  progress stopping_on(const std::atomic<bool>* stop) const;
+  // stopping_on() for work on another thread: no callback (the C ABI calls it on the run's
+  // thread alone), the run's cancel still heard.
+  progress on_worker(const std::atomic<bool>* stop) const;
+
 private:
   progress_fn m_fn = nullptr;
   void* m_user_data = nullptr;
   const std::atomic<bool>* m_cancel_flag = nullptr;
+  const std::atomic<bool>* m_stop_flag = nullptr;
   double m_from = 0.0;
   double m_to = 1.0;
 };

@@ -100,7 +100,8 @@ json build_dictionary(const algorithms::build_params& p, const geom::assembly& b
   bytes_after += n * transform_bytes;
   write("dictionary", word_rows);
   // The instances a block at a time, each block's rows written as soon as they are made: a
-  // city's instance geometries are never all held (at 1 000 000 structures, gigabytes).
+  // city's instance geometries are never all held. instances_s times the fits, instance_rows_s
+  // the rows and their writing.
   detail::instance_measures measures;
   std::int64_t instance_count = 0, building_count = 0;
   double instances_s = 0, rows_s = 0;

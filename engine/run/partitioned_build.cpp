@@ -117,8 +117,8 @@ private:
   // stages (the queue, the reading and writing), which another partition then uses. The memory
   // is that many partitions' builds. A partition's files do not depend on which thread built it
   // or when, so the merge reads the same bytes however they ran. Only the run's own thread
-  // reports progress (the C ABI calls callbacks on it alone); the others check for a cancel and
-  // stop once any partition fails. GDAL's warnings reach the report in partition order.
+  // reports progress (the C ABI calls callbacks on it alone); every thread hears a cancel and
+  // stops once any partition fails. GDAL's warnings reach the report in partition order.
   void build_partitions(const progress& progress) {
     const std::size_t k = m_plan.partitions();
     const std::size_t threads = worker_count(0);
@@ -132,11 +132,12 @@ private:
       std::optional<geom::geos_context> own;  // a GEOS context is one thread's
       if (!caller) own.emplace();
       const geom::geos_context& geos = caller ? m_context.geos : *own;
-      const urbandict::progress quiet(nullptr, nullptr, &failure.stop);
+      const urbandict::progress quiet = progress.on_worker(&failure.stop);
       try {
         for (std::uint32_t p = next++; p < k && !failure.stop; p = next++) {
           const io::gdal_error_capture errors;
-          const urbandict::progress mine = caller ? progress.sub(share(0.0, 1.0, p, k), share(0.0, 1.0, p + 1, k)) : quiet;
+          const urbandict::progress mine =
+              caller ? progress.sub(share(0.0, 1.0, p, k), share(0.0, 1.0, p + 1, k)).stopping_on(&failure.stop) : quiet;
           partition_state state = build_partition(m_parameters, m_context, geos, m_plan, m_frame, m_centre, p, structures_file(m_work_dir, p), mine);
           state.key = m_key;
           save_partition(state, geos, partition_file(m_work_dir, p));
