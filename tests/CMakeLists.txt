@@ -41,6 +41,7 @@ add_executable(urbandict_unit_tests
   unit/export/export_test.cpp
   unit/run/build_progress_test.cpp
   unit/run/registry_test.cpp
+  unit/run/partitions_at_once_test.cpp
   unit/dictionary/cut_levels_test.cpp
   support/engine_support.cpp
   support/test_support.cpp

@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <limits>
 #include <map>
 #include <optional>
 #include <utility>
 #include <vector>
+
+#include <unistd.h>
 
 #include "core/error.hpp"
 #include "core/log.hpp"
@@ -47,16 +50,22 @@ struct candidate_word {
   std::int64_t cluster = 0;   // its cluster in the city (city_clusters), once grown
 };
 
+// This machine's physical memory in bytes (0 where the system does not say).
+double physical_memory() {
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
+  return pages > 0 && page > 0 ? static_cast<double>(pages) * static_cast<double>(page) : 0.0;
+}
+
 // Where partition p of k starts within a stage that runs from `from` to `to`.
 double share(double from, double to, std::size_t p, std::size_t k) { return from + (to - from) * static_cast<double>(p) / static_cast<double>(k); }
 
 class partitioned_writer final : public result_writer {
 public:
   // `merge_only`: the partitions' files are in `work_dir` already.
-  partitioned_writer(const algorithms::build_params& parameters, context& c, const partition::plan& plan, const geom::metric_frame& frame,
+  partitioned_writer(const algorithms::build_params& parameters, context& c, const partition::plan& plan, std::size_t size, const geom::metric_frame& frame,
                      const geom::point& centre, std::string work_dir, bool merge_only, std::vector<geom::rejected_feature>& rejected,
                      stage_clock& clock)
-      : m_parameters(parameters), m_context(c), m_plan(plan), m_frame(frame), m_centre(centre), m_work_dir(std::move(work_dir)),
+      : m_parameters(parameters), m_context(c), m_plan(plan), m_size(size), m_frame(frame), m_centre(centre), m_work_dir(std::move(work_dir)),
         m_merge_only(merge_only), m_key(partition_key(c, plan)), m_rejected(rejected), m_clock(clock) {}
 
   void prepare(json&) override {}
@@ -122,8 +131,11 @@ private:
   void build_partitions(const progress& progress) {
     const std::size_t k = m_plan.partitions();
     const std::size_t threads = worker_count(0);
-    const std::size_t at_once = std::min(threads, k);
+    const std::size_t at_once = partitions_at_once(threads, k, m_size, physical_memory());
     const int each = static_cast<int>(std::max<std::size_t>(1, threads / at_once));
+    if (at_once < std::min(threads, k))
+      log::emit(log::level::notice, "building " + std::to_string(at_once) + " partition" + (at_once == 1 ? "" : "s") + " at a time, not " +
+                                        std::to_string(std::min(threads, k)) + ": more would not fit beside each other in half this machine's memory");
     std::atomic<std::uint32_t> next{0};
     std::vector<std::vector<std::string>> gdal_warnings(k);
     urbandict::detail::first_failure failure;
@@ -556,6 +568,7 @@ private:
   const algorithms::build_params& m_parameters;
   context& m_context;
   const partition::plan& m_plan;
+  const std::size_t m_size;  // the most structures a partition holds
   const geom::metric_frame& m_frame;
   const geom::point& m_centre;
   const std::string m_work_dir;
@@ -600,6 +613,13 @@ std::optional<std::size_t> partition_size_for(const algorithms::build_params& pa
   const auto count = io::count_features(in.parcels ? "parcels" : "buildings", in.parcels ? *in.parcels : *in.buildings);
   if (count && *count > static_cast<std::int64_t>(auto_partition_above)) return auto_partition_size;
   return std::nullopt;
+}
+
+std::size_t partitions_at_once(std::size_t threads, std::size_t partitions, std::size_t size, double physical_bytes) {
+  std::size_t at_once = std::max<std::size_t>(1, std::min(threads, partitions));
+  const double one = partition_bytes_per_structure * static_cast<double>(size);
+  if (physical_bytes > 0 && one > 0) at_once = std::min(at_once, static_cast<std::size_t>(std::max(1.0, std::floor(0.5 * physical_bytes / one))));
+  return at_once;
 }
 
 std::string partitioned_build(const algorithms::build_params& parameters, context& c, std::size_t size, const progress& progress) {
@@ -652,7 +672,7 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
   if (!parameters.work_dir) scratch.emplace();
   const std::string work_dir = parameters.work_dir ? *parameters.work_dir : scratch->path;
   std::vector<geom::rejected_feature> rejected;
-  partitioned_writer writer(parameters, c, plan, frame, centre, work_dir, parameters.partition_step == step::merge, rejected, clock);
+  partitioned_writer writer(parameters, c, plan, size, frame, centre, work_dir, parameters.partition_step == step::merge, rejected, clock);
   return write_results(c, result_inputs{report, frame_layer.crs.wkt, rejected}, writer, progress);
 }
 
