@@ -111,17 +111,22 @@ std::vector<io::output_row> acquisition_rows(const dictionary::discovery& d, std
 std::int64_t write_class_tree(const geom::assembly& built, const dictionary::discovery& d, io::output_dataset& output) {
   const auto& structures = built.structures;
   io::layer_appender rows(output, "class_tree");
-  io::row_builder tree_row("class_tree");
+  io::row_builder builder("class_tree");
   for (const auto& t : d.tree)
-    rows.add(tree_row.set("node", t.node)
-                 .set("parent", t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(t.parent))
-                 .set("representative", structures[t.representative].id)
-                 .set("representative_fid", structures[t.representative].source_fid)
-                 .set("members", static_cast<std::int64_t>(t.members))
-                 .set("formed_at_error_m", t.formed_at_error)
-                 .set("step", t.step)
-                 .take());
+    rows.add(tree_row(builder, {t.node, t.parent, structures[t.representative].id, structures[t.representative].source_fid,
+                                static_cast<std::int64_t>(t.members), t.formed_at_error, t.step}));
   return rows.finish();
+}
+
+io::output_row tree_row(io::row_builder& builder, const tree_row_values& v) {
+  return builder.set("node", v.node)
+      .set("parent", v.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(v.parent))
+      .set("representative", v.representative)
+      .set("representative_fid", v.representative_fid)
+      .set("members", v.members)
+      .set("formed_at_error_m", v.formed_at_error_m)
+      .set("step", v.step)
+      .take();
 }
 
 io::output_row step_row(io::row_builder& step_builder, const dictionary::step_record& s, std::size_t n) {

@@ -16,7 +16,7 @@ namespace urbandict::run::detail {
 
 std::pair<std::int64_t, std::int64_t> write_city_history(io::output_dataset& output, const std::vector<partition_record>& partitions,
                                                          std::size_t structures, dictionary::step_record merged, const history_loader& history) {
-  io::row_builder tree_row("class_tree"), step_builder("steps");
+  io::row_builder tree_builder("class_tree"), step_builder("steps");
   io::layer_appender tree_rows(output, "class_tree"), step_rows(output, "steps");
   // A partition's node as the city numbers it: its leaves are the city's structures by id, its
   // merges follow the merges of the partitions before it.
@@ -39,14 +39,7 @@ std::pair<std::int64_t, std::int64_t> write_city_history(io::output_dataset& out
     merges_before += static_cast<std::int64_t>(tree.size() - r.count);
   }
   for (std::size_t leaf = 0; leaf < structures; ++leaf)
-    tree_rows.add(tree_row.set("node", static_cast<std::int64_t>(leaf) + 1)
-                      .set("parent", parent[leaf] == 0 ? io::field_value(std::monostate{}) : io::field_value(parent[leaf]))
-                      .set("representative", static_cast<std::int64_t>(leaf) + 1)
-                      .set("representative_fid", fid[leaf])
-                      .set("members", std::int64_t{1})
-                      .set("formed_at_error_m", 0.0)
-                      .set("step", std::int64_t{0})
-                      .take());
+    tree_rows.add(tree_row(tree_builder, {static_cast<std::int64_t>(leaf) + 1, parent[leaf], static_cast<std::int64_t>(leaf) + 1, fid[leaf], 1, 0.0, 0}));
   std::vector<std::int64_t>().swap(parent);
   std::vector<std::int64_t>().swap(fid);
   // Then each partition's merges and steps, partition by partition. A step's words and clusters
@@ -60,14 +53,9 @@ std::pair<std::int64_t, std::int64_t> write_city_history(io::output_dataset& out
     const partition_history h = history(p);
     for (std::size_t i = r.count; i < h.tree.size(); ++i) {
       const auto& t = h.tree[i];
-      tree_rows.add(tree_row.set("node", node_of(r, merges_before, t.node))
-                        .set("parent", t.parent == 0 ? io::field_value(std::monostate{}) : io::field_value(node_of(r, merges_before, t.parent)))
-                        .set("representative", r.ids[t.representative])
-                        .set("representative_fid", r.source_fids[t.representative])
-                        .set("members", static_cast<std::int64_t>(t.members))
-                        .set("formed_at_error_m", t.formed_at_error)
-                        .set("step", t.step == 0 ? 0 : t.step + steps_before)
-                        .take());
+      tree_rows.add(tree_row(tree_builder, {node_of(r, merges_before, t.node), t.parent == 0 ? 0 : node_of(r, merges_before, t.parent),
+                                            r.ids[t.representative], r.source_fids[t.representative], static_cast<std::int64_t>(t.members),
+                                            t.formed_at_error, t.step == 0 ? 0 : t.step + steps_before}));
     }
     after -= static_cast<std::int64_t>(r.count);
     for (auto s : h.steps) {

@@ -107,6 +107,15 @@ std::vector<io::output_row> acquisition_rows(const dictionary::discovery& d, std
 // held whole); each returns the rows written.
 std::int64_t write_class_tree(const geom::assembly& built, const dictionary::discovery& d, io::output_dataset& output);
 // One step's row (`builder` of the steps layer), `structures` in the layer.
+// One class_tree row: its node, its parent (0: none, the root), its representative's id and
+// FID, its members, the error it formed at and its step; the whole build and a merge of
+// partitions number them differently and write the same fields.
+struct tree_row_values {
+  std::int64_t node = 0, parent = 0, representative = 0, representative_fid = 0, members = 0;
+  double formed_at_error_m = 0;
+  std::int64_t step = 0;
+};
+io::output_row tree_row(io::row_builder& builder, const tree_row_values& v);
 io::output_row step_row(io::row_builder& builder, const dictionary::step_record& step, std::size_t structures);
 std::int64_t write_steps(const dictionary::discovery& d, std::size_t structures, io::output_dataset& output);
 // The related tables hosts follow: an instance to its word, a word to its site.
