@@ -30,6 +30,9 @@ public:
     m_items.insert(m_items.end(), xs.begin(), xs.end());
     heapify();
   }
+  // Gives its memory back: a drained heap keeps the capacity of its fullest moment (at city
+  // scale the build's pairs within eps, 40 bytes each) for nothing.
+  void release() { std::vector<T>().swap(m_items); }
   // Drops every entry `gone` says is (linear); the others keep their order.
   template <class Gone>
   void remove_if(Gone&& gone) {

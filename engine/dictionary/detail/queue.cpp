@@ -41,7 +41,8 @@ discovery queue_run::run(const std::vector<adjacency_edge>& adjacency) {
   m_p.report(searched_neighbours, "queue");
   offer_joins(adjacency);
   drain(out);
-  // The queue's pair caches are done with; what comes next reuses their memory.
+  // The heap and the queue's pair caches are done with; what comes next reuses their memory.
+  m_queue.release();
   std::vector<std::vector<measured_entry>>().swap(m_measured);
   std::vector<std::vector<aligned_entry>>().swap(m_aligned);
   lap(out.stats.queue_s);

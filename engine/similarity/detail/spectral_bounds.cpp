@@ -131,11 +131,32 @@ void bounds::fill(std::size_t i, const layout& l) {
 }
 
 void bounds::arrange(const std::vector<std::uint32_t>& order) {
+  if (order.size() != m_rms.size()) throw std::logic_error("bounds::arrange: the order must place every structure");
+  // Row `slot` takes the row of structure order[slot], in place, one cycle of the permutation
+  // at a time: a permuted copy beside the original doubled the tails (two floats a bin and a
+  // structure) for a moment, the build's peak at city scale.
+  std::vector<bool> placed(order.size(), false);
   auto permuted = [&](auto& v, std::size_t width) {
-    std::remove_reference_t<decltype(v)> out(v.size());
-    for (std::size_t slot = 0; slot < order.size(); ++slot)
-      std::copy_n(v.begin() + static_cast<std::ptrdiff_t>(order[slot] * width), width, out.begin() + static_cast<std::ptrdiff_t>(slot * width));
-    v.swap(out);
+    if (width == 0) return;
+    using value = typename std::remove_reference_t<decltype(v)>::value_type;
+    std::fill(placed.begin(), placed.end(), false);
+    std::vector<value> held(width);
+    const auto at = [&](std::size_t slot) { return v.begin() + static_cast<std::ptrdiff_t>(slot * width); };
+    for (std::size_t start = 0; start < order.size(); ++start) {
+      if (placed[start]) continue;
+      std::copy_n(at(start), width, held.begin());
+      std::size_t slot = start;
+      for (;;) {
+        placed[slot] = true;
+        const std::size_t from = order[slot];
+        if (from == start) {
+          std::copy_n(held.begin(), width, at(slot));
+          break;
+        }
+        std::copy_n(at(from), width, at(slot));
+        slot = from;
+      }
+    }
   };
   permuted(m_values, m_dims);
   permuted(m_tails, m_tail);
