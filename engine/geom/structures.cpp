@@ -6,6 +6,8 @@
 #include <map>
 #include <numeric>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 #include <string_view>
 
 #include "core/error.hpp"
@@ -384,6 +386,33 @@ std::vector<double> layer_axis_turns(const metric_frame& frame, const std::vecto
     turns[s] = layer_axis_turn(w->frame, structures[s].origin_lonlat.x, structures[s].origin_lonlat.y);
   }, 256);
   return turns;
+}
+
+void stow_geometries(const geos_context& geos, std::vector<structure>& structures) {
+  for (structure& s : structures) {
+    if (!s.geometry) continue;
+    s.stowed_wkb = to_wkb(geos, s.geometry.get());
+    s.geometry.reset();
+  }
+}
+
+std::vector<unsigned char> geometry_wkb(const geos_context& geos, const structure& s) {
+  return s.geometry ? to_wkb(geos, s.geometry.get()) : s.stowed_wkb;
+}
+
+const GEOSGeometry* geometry_of(const geos_context& geos, const structure& s, geometry_ptr& parsed) {
+  if (s.geometry) return s.geometry.get();
+  if (s.stowed_wkb.empty()) return nullptr;
+  parsed = from_wkb(geos, s.stowed_wkb.data(), s.stowed_wkb.size());
+  if (!parsed) throw std::runtime_error("structure " + std::to_string(s.id) + ": its stowed geometry does not parse");
+  return parsed.get();
+}
+
+geometry_ptr geometry_copy(const geos_context& geos, const structure& s) {
+  if (s.geometry) return own(geos, GEOSGeom_clone_r(geos.handle(), s.geometry.get()));
+  geometry_ptr parsed;
+  geometry_of(geos, s, parsed);
+  return parsed;
 }
 
 }  // namespace urbandict::geom

@@ -38,7 +38,8 @@ struct structure {
   std::int64_t source_fid = 0;     // lowest FID of the features it is made of
   std::vector<std::int64_t> parcel_fids;
   std::vector<std::int64_t> building_fids;
-  geometry_ptr geometry;           // MultiPolygon in the layer's CRS
+  geometry_ptr geometry;           // MultiPolygon in the layer's CRS; null once stowed
+  std::vector<unsigned char> stowed_wkb;  // the same geometry as 2D WKB, once stow_geometries() released it
   double area_m2 = 0;
   double perimeter_m = 0;
   double building_area_m2 = 0;
@@ -81,6 +82,20 @@ assembly assemble(const geos_context& geos, const metric_frame& frame, const io:
 // order. Null when PROJ cannot place a geometry on the Earth.
 std::optional<structure> structure_from(const geos_context& geos, const metric_frame& frame, geometry_ptr geometry,
                                         const std::vector<const GEOSGeometry*>& buildings);
+
+// From its signature and adjacency on, a build reads a structure's geometry only to write it
+// (its rows, its word's, its site's hull) and for its instance's centroid: each structure's
+// GEOS geometry is kept as its WKB from then on, less than half its size, and released. The
+// geometry read back is the same to the bit (WKB holds the doubles as they are).
+void stow_geometries(const geos_context& geos, std::vector<structure>& structures);
+
+// The structure's geometry as 2D WKB, stowed or not.
+std::vector<unsigned char> geometry_wkb(const geos_context& geos, const structure& s);
+// The structure's GEOS geometry: its own while it holds one, else parsed from its WKB into
+// `parsed` (owned by the caller, so valid while `parsed` is). Null when it has neither.
+const GEOSGeometry* geometry_of(const geos_context& geos, const structure& s, geometry_ptr& parsed);
+// A copy of the structure's GEOS geometry for the caller to own, made by `geos`.
+geometry_ptr geometry_copy(const geos_context& geos, const structure& s);
 
 // layer_axis_turn at each structure's origin, on every core (a PROJ context per thread).
 std::vector<double> layer_axis_turns(const metric_frame& frame, const std::vector<structure>& structures, const progress& progress);

@@ -24,7 +24,17 @@ geom::point native_centroid(const geom::geos_context& geos, const GEOSGeometry* 
   return p;
 }
 
-std::size_t geometry_bytes(const geom::geos_context& geos, const GEOSGeometry* g) { return g == nullptr ? 0 : geom::to_wkb(geos, g).size(); }
+// The structure's geometry's WKB size, stowed or not.
+std::size_t geometry_bytes(const geom::geos_context& geos, const geom::structure& s) {
+  if (!s.geometry) return s.stowed_wkb.size();
+  return geom::to_wkb(geos, s.geometry.get()).size();
+}
+
+geom::point native_centroid(const geom::geos_context& geos, const geom::structure& s) {
+  geom::geometry_ptr parsed;
+  const GEOSGeometry* g = geom::geometry_of(geos, s, parsed);
+  return g == nullptr ? geom::point{NAN, NAN} : native_centroid(geos, g);
+}
 
 }  // namespace
 
@@ -48,7 +58,8 @@ std::vector<instance_shapes> reconstruct_instances(const geom::assembly& built, 
     out.wkb = reconstruct::layer_wkb(w->geos, w->frame, placed, structures[s].origin_lonlat);
     // An instance placed beyond where the layer's CRS is defined: the data's, not a bug.
     if (out.wkb.empty()) throw error(status::input_invalid, "structure " + std::to_string(structures[s].id) + ": PROJ could not take its instance back into the layer's CRS");
-    out.bytes_before = geometry_bytes(w->geos, structures[s].geometry.get());
+    out.bytes_before = geometry_bytes(w->geos, structures[s]);
+    out.centroid = native_centroid(w->geos, structures[s]);
     for (const auto& building : structures[r].building_shapes)
       out.building_wkb.push_back(reconstruct::layer_wkb(w->geos, w->frame, reconstruct::place(building, at), structures[s].origin_lonlat));
   }, 16);
@@ -75,9 +86,9 @@ instance_rows make_instance_rows(const geom::assembly& built, const geom::geos_c
     const std::size_t s = first + k;
     const auto& inst = d.instances[s];
     const std::size_t r = d.words[inst.word].representative;
-    const geom::point centroid = native_centroid(geos, structures[s].geometry.get());
+    const geom::point centroid = shapes[k].centroid;
     auto& word_centroid = word_centroids[inst.word];
-    if (!word_centroid) word_centroid = native_centroid(geos, structures[r].geometry.get());
+    if (!word_centroid) word_centroid = native_centroid(geos, structures[r]);
     const auto& f = shapes[k].fit;
     if (!f) ++m.failed_fits;
     m.errors[k] = inst.alignment.distance;

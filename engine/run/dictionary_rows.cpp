@@ -40,7 +40,7 @@ std::vector<io::output_row> structure_rows(const geom::geos_context& geos, const
                        .set("height_m", optional_field(s.height_m))
                        .set("max_height_m", optional_field(s.max_height_m))
                        .set("scale_factor", optional_field(s.scale_factor))
-                       .take(geom::to_wkb(geos, s.geometry.get())));
+                       .take(geom::geometry_wkb(geos, s)));
   }
   return rows;
 }
@@ -63,7 +63,7 @@ std::vector<io::output_row> word_rows(const geom::assembly& built, const geom::g
                        .set("building_count", static_cast<std::int64_t>(st.building_fids.size()))
                        .set("height_m", optional_field(st.height_m))
                        .set("cluster_id", word.cluster)
-                       .take(geom::to_wkb(geos, st.geometry.get())));
+                       .take(geom::geometry_wkb(geos, st)));
   }
   return rows;
 }
@@ -75,7 +75,7 @@ std::vector<io::output_row> cluster_rows(const geom::assembly& built, const geom
   io::row_builder cluster_row("clusters");
   for (const auto& site : d.sites) {
     std::vector<GEOSGeometry*> parts;
-    for (const std::size_t s : site.structures) parts.push_back(GEOSGeom_clone_r(geos.handle(), structures[s].geometry.get()));
+    for (const std::size_t s : site.structures) parts.push_back(geom::geometry_copy(geos, structures[s]).release());
     std::string ids;
     for (const std::size_t w : site.words) ids += (ids.empty() ? "" : ",") + std::to_string(w + 1);
     rows.push_back(cluster_row.set("cluster_id", site.id)

@@ -153,7 +153,7 @@ void put_structure(byte_writer& w, const geom::structure& s, const geom::geos_co
   w.put(s.source_fid);
   w.put_all(s.parcel_fids);
   w.put_all(s.building_fids);
-  const std::vector<unsigned char> wkb = geom::to_wkb(geos, s.geometry.get());
+  const std::vector<unsigned char> wkb = geom::geometry_wkb(geos, s);
   w.put<std::uint64_t>(wkb.size());
   w.bytes.insert(w.bytes.end(), wkb.begin(), wkb.end());
   w.put(s.area_m2);

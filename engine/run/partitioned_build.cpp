@@ -478,7 +478,7 @@ private:
                               .set("building_count", static_cast<std::int64_t>(st.building_fids.size()))
                               .set("height_m", optional_field(st.height_m))
                               .set("cluster_id", w.cluster)
-                              .take(geom::to_wkb(geos, st.geometry.get())));
+                              .take(geom::geometry_wkb(geos, st)));
       bytes_after += word_rows.back().wkb.size();
     }
     constexpr std::size_t transform_bytes = 8 + 8 + 1 + 8 + 8;  // word id, rotation, mirror, dx, dy

@@ -31,6 +31,8 @@ public:
     m_layer.emplace(m_parameters, m_inputs.built, m_context.geos, *m_inputs.frame, m_inputs.images ? &*m_inputs.images : nullptr,
                     m_inputs.plan.of(m_whole, build_stage::layer));
     m_inputs.early_timing.update(m_layer->timing);
+    // Signatures and adjacency made, the structures' GEOS geometry is not read again.
+    geom::stow_geometries(m_context.geos, m_inputs.built.structures);
   }
 
   std::pair<double, double> span(std::size_t k, std::size_t n) const override { return m_inputs.plan.result_span(k, n); }

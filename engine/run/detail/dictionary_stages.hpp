@@ -73,6 +73,7 @@ struct instance_shapes {
   std::vector<unsigned char> wkb;
   std::vector<std::vector<unsigned char>> building_wkb;  // empty where PROJ could not take one back
   std::size_t bytes_before = 0;
+  geom::point centroid{NAN, NAN};  // the structure's planar centroid in the layer's coordinates
 };
 // Of the structures [first, last) (a partitioned build's merge puts its words first; a build
 // takes its structures a block at a time, so a city's instances are never all held): shapes[i]
