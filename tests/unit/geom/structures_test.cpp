@@ -38,6 +38,29 @@ TEST(Structures, BubenecBuildingsSitOnTheirParcels) {
   }
 }
 
+// Stowed, a structure's geometry is the one it was, to the bit: its WKB, its GEOS form parsed
+// back, and a copy of it; and it holds no GEOS geometry any more.
+TEST(Structures, StowedGeometryIsTheSameToTheBit) {
+  test::built_structures b;
+  test::build_structures(b, {sample_data("bubenec.gpkg"), "plots"}, {sample_data("bubenec.gpkg"), "buildings"});
+  auto& structures = b.result.structures;
+  ASSERT_FALSE(structures.empty());
+  std::vector<std::vector<unsigned char>> before;
+  for (const auto& s : structures) before.push_back(geom::to_wkb(b.geos, s.geometry.get()));
+  geom::stow_geometries(b.geos, structures);
+  for (std::size_t i = 0; i < structures.size(); ++i) {
+    const auto& s = structures[i];
+    EXPECT_EQ(s.geometry, nullptr);
+    EXPECT_EQ(geom::geometry_wkb(b.geos, s), before[i]) << "structure " << s.id;
+    geom::geometry_ptr parsed;
+    const GEOSGeometry* g = geom::geometry_of(b.geos, s, parsed);
+    ASSERT_NE(g, nullptr);
+    EXPECT_EQ(g, parsed.get());
+    EXPECT_EQ(geom::to_wkb(b.geos, g), before[i]);
+    EXPECT_EQ(geom::to_wkb(b.geos, geom::geometry_copy(b.geos, s).get()), before[i]);
+  }
+}
+
 // A building over two abutting real Bubenec plots (their union, shrunk by 1 m so it stays
 // inside them) of comparable size, written to a scratch GeoPackage. Returns the two plot FIDs.
 std::pair<std::int64_t, std::int64_t> write_spanning_building(const std::string& path) {
