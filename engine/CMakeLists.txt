@@ -124,5 +124,8 @@ target_link_libraries(urbandict_engine INTERFACE GDAL::GDAL)
 # The batched rotation search is the hot kernel: let GCC vectorise it fully (-O3) and fuse its
 # multiply-adds (ISO C++ mode turns contraction off by default). Its target_clones pick AVX-512,
 # AVX2 or plain x86-64 at load time; results are the same run to run on one machine.
-set_source_files_properties(similarity/batch.cpp similarity/align.cpp PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=fast")
+# batch.cpp also without errno for std::sqrt, so the magnitudes' square roots vectorise (sqrt is
+# correctly rounded either way: the same bits).
+set_source_files_properties(similarity/batch.cpp PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=fast;-fno-math-errno")
+set_source_files_properties(similarity/align.cpp PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=fast")
 set_source_files_properties(similarity/spectra.cpp PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=fast")  # split from align.cpp, built as it was

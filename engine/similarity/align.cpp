@@ -489,26 +489,26 @@ double spectral_lower_bound(const prepared& a, const prepared& b, const compare_
   // scalar loop with a bin test, its additions in one chain, was a sixth of the dictionary's
   // queue, which bounds every pair it offers); then the bins that count once (0 and N/2) give
   // back their second copy. A channel absent on one side is the other's magnitudes against zero.
-  const float* pa = a.parcel_magnitude.data();
-  const float* pb = b.parcel_magnitude.data();
-  const float* ba = a.building_magnitude.empty() ? nullptr : a.building_magnitude.data();
-  const float* bb = b.building_magnitude.empty() ? nullptr : b.building_magnitude.data();
-  const double parcel = squared_difference(pa, pb, bins);
-  const double building = ba && bb ? squared_difference(ba, bb, bins) : ba ? sum_of_squares(ba, bins) : bb ? sum_of_squares(bb, bins) : 0.0;
+  const std::complex<float>* pa = a.parcel_spectrum.data();
+  const std::complex<float>* pb = b.parcel_spectrum.data();
+  const std::complex<float>* ba = a.building_spectrum.empty() ? nullptr : a.building_spectrum.data();
+  const std::complex<float>* bb = b.building_spectrum.empty() ? nullptr : b.building_spectrum.data();
+  const double parcel = magnitude_squared_difference(pa, pb, bins);
+  const double building = ba && bb ? magnitude_squared_difference(ba, bb, bins) : ba ? magnitude_sum_of_squares(ba, bins) : bb ? magnitude_sum_of_squares(bb, bins) : 0.0;
   double sum = 2.0 * (o.parcel_weight * parcel + o.building_weight * building);
   auto count_once = [&](std::size_t f) {
-    const double dp = static_cast<double>(pa[f]) - pb[f];
-    const double db = static_cast<double>(a.building_magnitude_at(f)) - b.building_magnitude_at(f);
+    const double dp = magnitude(pa[f]) - magnitude(pb[f]);
+    const double db = magnitude(a.building_bin(f)) - magnitude(b.building_bin(f));
     sum -= o.parcel_weight * dp * dp + o.building_weight * db * db;
   };
   if (bins > 0) count_once(0);
   const auto nyquist = static_cast<std::size_t>(n / 2);
   if (n % 2 == 0 && nyquist > 0 && nyquist < bins) count_once(nyquist);
   sum = std::max(0.0, sum);
-  // The magnitudes are rounded to float, each by at most u |m| (u = 2^-24), so the distance
-  // between the rounded vectors exceeds the true one by at most u (|m_a| + |m_b|) in the same
-  // weighted norm (triangle inequality), and |m|^2 = n x (weighted energy) by Parseval. Taking
-  // off 4u of it (room for the double sums too) keeps the bound below the exact distance.
+  // compare() works on these same float bins; the magnitudes are taken from them in double and
+  // summed in double, so the bound is off the exact distance between magnitude spectra by
+  // rounding of order 1e-16 of |m|^2 = n x (weighted energy) (Parseval). Taking off 4u of the
+  // norms (u = 2^-24, room to spare) keeps it below the exact distance.
   const double norm_a = std::sqrt(n * (o.parcel_weight * a.parcel_energy + o.building_weight * a.building_energy));
   const double norm_b = std::sqrt(n * (o.parcel_weight * b.parcel_energy + o.building_weight * b.building_energy));
   constexpr double rounding = 4.0 / 16777216.0;

@@ -42,8 +42,6 @@ struct prepared {
   // They live in `owned`, or in a spectrum_pool when one was given to prepare().
   std::span<const std::complex<float>> parcel_spectrum;
   std::span<const std::complex<float>> building_spectrum;
-  std::span<const float> parcel_magnitude;  // |spectrum| per bin, for the rotation-invariant bound
-  std::span<const float> building_magnitude;
   double parcel_energy = 0;    // sum of squares
   double building_energy = 0;
   std::vector<float> owned;    // the floats the spans above point into, when not into a pool
@@ -54,13 +52,12 @@ struct prepared {
   prepared(const prepared& other);          // the copy's spans point into its own copy
   prepared& operator=(const prepared& other);
 
-  // A structure without buildings keeps no building spectrum or magnitudes (they would be all
-  // zeros: a third of its memory); these read its bins as the zeros they are.
+  // A structure without buildings keeps no building spectrum (it would be all zeros: half its
+  // memory); this reads its bins as the zeros they are.
   std::complex<float> building_bin(std::size_t f) const { return building_spectrum.empty() ? std::complex<float>{} : building_spectrum[f]; }
-  float building_magnitude_at(std::size_t f) const { return building_magnitude.empty() ? 0.0f : building_magnitude[f]; }
 };
 
-// One block of memory for the parcel channels (spectrum and magnitudes, 3 (N/2 + 1) floats) of
+// One block of memory for the parcel channels (the half spectrum, 2 (N/2 + 1) floats) of
 // many structures, asked of the kernel in 2 MiB pages where it allows them (madvise: the block
 // is used to its end, so large pages cost nothing). Held one vector each, the spectra took a
 // quarter more than their size (the allocator's size classes round 2 056 and 1 028 bytes up to
@@ -72,7 +69,7 @@ public:
   ~spectrum_pool();
   spectrum_pool(const spectrum_pool&) = delete;
   spectrum_pool& operator=(const spectrum_pool&) = delete;
-  std::span<float> slot(std::size_t i) const { return {m_data + i * m_stride, m_stride}; }  // 3 (N/2 + 1) floats
+  std::span<float> slot(std::size_t i) const { return {m_data + i * m_stride, m_stride}; }  // 2 (N/2 + 1) floats
 
 private:
   std::size_t m_stride = 0;
@@ -80,7 +77,7 @@ private:
   float* m_data = nullptr;
 };
 
-// The spectra of one structure. With `parcel_storage` (a pool's slot, 3 (N/2 + 1) floats), its
+// The spectra of one structure. With `parcel_storage` (a pool's slot, 2 (N/2 + 1) floats), its
 // parcel channel is written there; everything else in the prepared structure's own memory.
 prepared prepare(const signature& sig, std::span<float> parcel_storage = {});
 

@@ -220,6 +220,30 @@ double sum_of_squares(const float* a, std::size_t n) {
 }
 
 URBANDICT_KERNEL_CLONES
+double magnitude_squared_difference(const std::complex<float>* a_bins, const std::complex<float>* b_bins, std::size_t n) {
+  // As interleaved floats (real, imaginary), the layout of std::complex<float>, so the loop
+  // vectorises; the square roots too, this file being built without errno for them.
+  const float* a = reinterpret_cast<const float*>(a_bins);
+  const float* b = reinterpret_cast<const float*>(b_bins);
+  auto term = [&](std::size_t f) {
+    const double ar = a[2 * f], ai = a[2 * f + 1], br = b[2 * f], bi = b[2 * f + 1];
+    const double x = std::sqrt(ar * ar + ai * ai) - std::sqrt(br * br + bi * bi);
+    return x * x;
+  };
+  double acc[lanes] = {};
+  std::size_t i = 0;
+  for (; i + lanes <= n; i += lanes)
+    for (std::size_t j = 0; j < lanes; ++j) acc[j] += term(i + j);
+  double sum = 0;
+  for (std::size_t j = 0; j < lanes; ++j) sum += acc[j];
+  for (; i < n; ++i) sum += term(i);
+  return sum;
+}
+
+URBANDICT_KERNEL_CLONES
+double magnitude_sum_of_squares(const std::complex<float>* a_bins, std::size_t n) { return sum_of_squares(reinterpret_cast<const float*>(a_bins), 2 * n); }
+
+URBANDICT_KERNEL_CLONES
 void leaf_squared_differences(const double* query_prefix, const float* query_tail, const double* prefixes, const float* tails,
                               std::size_t count, std::size_t prefix_n, std::size_t prefix_stride, std::size_t tail_n, double* prefix_sums,
                               double* full_sums) {

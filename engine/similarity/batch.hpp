@@ -6,6 +6,8 @@
 // refinement: it returns, for every candidate, the best of the K rotations (the coarse
 // distance) and an upper bound of the exact aligned distance, which lets the callers accept
 // pairs within a threshold, or seed a k-nearest search, without refining every pair.
+#include <cmath>
+#include <complex>
 #include <cstdint>
 #include <vector>
 
@@ -48,6 +50,16 @@ void coarse_compare(const prepared& query, const spectrum_batch& batch, std::siz
 double squared_difference(const float* a, const float* b, std::size_t n);
 double squared_difference(const double* a, const double* b, std::size_t n);
 double sum_of_squares(const float* a, std::size_t n);
+// The same over the magnitudes of two half spectra of `n` bins, each magnitude taken in double
+// from its float bin (a prepared structure keeps its spectra, not their magnitudes: a kilobyte
+// a channel): the sum of (|a_f| - |b_f|)^2, and the sum of |a_f|^2.
+double magnitude_squared_difference(const std::complex<float>* a, const std::complex<float>* b, std::size_t n);
+double magnitude_sum_of_squares(const std::complex<float>* a, std::size_t n);
+// |z| in double, as the two functions above take it.
+inline double magnitude(std::complex<float> z) {
+  const double re = z.real(), im = z.imag();
+  return std::sqrt(re * re + im * im);
+}
 // The same for `count` candidates stored one after another (their prefixes, `prefix_n`
 // doubles every `prefix_stride`, and their tails, `tail_n` floats each) against one query: each candidate's
 // sum over the prefix, and over prefix and tail. One call per k-d tree leaf, in place of two

@@ -1,6 +1,6 @@
 #include "similarity/align.hpp"
 
-// The prepared side of align.hpp: each structure's spectra and magnitudes (prepare), the
+// The prepared side of align.hpp: each structure's spectra (prepare), the
 // pool that holds the parcel channels, and the KISS FFT plans (fft_plan.hpp). compare() and
 // the lower bound, which read them, are in align.cpp.
 #include <algorithm>
@@ -61,9 +61,10 @@ std::span<const T> rebound(std::span<const T> s, const std::vector<float>& from,
   return floats_as<T>(to.data(), static_cast<std::size_t>(p - from.data()), s.size());
 }
 
-// The half spectrum of the rays into out[0 .. 2 half) (interleaved real and imaginary floats,
-// the layout of std::complex<float>) and its magnitudes into out[2 half .. 3 half).
-void spectrum_and_magnitudes(const std::vector<float>& rays, float* out) {
+// The half spectrum of the rays into out[0 .. 2 half): interleaved real and imaginary floats,
+// the layout of std::complex<float>. Their magnitudes are not kept: the bounds take them from
+// the bins (batch.hpp's magnitude kernels), for a third of the memory.
+void half_spectrum(const std::vector<float>& rays, float* out) {
   const int n = static_cast<int>(rays.size());
   const std::size_t half = static_cast<std::size_t>(n / 2 + 1);
   // Safe per thread: resized and refilled by kiss_fftr on every call, no state across calls.
@@ -73,7 +74,6 @@ void spectrum_and_magnitudes(const std::vector<float>& rays, float* out) {
   for (std::size_t f = 0; f < half; ++f) {
     out[2 * f] = bins[f].r;
     out[2 * f + 1] = bins[f].i;
-    out[2 * half + f] = static_cast<float>(std::abs(cpx(bins[f].r, bins[f].i)));
   }
 }
 
@@ -81,12 +81,9 @@ void spectrum_and_magnitudes(const std::vector<float>& rays, float* out) {
 
 prepared::prepared(const prepared& other)
     : sig(other.sig), image(other.image), parcel_spectrum(other.parcel_spectrum), building_spectrum(other.building_spectrum),
-      parcel_magnitude(other.parcel_magnitude), building_magnitude(other.building_magnitude), parcel_energy(other.parcel_energy),
-      building_energy(other.building_energy), owned(other.owned) {
+      parcel_energy(other.parcel_energy), building_energy(other.building_energy), owned(other.owned) {
   parcel_spectrum = rebound(parcel_spectrum, other.owned, owned);
   building_spectrum = rebound(building_spectrum, other.owned, owned);
-  parcel_magnitude = rebound(parcel_magnitude, other.owned, owned);
-  building_magnitude = rebound(building_magnitude, other.owned, owned);
 }
 
 prepared& prepared::operator=(const prepared& other) {
@@ -94,7 +91,7 @@ prepared& prepared::operator=(const prepared& other) {
   return *this;
 }
 
-spectrum_pool::spectrum_pool(std::size_t structures, int samples) : m_stride(3 * static_cast<std::size_t>(samples / 2 + 1)) {
+spectrum_pool::spectrum_pool(std::size_t structures, int samples) : m_stride(2 * static_cast<std::size_t>(samples / 2 + 1)) {
   m_bytes = structures * m_stride * sizeof(float);
   if (m_bytes == 0) return;
   void* p = mmap(nullptr, m_bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
@@ -113,9 +110,9 @@ prepared prepare(const signature& sig, std::span<float> parcel_storage) {
   p.sig = &sig;
   const bool pooled = !parcel_storage.empty();
   const std::size_t half = sig.parcel_radius.size() / 2 + 1;
-  if (pooled && parcel_storage.size() != 3 * half)
+  if (pooled && parcel_storage.size() != 2 * half)
     throw std::invalid_argument("a spectrum pool's slot holds " + std::to_string(parcel_storage.size()) + " floats, not the " +
-                                std::to_string(3 * half) + " of " + std::to_string(sig.parcel_radius.size()) + " rays");
+                                std::to_string(2 * half) + " of " + std::to_string(sig.parcel_radius.size()) + " rays");
   // The building channel first, in this thread's scratch: it is kept only if it is not all
   // zeros, and the structure's own memory is then allocated once, at its size.
   // Safe per thread: resized and refilled on every call before it is read, no state across calls.
@@ -123,23 +120,21 @@ prepared prepare(const signature& sig, std::span<float> parcel_storage) {
   const std::size_t building_half = sig.building_radius.size() / 2 + 1;
   double building_energy = 0;
   if (!sig.building_radius.empty()) {
-    building.resize(3 * building_half);
-    spectrum_and_magnitudes(sig.building_radius, building.data());
+    building.resize(2 * building_half);
+    half_spectrum(sig.building_radius, building.data());
     building_energy = parseval_energy(floats_as<std::complex<float>>(building.data(), 0, building_half), static_cast<int>(sig.building_radius.size()));
   }
   const bool buildings = building_energy != 0;
-  p.owned.resize((pooled ? 0 : 3 * half) + (buildings ? 3 * building_half : 0));
+  p.owned.resize((pooled ? 0 : 2 * half) + (buildings ? 2 * building_half : 0));
   // Single precision: the bound allows for the rounding (spectral_lower_bound).
   float* parcel = pooled ? parcel_storage.data() : p.owned.data();
-  spectrum_and_magnitudes(sig.parcel_radius, parcel);
+  half_spectrum(sig.parcel_radius, parcel);
   p.parcel_spectrum = floats_as<std::complex<float>>(parcel, 0, half);
-  p.parcel_magnitude = floats_as<float>(parcel, 2 * half, half);
   p.parcel_energy = parseval_energy(p.parcel_spectrum, static_cast<int>(sig.parcel_radius.size()));
   if (buildings) {
-    float* kept = p.owned.data() + (pooled ? 0 : 3 * half);
+    float* kept = p.owned.data() + (pooled ? 0 : 2 * half);
     std::copy(building.begin(), building.end(), kept);
     p.building_spectrum = floats_as<std::complex<float>>(kept, 0, building_half);
-    p.building_magnitude = floats_as<float>(kept, 2 * building_half, building_half);
     p.building_energy = building_energy;
   }
   return p;

@@ -404,8 +404,8 @@ void queue_run::prefetch_offers(const std::vector<std::uint32_t>& slots) {
     const similarity::prepared& p = m_all[r];
     __builtin_prefetch(p.sig);
     __builtin_prefetch(m_measured[r].data());
-    // The first lines of the magnitudes; the hardware prefetcher follows the rest.
-    const char* m = reinterpret_cast<const char*>(p.parcel_magnitude.data());
+    // The first lines of the spectrum; the hardware prefetcher follows the rest.
+    const char* m = reinterpret_cast<const char*>(p.parcel_spectrum.data());
     for (std::size_t line = 0; line < 4; ++line) __builtin_prefetch(m + 64 * line);
   }
 }

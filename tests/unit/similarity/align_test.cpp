@@ -280,14 +280,12 @@ TEST(Align, SpectraInAPoolAreTheSameAndCopiesOwnTheirs) {
     const auto& a = owned[i];
     const auto& b = pooled[i];
     EXPECT_TRUE(same_floats(a.parcel_spectrum, b.parcel_spectrum)) << i;
-    EXPECT_TRUE(same_floats(a.parcel_magnitude, b.parcel_magnitude)) << i;
     EXPECT_TRUE(same_floats(a.building_spectrum, b.building_spectrum)) << i;
-    EXPECT_TRUE(same_floats(a.building_magnitude, b.building_magnitude)) << i;
     EXPECT_EQ(a.parcel_energy, b.parcel_energy) << i;
     EXPECT_EQ(a.building_energy, b.building_energy) << i;
     // The parcel channel in the pool's slot, nothing of it in the structure's own memory.
     EXPECT_EQ(reinterpret_cast<const float*>(b.parcel_spectrum.data()), pool.slot(i).data());
-    EXPECT_EQ(b.owned.size(), b.building_spectrum.empty() ? 0u : 3 * b.building_spectrum.size()) << i;
+    EXPECT_EQ(b.owned.size(), b.building_spectrum.empty() ? 0u : 2 * b.building_spectrum.size()) << i;
     EXPECT_EQ(a.building_spectrum.empty(), a.building_energy == 0) << i;
     with_buildings += a.building_spectrum.empty() ? 0 : 1;
   }
@@ -310,7 +308,7 @@ TEST(Align, SpectraInAPoolAreTheSameAndCopiesOwnTheirs) {
   owned[k] = similarity::prepared();
   const float* own = copy.owned.data();
   EXPECT_EQ(reinterpret_cast<const float*>(copy.parcel_spectrum.data()), own);
-  EXPECT_EQ(reinterpret_cast<const float*>(copy.building_spectrum.data()), own + 3 * copy.parcel_spectrum.size());
+  EXPECT_EQ(reinterpret_cast<const float*>(copy.building_spectrum.data()), own + 2 * copy.parcel_spectrum.size());
   EXPECT_EQ(similarity::compare(copy, owned[0], o).distance, before);
   // And a copy of a pooled one still reads the pool for its parcel channel.
   const similarity::prepared pooled_copy = pooled[k];
