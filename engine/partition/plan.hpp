@@ -27,6 +27,7 @@ public:
   // The partition owning `fid`; partition 0 for a FID the plan never saw.
   std::uint32_t owner(std::int64_t fid) const;
   std::size_t size() const { return m_owner.size(); }
+  const std::vector<std::pair<std::int64_t, std::uint32_t>>& entries() const { return m_owner; }  // by FID once sealed
 
 private:
   std::vector<std::pair<std::int64_t, std::uint32_t>> m_owner;

@@ -10,6 +10,8 @@
 
 #include <unistd.h>
 
+#include <cpl_vsi.h>
+
 #include <nlohmann/json.hpp>
 
 #include "core/error.hpp"
@@ -340,6 +342,93 @@ void write_whole(const std::string& path, Fn&& write) {
   }
 }
 
+// The plan file's own version.
+constexpr int plan_format = 1;
+
+// Plain values as their bytes, as doubles() above.
+template <typename T>
+json packed(const std::vector<T>& v) {
+  std::vector<std::uint8_t> bytes(v.size() * sizeof(T));
+  if (!v.empty()) std::memcpy(bytes.data(), v.data(), bytes.size());
+  return json::binary(std::move(bytes));
+}
+
+template <typename T>
+std::vector<T> unpacked(const json& j) {
+  const auto& bytes = j.get_binary();
+  std::vector<T> v(bytes.size() / sizeof(T));
+  if (!v.empty()) std::memcpy(v.data(), bytes.data(), v.size() * sizeof(T));
+  return v;
+}
+
+json window_json(const io::window& w) { return json::array({w.min_x, w.min_y, w.max_x, w.max_y}); }
+io::window window_of(const json& j) { return {j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>(), j.at(3).get<double>()}; }
+
+// A file's size and modification time as GDAL's virtual file system sees them (a /vsicurl/
+// file's are its server's); nothing when it cannot say.
+std::optional<std::pair<std::uint64_t, std::int64_t>> file_stat(const std::string& path) {
+  VSIStatBufL st{};
+  if (VSIStatL(path.c_str(), &st) != 0) return std::nullopt;
+  return std::make_pair(static_cast<std::uint64_t>(st.st_size), static_cast<std::int64_t>(st.st_mtime));
+}
+
+json layer_json(const io::vector_layer& l) {
+  const io::crs_description& c = l.crs;
+  json crs = {{"name", c.name}, {"authority", c.authority}, {"kind", c.kind}, {"linear_unit", c.linear_unit}, {"assumed", c.assumed}, {"wkt", c.wkt}};
+  if (c.unit_to_metre) crs["unit_to_metre"] = *c.unit_to_metre;
+  json files = json::array();
+  for (const auto& f : l.files) {
+    const auto now = file_stat(f.path);
+    files.push_back({{"path", f.path}, {"bytes", f.bytes}, {"sha256", f.sha256}, {"modified", now ? now->second : -1}});
+  }
+  return {{"role", l.role}, {"path", l.path}, {"layer", l.layer}, {"driver", l.driver}, {"geometry_type", l.geometry_type}, {"crs", crs},
+          {"files", files}, {"curved_or_3d_flattened", l.curved_or_3d_flattened}, {"shapefile_without_dbf", l.shapefile_without_dbf},
+          {"crs_note", l.crs_note}};
+}
+
+// The layer as planned; nothing when one of its files is not as it was then.
+std::optional<io::vector_layer> layer_of(const json& j) {
+  io::vector_layer l;
+  l.role = j.at("role");
+  l.path = j.at("path");
+  l.layer = j.at("layer");
+  l.driver = j.at("driver");
+  l.geometry_type = j.at("geometry_type");
+  const json& c = j.at("crs");
+  l.crs = {c.at("name"), c.at("authority"), c.at("kind"), c.at("linear_unit"), std::nullopt, c.at("assumed"), c.at("wkt")};
+  if (c.contains("unit_to_metre")) l.crs.unit_to_metre = c.at("unit_to_metre").get<double>();
+  for (const auto& f : j.at("files")) {
+    io::file_fingerprint print{f.at("path"), f.at("bytes"), f.at("sha256")};
+    const auto now = file_stat(print.path);
+    if (!now || now->first != print.bytes || now->second != f.at("modified").get<std::int64_t>()) return std::nullopt;
+    l.files.push_back(std::move(print));
+  }
+  l.curved_or_3d_flattened = j.at("curved_or_3d_flattened");
+  l.shapefile_without_dbf = j.at("shapefile_without_dbf");
+  l.crs_note = j.at("crs_note");
+  return l;
+}
+
+json owners_json(const partition::owners& o) {
+  std::vector<std::int64_t> fids;
+  std::vector<std::uint32_t> partitions;
+  fids.reserve(o.size());
+  partitions.reserve(o.size());
+  for (const auto& [fid, p] : o.entries()) {
+    fids.push_back(fid);
+    partitions.push_back(p);
+  }
+  return {{"fids", packed(fids)}, {"partitions", packed(partitions)}};
+}
+
+void owners_of(const json& j, partition::owners& o) {
+  const auto fids = unpacked<std::int64_t>(j.at("fids"));
+  const auto partitions = unpacked<std::uint32_t>(j.at("partitions"));
+  if (fids.size() != partitions.size()) throw std::runtime_error("its owners do not pair up");
+  for (std::size_t i = 0; i < fids.size(); ++i) o.add(fids[i], partitions[i]);
+  o.seal();
+}
+
 }  // namespace
 
 geom::assembly read_partition(const context& c, const geom::geos_context& geos, const partition::plan& plan, const geom::metric_frame& frame,
@@ -425,6 +514,64 @@ std::string partition_key(const context& c, const partition::plan& plan) {
     if (layer != nullptr)
       for (const auto& f : layer->files) files.push_back(f.sha256);
   return json({{"parameters", parameters}, {"inputs", files}}).dump();
+}
+
+std::string plan_file(const std::string& work_dir) { return work_dir + "/plan.cbor"; }
+
+std::string plan_key(const context& c) {
+  json parameters = c.request().parameters;
+  for (const char* where : {"output", "report_html", "overwrite", "partition_step", "partition_index", "work_dir"}) parameters.erase(where);
+  return parameters.dump();
+}
+
+void save_plan(const partition::plan& plan, const geom::point& centre, const std::string& key, const std::string& path) {
+  json reads = json::array();
+  for (const auto& w : plan.reads) reads.push_back(window_json(w));
+  json j = {{"format", plan_format}, {"urbandict", version_string()}, {"key", key}, {"reads", reads},
+            {"frame_features", packed(std::vector<std::uint64_t>(plan.frame_features.begin(), plan.frame_features.end()))},
+            {"frame_unplaced", packed(plan.frame_unplaced)}, {"buildings_unplaced", packed(plan.buildings_unplaced)},
+            {"frame_owner", owners_json(plan.frame_owner)}, {"building_owner", owners_json(plan.building_owner)},
+            {"frame_role", plan.frame_role}, {"margin", plan.margin}, {"parcel_features", plan.parcel_features},
+            {"building_features", plan.building_features}, {"centre", json::array({centre.x, centre.y})}};
+  if (plan.parcels) j["parcels"] = layer_json(*plan.parcels);
+  if (plan.buildings) j["buildings"] = layer_json(*plan.buildings);
+  write_whole(path, [&](std::ofstream& out) { write_block(out, json::to_cbor(j)); });
+}
+
+std::optional<planned> load_plan(const std::string& path, const std::string& key) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  // Anything not as this build would plan it is planned again: a plan is never worth a wrong
+  // partition, and planning again costs only time.
+  try {
+    std::vector<std::uint8_t> data;
+    if (!read_block(in, data)) return std::nullopt;
+    const json j = json::from_cbor(data);
+    if (j.at("format") != plan_format || j.at("urbandict") != version_string() || j.at("key") != key) return std::nullopt;
+    planned out;
+    partition::plan& plan = out.plan;
+    for (const char* role : {"parcels", "buildings"}) {
+      if (!j.contains(role)) continue;
+      auto layer = layer_of(j.at(role));
+      if (!layer) return std::nullopt;
+      (std::string(role) == "parcels" ? plan.parcels : plan.buildings) = std::move(*layer);
+    }
+    for (const auto& w : j.at("reads")) plan.reads.push_back(window_of(w));
+    for (const auto n : unpacked<std::uint64_t>(j.at("frame_features"))) plan.frame_features.push_back(static_cast<std::size_t>(n));
+    if (plan.frame_features.size() != plan.reads.size()) return std::nullopt;
+    plan.frame_unplaced = unpacked<std::int64_t>(j.at("frame_unplaced"));
+    plan.buildings_unplaced = unpacked<std::int64_t>(j.at("buildings_unplaced"));
+    owners_of(j.at("frame_owner"), plan.frame_owner);
+    owners_of(j.at("building_owner"), plan.building_owner);
+    plan.frame_role = j.at("frame_role");
+    plan.margin = j.at("margin");
+    plan.parcel_features = j.at("parcel_features");
+    plan.building_features = j.at("building_features");
+    out.centre = {j.at("centre").at(0).get<double>(), j.at("centre").at(1).get<double>()};
+    return out;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
 }
 
 std::string partition_file(const std::string& work_dir, std::uint32_t p) { return work_dir + "/partition-" + std::to_string(p + 1) + ".cbor"; }

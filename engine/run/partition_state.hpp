@@ -7,6 +7,7 @@
 // one write the same bytes.
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -62,6 +63,24 @@ partition_state build_partition(const algorithms::build_params& parameters, cons
 // What a partition's files are built from, as text: the build's parameters that shape them
 // (all but where the outputs go and which step runs) and every input file's SHA-256.
 std::string partition_key(const context& c, const partition::plan& plan);
+
+// The plan of a distributed build, written by its plan step into the work directory and read
+// by its partition and merge steps in place of planning again: each would otherwise read every
+// centroid of the layers and hash every input file, which at a nation's thousand tasks would
+// take longer than their builds. `centre` is the sites' plane's.
+struct planned {
+  partition::plan plan;
+  geom::point centre;
+};
+std::string plan_file(const std::string& work_dir);
+// What a plan is made from, as text: the build's parameters but for where the outputs go, which
+// step runs and which partition.
+std::string plan_key(const context& c);
+void save_plan(const partition::plan& plan, const geom::point& centre, const std::string& key, const std::string& path);
+// The plan in `path` if it was made for `key` of the inputs as they are now (each input file's
+// size and modification time as when it was planned); nothing when there is no such file, or it
+// is another build's, another version's or its inputs have changed since.
+std::optional<planned> load_plan(const std::string& path, const std::string& key);
 
 // The files of partition p in a work directory: its state, and its structures.
 std::string partition_file(const std::string& work_dir, std::uint32_t p);

@@ -628,21 +628,30 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
   if (parameters.image_weight > 0 && !c.request().inputs.raster.empty())
     throw error(status::bad_request, "parameters.partition_size: a build in partitions has no image term (image_weight 0, or no partition_size)");
   stage_clock clock;
-  partition::plan plan = partition::make_plan(c.request().inputs, size, progress.sub(0.0, 0.05));
+  using step = algorithms::choice::partition_step;
+  // A distributed build's plan step writes its plan into the work directory; its partition and
+  // merge steps read it there rather than plan again, when it is this build's, of the inputs as
+  // they are.
+  const bool a_worker = parameters.work_dir && (parameters.partition_step == step::partition || parameters.partition_step == step::merge);
+  std::optional<planned> given = a_worker ? load_plan(plan_file(*parameters.work_dir), plan_key(c)) : std::nullopt;
+  if (a_worker && !given) log::emit(log::level::notice, "no plan of this build in '" + plan_file(*parameters.work_dir) + "': planning the partitions");
+  partition::plan plan = given ? std::move(given->plan) : partition::make_plan(c.request().inputs, size, progress.sub(0.0, 0.05));
   if (plan.parcel_features + plan.building_features == 0) throw error(status::input_invalid, "the " + plan.frame_role + " layer has no features");
   const io::vector_layer& frame_layer = plan.parcels ? *plan.parcels : *plan.buildings;
   const geom::metric_frame frame(c.proj, frame_layer.crs.wkt, frame_layer.role + " layer '" + frame_layer.layer + "' of '" + frame_layer.path + "'");
-  const geom::point centre = detail::plane_centre(frame, plan.centroids);
+  const geom::point centre = given ? given->centre : detail::plane_centre(frame, plan.centroids);
   std::vector<std::pair<double, double>>().swap(plan.centroids);
   log::emit(log::level::notice, "building in " + std::to_string(plan.partitions()) + " partitions of at most " + std::to_string(size) + " " + plan.frame_role);
+  if (parameters.partition_step == step::plan && parameters.work_dir) save_plan(plan, centre, plan_key(c), plan_file(*parameters.work_dir));
 
-  using step = algorithms::choice::partition_step;
   json report;
   report["urbandict_version"] = version_string();
   report["algorithm"] = c.asked().algorithm;
   report["parameters"] = c.asked().parameters;
   report["versions"] = versions_json();
   report["partitions"] = {{"count", plan.partitions()}, {"size", plan.frame_features}};
+  if (parameters.work_dir && parameters.partition_step != step::all)
+    report["partitions"]["plan"] = {{"file", plan_file(*parameters.work_dir)}, {"read", given.has_value()}};
   report["inputs"] = detail::partition_inputs_json(c.request().inputs, plan, geom::assembly{}, {});
   report["structures"] = {{"count", 0}};  // a plan makes none; a partition step says its own
   report["rejected"] = {{"count", 0}, {"by_reason", json::object()}};

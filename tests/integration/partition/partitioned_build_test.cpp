@@ -6,6 +6,7 @@
 // the whole build's, the inputs' rejections counted once, and bit-identical reruns.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -181,14 +182,34 @@ TEST_F(partitioned_city, StepByStepIsTheSameAndAMergeRefusesAnotherBuildsPartiti
   json base = {{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"partition_size", 400}, {"work_dir", work}, {"output", dir + "/steps.gpkg"}};
   json plan = base;
   plan["partition_step"] = "plan";
-  const int count = run_request("build", plan)["partitions"]["count"];
+  const json planned = run_request("build", plan);
+  const int count = planned["partitions"]["count"];
   EXPECT_EQ(count, parts["partitions"]["count"].get<int>());
+  // The plan step leaves its plan in the work directory, and every partition step reads it.
+  EXPECT_TRUE(std::filesystem::exists(work + "/plan.cbor"));
+  EXPECT_EQ(planned["partitions"]["plan"]["read"], false);
   for (int p = count - 1; p >= 0; --p) {  // in any order
     json one = base;
     one["partition_step"] = "partition";
     one["partition_index"] = p;
-    EXPECT_EQ(run_request("build", one)["partition"]["index"], p);
+    const json built = run_request("build", one);
+    EXPECT_EQ(built["partition"]["index"], p);
+    EXPECT_EQ(built["partitions"]["plan"]["read"], true) << p;
+    EXPECT_EQ(built["partitions"]["size"], planned["partitions"]["size"]);
   }
+  // Another build's steps do not take this plan: partitions of another size are planned anew.
+  json smaller = base;
+  smaller["partition_step"] = "plan";
+  smaller["partition_size"] = 250;
+  json smaller_partition = smaller;
+  smaller_partition["partition_step"] = "partition";
+  smaller_partition["partition_index"] = 0;
+  smaller_partition["work_dir"] = dir + "/work-smaller";
+  std::filesystem::create_directories(dir + "/work-smaller");
+  std::filesystem::copy_file(work + "/plan.cbor", dir + "/work-smaller/plan.cbor");
+  const json replanned = run_request("build", smaller_partition);
+  EXPECT_EQ(replanned["partitions"]["plan"]["read"], false);
+  EXPECT_GT(replanned["partitions"]["count"].get<int>(), count);
   json other = base;
   other["partition_step"] = "merge";
   other["eps"] = 2.0;
@@ -205,6 +226,36 @@ TEST_F(partitioned_city, StepByStepIsTheSameAndAMergeRefusesAnotherBuildsPartiti
   run_request("build", merge);
   for (const char* layer : {"structures", "instances", "dictionary", "class_tree", "steps", "clusters"})
     EXPECT_EQ(test::read_layer_rows(dir + "/steps.gpkg", layer).size(), test::read_layer_rows(dir + "/parts.gpkg", layer).size()) << layer;
+  // Field by field and geometry by geometry, the dictionary and the instances are the one run's.
+  for (const char* layer : {"dictionary", "instances"}) {
+    const auto steps = test::read_layer_rows(dir + "/steps.gpkg", layer), one_run = test::read_layer_rows(dir + "/parts.gpkg", layer);
+    ASSERT_EQ(steps.size(), one_run.size()) << layer;
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      EXPECT_EQ(steps[i].number, one_run[i].number) << layer << " " << i;
+      EXPECT_EQ(steps[i].text, one_run[i].text) << layer << " " << i;
+      EXPECT_TRUE(steps[i].geometry->Equals(one_run[i].geometry.get())) << layer << " " << i;
+    }
+  }
+}
+
+// A plan whose input has changed since (its size or modification time) is planned anew, not
+// taken: its owners by FID would be another layer's.
+TEST_F(partitioned_city, APlanOfAnInputThatChangedIsNotTaken) {
+  const std::string work = dir + "/work-changed";
+  std::filesystem::create_directories(work);
+  const std::string copy = dir + "/city-copy.gpkg";
+  std::filesystem::copy_file(city, copy, std::filesystem::copy_options::overwrite_existing);
+  json base = {{"parcels", copy}, {"parcels_layer", "plots"}, {"eps", eps}, {"partition_size", 400}, {"work_dir", work}, {"output", dir + "/changed.gpkg"}};
+  json plan = base;
+  plan["partition_step"] = "plan";
+  run_request("build", plan);
+  json one = base;
+  one["partition_step"] = "partition";
+  one["partition_index"] = 0;
+  EXPECT_EQ(run_request("build", one)["partitions"]["plan"]["read"], true);
+  const auto before = std::filesystem::last_write_time(copy);
+  std::filesystem::last_write_time(copy, before + std::chrono::seconds(5));
+  EXPECT_EQ(run_request("build", one)["partitions"]["plan"]["read"], false);
 }
 
 // Bad features are rejected once, by the partition that owns them, as the whole build rejects them.
