@@ -37,7 +37,9 @@ std::vector<site> layer_sites(const geom::metric_frame& frame, const std::vector
 
 double native_per_metre(const geom::geos_context& geos, const geom::structure& s) {
   double native_area = 0;
-  if (GEOSArea_r(geos.handle(), s.geometry.get(), &native_area) == 1 && native_area > 0 && s.area_m2 > 0) return std::sqrt(native_area / s.area_m2);
+  geom::geometry_ptr parsed;
+  const GEOSGeometry* g = geom::geometry_of(geos, s, parsed);
+  if (g != nullptr && GEOSArea_r(geos.handle(), g, &native_area) == 1 && native_area > 0 && s.area_m2 > 0) return std::sqrt(native_area / s.area_m2);
   return 1.0;
 }
 
@@ -54,6 +56,8 @@ std::vector<adjacency_edge> adjacency(const geom::geos_context& geos, const std:
   envelopes.reserve(n);
   std::vector<std::size_t> ids(n);
   for (std::size_t i = 0; i < n; ++i) {
+    // Adjacency is made before the geometry is stowed (geom::stow_geometries), on GEOS's own.
+    if (!structures[i].geometry) throw std::logic_error("adjacency: structure " + std::to_string(structures[i].id) + " holds no GEOS geometry");
     ids[i] = i;
     envelopes.push_back(geom::own(geos, GEOSEnvelope_r(h, structures[i].geometry.get())));
     GEOSSTRtree_insert_r(h, tree, envelopes.back().get(), &ids[i]);

@@ -171,15 +171,15 @@ void put_structure(byte_writer& w, const geom::structure& s, const geom::geos_co
   for (const auto& b : s.building_shapes) w.put(b);
 }
 
-geom::structure get_structure(byte_reader& r, const geom::geos_context& geos) {
+geom::structure get_structure(byte_reader& r) {
   geom::structure s;
   s.source = r.text();
   s.source_fid = r.get<std::int64_t>();
   s.parcel_fids = r.ids();
   s.building_fids = r.ids();
-  const std::vector<unsigned char> wkb = r.blob();
-  s.geometry = geom::from_wkb(geos, wkb.data(), wkb.size());
-  if (!s.geometry) throw std::runtime_error("a structure's geometry does not parse");
+  // Kept as read, stowed (geom::stow_geometries): the merge parses a structure's geometry only
+  // where it needs it (a border's envelope, a site's hull, an instance's centroid).
+  s.stowed_wkb = r.blob();
   s.area_m2 = r.get<double>();
   s.perimeter_m = r.get<double>();
   s.building_area_m2 = r.get<double>();
@@ -240,7 +240,7 @@ json state_json(const partition_state& s, const geom::geos_context& geos) {
           {"tally", {doubles(s.tally.areas), s.tally.joined, s.tally.with_buildings}}};
 }
 
-partition_state state_of(const json& j, const geom::geos_context& geos, bool candidates) {
+partition_state state_of(const json& j, bool candidates) {
   partition_state s;
   s.key = j.at("key").get<std::string>();
   s.partition = j.at("partition");
@@ -266,7 +266,7 @@ partition_state state_of(const json& j, const geom::geos_context& geos, bool can
   s.clusters = j.at("clusters");
   s.word_sites = j.at("word_sites");
   if (candidates)
-    for (byte_reader r(j.at("candidates").get_binary()); !r.done();) s.candidates.push_back(get_structure(r, geos));
+    for (byte_reader r(j.at("candidates").get_binary()); !r.done();) s.candidates.push_back(get_structure(r));
   s.candidate_index = j.at("candidate_index").get<std::vector<std::size_t>>();
   const std::vector<double> site_numbers = doubles_of(j.at("sites")), gaps = doubles_of(j.at("gaps"));
   const auto ends = j.at("adjacency").get<std::vector<std::uint32_t>>();
@@ -475,6 +475,7 @@ partition_state build_partition(const algorithms::build_params& parameters, cons
   state.extent = detail::extent_of(geos, built.structures);
   if (state.count > 0) {
     const dictionary_layer layer(parameters, built, geos, frame, nullptr, progress.sub(0.3, 0.4), {&centre, false});
+    geom::stow_geometries(geos, built.structures);
     dictionary::options o = detail::dictionary_options(parameters, nullptr);
     detail::shape_checks checks(built, geos, layer, o.threads);
     checks.attach(o, parameters.min_iou);
@@ -594,20 +595,20 @@ void save_structures(const std::vector<geom::structure>& structures, const geom:
   });
 }
 
-std::vector<geom::structure> load_structures(const std::string& path, const geom::geos_context& geos) {
+std::vector<geom::structure> load_structures(const std::string& path) {
   std::ifstream in = open_file(path);
   std::vector<geom::structure> out;
   try {
     std::vector<std::uint8_t> data;
     while (read_block(in, data))
-      for (byte_reader r(data); !r.done();) out.push_back(get_structure(r, geos));
+      for (byte_reader r(data); !r.done();) out.push_back(get_structure(r));
   } catch (const std::exception& e) {
     throw error(status::input_invalid, "the partition's file '" + path + "' is not one this build can read: " + e.what());
   }
   return out;
 }
 
-partition_state load_partition(const std::string& path, const geom::geos_context& geos, bool candidates) {
+partition_state load_partition(const std::string& path, bool candidates) {
   std::ifstream in = open_file(path);
   try {
     std::vector<std::uint8_t> data;
@@ -615,7 +616,7 @@ partition_state load_partition(const std::string& path, const geom::geos_context
     const json j = json::from_cbor(data);
     if (j.at("format") != state_format || j.at("urbandict") != version_string())
       throw std::runtime_error("it was written by urbandict " + j.at("urbandict").dump() + ", not by this one (" + version_string() + ")");
-    return state_of(j, geos, candidates);
+    return state_of(j, candidates);
   } catch (const error&) {
     throw;
   } catch (const std::exception& e) {

@@ -88,9 +88,10 @@ std::string structures_file(const std::string& work_dir, std::uint32_t p);
 
 // A partition's structures, exactly as assembled (their geometry, local shapes and measures),
 // written in blocks so that no block's encoding holds more than a few thousand at once; whole
-// or not at all. load_structures reads them back in the same order.
+// or not at all. load_structures reads them back in the same order, their geometry stowed
+// (geom::stow_geometries): as WKB, parsed where it is needed.
 void save_structures(const std::vector<geom::structure>& structures, const geom::geos_context& geos, const std::string& path);
-std::vector<geom::structure> load_structures(const std::string& path, const geom::geos_context& geos);
+std::vector<geom::structure> load_structures(const std::string& path);
 
 // Writes the state to `path` whole or not at all (a temporary file renamed over it: a task
 // that is run again replaces it). Throws urbandict::error(status::output).
@@ -99,6 +100,6 @@ void save_partition(const partition_state& state, const geom::geos_context& geos
 // Reads what save_partition wrote; without `candidates`, all but the candidates' structures
 // (candidate_index still says which they are). Throws urbandict::error(status::input_invalid)
 // naming the file when it is missing, truncated or not of this version.
-partition_state load_partition(const std::string& path, const geom::geos_context& geos, bool candidates = true);
+partition_state load_partition(const std::string& path, bool candidates = true);
 
 }  // namespace urbandict::run

@@ -78,7 +78,7 @@ public:
     if (!m_merge_only) build_partitions(progress.sub(0.0, 0.6));
     for (std::uint32_t p = 0; p < k; ++p) {
       const std::string file = partition_file(m_work_dir, p);
-      partition_state state = load_partition(file, m_context.geos);
+      partition_state state = load_partition(file);
       // A work directory another build used (other inputs or parameters) must not be merged.
       if (state.key != m_key || state.partition != p)
         throw error(status::input_invalid, "the partition's file '" + file + "' was built from other inputs or parameters than this merge's "
@@ -167,7 +167,7 @@ private:
   // Partition p's structures as its build assembled them, from its file: ids the city's.
   geom::assembly read(std::uint32_t p, const progress& progress) {
     geom::assembly a;
-    a.structures = load_structures(structures_file(m_work_dir, p), m_context.geos);
+    a.structures = load_structures(structures_file(m_work_dir, p));
     progress.report(1.0, "read partition " + std::to_string(p + 1));
     const detail::partition_record& r = m_partitions[p];
     if (a.structures.size() != r.count)
@@ -512,7 +512,7 @@ private:
     add_layer("acquisition_sites", output.write_layer("acquisition_sites", detail::acquisition_rows(d, m_structures, cluster_rows)));
     // The partitions' class trees and steps, from their files again.
     const auto history = [&](std::size_t p) {
-      partition_state state = load_partition(partition_file(m_work_dir, static_cast<std::uint32_t>(p)), geos, false);
+      partition_state state = load_partition(partition_file(m_work_dir, static_cast<std::uint32_t>(p)), false);
       return detail::partition_history{std::move(state.tree), std::move(state.steps)};
     };
     const auto [tree_rows, step_rows] = detail::write_city_history(output, m_partitions, m_structures, merge_step(), history);

@@ -29,13 +29,15 @@ std::optional<box> envelope_of(GEOSContextHandle_t h, const GEOSGeometry* g) {
 io::window extent_of(const geom::geos_context& geos, const std::vector<geom::structure>& structures) {
   const double inf = std::numeric_limits<double>::infinity();
   io::window out{inf, inf, -inf, -inf};
-  for (const auto& s : structures)
-    if (const auto b = envelope_of(geos.handle(), s.geometry.get())) {
+  for (const auto& s : structures) {
+    geom::geometry_ptr parsed;
+    if (const auto b = envelope_of(geos.handle(), geom::geometry_of(geos, s, parsed))) {
       out.min_x = std::min(out.min_x, b->min_x);
       out.min_y = std::min(out.min_y, b->min_y);
       out.max_x = std::max(out.max_x, b->max_x);
       out.max_y = std::max(out.max_y, b->max_y);
     }
+  }
   return out;
 }
 
@@ -59,7 +61,8 @@ void city_clusters::keep_border(std::uint32_t p, const std::vector<geom::structu
   const GEOSContextHandle_t h = geos.handle();
   for (std::size_t i = first; i < structures.size(); ++i) {
     const geom::structure& s = structures[i];
-    const auto b = envelope_of(h, s.geometry.get());
+    geom::geometry_ptr parsed;
+    const auto b = envelope_of(h, geom::geometry_of(geos, s, parsed));
     if (!b) continue;
     // Twice the gap in this structure's units: dictionary::adjacency looks 1.5 times as far,
     // for a neighbour whose scale differs a little.
@@ -74,7 +77,7 @@ void city_clusters::keep_border(std::uint32_t p, const std::vector<geom::structu
     geom::structure kept;
     kept.id = s.id;
     kept.area_m2 = s.area_m2;
-    kept.geometry = geom::own(geos, GEOSGeom_clone_r(h, s.geometry.get()));
+    kept.geometry = parsed ? std::move(parsed) : geom::geometry_copy(geos, s);
     m_border.push_back(std::move(kept));
     m_border_partition.push_back(p);
   }
@@ -99,11 +102,10 @@ void city_clusters::grow(const geom::geos_context& geos) {
 }
 
 void city_clusters::add_hulls(const std::vector<geom::structure>& structures, std::size_t first, const geom::geos_context& geos) {
-  const GEOSContextHandle_t h = geos.handle();
   std::map<std::int64_t, std::vector<GEOSGeometry*>> parts;
   for (std::size_t i = first; i < structures.size(); ++i) {
     const std::int64_t c = cluster_of(structures[i].id);
-    if (m_hulls[static_cast<std::size_t>(c - 1)].wanted) parts[c].push_back(GEOSGeom_clone_r(h, structures[i].geometry.get()));
+    if (m_hulls[static_cast<std::size_t>(c - 1)].wanted) parts[c].push_back(geom::geometry_copy(geos, structures[i]).release());
   }
   for (auto& [c, geometries] : parts) {
     std::vector<unsigned char> hull = geom::convex_hull_wkb(geos, std::move(geometries));
