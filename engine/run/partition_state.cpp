@@ -332,13 +332,13 @@ void write_whole(const std::string& path, Fn&& write) {
     if (!out) {
       const int why = errno;
       std::remove(temporary.c_str());
-      throw error(status::output, "cannot write the partition's file '" + temporary + "': " + std::strerror(why));
+      throw error(status::output, "cannot write the work file '" + temporary + "': " + std::strerror(why));
     }
   }
   if (std::rename(temporary.c_str(), path.c_str()) != 0) {
     const int why = errno;
     std::remove(temporary.c_str());
-    throw error(status::output, "cannot put the partition's file in place as '" + path + "': " + std::strerror(why));
+    throw error(status::output, "cannot put the work file in place as '" + path + "': " + std::strerror(why));
   }
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <optional>
@@ -629,6 +630,11 @@ std::string partitioned_build(const algorithms::build_params& parameters, contex
     throw error(status::bad_request, "parameters.partition_size: a build in partitions has no image term (image_weight 0, or no partition_size)");
   stage_clock clock;
   using step = algorithms::choice::partition_step;
+  // Before any reading: a work directory that is not there would fail only at the first file
+  // written, after the plan or the partition's build.
+  if (parameters.work_dir && !std::filesystem::is_directory(*parameters.work_dir))
+    throw error(status::bad_request, "parameters.work_dir: '" + *parameters.work_dir +
+                                         "' is not a folder (make it first, where every worker of the build can reach it)");
   // A distributed build's plan step writes its plan into the work directory; its partition and
   // merge steps read it there rather than plan again, when it is this build's, of the inputs as
   // they are.

@@ -238,6 +238,20 @@ TEST_F(partitioned_city, StepByStepIsTheSameAndAMergeRefusesAnotherBuildsPartiti
   }
 }
 
+// A work directory that is not there is said before anything is read, not at the first file.
+TEST_F(partitioned_city, AMissingWorkDirectoryIsSaidFirst) {
+  json plan = {{"parcels", city}, {"parcels_layer", "plots"}, {"eps", eps}, {"partition_size", 400}, {"work_dir", dir + "/no-such-folder"},
+               {"partition_step", "plan"}, {"output", dir + "/never.gpkg"}};
+  try {
+    run_request("build", plan);
+    ADD_FAILURE() << "a plan into a missing work directory ran";
+  } catch (const error& e) {
+    EXPECT_EQ(e.code(), status::bad_request);
+    EXPECT_NE(std::string(e.what()).find("no-such-folder' is not a folder"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + "/no-such-folder"));
+}
+
 // A plan whose input has changed since (its size or modification time) is planned anew, not
 // taken: its owners by FID would be another layer's.
 TEST_F(partitioned_city, APlanOfAnInputThatChangedIsNotTaken) {
