@@ -28,18 +28,28 @@ using nlohmann::json;
 // The file's own version: a merge refuses a file another version wrote.
 constexpr int state_format = 2;
 
-// Doubles as their bytes (the file is read on the machines of one build: same byte order).
-json doubles(const std::vector<double>& v) {
-  std::vector<std::uint8_t> bytes(v.size() * sizeof(double));
+// Plain values as their bytes (the file is read on the machines of one build: same byte order).
+template <typename T>
+json packed(const std::vector<T>& v) {
+  std::vector<std::uint8_t> bytes(v.size() * sizeof(T));
   if (!v.empty()) std::memcpy(bytes.data(), v.data(), bytes.size());
   return json::binary(std::move(bytes));
 }
 
-std::vector<double> doubles_of(const json& j) {
+template <typename T>
+std::vector<T> unpacked(const json& j) {
   const auto& bytes = j.get_binary();
-  std::vector<double> v(bytes.size() / sizeof(double));
-  if (!v.empty()) std::memcpy(v.data(), bytes.data(), v.size() * sizeof(double));
+  std::vector<T> v(bytes.size() / sizeof(T));
+  if (!v.empty()) std::memcpy(v.data(), bytes.data(), v.size() * sizeof(T));
   return v;
+}
+
+// The build's parameters that shape its plan and partitions: all but where the outputs go and
+// which step runs.
+json shaping_parameters(const context& c) {
+  json parameters = c.request().parameters;
+  for (const char* where : {"output", "report_html", "overwrite", "partition_step", "partition_index", "work_dir"}) parameters.erase(where);
+  return parameters;
 }
 
 // A work file's blocks: each its length (8 bytes, little-endian) and that many bytes: CBOR for a
@@ -235,9 +245,9 @@ json state_json(const partition_state& s, const geom::geos_context& geos) {
   return {{"format", state_format}, {"urbandict", version_string()}, {"key", s.key}, {"partition", s.partition}, {"count", s.count},
           {"source_fids", s.source_fids}, {"own", own}, {"tree", tree}, {"steps", steps}, {"words", s.words}, {"clusters", s.clusters},
           {"word_sites", s.word_sites}, {"candidates", json::binary(std::move(encoded.bytes))}, {"candidate_index", s.candidate_index},
-          {"sites", doubles(site_numbers)}, {"adjacency", ends}, {"gaps", doubles(gaps)},
-          {"extent", doubles({s.extent.min_x, s.extent.min_y, s.extent.max_x, s.extent.max_y})}, {"rejected", rejected}, {"counts", counts_json(s.counts)},
-          {"tally", {doubles(s.tally.areas), s.tally.joined, s.tally.with_buildings}}};
+          {"sites", packed<double>(site_numbers)}, {"adjacency", ends}, {"gaps", packed<double>(gaps)},
+          {"extent", packed<double>({s.extent.min_x, s.extent.min_y, s.extent.max_x, s.extent.max_y})}, {"rejected", rejected}, {"counts", counts_json(s.counts)},
+          {"tally", {packed<double>(s.tally.areas), s.tally.joined, s.tally.with_buildings}}};
 }
 
 partition_state state_of(const json& j, bool candidates) {
@@ -268,9 +278,9 @@ partition_state state_of(const json& j, bool candidates) {
   if (candidates)
     for (byte_reader r(j.at("candidates").get_binary()); !r.done();) s.candidates.push_back(get_structure(r));
   s.candidate_index = j.at("candidate_index").get<std::vector<std::size_t>>();
-  const std::vector<double> site_numbers = doubles_of(j.at("sites")), gaps = doubles_of(j.at("gaps"));
+  const std::vector<double> site_numbers = unpacked<double>(j.at("sites")), gaps = unpacked<double>(j.at("gaps"));
   const auto ends = j.at("adjacency").get<std::vector<std::uint32_t>>();
-  const std::vector<double> extent = doubles_of(j.at("extent"));
+  const std::vector<double> extent = unpacked<double>(j.at("extent"));
   if (extent.size() != 4) throw std::runtime_error("its extent is not 4 numbers");
   s.extent = {extent[0], extent[1], extent[2], extent[3]};
   if (site_numbers.size() != 3 * s.count || ends.size() != 2 * gaps.size()) throw std::runtime_error("its sites or adjacency do not agree in size");
@@ -282,7 +292,7 @@ partition_state state_of(const json& j, bool candidates) {
   for (const auto& r : j.at("rejected"))
     s.rejected.push_back({r.at(0).get<std::string>(), r.at(1).get<std::int64_t>(), r.at(2).get<std::string>(), r.at(3).get<std::string>(), bytes_of(r.at(4))});
   s.counts = counts_of(j.at("counts"));
-  s.tally.areas = doubles_of(j.at("tally").at(0));
+  s.tally.areas = unpacked<double>(j.at("tally").at(0));
   s.tally.joined = j.at("tally").at(1);
   s.tally.with_buildings = j.at("tally").at(2);
   if (s.own.size() != s.count || s.source_fids.size() != s.count || (candidates && s.candidate_index.size() != s.candidates.size()))
@@ -344,22 +354,6 @@ void write_whole(const std::string& path, Fn&& write) {
 
 // The plan file's own version.
 constexpr int plan_format = 1;
-
-// Plain values as their bytes, as doubles() above.
-template <typename T>
-json packed(const std::vector<T>& v) {
-  std::vector<std::uint8_t> bytes(v.size() * sizeof(T));
-  if (!v.empty()) std::memcpy(bytes.data(), v.data(), bytes.size());
-  return json::binary(std::move(bytes));
-}
-
-template <typename T>
-std::vector<T> unpacked(const json& j) {
-  const auto& bytes = j.get_binary();
-  std::vector<T> v(bytes.size() / sizeof(T));
-  if (!v.empty()) std::memcpy(v.data(), bytes.data(), v.size() * sizeof(T));
-  return v;
-}
 
 json window_json(const io::window& w) { return json::array({w.min_x, w.min_y, w.max_x, w.max_y}); }
 io::window window_of(const json& j) { return {j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>(), j.at(3).get<double>()}; }
@@ -508,22 +502,16 @@ partition_state build_partition(const algorithms::build_params& parameters, cons
 }
 
 std::string partition_key(const context& c, const partition::plan& plan) {
-  json parameters = c.request().parameters;
-  for (const char* where : {"output", "report_html", "overwrite", "partition_step", "partition_index", "work_dir"}) parameters.erase(where);
   json files = json::array();
   for (const auto* layer : {plan.parcels ? &*plan.parcels : nullptr, plan.buildings ? &*plan.buildings : nullptr})
     if (layer != nullptr)
       for (const auto& f : layer->files) files.push_back(f.sha256);
-  return json({{"parameters", parameters}, {"inputs", files}}).dump();
+  return json({{"parameters", shaping_parameters(c)}, {"inputs", files}}).dump();
 }
 
 std::string plan_file(const std::string& work_dir) { return work_dir + "/plan.cbor"; }
 
-std::string plan_key(const context& c) {
-  json parameters = c.request().parameters;
-  for (const char* where : {"output", "report_html", "overwrite", "partition_step", "partition_index", "work_dir"}) parameters.erase(where);
-  return parameters.dump();
-}
+std::string plan_key(const context& c) { return shaping_parameters(c).dump(); }
 
 void save_plan(const partition::plan& plan, const geom::point& centre, const std::string& key, const std::string& path) {
   json reads = json::array();
