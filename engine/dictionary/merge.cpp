@@ -11,56 +11,96 @@
 
 namespace urbandict::dictionary {
 
-std::vector<std::vector<cover_entry>> merge_pairs(const std::vector<similarity::prepared>& all, std::size_t first,
-                                                  const std::vector<own_word>& own, const options& o, const progress& p) {
-  const std::size_t members = all.size() - first;
-  if (own.size() != members) throw std::invalid_argument("merge_pairs: one own word per member");
+merge_pairing::merge_pairing(std::vector<own_word> own) : m_own(std::move(own)), m_members(m_own.size()) {}
+
+void merge_pairing::add_block(const std::vector<similarity::prepared>& all, std::size_t first, std::uint32_t offset, const options& o,
+                              const progress& p) {
+  const std::size_t members = m_members.size();
+  if (all.size() - first != members) throw std::invalid_argument("merge_pairing: every member after the block's candidates");
+  if (first == 0) return;
   std::vector<std::uint32_t> candidates(first);
   std::iota(candidates.begin(), candidates.end(), std::uint32_t{0});
-  std::vector<std::vector<cover_entry>> out(members);
-  if (first == 0) return out;
   const similarity::candidate_index index(all, candidates, o.compare);
   // As the words' cover scans: past eps by the spectra, within the shape band, the shapes
   // decide, for a structure with few pairs (one more choice matters where there are few).
   const double band = o.held_alignment ? detail::shape_band * o.eps : 0.0;
   const double reach = (o.eps + band) * (1 + detail::bound_slack);
   parallel_for(members, o.threads, p, [&](std::size_t i) {
-    thread_local std::vector<std::uint32_t> near;
+    thread_local std::vector<std::pair<double, std::uint32_t>> near;
     thread_local std::vector<std::pair<similarity::comparison, std::uint32_t>> in_band;
-    in_band.clear();
-    const std::size_t s = first + i;
-    std::vector<cover_entry> mine{{own[i].error, own[i].candidate, true}};
-    index.nearest_within(s, reach, detail::crowd_limit, near);
     thread_local std::vector<std::pair<similarity::comparison, cover_entry>> within;
+    in_band.clear();
     within.clear();
-    for (const std::uint32_t c : near) {
-      if (c == own[i].candidate) continue;
+    const std::size_t s = first + i;
+    member& mine = m_members[i];
+    index.nearest_within(s, reach, detail::crowd_limit, near);
+    for (const auto& [bound, c] : near) {
+      const std::uint32_t candidate = offset + c;
+      mine.reached.push_back({bound, candidate});
+      if (candidate == m_own[i].candidate) continue;
       const similarity::comparison found = similarity::compare(all[c], all[s], o.compare);
       const detail::measured m = detail::judge(all, o, c, s, found);
       if (m.within) within.push_back({found, {m.error, c}});
       else if (band > 0 && found.distance <= o.eps + band && !(m.distance <= o.eps && m.error <= o.eps)) in_band.emplace_back(found, c);
     }
+    const auto bound = [&](std::uint32_t c) { return std::lower_bound(near.begin(), near.end(), c, [](const auto& e, std::uint32_t x) { return e.second < x; })->first; };
     // Every pair the spectra accept is held on the shapes now, as the instance will be: a pair
     // the cover chose and the shapes then refused would cost the city a word, since the merge
     // has no mending pass. (Holding only the nearest 16 took 5 860 words on the diverse 100 000
     // city in 4 partitions, against 4 893 holding them all and 4 935 built whole.)
     for (const auto& [found, e] : within) {
+      const std::uint32_t c = e.candidate;
       if (!o.held_alignment) {
-        mine.push_back(e);
+        mine.within.push_back({bound(c), {e.distance, offset + c}});
         continue;
       }
-      const similarity::comparison held = o.held_alignment(e.candidate, s, found, false);
-      if (held.distance <= o.eps && (!o.admissible || o.admissible(e.candidate, s, held))) mine.push_back({held.distance, e.candidate, true});
+      const similarity::comparison held = o.held_alignment(c, s, found, false);
+      if (held.distance <= o.eps && (!o.admissible || o.admissible(c, s, held))) mine.within.push_back({bound(c), {held.distance, offset + c, true}});
     }
-    if (mine.size() < detail::band_hungry)
+    // Those just past eps while the member has few pairs so far; finish() keeps them if it
+    // still has few.
+    if (1 + mine.within.size() < detail::band_hungry)
       for (const auto& [found, c] : in_band) {
         const similarity::comparison held = o.held_alignment(c, s, found, false);
-        if (held.distance <= o.eps && (!o.admissible || o.admissible(c, s, held))) mine.push_back({held.distance, c, true});
+        if (held.distance <= o.eps && (!o.admissible || o.admissible(c, s, held))) mine.band.push_back({bound(c), {held.distance, offset + c, true}});
       }
+    keep_nearest(mine);
+  }, 32, "merging words");
+}
+
+void merge_pairing::keep_nearest(member& m) {
+  // The crowd_limit least {bound, candidate} of the blocks' nearest so far, as one index of
+  // every candidate would have kept them: the pairs of any other go.
+  if (m.reached.size() <= detail::crowd_limit) return;
+  std::nth_element(m.reached.begin(), m.reached.begin() + detail::crowd_limit - 1, m.reached.end());
+  m.reached.resize(detail::crowd_limit);
+  const std::pair<double, std::uint32_t> last = *std::max_element(m.reached.begin(), m.reached.end());
+  const auto beyond = [&](const reached_pair& r) { return std::pair{r.bound, r.entry.candidate} > last; };
+  std::erase_if(m.within, beyond);
+  std::erase_if(m.band, beyond);
+}
+
+std::vector<std::vector<cover_entry>> merge_pairing::finish() {
+  std::vector<std::vector<cover_entry>> out(m_members.size());
+  for (std::size_t i = 0; i < m_members.size(); ++i) {
+    member& m = m_members[i];
+    std::vector<cover_entry> mine{{m_own[i].error, m_own[i].candidate, true}};
+    for (const auto& r : m.within) mine.push_back(r.entry);
+    if (mine.size() < detail::band_hungry)
+      for (const auto& r : m.band) mine.push_back(r.entry);
     std::sort(mine.begin(), mine.end(), detail::nearer_first);
     out[i] = std::move(mine);
-  }, 32, "merging words");
+    m = {};
+  }
   return out;
+}
+
+std::vector<std::vector<cover_entry>> merge_pairs(const std::vector<similarity::prepared>& all, std::size_t first,
+                                                  const std::vector<own_word>& own, const options& o, const progress& p) {
+  if (own.size() != all.size() - first) throw std::invalid_argument("merge_pairs: one own word per member");
+  merge_pairing pairing(own);
+  pairing.add_block(all, first, 0, o, p);
+  return pairing.finish();
 }
 
 std::vector<std::uint32_t> duplicate_of(const std::vector<similarity::prepared>& all, double tolerance, const options& o, const progress& p) {

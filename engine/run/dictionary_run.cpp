@@ -73,6 +73,27 @@ dictionary_layer::dictionary_layer(const algorithms::build_params& p, const geom
   timing["layer_turns_s"] = clock.lap();
 }
 
+dictionary_layer::dictionary_layer(const dictionary_layer& first, const dictionary_layer& second) : spectra(0, 0) {
+  sigs.reserve(first.sigs.size() + second.sigs.size());
+  sigs.insert(sigs.end(), first.sigs.begin(), first.sigs.end());
+  sigs.insert(sigs.end(), second.sigs.begin(), second.sigs.end());
+  all.resize(sigs.size());
+  std::size_t i = 0;
+  for (const dictionary_layer* part : {&first, &second})
+    for (const similarity::prepared& from : part->all) {
+      similarity::prepared& to = all[i];
+      to.sig = &sigs[i++];
+      to.image = from.image;
+      to.parcel_spectrum = from.parcel_spectrum;
+      to.building_spectrum = from.building_spectrum;
+      to.parcel_energy = from.parcel_energy;
+      to.building_energy = from.building_energy;
+    }
+  layer_turn.reserve(sigs.size());
+  layer_turn.insert(layer_turn.end(), first.layer_turn.begin(), first.layer_turn.end());
+  layer_turn.insert(layer_turn.end(), second.layer_turn.begin(), second.layer_turn.end());
+}
+
 json build_dictionary(const algorithms::build_params& p, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
                       const dictionary_layer& layer, const tree_cut* cut, io::output_dataset& output, json& layers,
                       const build_progress_plan& plan, const progress& progress) {

@@ -34,6 +34,12 @@ struct layer_scope {
 struct dictionary_layer {
   dictionary_layer(const algorithms::build_params& parameters, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
                    const similarity::image_sampler* images, const progress& progress, layer_scope within = {});
+  // The structures of `first`, then those of `second`, read where they are: their spectra and
+  // image patches stay in the two layers, which must outlive this one. What the dictionary
+  // reads of a layer (sigs, all, layer_turn) is joined; sites and adjacency are not. A
+  // partitioned build's merge measures each block of candidate words against a partition's
+  // structures so, and makes the partition's layer once, not once a block.
+  dictionary_layer(const dictionary_layer& first, const dictionary_layer& second);
   dictionary_layer(const dictionary_layer&) = delete;  // `all` points into `spectra` and `patches`
   dictionary_layer& operator=(const dictionary_layer&) = delete;
 

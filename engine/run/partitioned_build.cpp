@@ -41,6 +41,11 @@ constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
 // the tiled cities' copies are found (they differ by how the rays fall on a turned copy); a
 // diverse city's stretched shapes are not.
 constexpr double duplicate_tolerance = 0.02;
+// The merge measures a partition's structures against the candidate words this many at a
+// time: their spectra and bounds (some 6 KB a word with buildings) are then held for a block
+// beside the partition's, whatever the number of candidates (a tenth of a diverse city's
+// structures). A constant, so that the pairs do not depend on the machine.
+constexpr std::size_t candidate_block = 32768;
 
 
 // A partition's candidate word, offered to the merge.
@@ -283,31 +288,58 @@ private:
       }
   }
 
-  // The second read: every structure's pairs with the kept candidate words.
+  // The second read: every structure's pairs with the kept candidate words, measured
+  // candidate_block of them at a time against the partition's structures, whose layer is made
+  // once.
   void pair_partition(std::uint32_t p, dictionary::cover_problem& problem, std::vector<std::vector<float>>& distances, const progress& progress) {
     const detail::partition_record& r = m_partitions[p];
     if (r.count == 0) return;
-    geom::assembly combined = with_words_first(m_kept, read(p, progress.sub(0.0, 0.3)));
-    m_city->keep_border(p, combined.structures, m_kept.size(), m_context.geos);
-    {
-      const dictionary_layer layer(m_parameters, combined, m_context.geos, m_frame, nullptr, progress.sub(0.3, 0.4), {&m_centre, true});
-      const held_options held_by(m_parameters, combined, m_context.geos, layer);
-      const dictionary::options& o = held_by.o;
-      // A structure whose own word is a copy: its copy's first stands for it, at its error
-      // (the instances hold it on the shapes, or take the structure's own word back).
-      std::vector<dictionary::own_word> own = r.own;
-      for (auto& w : own) w.candidate = m_kept_at[m_copy_of[w.candidate]];
-      std::vector<std::vector<dictionary::cover_entry>> pairs = dictionary::merge_pairs(layer.all, m_kept.size(), own, o, progress.sub(0.4, 1.0));
-      for (std::size_t i = 0; i < r.count; ++i) {
-        const auto element = static_cast<std::uint32_t>(r.first + i);
-        for (const auto& e : pairs[i]) {
-          problem.covers[m_kept[e.candidate]].push_back(element);
-          distances[m_kept[e.candidate]].push_back(static_cast<float>(e.distance));
+    geom::assembly members = read(p, progress.sub(0.0, 0.3));
+    m_city->keep_border(p, members.structures, 0, m_context.geos);
+    const dictionary_layer members_layer(m_parameters, members, m_context.geos, m_frame, nullptr, progress.sub(0.3, 0.35), {&m_centre, true});
+    // A structure whose own word is a copy: its copy's first stands for it, at its error
+    // (the instances hold it on the shapes, or take the structure's own word back).
+    std::vector<dictionary::own_word> own = r.own;
+    for (auto& w : own) w.candidate = m_kept_at[m_copy_of[w.candidate]];
+    dictionary::merge_pairing pairing(std::move(own));
+    const std::size_t blocks = (m_kept.size() + candidate_block - 1) / candidate_block;
+    for (std::size_t b = 0; b < blocks; ++b) {
+      const std::size_t from = b * candidate_block, to = std::min(m_kept.size(), from + candidate_block);
+      const std::vector<std::uint32_t> block(m_kept.begin() + static_cast<std::ptrdiff_t>(from), m_kept.begin() + static_cast<std::ptrdiff_t>(to));
+      geom::assembly words = with_words_first(block, {});
+      {
+        const dictionary_layer words_layer(m_parameters, words, m_context.geos, m_frame, nullptr,
+                                           progress.sub(share(0.35, 0.5, b, blocks), share(0.35, 0.5, b + 1, blocks)), {&m_centre, true});
+        const dictionary_layer layer(words_layer, members_layer);
+        geom::assembly combined = one_after_another(std::move(words), std::move(members));
+        {
+          const held_options held_by(m_parameters, combined, m_context.geos, layer);
+          pairing.add_block(layer.all, block.size(), static_cast<std::uint32_t>(from), held_by.o,
+                            progress.sub(share(0.5, 1.0, b, blocks), share(0.5, 1.0, b + 1, blocks)));
         }
-        std::vector<dictionary::cover_entry>().swap(pairs[i]);
+        split(std::move(combined), block.size(), words, members);
       }
+      words_back(block, words);
     }
-    words_back(m_kept, combined);
+    std::vector<std::vector<dictionary::cover_entry>> pairs = pairing.finish();
+    for (std::size_t i = 0; i < r.count; ++i) {
+      const auto element = static_cast<std::uint32_t>(r.first + i);
+      for (const auto& e : pairs[i]) {
+        problem.covers[m_kept[e.candidate]].push_back(element);
+        distances[m_kept[e.candidate]].push_back(static_cast<float>(e.distance));
+      }
+      std::vector<dictionary::cover_entry>().swap(pairs[i]);
+    }
+  }
+
+  // One assembly of a's structures then b's, and back.
+  static geom::assembly one_after_another(geom::assembly a, geom::assembly b) {
+    for (auto& s : b.structures) a.structures.push_back(std::move(s));
+    return a;
+  }
+  static void split(geom::assembly combined, std::size_t first, geom::assembly& a, geom::assembly& b) {
+    a.structures.assign(std::make_move_iterator(combined.structures.begin()), std::make_move_iterator(combined.structures.begin() + static_cast<std::ptrdiff_t>(first)));
+    b.structures.assign(std::make_move_iterator(combined.structures.begin() + static_cast<std::ptrdiff_t>(first)), std::make_move_iterator(combined.structures.end()));
   }
 
   void choose_words(const dictionary::cover_problem& problem) {

@@ -51,6 +51,14 @@ void candidate_index::within(std::size_t query, double radius, std::vector<std::
 }
 
 void candidate_index::nearest_within(std::size_t query, double radius, std::size_t limit, std::vector<std::uint32_t>& out) const {
+  thread_local std::vector<std::pair<double, std::uint32_t>> bounded;
+  nearest_within(query, radius, limit, bounded);
+  out.clear();
+  out.reserve(bounded.size());
+  for (const auto& [bound, j] : bounded) out.push_back(j);
+}
+
+void candidate_index::nearest_within(std::size_t query, double radius, std::size_t limit, std::vector<std::pair<double, std::uint32_t>>& out) const {
   out.clear();
   const kd_tree& tree = m->tree;
   if (tree.nodes().empty() || limit == 0) return;
@@ -110,9 +118,8 @@ void candidate_index::nearest_within(std::size_t query, double radius, std::size
       }
     }
   }
-  out.reserve(kept.size());
-  for (const auto& [bound, j] : kept) out.push_back(j);
-  std::sort(out.begin(), out.end());
+  out.assign(kept.begin(), kept.end());
+  std::sort(out.begin(), out.end(), [](const kept_entry& a, const kept_entry& b) { return a.second < b.second; });
 }
 
 }  // namespace urbandict::similarity

@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "similarity/align.hpp"
@@ -25,6 +26,10 @@ public:
   // The same, but of those only the `limit` whose bounds are least (ties to the lower index):
   // where shapes crowd, a structure's nearest candidates stand for the rest.
   void nearest_within(std::size_t query, double radius, std::size_t limit, std::vector<std::uint32_t>& out) const;
+  // The same with each candidate's bound beside it, {bound, candidate} ascending by candidate:
+  // a pair's bound is its own two structures', so the `limit` least over several indices of
+  // one query are the `limit` least of their answers taken together.
+  void nearest_within(std::size_t query, double radius, std::size_t limit, std::vector<std::pair<double, std::uint32_t>>& out) const;
 
 private:
   struct impl;

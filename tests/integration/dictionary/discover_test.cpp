@@ -379,6 +379,67 @@ TEST(Dictionary, DuplicateWordsAreTheCopiesOfAShapeAndOnlyThem) {
   }
 }
 
+// A build in partitions measures a partition's structures against the candidate words a block
+// of them at a time (its spectra beside the block's alone): the pairs must be those of every
+// candidate at once, held on the shapes alike, on copies of one block turned at random and on a
+// diverse city, for blocks of several sizes.
+TEST(Dictionary, MergePairsTakenInBlocksAreThoseOfAllCandidatesAtOnce) {
+  for (const double distort : {0.0, 0.15}) {
+    const std::string dir = test::scratch_dir(distort > 0 ? "dictionary-merge-blocks-diverse" : "dictionary-merge-blocks");
+    signed_layer layer;
+    sign(layer, {tiled_bubenec(dir, 3, distort), "plots"});
+    const auto& structures = layer.built.result.structures;
+    const std::vector<double> layer_turn = geom::layer_axis_turns(*layer.built.frame, structures, progress());
+    // Every third structure a candidate, the others the partition's members, each with an own
+    // word (a candidate, at an error) as its partition would give it.
+    std::vector<std::size_t> candidates, members;
+    for (std::size_t i = 0; i < structures.size(); ++i) (i % 3 == 0 ? candidates : members).push_back(i);
+    std::vector<dictionary::own_word> own;
+    for (std::size_t m = 0; m < members.size(); ++m) own.push_back({static_cast<std::uint32_t>((7 * m) % candidates.size()), 0.75});
+    // The pairs of candidates [from, to) and every member, the shapes holding them as a build's do.
+    const auto block = [&](dictionary::merge_pairing& pairing, std::size_t from, std::size_t to) {
+      std::vector<std::size_t> at;  // a structure's index, per entry of `all`
+      for (std::size_t c = from; c < to; ++c) at.push_back(candidates[c]);
+      at.insert(at.end(), members.begin(), members.end());
+      std::vector<similarity::prepared> all;
+      for (const std::size_t i : at) all.push_back(layer.prepared[i]);
+      dictionary::options o;
+      o.held_alignment = [&](std::size_t word, std::size_t member, const similarity::comparison& found, bool turns) {
+        const std::size_t w = at[word], s = at[member];
+        return reconstruct::held_alignment(structures[w], layer.prepared[w], structures[s], layer.prepared[s], found, o.compare, layer_turn[s], o.eps,
+                                           turns);
+      };
+      pairing.add_block(all, to - from, static_cast<std::uint32_t>(from), o, progress());
+    };
+    dictionary::merge_pairing whole(own);
+    block(whole, 0, candidates.size());
+    const std::vector<std::vector<dictionary::cover_entry>> expected = whole.finish();
+    std::size_t pairs = 0, few = 0;
+    for (const auto& m : expected) {
+      pairs += m.size();
+      few += m.size() < 16 ? 1 : 0;
+    }
+    std::cout << "distort " << distort << ": " << candidates.size() << " candidates, " << members.size() << " members, " << pairs << " pairs, " << few
+              << " members with fewer than 16\n";
+    EXPECT_GT(pairs, 2 * members.size());
+    EXPECT_GT(few, 0u);
+    for (const std::size_t size : {1, 7, 64}) {
+      dictionary::merge_pairing blocks(own);
+      for (std::size_t from = 0; from < candidates.size(); from += size) block(blocks, from, std::min(candidates.size(), from + size));
+      const std::vector<std::vector<dictionary::cover_entry>> got = blocks.finish();
+      ASSERT_EQ(got.size(), expected.size());
+      for (std::size_t m = 0; m < got.size(); ++m) {
+        ASSERT_EQ(got[m].size(), expected[m].size()) << "distort " << distort << ", blocks of " << size << ", member " << m;
+        for (std::size_t k = 0; k < got[m].size(); ++k) {
+          EXPECT_EQ(got[m][k].candidate, expected[m][k].candidate) << "member " << m;
+          EXPECT_EQ(got[m][k].distance, expected[m][k].distance) << "member " << m;
+          EXPECT_EQ(got[m][k].held, expected[m][k].held) << "member " << m;
+        }
+      }
+    }
+  }
+}
+
 TEST(Dictionary, WordsNeverIncreaseWithEps) {
   const std::string dir = test::scratch_dir("dictionary-monotone");
   const std::string plots = test::sample_data("bubenec.gpkg");
