@@ -7,6 +7,7 @@
 #include <limits>
 #include <map>
 #include <optional>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -333,6 +334,16 @@ private:
       }
       words_back(m_kept, combined);
     }
+    // Each candidate's pairs grown by exactly this partition's: grown by doubling, they would
+    // hold up to twice their 8 bytes a pair, the merge's largest holding at city scale.
+    std::unordered_map<std::uint32_t, std::size_t> added;
+    for (const auto& mine : pairs)
+      for (const auto& e : mine) ++added[m_kept[e.candidate]];
+    for (const auto& [c, n] : added) {
+      problem.covers[c].reserve(problem.covers[c].size() + n);
+      distances[c].reserve(distances[c].size() + n);
+      m_pairs += n;
+    }
     for (std::size_t i = 0; i < r.count; ++i) {
       const auto element = static_cast<std::uint32_t>(r.first + i);
       for (const auto& e : pairs[i]) {
@@ -604,7 +615,7 @@ private:
                          {"clusters", m_clusters}};
     out["partitions"] = {{"count", m_partitions.size()}, {"candidate_words", m_words.size()}, {"duplicate_words", m_words.size() - m_kept.size()},
                          {"border_structures", m_city->border_structures()}, {"border_edges", m_city->border_edges()}, {"words_chosen_by_cover", m_words_chosen},
-                         {"kept_partition_word", m_shape_kept}};
+                         {"kept_partition_word", m_shape_kept}, {"pairs", m_pairs}};
     out["timing"] = m_timing;
     return out;
   }
@@ -640,6 +651,7 @@ private:
   std::vector<std::uint32_t> m_chosen;     // the city's words, as candidates, in word order
   std::vector<std::uint32_t> m_word_of;    // per candidate, its word index, or none
   std::size_t m_words_chosen = 0, m_shape_kept = 0, m_word_sites = 0, m_bytes_after = 0;
+  std::size_t m_pairs = 0;  // the merge's pairs of a structure and a kept candidate word
   double m_site_radius_sum = 0;
   std::vector<std::size_t> m_word_members;
   std::vector<double> m_word_error_max, m_word_error_sum;
