@@ -1,6 +1,7 @@
 #include "dictionary/merge.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 #include <stdexcept>
 
@@ -17,6 +18,8 @@ void merge_pairing::add_block(const std::vector<similarity::prepared>& all, std:
                               const progress& p) {
   const std::size_t members = m_members.size();
   if (all.size() - first != members) throw std::invalid_argument("merge_pairing: every member after the block's candidates");
+  if (offset < m_next) throw std::invalid_argument("merge_pairing: the blocks in candidate order");
+  m_next = offset + static_cast<std::uint32_t>(first);
   if (first == 0) return;
   std::vector<std::uint32_t> candidates(first);
   std::iota(candidates.begin(), candidates.end(), std::uint32_t{0});
@@ -27,19 +30,50 @@ void merge_pairing::add_block(const std::vector<similarity::prepared>& all, std:
   const double reach = (o.eps + band) * (1 + detail::bound_slack);
   parallel_for(members, o.threads, p, [&](std::size_t i) {
     thread_local std::vector<std::pair<double, std::uint32_t>> near;
+    thread_local std::vector<std::pair<similarity::comparison, std::uint32_t>> in_band;
+    thread_local std::vector<std::pair<similarity::comparison, cover_entry>> within;
+    in_band.clear();
+    within.clear();
     const std::size_t s = first + i;
     member& mine = m_members[i];
-    index.nearest_within(s, reach, detail::crowd_limit, near);
+    // Once crowd_limit are reached, only a nearer candidate can enter them (an equal bound
+    // loses: the blocks come in candidate order), so no other is measured.
+    double radius = reach;
+    if (mine.reached.size() == detail::crowd_limit) {
+      const double last = std::max_element(mine.reached.begin(), mine.reached.end())->first;
+      radius = std::min(radius, std::nextafter(last, 0.0));
+    }
+    index.nearest_within(s, radius, detail::crowd_limit, near);
     for (const auto& [bound, c] : near) {
       const std::uint32_t candidate = offset + c;
       mine.reached.push_back({bound, candidate});
       if (candidate == m_own[i].candidate) continue;
       const similarity::comparison found = similarity::compare(all[c], all[s], o.compare);
       const detail::measured m = detail::judge(all, o, c, s, found);
-      if (m.within) mine.pairs.push_back({bound, candidate, false, m.error, found});
-      else if (band > 0 && found.distance <= o.eps + band && !(m.distance <= o.eps && m.error <= o.eps))
-        mine.pairs.push_back({bound, candidate, true, m.error, found});
+      if (m.within) within.push_back({found, {m.error, c}});
+      else if (band > 0 && found.distance <= o.eps + band && !(m.distance <= o.eps && m.error <= o.eps)) in_band.emplace_back(found, c);
     }
+    const auto bound = [&](std::uint32_t c) { return std::lower_bound(near.begin(), near.end(), c, [](const auto& e, std::uint32_t x) { return e.second < x; })->first; };
+    // Every pair the spectra accept is held on the shapes now, as the instance will be: a pair
+    // the cover chose and the shapes then refused would cost the city a word, since the merge
+    // has no mending pass. (Holding only the nearest 16 took 5 860 words on the diverse 100 000
+    // city in 4 partitions, against 4 893 holding them all and 4 935 built whole.)
+    for (const auto& [found, e] : within) {
+      const std::uint32_t c = e.candidate;
+      if (!o.held_alignment) {
+        mine.within.push_back({bound(c), {e.distance, offset + c}});
+        continue;
+      }
+      const similarity::comparison held = o.held_alignment(c, s, found, false);
+      if (held.distance <= o.eps && (!o.admissible || o.admissible(c, s, held))) mine.within.push_back({bound(c), {held.distance, offset + c, true}});
+    }
+    // Those just past eps while the member has few pairs so far; finish() keeps them if it
+    // still has few.
+    if (1 + mine.within.size() < detail::band_hungry)
+      for (const auto& [found, c] : in_band) {
+        const similarity::comparison held = o.held_alignment(c, s, found, false);
+        if (held.distance <= o.eps && (!o.admissible || o.admissible(c, s, held))) mine.band.push_back({bound(c), {held.distance, offset + c, true}});
+      }
     keep_nearest(mine);
   }, 32, "merging words");
 }
@@ -51,35 +85,23 @@ void merge_pairing::keep_nearest(member& m) {
   std::nth_element(m.reached.begin(), m.reached.begin() + detail::crowd_limit - 1, m.reached.end());
   m.reached.resize(detail::crowd_limit);
   const std::pair<double, std::uint32_t> last = *std::max_element(m.reached.begin(), m.reached.end());
-  std::erase_if(m.pairs, [&](const spectral_pair& e) { return std::pair{e.bound, e.candidate} > last; });
+  const auto beyond = [&](const reached_pair& r) { return std::pair{r.bound, r.entry.candidate} > last; };
+  std::erase_if(m.within, beyond);
+  std::erase_if(m.band, beyond);
 }
 
-std::vector<std::vector<cover_entry>> merge_pairing::finish(std::size_t candidates, const options& o, const progress& p) {
+std::vector<std::vector<cover_entry>> merge_pairing::finish() {
   std::vector<std::vector<cover_entry>> out(m_members.size());
-  parallel_for(m_members.size(), o.threads, p, [&](std::size_t i) {
+  for (std::size_t i = 0; i < m_members.size(); ++i) {
     member& m = m_members[i];
-    const std::size_t s = candidates + i;
-    // Every pair the spectra accept is held on the shapes now, as the instance will be: a pair
-    // the cover chose and the shapes then refused would cost the city a word, since the merge
-    // has no mending pass. (Holding only the nearest 16 took 5 860 words on the diverse 100 000
-    // city in 4 partitions, against 4 893 holding them all and 4 935 built whole.)
-    const auto held = [&](const spectral_pair& e, std::vector<cover_entry>& into) {
-      const similarity::comparison h = o.held_alignment(e.candidate, s, e.found, false);
-      if (h.distance <= o.eps && (!o.admissible || o.admissible(e.candidate, s, h))) into.push_back({h.distance, e.candidate, true});
-    };
     std::vector<cover_entry> mine{{m_own[i].error, m_own[i].candidate, true}};
-    for (const spectral_pair& e : m.pairs) {
-      if (e.band) continue;
-      if (o.held_alignment) held(e, mine);
-      else mine.push_back({e.error, e.candidate});
-    }
+    for (const auto& r : m.within) mine.push_back(r.entry);
     if (mine.size() < detail::band_hungry)
-      for (const spectral_pair& e : m.pairs)
-        if (e.band) held(e, mine);
+      for (const auto& r : m.band) mine.push_back(r.entry);
     std::sort(mine.begin(), mine.end(), detail::nearer_first);
     out[i] = std::move(mine);
     m = {};
-  }, 32, "holding words on the shapes");
+  }
   return out;
 }
 

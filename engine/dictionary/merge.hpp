@@ -21,41 +21,40 @@ struct own_word {
   double error = 0;
 };
 
-// The pairs of one partition's members with the candidate words, measured by the spectra a
-// block of candidates at a time, so that only one block's spectra and bounds are held beside
-// the partition's (the candidates are a tenth of a diverse city, and the merge would otherwise
-// hold all their spectra for every partition), then held on the shapes once, member by member
-// (its rays cast once, not once a block). What finish() gives is, for each member: the
+// The pairs of one partition's members with the candidate words, gathered a block of
+// candidates at a time, so that only one block's spectra and bounds are held beside the
+// partition's (the candidates are a tenth of a diverse city, and the merge would otherwise hold
+// all their spectra for every partition). What finish() gives is, for each member: the
 // candidates within eps of it by the spectra (the error sampled, as the words' cover of
 // discover() measures them) and then held on the shapes, of the crowd_limit nearest by their
-// spectral bound over all blocks; those just past eps that its shapes hold, for a member with
-// few pairs; and its own word with its own error; nearest first, ties to the lower candidate.
-// The same for any division into blocks and any number of threads.
+// spectral bound over all blocks; those just past eps that its shapes hold (for a member with
+// few pairs); and its own word with its own error; nearest first, ties to the lower candidate.
+// That is the same for any division into blocks, but for a member whose crowd_limit nearest
+// leave out pairs that an earlier block counted towards its having enough pairs (a member with
+// more than crowd_limit candidates within reach, and few of them held). On every core; the same
+// result for any number of threads.
 class merge_pairing {
 public:
   explicit merge_pairing(std::vector<own_word> own);
-  // all = the candidates [offset, offset + first) of the merge, then every member.
+  // all = the candidates [offset, offset + first) of the merge, then every member; the blocks
+  // in candidate order, each after the one before it.
   void add_block(const std::vector<similarity::prepared>& all, std::size_t first, std::uint32_t offset, const options& o, const progress& p);
-  // o.held_alignment and o.admissible (as given, or none) of the indices of every candidate
-  // then every member: they read the shapes, not the spectra of blocks gone by.
-  std::vector<std::vector<cover_entry>> finish(std::size_t candidates, const options& o, const progress& p);
+  std::vector<std::vector<cover_entry>> finish();
 
 private:
-  // A pair the spectra put within eps (error: its sampled error), or just past it (band).
-  struct spectral_pair {
+  // A pair held on the shapes, with the spectral bound it was reached at.
+  struct reached_pair {
     double bound;
-    std::uint32_t candidate;
-    bool band;
-    double error;
-    similarity::comparison found;
+    cover_entry entry;
   };
   struct member {
     std::vector<std::pair<double, std::uint32_t>> reached;  // {bound, candidate} of every block's nearest
-    std::vector<spectral_pair> pairs;
+    std::vector<reached_pair> within, band;                 // held within eps: of those within by the spectra, of those just past
   };
   static void keep_nearest(member& m);
   std::vector<own_word> m_own;
   std::vector<member> m_members;
+  std::uint32_t m_next = 0;  // the first candidate the next block may hold
 };
 
 // Per candidate of `all`, the lowest candidate it duplicates (itself if none): two

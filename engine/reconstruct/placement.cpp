@@ -244,9 +244,7 @@ double shape_error_of(const geom::structure& word, const similarity::prepared& p
   const auto n = static_cast<std::size_t>(pm.sig->samples);
   const geom::point origin = pm.sig->centroid;
   const placement at{pw.sig->centroid, origin, c.rotation_deg, c.mirrored};
-  // (A building spectrum is kept exactly when its energy is not 0: the energies say it of a
-  // word whose spectra are not held, as the merge's are not when it holds its pairs.)
-  const bool buildings = pw.building_energy != 0 || pm.building_energy != 0;
+  const bool buildings = !(pw.building_spectrum.empty() && pm.building_spectrum.empty());
   // The word's shapes placed on the member.
   std::vector<geom::local_shape> placed{place(word.shape, at)};
   if (buildings)

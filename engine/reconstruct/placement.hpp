@@ -38,8 +38,7 @@ geom::local_shape place(const geom::local_shape& word_shape, const placement& p)
 // (geom::layer_axis_turn at the member). (Held to the larger of that and the local frame's own
 // N rays, which sample the same boundary half a ray apart at Prague in UTM, the diverse
 // 10 000-plot cities took 4-8 % more words for a check that no script casts.) `pw`, `pm`: the
-// two structures' prepared signatures (their signatures and energies are read, not their
-// spectra). `c` is compare(word, member), its rotation possibly
+// two structures' prepared signatures. `c` is compare(word, member), its rotation possibly
 // turned: its distance must be compare()'s, whose other terms (image, height) the error keeps.
 double shape_error(const geom::structure& word, const similarity::prepared& pw, const geom::structure& member, const similarity::prepared& pm,
                    const similarity::comparison& c, const similarity::compare_options& o, double layer_turn);

@@ -94,17 +94,6 @@ dictionary_layer::dictionary_layer(const dictionary_layer& first, const dictiona
   layer_turn.insert(layer_turn.end(), second.layer_turn.begin(), second.layer_turn.end());
 }
 
-void dictionary_layer::append_placement(const dictionary_layer& from) {
-  sigs.insert(sigs.end(), from.sigs.begin(), from.sigs.end());
-  layer_turn.insert(layer_turn.end(), from.layer_turn.begin(), from.layer_turn.end());
-  for (const similarity::prepared& p : from.all) {
-    similarity::prepared& to = all.emplace_back();
-    to.parcel_energy = p.parcel_energy;
-    to.building_energy = p.building_energy;
-  }
-  for (std::size_t i = 0; i < all.size(); ++i) all[i].sig = &sigs[i];  // `sigs` may have moved
-}
-
 json build_dictionary(const algorithms::build_params& p, const geom::assembly& built, const geom::geos_context& geos, const geom::metric_frame& frame,
                       const dictionary_layer& layer, const tree_cut* cut, io::output_dataset& output, json& layers,
                       const build_progress_plan& plan, const progress& progress) {

@@ -40,15 +40,7 @@ struct dictionary_layer {
   // partitioned build's merge measures each block of candidate words against a partition's
   // structures so, and makes the partition's layer once, not once a block.
   dictionary_layer(const dictionary_layer& first, const dictionary_layer& second);
-  // An empty layer, for append_placement().
-  dictionary_layer() : spectra(0, 0) {}
   dictionary_layer(const dictionary_layer&) = delete;  // `all` points into `spectra` and `patches`
-
-  // Appends `from`'s structures without their spectra or patches: what placing their shapes
-  // reads (sigs, layer_turn, each prepared's signature and energies), which outlives `from`.
-  // compare() cannot be asked of them. The merge holds its pairs on the shapes so once every
-  // block of candidate words has been measured by the spectra.
-  void append_placement(const dictionary_layer& from);
   dictionary_layer& operator=(const dictionary_layer&) = delete;
 
   std::vector<similarity::signature> sigs;             // rays released: centroids, radii

@@ -289,21 +289,20 @@ private:
       }
   }
 
-  // The second read: every structure's pairs with the kept candidate words, measured by the
-  // spectra candidate_block of them at a time against the partition's structures, whose layer
-  // is made once, then held on the shapes.
+  // The second read: every structure's pairs with the kept candidate words, measured
+  // candidate_block of them at a time against the partition's structures, whose layer is made
+  // once.
   void pair_partition(std::uint32_t p, dictionary::cover_problem& problem, std::vector<std::vector<float>>& distances, const progress& progress) {
     const detail::partition_record& r = m_partitions[p];
     if (r.count == 0) return;
-    geom::assembly members = read(p, progress.sub(0.0, 0.2));
+    geom::assembly members = read(p, progress.sub(0.0, 0.3));
     m_city->keep_border(p, members.structures, 0, m_context.geos);
-    const dictionary_layer members_layer(m_parameters, members, m_context.geos, m_frame, nullptr, progress.sub(0.2, 0.25), {&m_centre, true});
+    const dictionary_layer members_layer(m_parameters, members, m_context.geos, m_frame, nullptr, progress.sub(0.3, 0.35), {&m_centre, true});
     // A structure whose own word is a copy: its copy's first stands for it, at its error
     // (the instances hold it on the shapes, or take the structure's own word back).
     std::vector<dictionary::own_word> own = r.own;
     for (auto& w : own) w.candidate = m_kept_at[m_copy_of[w.candidate]];
     dictionary::merge_pairing pairing(std::move(own));
-    dictionary_layer words_placed;  // the kept words without their spectra, for the shapes
     const std::size_t blocks = (m_kept.size() + candidate_block - 1) / candidate_block;
     for (std::size_t b = 0; b < blocks; ++b) {
       const std::size_t from = b * candidate_block, to = std::min(m_kept.size(), from + candidate_block);
@@ -311,29 +310,19 @@ private:
       geom::assembly words = with_words_first(block, {});
       {
         const dictionary_layer words_layer(m_parameters, words, m_context.geos, m_frame, nullptr,
-                                           progress.sub(share(0.25, 0.35, b, blocks), share(0.25, 0.35, b + 1, blocks)), {&m_centre, true});
+                                           progress.sub(share(0.35, 0.5, b, blocks), share(0.35, 0.5, b + 1, blocks)), {&m_centre, true});
         const dictionary_layer layer(words_layer, members_layer);
         geom::assembly combined = one_after_another(std::move(words), std::move(members));
         {
           const held_options held_by(m_parameters, combined, m_context.geos, layer);
           pairing.add_block(layer.all, block.size(), static_cast<std::uint32_t>(from), held_by.o,
-                            progress.sub(share(0.35, 0.7, b, blocks), share(0.35, 0.7, b + 1, blocks)));
+                            progress.sub(share(0.5, 1.0, b, blocks), share(0.5, 1.0, b + 1, blocks)));
         }
         split(std::move(combined), block.size(), words, members);
-        words_placed.append_placement(words_layer);
       }
       words_back(block, words);
     }
-    std::vector<std::vector<dictionary::cover_entry>> pairs;
-    {
-      const dictionary_layer layer(words_placed, members_layer);
-      geom::assembly combined = with_words_first(m_kept, std::move(members));
-      {
-        const held_options held_by(m_parameters, combined, m_context.geos, layer);
-        pairs = pairing.finish(m_kept.size(), held_by.o, progress.sub(0.7, 1.0));
-      }
-      words_back(m_kept, combined);
-    }
+    std::vector<std::vector<dictionary::cover_entry>> pairs = pairing.finish();
     // Each candidate's pairs grown by exactly this partition's: grown by doubling, they would
     // hold up to twice their 8 bytes a pair, the merge's largest holding at city scale.
     std::unordered_map<std::uint32_t, std::size_t> added;

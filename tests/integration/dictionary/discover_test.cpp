@@ -384,7 +384,9 @@ TEST(Dictionary, DuplicateWordsAreTheCopiesOfAShapeAndOnlyThem) {
 // candidate at once, held on the shapes alike, on copies of one block turned at random and on a
 // diverse city, for blocks of several sizes.
 TEST(Dictionary, MergePairsTakenInBlocksAreThoseOfAllCandidatesAtOnce) {
-  for (const double distort : {0.0, 0.15}) {
+  // At 8 m most structures have more than crowd_limit candidates within reach: the later
+  // blocks then measure only those nearer than the crowd_limit already reached.
+  for (const auto& [distort, eps] : {std::pair{0.0, 1.0}, std::pair{0.15, 1.0}, std::pair{0.15, 8.0}}) {
     const std::string dir = test::scratch_dir(distort > 0 ? "dictionary-merge-blocks-diverse" : "dictionary-merge-blocks");
     signed_layer layer;
     sign(layer, {tiled_bubenec(dir, 3, distort), "plots"});
@@ -395,49 +397,44 @@ TEST(Dictionary, MergePairsTakenInBlocksAreThoseOfAllCandidatesAtOnce) {
     std::vector<std::size_t> candidates, members;
     for (std::size_t i = 0; i < structures.size(); ++i) (i % 3 == 0 ? candidates : members).push_back(i);
     std::vector<dictionary::own_word> own;
-    for (std::size_t m = 0; m < members.size(); ++m) own.push_back({static_cast<std::uint32_t>((7 * m) % candidates.size()), 0.75});
-    // The shapes hold the pairs as a build's do: finish() numbers every candidate, then every
-    // member; a block, its own candidates, then every member.
-    dictionary::options o;
-    std::vector<std::size_t> at;  // per index the options are asked of, the structure's
-    o.held_alignment = [&](std::size_t word, std::size_t member, const similarity::comparison& found, bool turns) {
-      const std::size_t w = at.at(word), s = at.at(member);
-      return reconstruct::held_alignment(structures[w], layer.prepared[w], structures[s], layer.prepared[s], found, o.compare, layer_turn[s], o.eps,
-                                         turns);
-    };
-    const auto number = [&](std::size_t from, std::size_t to) {
-      at.assign(candidates.begin() + static_cast<std::ptrdiff_t>(from), candidates.begin() + static_cast<std::ptrdiff_t>(to));
-      at.insert(at.end(), members.begin(), members.end());
-    };
+    for (std::size_t m = 0; m < members.size(); ++m) own.push_back({static_cast<std::uint32_t>((7 * m) % candidates.size()), 0.75 * eps});
+    // The pairs of candidates [from, to) and every member, the shapes holding them as a build's do.
     const auto block = [&](dictionary::merge_pairing& pairing, std::size_t from, std::size_t to) {
-      number(from, to);
+      std::vector<std::size_t> at;  // a structure's index, per entry of `all`
+      for (std::size_t c = from; c < to; ++c) at.push_back(candidates[c]);
+      at.insert(at.end(), members.begin(), members.end());
       std::vector<similarity::prepared> all;
       for (const std::size_t i : at) all.push_back(layer.prepared[i]);
+      dictionary::options o;
+      o.eps = eps;
+      o.held_alignment = [&](std::size_t word, std::size_t member, const similarity::comparison& found, bool turns) {
+        const std::size_t w = at[word], s = at[member];
+        return reconstruct::held_alignment(structures[w], layer.prepared[w], structures[s], layer.prepared[s], found, o.compare, layer_turn[s], o.eps,
+                                           turns);
+      };
       pairing.add_block(all, to - from, static_cast<std::uint32_t>(from), o, progress());
-    };
-    const auto finish = [&](dictionary::merge_pairing& pairing) {
-      number(0, candidates.size());
-      return pairing.finish(candidates.size(), o, progress());
     };
     dictionary::merge_pairing whole(own);
     block(whole, 0, candidates.size());
-    const std::vector<std::vector<dictionary::cover_entry>> expected = finish(whole);
-    std::size_t pairs = 0, few = 0;
+    const std::vector<std::vector<dictionary::cover_entry>> expected = whole.finish();
+    std::size_t pairs = 0, few = 0, most = 0;
     for (const auto& m : expected) {
       pairs += m.size();
       few += m.size() < 16 ? 1 : 0;
+      most = std::max(most, m.size());
     }
-    std::cout << "distort " << distort << ": " << candidates.size() << " candidates, " << members.size() << " members, " << pairs << " pairs, " << few
-              << " members with fewer than 16\n";
+    std::cout << "distort " << distort << ", eps " << eps << ": " << candidates.size() << " candidates, " << members.size() << " members, " << pairs
+              << " pairs (at most " << most << " a member), " << few << " members with fewer than 16\n";
     EXPECT_GT(pairs, 2 * members.size());
-    EXPECT_GT(few, 0u);
+    if (eps == 1.0) EXPECT_GT(few, 0u);
+    else EXPECT_GT(most, 128u);
     for (const std::size_t size : {1, 7, 64}) {
       dictionary::merge_pairing blocks(own);
       for (std::size_t from = 0; from < candidates.size(); from += size) block(blocks, from, std::min(candidates.size(), from + size));
-      const std::vector<std::vector<dictionary::cover_entry>> got = finish(blocks);
+      const std::vector<std::vector<dictionary::cover_entry>> got = blocks.finish();
       ASSERT_EQ(got.size(), expected.size());
       for (std::size_t m = 0; m < got.size(); ++m) {
-        ASSERT_EQ(got[m].size(), expected[m].size()) << "distort " << distort << ", blocks of " << size << ", member " << m;
+        ASSERT_EQ(got[m].size(), expected[m].size()) << "distort " << distort << ", eps " << eps << ", blocks of " << size << ", member " << m;
         for (std::size_t k = 0; k < got[m].size(); ++k) {
           EXPECT_EQ(got[m][k].candidate, expected[m][k].candidate) << "member " << m;
           EXPECT_EQ(got[m][k].distance, expected[m][k].distance) << "member " << m;
