@@ -12,6 +12,17 @@
 
 namespace urbandict::dictionary {
 
+namespace {
+
+// A structure's pairs come from at most this many candidates, the nearest by their spectral
+// bound (the words' cover of one build takes 256: detail::crowd_limit). A partitioned city's
+// candidates crowd more than one layer's (every partition offers its words and its queue's),
+// and the merge holds, while a partition is paired, the nearest reached of each structure
+// (16 bytes each) and every pair it keeps (8 bytes each, to the end).
+constexpr std::size_t merge_crowd_limit = 128;
+
+}  // namespace
+
 merge_pairing::merge_pairing(std::vector<own_word> own) : m_own(std::move(own)), m_members(m_own.size()) {}
 
 void merge_pairing::add_block(const std::vector<similarity::prepared>& all, std::size_t first, std::uint32_t offset, const options& o,
@@ -39,11 +50,11 @@ void merge_pairing::add_block(const std::vector<similarity::prepared>& all, std:
     // Once crowd_limit are reached, only a nearer candidate can enter them (an equal bound
     // loses: the blocks come in candidate order), so no other is measured.
     double radius = reach;
-    if (mine.reached.size() == detail::crowd_limit) {
+    if (mine.reached.size() == merge_crowd_limit) {
       const double last = std::max_element(mine.reached.begin(), mine.reached.end())->first;
       radius = std::min(radius, std::nextafter(last, 0.0));
     }
-    index.nearest_within(s, radius, detail::crowd_limit, near);
+    index.nearest_within(s, radius, merge_crowd_limit, near);
     for (const auto& [bound, c] : near) {
       const std::uint32_t candidate = offset + c;
       mine.reached.push_back({bound, candidate});
@@ -81,9 +92,9 @@ void merge_pairing::add_block(const std::vector<similarity::prepared>& all, std:
 void merge_pairing::keep_nearest(member& m) {
   // The crowd_limit least {bound, candidate} of the blocks' nearest so far, as one index of
   // every candidate would have kept them: the pairs of any other go.
-  if (m.reached.size() <= detail::crowd_limit) return;
-  std::nth_element(m.reached.begin(), m.reached.begin() + detail::crowd_limit - 1, m.reached.end());
-  m.reached.resize(detail::crowd_limit);
+  if (m.reached.size() <= merge_crowd_limit) return;
+  std::nth_element(m.reached.begin(), m.reached.begin() + merge_crowd_limit - 1, m.reached.end());
+  m.reached.resize(merge_crowd_limit);
   const std::pair<double, std::uint32_t> last = *std::max_element(m.reached.begin(), m.reached.end());
   const auto beyond = [&](const reached_pair& r) { return std::pair{r.bound, r.entry.candidate} > last; };
   std::erase_if(m.within, beyond);

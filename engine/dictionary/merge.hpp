@@ -26,12 +26,12 @@ struct own_word {
 // partition's (the candidates are a tenth of a diverse city, and the merge would otherwise hold
 // all their spectra for every partition). What finish() gives is, for each member: the
 // candidates within eps of it by the spectra (the error sampled, as the words' cover of
-// discover() measures them) and then held on the shapes, of the crowd_limit nearest by their
-// spectral bound over all blocks; those just past eps that its shapes hold (for a member with
+// discover() measures them) and then held on the shapes, of the 128 nearest by their spectral
+// bound over all blocks; those just past eps that its shapes hold (for a member with
 // few pairs); and its own word with its own error; nearest first, ties to the lower candidate.
-// That is the same for any division into blocks, but for a member whose crowd_limit nearest
-// leave out pairs that an earlier block counted towards its having enough pairs (a member with
-// more than crowd_limit candidates within reach, and few of them held). On every core; the same
+// That is the same for any division into blocks, but for a member whose 128 nearest leave out
+// pairs that an earlier block counted towards its having enough pairs (a member with more than
+// 128 candidates within reach, and few of them held). On every core; the same
 // result for any number of threads.
 class merge_pairing {
 public:

@@ -384,8 +384,8 @@ TEST(Dictionary, DuplicateWordsAreTheCopiesOfAShapeAndOnlyThem) {
 // candidate at once, held on the shapes alike, on copies of one block turned at random and on a
 // diverse city, for blocks of several sizes.
 TEST(Dictionary, MergePairsTakenInBlocksAreThoseOfAllCandidatesAtOnce) {
-  // At 8 m most structures have more than crowd_limit candidates within reach: the later
-  // blocks then measure only those nearer than the crowd_limit already reached.
+  // At 8 m most structures have more candidates within reach than the merge takes: the later
+  // blocks then measure only those nearer than the ones already reached.
   for (const auto& [distort, eps] : {std::pair{0.0, 1.0}, std::pair{0.15, 1.0}, std::pair{0.15, 8.0}}) {
     const std::string dir = test::scratch_dir(distort > 0 ? "dictionary-merge-blocks-diverse" : "dictionary-merge-blocks");
     signed_layer layer;
@@ -427,7 +427,7 @@ TEST(Dictionary, MergePairsTakenInBlocksAreThoseOfAllCandidatesAtOnce) {
               << " pairs (at most " << most << " a member), " << few << " members with fewer than 16\n";
     EXPECT_GT(pairs, 2 * members.size());
     if (eps == 1.0) EXPECT_GT(few, 0u);
-    else EXPECT_GT(most, 128u);
+    else EXPECT_GT(most, 100u);
     for (const std::size_t size : {1, 7, 64}) {
       dictionary::merge_pairing blocks(own);
       for (std::size_t from = 0; from < candidates.size(); from += size) block(blocks, from, std::min(candidates.size(), from + size));
