@@ -596,6 +596,43 @@ std::vector<geom::structure> load_structures(const std::string& path) {
   return out;
 }
 
+std::string pairs_file(const std::string& work_dir, std::uint32_t p) { return work_dir + "/partition-" + std::to_string(p + 1) + "-pairs.bin"; }
+
+void save_pairs(const std::vector<std::vector<std::pair<std::uint32_t, float>>>& pairs, const std::string& path) {
+  write_whole(path, [&](std::ofstream& out) {
+    for (std::size_t from = 0; from < pairs.size(); from += structures_per_block) {
+      byte_writer block;
+      for (std::size_t i = from; i < std::min(pairs.size(), from + structures_per_block); ++i) {
+        block.put<std::uint32_t>(static_cast<std::uint32_t>(pairs[i].size()));
+        for (const auto& [candidate, distance] : pairs[i]) {
+          block.put<std::uint32_t>(candidate);
+          block.put<float>(distance);
+        }
+      }
+      write_block(out, block.bytes);
+    }
+  });
+}
+
+std::vector<std::vector<std::pair<std::uint32_t, float>>> load_pairs(const std::string& path) {
+  std::ifstream in = open_file(path);
+  std::vector<std::vector<std::pair<std::uint32_t, float>>> out;
+  try {
+    std::vector<std::uint8_t> data;
+    while (read_block(in, data))
+      for (byte_reader r(data); !r.done();) {
+        auto& mine = out.emplace_back(r.get<std::uint32_t>());
+        for (auto& [candidate, distance] : mine) {
+          candidate = r.get<std::uint32_t>();
+          distance = r.get<float>();
+        }
+      }
+  } catch (const std::exception& e) {
+    throw error(status::input_invalid, "the merge's file '" + path + "' is not one this build can read: " + e.what());
+  }
+  return out;
+}
+
 partition_state load_partition(const std::string& path, bool candidates) {
   std::ifstream in = open_file(path);
   try {

@@ -86,6 +86,15 @@ std::optional<planned> load_plan(const std::string& path, const std::string& key
 std::string partition_file(const std::string& work_dir, std::uint32_t p);
 std::string structures_file(const std::string& work_dir, std::uint32_t p);
 
+// The merge's pairs of partition p's structures with the candidate words, from the pairs to
+// the instances: the cover reads only which structures each candidate covers, so their
+// distances (4 bytes a pair, a third of a gigabyte at a diverse city of a million plots) wait
+// on disk. Per structure in partition order, its {candidate, distance} pairs; whole or not at
+// all. load_pairs throws urbandict::error naming the file if it cannot be read.
+std::string pairs_file(const std::string& work_dir, std::uint32_t p);
+void save_pairs(const std::vector<std::vector<std::pair<std::uint32_t, float>>>& pairs, const std::string& path);
+std::vector<std::vector<std::pair<std::uint32_t, float>>> load_pairs(const std::string& path);
+
 // A partition's structures, exactly as assembled (their geometry, local shapes and measures),
 // written in blocks so that no block's encoding holds more than a few thousand at once; whole
 // or not at all. load_structures reads them back in the same order, their geometry stowed

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -100,18 +101,16 @@ public:
     find_duplicates(progress.sub(0.6, 0.62));
     m_timing["merge_duplicates_s"] = m_clock.lap();
     dictionary::cover_problem problem{m_structures, std::vector<std::vector<std::uint32_t>>(m_words.size())};
-    // Per candidate, beside the elements it covers, its distance to each: 8 bytes a pair, the
-    // merge's largest holding at city scale.
-    std::vector<std::vector<float>> distances(m_words.size());
-    for (std::uint32_t p = 0; p < k; ++p) pair_partition(p, problem, distances, progress.sub(share(0.62, 0.75, p, k), share(0.62, 0.75, p + 1, k)));
+    // Per candidate, the elements it covers: 4 bytes a pair, the merge's largest holding at
+    // city scale (their distances wait in the work directory until the instances).
+    for (std::uint32_t p = 0; p < k; ++p) pair_partition(p, problem, progress.sub(share(0.62, 0.75, p, k), share(0.62, 0.75, p + 1, k)));
     m_timing["merge_pairs_s"] = m_clock.lap();
     grow_clusters();
     m_timing["merge_clusters_s"] = m_clock.lap();
     progress.report(0.75, "merging words");
     choose_words(problem);
-    const chosen_pairs near = pairs_with_chosen(problem, distances);
     problem = {};
-    distances = {};
+    const chosen_pairs near = pairs_with_chosen();
     m_timing["merge_cover_s"] = m_clock.lap();
     for (std::uint32_t p = 0; p < k; ++p)
       write_partition(p, near, output, progress.sub(share(0.76, 0.96, p, k), share(0.76, 0.96, p + 1, k)));
@@ -292,7 +291,7 @@ private:
   // The second read: every structure's pairs with the kept candidate words, measured
   // candidate_block of them at a time against the partition's structures, whose layer is made
   // once.
-  void pair_partition(std::uint32_t p, dictionary::cover_problem& problem, std::vector<std::vector<float>>& distances, const progress& progress) {
+  void pair_partition(std::uint32_t p, dictionary::cover_problem& problem, const progress& progress) {
     const detail::partition_record& r = m_partitions[p];
     if (r.count == 0) return;
     geom::assembly members = read(p, progress.sub(0.0, 0.3));
@@ -324,23 +323,25 @@ private:
     }
     std::vector<std::vector<dictionary::cover_entry>> pairs = pairing.finish();
     // Each candidate's pairs grown by exactly this partition's: grown by doubling, they would
-    // hold up to twice their 8 bytes a pair, the merge's largest holding at city scale.
+    // hold up to twice their bytes.
     std::unordered_map<std::uint32_t, std::size_t> added;
     for (const auto& mine : pairs)
       for (const auto& e : mine) ++added[m_kept[e.candidate]];
     for (const auto& [c, n] : added) {
       problem.covers[c].reserve(problem.covers[c].size() + n);
-      distances[c].reserve(distances[c].size() + n);
       m_pairs += n;
     }
+    std::vector<std::vector<std::pair<std::uint32_t, float>>> kept(r.count);
     for (std::size_t i = 0; i < r.count; ++i) {
       const auto element = static_cast<std::uint32_t>(r.first + i);
+      kept[i].reserve(pairs[i].size());
       for (const auto& e : pairs[i]) {
         problem.covers[m_kept[e.candidate]].push_back(element);
-        distances[m_kept[e.candidate]].push_back(static_cast<float>(e.distance));
+        kept[i].push_back({m_kept[e.candidate], static_cast<float>(e.distance)});
       }
       std::vector<dictionary::cover_entry>().swap(pairs[i]);
     }
+    save_pairs(kept, pairs_file(m_work_dir, p));
   }
 
   // One assembly of a's structures then b's, and back.
@@ -376,23 +377,27 @@ private:
     std::vector<std::uint32_t> words;
   };
 
-  chosen_pairs pairs_with_chosen(const dictionary::cover_problem& problem, const std::vector<std::vector<float>>& distances) const {
+  chosen_pairs pairs_with_chosen() const {
     chosen_pairs out;
-    out.first.assign(m_structures + 1, 0);
-    for (const std::uint32_t c : m_chosen)
-      for (const std::uint32_t e : problem.covers[c]) ++out.first[e + 1];
-    for (std::size_t e = 0; e < m_structures; ++e) out.first[e + 1] += out.first[e];
-    std::vector<std::pair<float, std::uint32_t>> entries(out.first.back());
-    std::vector<std::size_t> next(out.first.begin(), out.first.end() - 1);
-    for (std::size_t g = 0; g < m_chosen.size(); ++g) {
-      const std::uint32_t c = m_chosen[g];
-      for (std::size_t k = 0; k < problem.covers[c].size(); ++k)
-        entries[next[problem.covers[c][k]]++] = {distances[c][k], static_cast<std::uint32_t>(g)};
-    }
-    out.words.resize(entries.size());
-    for (std::size_t e = 0; e < m_structures; ++e) {
-      std::sort(entries.begin() + static_cast<std::ptrdiff_t>(out.first[e]), entries.begin() + static_cast<std::ptrdiff_t>(out.first[e + 1]));
-      for (std::size_t k = out.first[e]; k < out.first[e + 1]; ++k) out.words[k] = entries[k].second;
+    out.first.reserve(m_structures + 1);
+    out.first.push_back(0);
+    std::vector<std::pair<float, std::uint32_t>> mine;
+    for (std::uint32_t p = 0; p < m_partitions.size(); ++p) {
+      if (m_partitions[p].count == 0) continue;  // pair_partition wrote none
+      const std::string file = pairs_file(m_work_dir, p);
+      const auto pairs = load_pairs(file);
+      if (pairs.size() != m_partitions[p].count)
+        throw error(status::input_invalid, "the merge's file '" + file + "' holds the pairs of " + std::to_string(pairs.size()) + " structures, not " +
+                                               std::to_string(m_partitions[p].count));
+      for (const auto& element : pairs) {
+        mine.clear();
+        for (const auto& [candidate, distance] : element)
+          if (m_word_of[candidate] != none) mine.push_back({distance, m_word_of[candidate]});
+        std::sort(mine.begin(), mine.end());
+        for (const auto& [distance, g] : mine) out.words.push_back(g);
+        out.first.push_back(out.words.size());
+      }
+      std::remove(file.c_str());
     }
     return out;
   }
