@@ -18,7 +18,7 @@ namespace {
 // bound (the words' cover of one build takes 256: detail::crowd_limit). A partitioned city's
 // candidates crowd more than one layer's (every partition offers its words and its queue's),
 // and the merge holds, while a partition is paired, the nearest reached of each structure
-// (16 bytes each) and every pair it keeps (8 bytes each, to the end).
+// (16 bytes each), and every pair it keeps to the end of its cover.
 constexpr std::size_t merge_crowd_limit = 128;
 
 }  // namespace
@@ -47,8 +47,8 @@ void merge_pairing::add_block(const std::vector<similarity::prepared>& all, std:
     within.clear();
     const std::size_t s = first + i;
     member& mine = m_members[i];
-    // Once crowd_limit are reached, only a nearer candidate can enter them (an equal bound
-    // loses: the blocks come in candidate order), so no other is measured.
+    // Once merge_crowd_limit are reached, only a nearer candidate can enter them (an equal
+    // bound loses: the blocks come in candidate order), so no other is measured.
     double radius = reach;
     if (mine.reached.size() == merge_crowd_limit) {
       const double last = std::max_element(mine.reached.begin(), mine.reached.end())->first;
@@ -90,8 +90,8 @@ void merge_pairing::add_block(const std::vector<similarity::prepared>& all, std:
 }
 
 void merge_pairing::keep_nearest(member& m) {
-  // The crowd_limit least {bound, candidate} of the blocks' nearest so far, as one index of
-  // every candidate would have kept them: the pairs of any other go.
+  // The merge_crowd_limit least {bound, candidate} of the blocks' nearest so far, as one index
+  // of every candidate would have kept them: the pairs of any other go.
   if (m.reached.size() <= merge_crowd_limit) return;
   std::nth_element(m.reached.begin(), m.reached.begin() + merge_crowd_limit - 1, m.reached.end());
   m.reached.resize(merge_crowd_limit);

@@ -1,6 +1,7 @@
 #include "run/partition_state.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -596,7 +597,14 @@ std::vector<geom::structure> load_structures(const std::string& path) {
   return out;
 }
 
-std::string pairs_file(const std::string& work_dir, std::uint32_t p) { return work_dir + "/partition-" + std::to_string(p + 1) + "-pairs.bin"; }
+std::string pairs_file(const std::string& work_dir, std::uint32_t p, const std::string& merge) {
+  return work_dir + "/partition-" + std::to_string(p + 1) + "-pairs-" + merge + ".bin";
+}
+
+std::string merge_name() {
+  static std::atomic<std::uint64_t> merges{0};
+  return std::to_string(::getpid()) + "-" + std::to_string(merges++);
+}
 
 void save_pairs(const std::vector<std::vector<std::pair<std::uint32_t, float>>>& pairs, const std::string& path) {
   write_whole(path, [&](std::ofstream& out) {

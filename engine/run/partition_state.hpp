@@ -90,8 +90,11 @@ std::string structures_file(const std::string& work_dir, std::uint32_t p);
 // the instances: the cover reads only which structures each candidate covers, so their
 // distances (4 bytes a pair, a third of a gigabyte at a diverse city of a million plots) wait
 // on disk. Per structure in partition order, its {candidate, distance} pairs; whole or not at
-// all. load_pairs throws urbandict::error naming the file if it cannot be read.
-std::string pairs_file(const std::string& work_dir, std::uint32_t p);
+// all; named by the merge (merge_name(): its process and its number there), so two merges in
+// one work directory keep their own. load_pairs throws urbandict::error naming the file if it
+// cannot be read.
+std::string merge_name();
+std::string pairs_file(const std::string& work_dir, std::uint32_t p, const std::string& merge);
 void save_pairs(const std::vector<std::vector<std::pair<std::uint32_t, float>>>& pairs, const std::string& path);
 std::vector<std::vector<std::pair<std::uint32_t, float>>> load_pairs(const std::string& path);
 

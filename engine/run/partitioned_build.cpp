@@ -341,7 +341,7 @@ private:
       }
       std::vector<dictionary::cover_entry>().swap(pairs[i]);
     }
-    save_pairs(kept, pairs_file(m_work_dir, p));
+    save_pairs(kept, pairs_file(m_work_dir, p, m_merge));
   }
 
   // One assembly of a's structures then b's, and back.
@@ -384,7 +384,7 @@ private:
     std::vector<std::pair<float, std::uint32_t>> mine;
     for (std::uint32_t p = 0; p < m_partitions.size(); ++p) {
       if (m_partitions[p].count == 0) continue;  // pair_partition wrote none
-      const std::string file = pairs_file(m_work_dir, p);
+      const std::string file = pairs_file(m_work_dir, p, m_merge);
       const auto pairs = load_pairs(file);
       if (pairs.size() != m_partitions[p].count)
         throw error(status::input_invalid, "the merge's file '" + file + "' holds the pairs of " + std::to_string(pairs.size()) + " structures, not " +
@@ -646,6 +646,7 @@ private:
   std::vector<std::uint32_t> m_word_of;    // per candidate, its word index, or none
   std::size_t m_words_chosen = 0, m_shape_kept = 0, m_word_sites = 0, m_bytes_after = 0;
   std::size_t m_pairs = 0;  // the merge's pairs of a structure and a kept candidate word
+  const std::string m_merge = merge_name();  // names its pairs' files in the work directory
   double m_site_radius_sum = 0;
   std::vector<std::size_t> m_word_members;
   std::vector<double> m_word_error_max, m_word_error_sum;
