@@ -295,7 +295,7 @@ private:
     const detail::partition_record& r = m_partitions[p];
     if (r.count == 0) return;
     geom::assembly members = read(p, progress.sub(0.0, 0.3));
-    m_city->keep_border(p, members.structures, 0, m_context.geos);
+    m_city->keep_border(p, members.structures, m_context.geos);
     const dictionary_layer members_layer(m_parameters, members, m_context.geos, m_frame, nullptr, progress.sub(0.3, 0.35), {&m_centre, true});
     // A structure whose own word is a copy: its copy's first stands for it, at its error
     // (the instances hold it on the shapes, or take the structure's own word back).

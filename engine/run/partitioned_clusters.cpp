@@ -57,10 +57,9 @@ void city_clusters::add_partition(const std::vector<dictionary::site>& sites, co
   }
 }
 
-void city_clusters::keep_border(std::uint32_t p, const std::vector<geom::structure>& structures, std::size_t first, const geom::geos_context& geos) {
+void city_clusters::keep_border(std::uint32_t p, const std::vector<geom::structure>& structures, const geom::geos_context& geos) {
   const GEOSContextHandle_t h = geos.handle();
-  for (std::size_t i = first; i < structures.size(); ++i) {
-    const geom::structure& s = structures[i];
+  for (const geom::structure& s : structures) {
     geom::geometry_ptr parsed;
     const auto b = envelope_of(h, geom::geometry_of(geos, s, parsed));
     if (!b) continue;

@@ -29,9 +29,9 @@ public:
   // city ids (1..N). Each partition once, before grow().
   void add_partition(const std::vector<dictionary::site>& sites, const std::vector<dictionary::adjacency_edge>& adjacency,
                      const std::vector<std::int64_t>& ids);
-  // Keeps partition p's structures (`structures[first..]`, with their city ids) that come within
-  // the gap of another partition's extent: only they can touch another partition's.
-  void keep_border(std::uint32_t p, const std::vector<geom::structure>& structures, std::size_t first, const geom::geos_context& geos);
+  // Keeps partition p's structures (with their city ids) that come within the gap of another
+  // partition's extent: only they can touch another partition's.
+  void keep_border(std::uint32_t p, const std::vector<geom::structure>& structures, const geom::geos_context& geos);
   // The clusters grown, with the edges among the kept structures of different partitions.
   // Releases the kept structures.
   void grow(const geom::geos_context& geos);
