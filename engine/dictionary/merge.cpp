@@ -25,11 +25,16 @@ constexpr std::size_t merge_crowd_limit = 128;
 
 merge_pairing::merge_pairing(std::vector<own_word> own) : m_own(std::move(own)), m_members(m_own.size()) {}
 
-void merge_pairing::add_block(const std::vector<similarity::prepared>& all, std::size_t first, std::uint32_t offset, const options& o,
-                              const progress& p) {
-  const std::size_t members = m_members.size();
-  if (all.size() - first != members) throw std::invalid_argument("merge_pairing: every member after the block's candidates");
-  if (offset < m_next) throw std::invalid_argument("merge_pairing: the blocks in candidate order");
+void merge_pairing::check_block(const std::vector<similarity::prepared>& all, std::size_t first) const {
+  if (all.size() < first || all.size() - first != m_members.size())
+    throw std::invalid_argument("merge_pairing: every member after the block's candidates");
+}
+
+void merge_pairing::reach(const std::vector<similarity::prepared>& all, std::size_t first, std::uint32_t offset, const options& o,
+                          const progress& p) {
+  check_block(all, first);
+  if (m_measuring) throw std::invalid_argument("merge_pairing: every block reached before any is measured");
+  if (offset < m_next) throw std::invalid_argument("merge_pairing: the blocks reached in candidate order");
   m_next = offset + static_cast<std::uint32_t>(first);
   if (first == 0) return;
   std::vector<std::uint32_t> candidates(first);
@@ -39,32 +44,57 @@ void merge_pairing::add_block(const std::vector<similarity::prepared>& all, std:
   // decide, for a structure with few pairs (one more choice matters where there are few).
   const double band = o.held_alignment ? detail::shape_band * o.eps : 0.0;
   const double reach = (o.eps + band) * (1 + detail::bound_slack);
-  parallel_for(members, o.threads, p, [&](std::size_t i) {
+  parallel_for(m_members.size(), o.threads, p, [&](std::size_t i) {
     thread_local std::vector<std::pair<double, std::uint32_t>> near;
+    std::vector<std::pair<double, std::uint32_t>>& reached = m_members[i].reached;
+    // Once merge_crowd_limit are reached, only a nearer candidate can enter them (an equal
+    // bound loses: the blocks come in candidate order), so no other is sought.
+    double radius = reach;
+    if (reached.size() == merge_crowd_limit) radius = std::min(radius, std::nextafter(std::max_element(reached.begin(), reached.end())->first, 0.0));
+    index.nearest_within(first + i, radius, merge_crowd_limit, near);
+    for (const auto& [bound, c] : near) reached.push_back({bound, offset + c});
+    // The merge_crowd_limit least {bound, candidate} of the blocks so far, as one index of
+    // every candidate would keep them.
+    if (reached.size() > merge_crowd_limit) {
+      std::nth_element(reached.begin(), reached.begin() + merge_crowd_limit - 1, reached.end());
+      reached.resize(merge_crowd_limit);
+    }
+  }, 256, "merging words");
+}
+
+void merge_pairing::measure(const std::vector<similarity::prepared>& all, std::size_t first, std::uint32_t offset, const options& o,
+                            const progress& p) {
+  check_block(all, first);
+  if (!m_measuring) {
+    // The nearest are final: their bounds are not needed again.
+    for (member& m : m_members) {
+      m.nearest.reserve(m.reached.size());
+      for (const auto& r : m.reached) m.nearest.push_back(r.second);
+      std::sort(m.nearest.begin(), m.nearest.end());
+      std::vector<std::pair<double, std::uint32_t>>().swap(m.reached);
+    }
+    m_measuring = true;
+  }
+  m_measured += first;
+  if (first == 0) return;
+  const double band = o.held_alignment ? detail::shape_band * o.eps : 0.0;
+  parallel_for(m_members.size(), o.threads, p, [&](std::size_t i) {
     thread_local std::vector<std::pair<similarity::comparison, std::uint32_t>> in_band;
     thread_local std::vector<std::pair<similarity::comparison, cover_entry>> within;
     in_band.clear();
     within.clear();
     const std::size_t s = first + i;
     member& mine = m_members[i];
-    // Once merge_crowd_limit are reached, only a nearer candidate can enter them (an equal
-    // bound loses: the blocks come in candidate order), so no other is measured.
-    double radius = reach;
-    if (mine.reached.size() == merge_crowd_limit) {
-      const double last = std::max_element(mine.reached.begin(), mine.reached.end())->first;
-      radius = std::min(radius, std::nextafter(last, 0.0));
-    }
-    index.nearest_within(s, radius, merge_crowd_limit, near);
-    for (const auto& [bound, c] : near) {
-      const std::uint32_t candidate = offset + c;
-      mine.reached.push_back({bound, candidate});
-      if (candidate == m_own[i].candidate) continue;
+    const auto from = std::lower_bound(mine.nearest.begin(), mine.nearest.end(), offset);
+    const auto to = std::lower_bound(from, mine.nearest.end(), offset + static_cast<std::uint32_t>(first));
+    for (auto at = from; at != to; ++at) {
+      if (*at == m_own[i].candidate) continue;
+      const std::uint32_t c = *at - offset;
       const similarity::comparison found = similarity::compare(all[c], all[s], o.compare);
       const detail::measured m = detail::judge(all, o, c, s, found);
       if (m.within) within.push_back({found, {m.error, c}});
       else if (band > 0 && found.distance <= o.eps + band && !(m.distance <= o.eps && m.error <= o.eps)) in_band.emplace_back(found, c);
     }
-    const auto bound = [&](std::uint32_t c) { return std::lower_bound(near.begin(), near.end(), c, [](const auto& e, std::uint32_t x) { return e.second < x; })->first; };
     // Every pair the spectra accept is held on the shapes now, as the instance will be: a pair
     // the cover chose and the shapes then refused would cost the city a word, since the merge
     // has no mending pass. (Holding only the nearest 16 took 5 860 words on the diverse 100 000
@@ -72,43 +102,31 @@ void merge_pairing::add_block(const std::vector<similarity::prepared>& all, std:
     for (const auto& [found, e] : within) {
       const std::uint32_t c = e.candidate;
       if (!o.held_alignment) {
-        mine.within.push_back({bound(c), {e.distance, offset + c}});
+        mine.within.push_back({e.distance, offset + c});
         continue;
       }
       const similarity::comparison held = o.held_alignment(c, s, found, false);
-      if (held.distance <= o.eps && (!o.admissible || o.admissible(c, s, held))) mine.within.push_back({bound(c), {held.distance, offset + c, true}});
+      if (held.distance <= o.eps && (!o.admissible || o.admissible(c, s, held))) mine.within.push_back({held.distance, offset + c, true});
     }
-    // Those just past eps while the member has few pairs so far; finish() keeps them if it
-    // still has few.
+    // Those just past eps while the member has few pairs so far. The pairs only grow from
+    // block to block, so a member that has few at the end had few at every block, and every
+    // block measured its band: finish() keeps them then, as one block of every candidate would.
     if (1 + mine.within.size() < detail::band_hungry)
       for (const auto& [found, c] : in_band) {
         const similarity::comparison held = o.held_alignment(c, s, found, false);
-        if (held.distance <= o.eps && (!o.admissible || o.admissible(c, s, held))) mine.band.push_back({bound(c), {held.distance, offset + c, true}});
+        if (held.distance <= o.eps && (!o.admissible || o.admissible(c, s, held))) mine.band.push_back({held.distance, offset + c, true});
       }
-    keep_nearest(mine);
   }, 32, "merging words");
 }
 
-void merge_pairing::keep_nearest(member& m) {
-  // The merge_crowd_limit least {bound, candidate} of the blocks' nearest so far, as one index
-  // of every candidate would have kept them: the pairs of any other go.
-  if (m.reached.size() <= merge_crowd_limit) return;
-  std::nth_element(m.reached.begin(), m.reached.begin() + merge_crowd_limit - 1, m.reached.end());
-  m.reached.resize(merge_crowd_limit);
-  const std::pair<double, std::uint32_t> last = *std::max_element(m.reached.begin(), m.reached.end());
-  const auto beyond = [&](const reached_pair& r) { return std::pair{r.bound, r.entry.candidate} > last; };
-  std::erase_if(m.within, beyond);
-  std::erase_if(m.band, beyond);
-}
-
 std::vector<std::vector<cover_entry>> merge_pairing::finish() {
+  if (m_measured != m_next) throw std::invalid_argument("merge_pairing: every block reached must be measured once");
   std::vector<std::vector<cover_entry>> out(m_members.size());
   for (std::size_t i = 0; i < m_members.size(); ++i) {
     member& m = m_members[i];
     std::vector<cover_entry> mine{{m_own[i].error, m_own[i].candidate, true}};
-    for (const auto& r : m.within) mine.push_back(r.entry);
-    if (mine.size() < detail::band_hungry)
-      for (const auto& r : m.band) mine.push_back(r.entry);
+    mine.insert(mine.end(), m.within.begin(), m.within.end());
+    if (mine.size() < detail::band_hungry) mine.insert(mine.end(), m.band.begin(), m.band.end());
     std::sort(mine.begin(), mine.end(), detail::nearer_first);
     out[i] = std::move(mine);
     m = {};

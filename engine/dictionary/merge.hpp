@@ -24,37 +24,37 @@ struct own_word {
 // The pairs of one partition's members with the candidate words, gathered a block of
 // candidates at a time, so that only one block's spectra and bounds are held beside the
 // partition's (the candidates are a tenth of a diverse city, and the merge would otherwise hold
-// all their spectra for every partition). What finish() gives is, for each member: the
-// candidates within eps of it by the spectra (the error sampled, as the words' cover of
-// discover() measures them) and then held on the shapes, of the 128 nearest by their spectral
-// bound over all blocks; those just past eps that its shapes hold (for a member with
-// few pairs); and its own word with its own error; nearest first, ties to the lower candidate.
-// That is the same for any division into blocks, but for a member whose 128 nearest leave out
-// pairs that an earlier block counted towards its having enough pairs (a member with more than
-// 128 candidates within reach, and few of them held). On every core; the same
-// result for any number of threads.
+// all their spectra for every partition). Two passes over the blocks: reach() finds each
+// member's 128 nearest candidates by their spectral bound over all blocks, measure() then
+// compares and holds on the shapes those alone (in one pass, a block measured pairs that a
+// later block's nearer candidates put out of the 128). What finish() gives is, for each
+// member: those of its 128 nearest that are within eps by the spectra (the error sampled, as
+// the words' cover of discover() measures them) and then held on the shapes; those just past
+// eps that its shapes hold (for a member with few pairs); and its own word with its own error;
+// nearest first, ties to the lower candidate. That is the same for any division into blocks.
+// On every core; the same result for any number of threads.
 class merge_pairing {
 public:
   explicit merge_pairing(std::vector<own_word> own);
-  // all = the candidates [offset, offset + first) of the merge, then every member; the blocks
-  // in candidate order, each after the one before it.
-  void add_block(const std::vector<similarity::prepared>& all, std::size_t first, std::uint32_t offset, const options& o, const progress& p);
+  // all = the candidates [offset, offset + first) of the merge, then every member. reach()
+  // takes every block, in candidate order, each after the one before it; then measure() takes
+  // them again, in any order.
+  void reach(const std::vector<similarity::prepared>& all, std::size_t first, std::uint32_t offset, const options& o, const progress& p);
+  void measure(const std::vector<similarity::prepared>& all, std::size_t first, std::uint32_t offset, const options& o, const progress& p);
   std::vector<std::vector<cover_entry>> finish();
 
 private:
-  // A pair held on the shapes, with the spectral bound it was reached at.
-  struct reached_pair {
-    double bound;
-    cover_entry entry;
-  };
   struct member {
-    std::vector<std::pair<double, std::uint32_t>> reached;  // {bound, candidate} of every block's nearest
-    std::vector<reached_pair> within, band;                 // held within eps: of those within by the spectra, of those just past
+    std::vector<std::pair<double, std::uint32_t>> reached;  // {bound, candidate}: the nearest of the blocks reached so far
+    std::vector<std::uint32_t> nearest;                     // then those candidates, ascending, for measure()
+    std::vector<cover_entry> within, band;                  // held within eps: of those within by the spectra, of those just past
   };
-  static void keep_nearest(member& m);
+  void check_block(const std::vector<similarity::prepared>& all, std::size_t first) const;
   std::vector<own_word> m_own;
   std::vector<member> m_members;
-  std::uint32_t m_next = 0;  // the first candidate the next block may hold
+  std::uint32_t m_next = 0;      // the first candidate the next block reached may hold
+  std::size_t m_measured = 0;    // the candidates of the blocks measured so far
+  bool m_measuring = false;
 };
 
 // Per candidate of `all`, the lowest candidate it duplicates (itself if none): two

@@ -288,9 +288,10 @@ private:
       }
   }
 
-  // The second read: every structure's pairs with the kept candidate words, measured
-  // candidate_block of them at a time against the partition's structures, whose layer is made
-  // once.
+  // The second read: every structure's pairs with the kept candidate words, candidate_block
+  // of them at a time against the partition's structures, whose layer is made once: every
+  // block to find each structure's nearest candidates, then every block again to measure
+  // those (dictionary::merge_pairing).
   void pair_partition(std::uint32_t p, dictionary::cover_problem& problem, const progress& progress) {
     const detail::partition_record& r = m_partitions[p];
     if (r.count == 0) return;
@@ -303,24 +304,44 @@ private:
     for (auto& w : own) w.candidate = m_kept_at[m_copy_of[w.candidate]];
     dictionary::merge_pairing pairing(std::move(own));
     const std::size_t blocks = (m_kept.size() + candidate_block - 1) / candidate_block;
-    for (std::size_t b = 0; b < blocks; ++b) {
+    // Block b's words' layer, joined to the partition's, and its shapes' checks, for `use`:
+    // made in both passes (holding every block's is the memory the blocks are for; a layer
+    // costs a fraction of its block's measuring), but once for the last block, which the
+    // measuring takes first.
+    const auto with_block = [&](std::size_t b, const urbandict::progress& part, const auto& use) {
       const std::size_t from = b * candidate_block, to = std::min(m_kept.size(), from + candidate_block);
       const std::vector<std::uint32_t> block(m_kept.begin() + static_cast<std::ptrdiff_t>(from), m_kept.begin() + static_cast<std::ptrdiff_t>(to));
       geom::assembly words = with_words_first(block, {});
       {
-        const dictionary_layer words_layer(m_parameters, words, m_context.geos, m_frame, nullptr,
-                                           progress.sub(share(0.35, 0.5, b, blocks), share(0.35, 0.5, b + 1, blocks)), {&m_centre, true});
+        const dictionary_layer words_layer(m_parameters, words, m_context.geos, m_frame, nullptr, part.sub(0.0, 0.1), {&m_centre, true});
         const dictionary_layer layer(words_layer, members_layer);
         geom::assembly combined = one_after_another(std::move(words), std::move(members));
         {
           const held_options held_by(m_parameters, combined, m_context.geos, layer);
-          pairing.add_block(layer.all, block.size(), static_cast<std::uint32_t>(from), held_by.o,
-                            progress.sub(share(0.5, 1.0, b, blocks), share(0.5, 1.0, b + 1, blocks)));
+          use(layer.all, block.size(), static_cast<std::uint32_t>(from), held_by.o, part.sub(0.1, 1.0));
         }
         split(std::move(combined), block.size(), words, members);
       }
       words_back(block, words);
-    }
+    };
+    // Progress: the first pass to 0.5 (the whole of it with one block), the second after it.
+    const double reached = blocks > 1 ? 0.5 : 1.0;
+    const auto reach_share = [&](std::size_t b) { return progress.sub(share(0.35, reached, b, blocks), share(0.35, reached, b + 1, blocks)); };
+    const auto measure_share = [&](std::size_t b) {
+      return progress.sub(share(0.5, 1.0, blocks - 2 - b, blocks - 1), share(0.5, 1.0, blocks - 1 - b, blocks - 1));
+    };
+    for (std::size_t b = 0; b < blocks; ++b)
+      with_block(b, reach_share(b), [&](const auto& all, std::size_t first, std::uint32_t offset, const dictionary::options& o,
+                                        const urbandict::progress& part) {
+        const bool last = b + 1 == blocks;
+        pairing.reach(all, first, offset, o, last ? part.sub(0.0, 0.3) : part);
+        if (last) pairing.measure(all, first, offset, o, part.sub(0.3, 1.0));
+      });
+    for (std::size_t b = blocks > 0 ? blocks - 1 : 0; b-- > 0;)
+      with_block(b, measure_share(b), [&](const auto& all, std::size_t first, std::uint32_t offset, const dictionary::options& o,
+                                          const urbandict::progress& part) {
+        pairing.measure(all, first, offset, o, part);
+      });
     std::vector<std::vector<dictionary::cover_entry>> pairs = pairing.finish();
     // Each candidate's pairs grown by exactly this partition's: grown by doubling, they would
     // hold up to twice their bytes.

@@ -7,6 +7,8 @@
 #include <string>
 #include <type_traits>
 
+#include "core/parallel.hpp"
+
 namespace urbandict::similarity::detail {
 
 void check_inputs(const std::vector<prepared>& all) {
@@ -33,7 +35,14 @@ bounds::bounds(const std::vector<prepared>& all, const knn_options& options) : m
   m_loss_prefix.resize(all.size());
   m_loss_full.resize(all.size());
   m_rms.resize(all.size());
-  for (std::size_t i = 0; i < all.size(); ++i) fill(i, l);
+  // Each structure's row on its own (a partitioned build's merge makes an index for every
+  // block of candidates, beside the partition's structures: on one thread, the rows took as
+  // long as the queries); the largest taken after, in order.
+  parallel_for(all.size(), options.threads, progress(), [&](std::size_t i) { fill(i, l); }, 512);
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    m_max_rms = std::max(m_max_rms, m_rms[i]);
+    if (m_height) m_max_height_feature = std::max(m_max_height_feature, std::abs(m_values[i * m_dims + m_height_at]));
+  }
 }
 
 namespace {
@@ -124,10 +133,8 @@ void bounds::fill(std::size_t i, const layout& l) {
   m_loss_full[i] = std::sqrt(loss);
   if (m_height) {
     row[m_height_at] = o.height_weight * all[i].sig->height_m.value_or(0.0);
-    m_max_height_feature = std::max(m_max_height_feature, std::abs(row[m_height_at]));
   }
   m_rms[i] = std::sqrt(std::max(0.0, (wp * all[i].parcel_energy + wb * all[i].building_energy) / n));
-  m_max_rms = std::max(m_max_rms, m_rms[i]);
 }
 
 void bounds::arrange(const std::vector<std::uint32_t>& order) {

@@ -398,25 +398,34 @@ TEST(Dictionary, MergePairsTakenInBlocksAreThoseOfAllCandidatesAtOnce) {
     for (std::size_t i = 0; i < structures.size(); ++i) (i % 3 == 0 ? candidates : members).push_back(i);
     std::vector<dictionary::own_word> own;
     for (std::size_t m = 0; m < members.size(); ++m) own.push_back({static_cast<std::uint32_t>((7 * m) % candidates.size()), 0.75 * eps});
-    // The pairs of candidates [from, to) and every member, the shapes holding them as a build's do.
-    const auto block = [&](dictionary::merge_pairing& pairing, std::size_t from, std::size_t to) {
-      std::vector<std::size_t> at;  // a structure's index, per entry of `all`
-      for (std::size_t c = from; c < to; ++c) at.push_back(candidates[c]);
-      at.insert(at.end(), members.begin(), members.end());
-      std::vector<similarity::prepared> all;
-      for (const std::size_t i : at) all.push_back(layer.prepared[i]);
-      dictionary::options o;
-      o.eps = eps;
-      o.held_alignment = [&](std::size_t word, std::size_t member, const similarity::comparison& found, bool turns) {
-        const std::size_t w = at[word], s = at[member];
-        return reconstruct::held_alignment(structures[w], layer.prepared[w], structures[s], layer.prepared[s], found, o.compare, layer_turn[s], o.eps,
-                                           turns);
-      };
-      pairing.add_block(all, to - from, static_cast<std::uint32_t>(from), o, progress());
+    // The pairs of candidates [from, to) and every member, the shapes holding them as a build's
+    // do: the blocks reached in candidate order, then measured (from the last, as measure()
+    // takes them in any order).
+    const auto blocks_of = [&](std::size_t size) {
+      dictionary::merge_pairing pairing(own);
+      std::vector<std::pair<std::size_t, std::size_t>> spans;
+      for (std::size_t from = 0; from < candidates.size(); from += size) spans.push_back({from, std::min(candidates.size(), from + size)});
+      for (const bool measuring : {false, true})
+        for (std::size_t k = 0; k < spans.size(); ++k) {
+          const auto [from, to] = spans[measuring ? spans.size() - 1 - k : k];
+          std::vector<std::size_t> at;  // a structure's index, per entry of `all`
+          for (std::size_t c = from; c < to; ++c) at.push_back(candidates[c]);
+          at.insert(at.end(), members.begin(), members.end());
+          std::vector<similarity::prepared> all;
+          for (const std::size_t i : at) all.push_back(layer.prepared[i]);
+          dictionary::options o;
+          o.eps = eps;
+          o.held_alignment = [&](std::size_t word, std::size_t member, const similarity::comparison& found, bool turns) {
+            const std::size_t w = at[word], s = at[member];
+            return reconstruct::held_alignment(structures[w], layer.prepared[w], structures[s], layer.prepared[s], found, o.compare, layer_turn[s], o.eps,
+                                               turns);
+          };
+          if (measuring) pairing.measure(all, to - from, static_cast<std::uint32_t>(from), o, progress());
+          else pairing.reach(all, to - from, static_cast<std::uint32_t>(from), o, progress());
+        }
+      return pairing.finish();
     };
-    dictionary::merge_pairing whole(own);
-    block(whole, 0, candidates.size());
-    const std::vector<std::vector<dictionary::cover_entry>> expected = whole.finish();
+    const std::vector<std::vector<dictionary::cover_entry>> expected = blocks_of(candidates.size());
     std::size_t pairs = 0, few = 0, most = 0;
     for (const auto& m : expected) {
       pairs += m.size();
@@ -429,9 +438,7 @@ TEST(Dictionary, MergePairsTakenInBlocksAreThoseOfAllCandidatesAtOnce) {
     if (eps == 1.0) EXPECT_GT(few, 0u);
     else EXPECT_GT(most, 100u);
     for (const std::size_t size : {1, 7, 64}) {
-      dictionary::merge_pairing blocks(own);
-      for (std::size_t from = 0; from < candidates.size(); from += size) block(blocks, from, std::min(candidates.size(), from + size));
-      const std::vector<std::vector<dictionary::cover_entry>> got = blocks.finish();
+      const std::vector<std::vector<dictionary::cover_entry>> got = blocks_of(size);
       ASSERT_EQ(got.size(), expected.size());
       for (std::size_t m = 0; m < got.size(); ++m) {
         ASSERT_EQ(got[m].size(), expected[m].size()) << "distort " << distort << ", eps " << eps << ", blocks of " << size << ", member " << m;
