@@ -76,6 +76,13 @@ public:
       : m_parameters(parameters), m_context(c), m_plan(plan), m_size(size), m_frame(frame), m_centre(centre), m_work_dir(std::move(work_dir)),
         m_merge_only(merge_only), m_key(partition_key(c, plan)), m_rejected(rejected), m_clock(clock) {}
 
+  // A merge that stops (an error, a full disk, a cancel) takes its pairs' files with it: the
+  // work directory is the user's, and a later merge would never read them. One that finished
+  // removed each as it read it.
+  ~partitioned_writer() override {
+    for (const std::string& file : m_pairs_files) std::remove(file.c_str());
+  }
+
   void prepare(json&) override {}
   std::pair<double, double> span(std::size_t, std::size_t) const override { return {0.05, 0.99}; }
 
@@ -362,7 +369,8 @@ private:
       }
       std::vector<dictionary::cover_entry>().swap(pairs[i]);
     }
-    save_pairs(kept, pairs_file(m_work_dir, p, m_merge));
+    m_pairs_files.push_back(pairs_file(m_work_dir, p, m_merge));
+    save_pairs(kept, m_pairs_files.back());
   }
 
   // One assembly of a's structures then b's, and back.
@@ -668,6 +676,7 @@ private:
   std::size_t m_words_chosen = 0, m_shape_kept = 0, m_word_sites = 0, m_bytes_after = 0;
   std::size_t m_pairs = 0;  // the merge's pairs of a structure and a kept candidate word
   const std::string m_merge = merge_name();  // names its pairs' files in the work directory
+  std::vector<std::string> m_pairs_files;    // those written so far
   double m_site_radius_sum = 0;
   std::vector<std::size_t> m_word_members;
   std::vector<double> m_word_error_max, m_word_error_sum;

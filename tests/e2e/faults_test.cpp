@@ -351,6 +351,49 @@ TEST(Faults, FullDiskFailsEveryCommandAndFormatClearly) {
   fs::remove_all(roomy);
 }
 
+// A merge whose work directory fills while it spills its pairs: it exits 1 naming the file,
+// publishes no output, and takes the pairs' files it wrote with it (the work directory is the
+// user's), leaving the partitions' files to merge again.
+TEST(Faults, FullWorkDirectoryStopsTheMergeAndLeavesThePartitionsAlone) {
+  scratch_mount disk(0, "size=2m");
+  if (!disk.mounted()) GTEST_SKIP() << disk.why_not();
+  const std::string built = urbandict::test::scratch_dir("full-work-built"), roomy = urbandict::test::scratch_dir("full-work-out");
+  const std::string cli = URBANDICT_CLI, bubenec = sample_data("bubenec.gpkg");
+  auto build = [&](const std::string& work_dir, const std::string& step) {
+    return std::vector<std::string>{cli, "build", "-q", "--parcels", bubenec, "--parcels-layer", "plots", "--buildings", bubenec, "--buildings-layer",
+                                    "buildings", "--eps", "1", "--partition-size", "100", "--work-dir", work_dir, "--partition-step", step,
+                                    "-o", roomy + "/city.gpkg", "--overwrite"};
+  };
+  // The partitions built with room, into a work directory kept after the build.
+  const auto all = urbandict::test::run_bounded(build(built, "all"), 120s);
+  ASSERT_TRUE(all.exited && all.exit_code == 0) << all.err;
+  fs::remove(roomy + "/city.gpkg");
+  const std::vector<std::string> partitions = directory_entries(built);
+  ASSERT_GE(partitions.size(), 8u);
+  for (const auto& name : partitions) fs::copy_file(built + "/" + name, disk.dir() + "/" + name);
+  std::vector<std::string> expected = partitions;
+  expected.push_back("filler");
+  std::sort(expected.begin(), expected.end());
+  for (const std::uintmax_t free_kib : {0, 4, 8}) {
+    SCOPED_TRACE(std::to_string(free_kib) + " KiB free");
+    fill_leaving(disk.dir(), free_kib);
+    const auto r = urbandict::test::run_bounded(build(disk.dir(), "merge"), 120s);
+    ASSERT_TRUE(r.exited) << "signal " << r.signal;
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("cannot write the work file '" + disk.dir() + "/partition-"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("No space left on device"), std::string::npos) << r.err;
+    EXPECT_EQ(directory_entries(disk.dir()), expected) << "a pairs file was left in the work directory";
+    EXPECT_TRUE(directory_entries(roomy).empty()) << "an output was published";
+  }
+  // With room again, the same partitions merge.
+  fs::remove(disk.dir() + "/filler");
+  const auto merged = urbandict::test::run_bounded(build(disk.dir(), "merge"), 120s);
+  EXPECT_EQ(merged.exit_code, 0) << merged.err;
+  EXPECT_EQ(directory_entries(disk.dir()), partitions);
+  fs::remove_all(built);
+  fs::remove_all(roomy);
+}
+
 TEST(Faults, ReadOnlyOutputDirectoryGivesAClearError) {
   scratch_mount disk(MS_RDONLY, "size=1m");
   if (!disk.mounted()) GTEST_SKIP() << disk.why_not();
