@@ -99,23 +99,19 @@ void merge_pairing::measure(const std::vector<similarity::prepared>& all, std::s
     // the cover chose and the shapes then refused would cost the city a word, since the merge
     // has no mending pass. (Holding only the nearest 16 took 5 860 words on the diverse 100 000
     // city in 4 partitions, against 4 893 holding them all and 4 935 built whole.)
-    for (const auto& [found, e] : within) {
-      const std::uint32_t c = e.candidate;
-      if (!o.held_alignment) {
-        mine.within.push_back({e.distance, offset + c});
-        continue;
-      }
+    const auto hold = [&](std::uint32_t c, const similarity::comparison& found, std::vector<cover_entry>& into) {
       const similarity::comparison held = o.held_alignment(c, s, found, false);
-      if (held.distance <= o.eps && (!o.admissible || o.admissible(c, s, held))) mine.within.push_back({held.distance, offset + c, true});
+      if (held.distance <= o.eps && (!o.admissible || o.admissible(c, s, held))) into.push_back({held.distance, offset + c, true});
+    };
+    for (const auto& [found, e] : within) {
+      if (o.held_alignment) hold(e.candidate, found, mine.within);
+      else mine.within.push_back({e.distance, offset + e.candidate});
     }
     // Those just past eps while the member has few pairs so far. The pairs only grow from
     // block to block, so a member that has few at the end had few at every block, and every
     // block measured its band: finish() keeps them then, as one block of every candidate would.
     if (1 + mine.within.size() < detail::band_hungry)
-      for (const auto& [found, c] : in_band) {
-        const similarity::comparison held = o.held_alignment(c, s, found, false);
-        if (held.distance <= o.eps && (!o.admissible || o.admissible(c, s, held))) mine.band.push_back({held.distance, offset + c, true});
-      }
+      for (const auto& [found, c] : in_band) hold(c, found, mine.band);
   }, 32, "merging words");
 }
 

@@ -88,8 +88,8 @@ std::string structures_file(const std::string& work_dir, std::uint32_t p);
 
 // The merge's pairs of partition p's structures with the candidate words, from the pairs to
 // the instances: the cover reads only which structures each candidate covers, so their
-// distances (4 bytes a pair, a third of a gigabyte at a diverse city of a million plots) wait
-// on disk. Per structure in partition order, its {candidate, distance} pairs; whole or not at
+// distances (4 bytes a pair; on disk 8 with the candidate, half a gigabyte at a diverse city
+// of a million plots) wait there. Per structure in partition order, its {candidate, distance} pairs; whole or not at
 // all; named by the merge (merge_name(): its process and its number there), so two merges in
 // one work directory keep their own. load_pairs throws urbandict::error naming the file if it
 // cannot be read.
